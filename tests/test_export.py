@@ -418,7 +418,7 @@ class _Take:
 def test_a_take_exports_its_recorded_frames(animation, tmp_path):
     from faces_core.export import export_animation
     from faces_core.export.pc2 import read_pc2
-    from rig.take_frames import TakeAnimation
+    from rig.takes.frames import TakeAnimation
 
     take = TakeAnimation(_Take(), animation.head)
     assert (take.first_frame, take.last_frame, take.fps) == (5, 9, 30.0)
@@ -438,7 +438,7 @@ def test_a_take_exports_its_recorded_frames(animation, tmp_path):
 
 
 def test_export_command_reads_a_recorded_take(tmp_path, capsys):
-    import rig.take as take_module
+    import rig.takes.take as take_module
 
     folder = tmp_path / "faces-take-1"
     manifest = {"fps": 25.0, "t0": 0.0, "mapping": "", "devices": {}}

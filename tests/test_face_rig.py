@@ -9,9 +9,9 @@ import pytest
 
 from devices.osc import OscDecoder
 from devices.udp import with_host
-from rig.calibrate import calibrate, is_eye, measure, write_calibration
-from rig.mapping import MappingState, load_mapping
-from rig.osc_out import OscSender, blendshape_values
+from rig.mapping.calibrate import calibrate, is_eye, measure, write_calibration
+from rig.mapping.state import MappingState, load_mapping
+from rig.show.osc_out import OscSender, blendshape_values
 
 
 def test_measure_takes_the_median_at_rest_and_the_farthest_value():
@@ -63,7 +63,7 @@ def test_calibration_counts_every_value_of_a_burst(tmp_path, monkeypatch):
     count: the farthest may be any of them, not only the last."""
     import time
 
-    import rig.loop
+    import rig.show.loop
     from devices.base import ControlEvent
 
     class Burst:
@@ -91,14 +91,14 @@ def test_calibration_counts_every_value_of_a_burst(tmp_path, monkeypatch):
     path.write_text('[devices]\nphone = "livelink://127.0.0.1:0"\n[[tracker]]\ndevice = "phone"\n'
                     'source = "livelink"\nfilter = "none"\n')
     phone = Burst()
-    monkeypatch.setattr(rig.loop, "open_mapping_devices", lambda urls, **_: {"phone": phone})
+    monkeypatch.setattr(rig.show.loop, "open_mapping_devices", lambda urls, **_: {"phone": phone})
     found = calibrate(path, 1.0, say=lambda _: None)
     assert len(phone.told) == 2
     assert found[("phone", "arkit:jawOpen")] == (0.1, 0.7)
 
 
 def test_vmc_values_come_from_the_inverse_of_the_table():
-    from rig.face_table import load_face_table
+    from rig.mapping.face_table import load_face_table
 
     inverse = load_face_table().inverse()
     shapes = blendshape_values({"AU12L": 0.8, "AU24": 0.4, "AU1R": 0.3, "AU26": 0.5, "AU45": 1.0}, inverse)
@@ -129,7 +129,7 @@ def test_sent_frames_read_back_by_the_osc_device_decoder(profile, expect):
 
 
 def test_perform_sends_every_frame(tmp_path):
-    from rig.performance import PerformOptions, perform
+    from rig.show.performance import PerformOptions, perform
 
     scn = tmp_path / "f.scn"
     scn.write_text("duration 0.6\ncurve au:AU12L linear 0:0 0.5:0.9\n")

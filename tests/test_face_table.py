@@ -5,7 +5,7 @@ import pytest
 
 from devices.arkit import ANGLES, BLENDSHAPES
 from faces_base.errors import FileFormatError
-from rig.face_table import DEFAULT_TABLE, load_face_table, mirrored
+from rig.mapping.face_table import DEFAULT_TABLE, load_face_table, mirrored
 
 
 @pytest.fixture(scope="module")

@@ -6,8 +6,8 @@ import pytest
 
 from faces_core.animate.script import read_facial_script, write_script
 from faces_core.animate.sequence import SPLINE
-from rig.fitting import fit_run, key_count, moved_tracks, playback_error, take_to_sequence
-from rig.take import TakeRecorder, read_take
+from rig.takes.fitting import fit_run, key_count, moved_tracks, playback_error, take_to_sequence
+from rig.takes.take import TakeRecorder, read_take
 
 FPS = 60
 

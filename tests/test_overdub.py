@@ -6,7 +6,7 @@ import pytest
 
 from faces_base.errors import UserError
 from faces_core.animate.sequence import FacialSequence
-from rig.overdub import merge_track, overdub_sequence, parse_punch, target_values, touched_frames
+from rig.takes.overdub import merge_track, overdub_sequence, parse_punch, target_values, touched_frames
 
 N = 100
 BASE = np.linspace(0.0, 0.5, N)
@@ -111,7 +111,7 @@ def test_overdub_needs_the_targets_recorded():
 
 
 def test_overdub_one_eye_and_the_pupil():
-    from rig.fitting import _eye
+    from rig.takes.fitting import _eye
 
     base = _base()
     base.add_pupil(0, 99, 0.3, 0.7)

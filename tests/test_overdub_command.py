@@ -11,7 +11,7 @@ import pytest
 from faces_core.animate.script import read_facial_script, write_script
 from faces_core.animate.sequence import FacialSequence
 from rig.commands.overdub import overdub
-from rig.performance import PROJECT_ROOT
+from rig.show.performance import PROJECT_ROOT
 
 FRAMES = 105           # 1.75 s at 60 fps
 

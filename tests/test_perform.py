@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from devices.rawlog import read_raw_log
-from rig.performance import PROJECT_ROOT, PerformOptions, perform
+from rig.show.performance import PROJECT_ROOT, PerformOptions, perform
 
 PYTHON = sys.executable
 ENV = {**os.environ, "PYTHONPATH": str(PROJECT_ROOT)}
@@ -83,9 +83,9 @@ def four_device_take(tmp_path_factory):
 
 
 def test_four_simulators_into_a_take_and_its_script(four_device_take):
-    from rig.fitting import playback_error
+    from rig.takes.fitting import playback_error
     from faces_core.animate.script import read_facial_script
-    from rig.take import read_take
+    from rig.takes.take import read_take
 
     result, take_dir = four_device_take
     take = read_take(take_dir)
@@ -111,7 +111,7 @@ def test_four_simulators_into_a_take_and_its_script(four_device_take):
 def test_raw_log_replay_is_exact_and_mismatches_are_found(four_device_take, tmp_path):
     import shutil
 
-    from rig.replay import describe, replay_take
+    from rig.takes.replay import describe, replay_take
 
     _, take_dir = four_device_take
     replay = replay_take(take_dir)
@@ -135,8 +135,8 @@ def test_raw_log_replay_is_exact_and_mismatches_are_found(four_device_take, tmp_
 
 
 def test_a_cable_pulled_mid_take(tmp_path):
-    from rig.replay import replay_take
-    from rig.take import read_take
+    from rig.takes.replay import replay_take
+    from rig.takes.take import read_take
 
     text = """\
 [mapping]
@@ -179,7 +179,7 @@ filter = "none"
 
 
 def test_perform_record_killed_mid_take_leaves_a_readable_take(tmp_path):
-    from rig.take import read_take
+    from rig.takes.take import read_take
 
     text = FOUR_DEVICES
     scenarios = {name: body.replace("duration 1.6", "duration 30") for name, body in SCENARIOS.items()}
@@ -220,9 +220,9 @@ def test_perform_record_killed_mid_take_leaves_a_readable_take(tmp_path):
 
 
 def test_perform_with_no_arguments_runs_the_demo_into_new_take_folders(tmp_path):
-    from rig.fitting import key_count, moved_tracks, playback_error
+    from rig.takes.fitting import key_count, moved_tracks, playback_error
     from faces_core.animate.script import read_facial_script
-    from rig.take import read_take
+    from rig.takes.take import read_take
 
     first = subprocess.run([PYTHON, "-m", "rig", "perform", "--duration", "5", "--size", "96x96"],
                            cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=180)
@@ -280,7 +280,7 @@ target = "AU26"
 
 
 def test_list_targets():
-    from rig.targets import list_targets
+    from rig.mapping.targets import list_targets
 
     out = subprocess.run([PYTHON, "-m", "rig", "perform", "--list-targets"], env=ENV, capture_output=True,
                          text=True, timeout=60)
@@ -291,7 +291,7 @@ def test_list_targets():
 
 
 def test_hud_drawn_on_a_frame():
-    from rig.hud import HudState, active_targets, draw_hud, hud_lines
+    from rig.show.hud import HudState, active_targets, draw_hud, hud_lines
 
     image = np.zeros((160, 200, 3), dtype=np.uint8)
     state = HudState(values={"AU12": 0.8, "AU26": 0.0, "gaze.x": -0.5}, rests={"AU12": 0.0, "AU26": 0.0,
@@ -314,7 +314,7 @@ def test_hud_drawn_on_a_frame():
 
 
 def test_learn_through_perform_writes_the_moved_control(tmp_path):
-    from rig.mapping import load_mapping
+    from rig.mapping.state import load_mapping
 
     text = """\
 # my faders
@@ -359,7 +359,7 @@ target = "AU26"
 
 
 def test_loop_figures_are_kept_in_constant_memory():
-    from rig.loop import Histogram
+    from rig.show.loop import Histogram
 
     rng = np.random.default_rng(3)
     values = rng.gamma(2.0, 4.0, 5000)
@@ -375,7 +375,7 @@ def test_loop_figures_are_kept_in_constant_memory():
 
 
 def test_ctrl_c_stops_cleanly_and_keeps_the_take(tmp_path):
-    from rig.take import read_take
+    from rig.takes.take import read_take
 
     scenarios = {name: body.replace("duration 1.6", "duration 30") for name, body in SCENARIOS.items()}
     mapping = write_rig(tmp_path, scenarios)
@@ -404,8 +404,8 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_take(tmp_path):
 def test_the_window_shows_frames_and_closing_it_stops(monkeypatch):
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
     pygame = pytest.importorskip("pygame")
-    from rig.loop import FrameReport
-    from rig.output import WindowSink, choose_sinks
+    from rig.show.loop import FrameReport
+    from rig.show.output import WindowSink, choose_sinks
 
     class Loop:          # what the HUD reads of a running loop
         fps = 60.0

@@ -9,7 +9,7 @@ import pytest
 
 from devices import open_device
 from devices.url import parse_url
-from rig.mapping import controls_of, load_mapping
+from rig.mapping.state import controls_of, load_mapping
 from device_support import can_faults_pulled_longer, played
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
@@ -79,7 +79,7 @@ def test_a_cable_pulled_on_the_simulated_can_box_eases_to_rest_and_resumes(tmp_p
     and follows the slider again once the box is back."""
     from dataclasses import replace
 
-    from rig.mapping import MappingState
+    from rig.mapping.state import MappingState
 
     path = tmp_path / "box.toml"
     path.write_text('[mapping]\nrest_seconds = 0.1\n[devices]\nbox = "can://virtual/x"\n'

@@ -6,8 +6,8 @@ import pytest
 
 from devices.base import ControlEvent
 from faces_base.errors import UserError
-from rig.learn import entry_for, first_moved, learn
-from rig.mapping import load_mapping
+from rig.mapping.learn import entry_for, first_moved, learn
+from rig.mapping.state import load_mapping
 
 MAPPING = """# My rig: comments stay where they are.
 [mapping]
@@ -102,7 +102,7 @@ def test_a_bipolar_axis_learnt_for_the_gaze_is_read_about_its_centre():
 
 
 def test_a_new_entry_goes_after_the_last_of_its_kind_before_the_next_sections_comments(tmp_path):
-    from rig.learn import write_entry
+    from rig.mapping.learn import write_entry
     path = tmp_path / "rig.toml"
     path.write_text('# top\n[devices]\na = "midi://x"\n\n# the smile\n[[control]]\ninput = "a/cc:1:1"\n'
                     'target = "AU12"   # kept\n\n# buttons from here on\n[[button]]\ninput = "a/note:1:36"\n'

@@ -9,7 +9,7 @@ import pytest
 
 from devices.base import ControlEvent
 from faces_base.errors import FileFormatError, UserError
-from rig.mapping import Command, MappingState, load_mapping
+from rig.mapping.state import Command, MappingState, load_mapping
 
 HEAD = """[mapping]
 name = "test"
@@ -115,7 +115,7 @@ def test_bipolar_split_of_a_fader_is_about_its_middle(tmp_path):
 
 # ---------------------------------------------------------------- One Euro
 class ReferenceOneEuro:
-    """The paper's formulas, written out again independently of rig.filters."""
+    """The paper's formulas, written out again independently of rig.mapping.filters."""
 
     def __init__(self, mincutoff, beta, dcutoff):
         self.mincutoff, self.beta, self.dcutoff = mincutoff, beta, dcutoff

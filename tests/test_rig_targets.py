@@ -6,7 +6,7 @@ import pytest
 
 from faces_base.errors import UserError
 from faces_core import Engine, load_head
-from rig import targets as tg
+from rig.mapping import targets as tg
 
 
 @pytest.fixture(scope="module")

@@ -242,10 +242,10 @@ def test_facial_scripts_merge_and_a_conformation_script_morphs_the_head(studio):
 
 def test_the_studio_mapping_maps_the_pages_controls_to_their_targets():
     from devices.studio import StudioDecoder
-    from rig.mapping import MappingState, load_mapping
+    from rig.mapping.state import MappingState, load_mapping
 
     from faces_core.engine.expressions import ExpressionLibrary
-    from rig.mapping import controls_of
+    from rig.mapping.state import controls_of
 
     mapping = load_mapping(os.path.join(ROOT, "configs", "studio", "page.toml"))
     assert mapping.devices["page"].startswith("studio://127.0.0.1:8765")

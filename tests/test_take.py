@@ -14,7 +14,7 @@ import pytest
 
 from devices.rawlog import read_raw_log
 from faces_base.errors import FileFormatError, UserError
-from rig.take import TakeRecorder, next_take_dir, read_take
+from rig.takes.take import TakeRecorder, next_take_dir, read_take
 
 from device_support import wait_for
 
@@ -125,7 +125,7 @@ CHILD = textwrap.dedent("""
     import sys, time
     from pathlib import Path
     from devices.rawlog import RawLogWriter
-    from rig.take import TakeRecorder
+    from rig.takes.take import TakeRecorder
     take_dir = Path(sys.argv[1])
     t0 = time.monotonic()
     rec = TakeRecorder.create(take_dir, {"fps": 60, "t0": t0}, ["AU12", "gaze.x"], ["faders"])

@@ -5,8 +5,8 @@ import numpy as np
 
 from faces_core.animate.script import read_facial_script
 from rig.cli import main
-from rig.fitting import playback_error
-from rig.take import TakeRecorder, read_take
+from rig.takes.fitting import playback_error
+from rig.takes.take import TakeRecorder, read_take
 
 
 def _take(tmp_path, cut: bool = False):
@@ -78,7 +78,7 @@ action = "marker"
 
 
 def test_take_replay_and_info_of_a_performed_take(tmp_path, capsys):
-    from rig.performance import PerformOptions, perform
+    from rig.show.performance import PerformOptions, perform
 
     (tmp_path / "faders.scn").write_text("duration 0.8\ncurve slider:1 smooth 0:0 0.4:1 0.8:0.2\n"
                                          "press button:1 0.3 0.4\n")

@@ -9,7 +9,7 @@ import pytest
 
 from devices.base import ControlEvent
 from faces_base.errors import FileFormatError
-from rig.mapping import MappingState, load_mapping
+from rig.mapping.state import MappingState, load_mapping
 
 RIG = '''[mapping]
 name = "phone"
@@ -102,8 +102,8 @@ SIMULATED = {
 
 @pytest.mark.parametrize("kind", SIMULATED)
 def test_simulated_tracker_into_a_recorded_take(tmp_path, kind):
-    from rig.performance import PerformOptions, perform
-    from rig.take import read_take
+    from rig.show.performance import PerformOptions, perform
+    from rig.takes.take import read_take
 
     url, scenario, entries = SIMULATED[kind]
     scn = tmp_path / "face.scn"

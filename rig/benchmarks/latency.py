@@ -54,7 +54,7 @@ def mapping_text(kind: str, scenario: Path) -> str:
 
 def measure(kind: str, seconds: float, fps: float, size: tuple[int, int], workdir: Path) -> dict:
     """One device kind through the loop: its latency percentiles, frames and misses."""
-    from rig.performance import PerformOptions, perform
+    from rig.show.performance import PerformOptions, perform
 
     scenario = workdir / f"{kind}.scn"
     scenario.write_text(f"duration {seconds}\ncurve {SCENARIO_CONTROL[kind]} linear 0:0 {seconds}:1\n")

@@ -84,9 +84,9 @@ def scenarios(folder: Path, seconds: float) -> None:
 
 def run(args: argparse.Namespace) -> dict:
     from faces_core.render.frames import parse_size
-    from rig.performance import PerformOptions, perform, write_take_script
-    from rig.replay import device_events
-    from rig.take import read_take
+    from rig.show.performance import PerformOptions, perform, write_take_script
+    from rig.takes.replay import device_events
+    from rig.takes.take import read_take
 
     if not args.minutes > 0:
         raise UserError(f"--minutes must be positive, not {args.minutes}")

@@ -10,7 +10,7 @@ from faces_core.export import SUFFIXES, export_format
 from faces_core.render.frames import parse_frame_range
 from faces_core.render.options import COLOR_OPTIONS, add_head_options, load_palette
 
-TAKE_MANIFEST = "take.toml"   # a take folder's manifest (rig.take), beside its frames.tsv
+TAKE_MANIFEST = "take.toml"   # a take folder's manifest (rig.takes.take), beside its frames.tsv
 TAKE_SCRIPT = "take.scr"      # a take's fitted script (`faces take script`), used without frames
 
 EPILOG = """\
@@ -60,7 +60,7 @@ def _recorded_take(folder: Path):
     """The take in `folder` when it holds recorded frames, else None."""
     if not (folder / TAKE_MANIFEST).is_file():
         return None
-    from rig.take import read_take
+    from rig.takes.take import read_take
 
     return read_take(folder)
 
@@ -101,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
     palette = load_palette(args)
     head = load_head(head_file)
     if take is not None:
-        from rig.take_frames import TakeAnimation
+        from rig.takes.frames import TakeAnimation
 
         animation = TakeAnimation(take, head)
     else:

@@ -4,7 +4,7 @@ The script plays frame by frame (its FrameState each frame) while the mapping's 
 are recorded onto the chosen targets. Until a control takes over (its soft takeover mode:
 pickup, scale or jump) its targets follow the script: each frame the script's values are
 handed to the mapping (MappingState.set_values), so a pickup fader is caught where the
-script is. When the script ends, the recorded tracks are merged into it (rig.overdub:
+script is. When the script ends, the recorded tracks are merged into it (rig.takes.overdub:
 write, touch, latch or trim, only inside --punch when given) and fitted again; every
 other action of the script is kept as it was.
 """
@@ -54,7 +54,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from faces_core.render.frames import parse_size
-    from rig.overdub import parse_punch
+    from rig.takes.overdub import parse_punch
 
     if not (args.tolerance > 0 and math.isfinite(args.tolerance)):
         raise UserError(f"--tolerance must be a positive number, got {args.tolerance}")
@@ -70,8 +70,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def script_values(state: Any, gaze_names: list[str]) -> dict[str, float]:
-    """A script's FrameState as target values (what rig.targets.frame_state turns back into it)."""
-    from rig.overdub import target_values
+    """A script's FrameState as target values (what rig.mapping.targets.frame_state turns back into it)."""
+    from rig.takes.overdub import target_values
 
     values: dict[str, float] = dict(state.intensities)
     values.update(state.tint)
@@ -89,12 +89,12 @@ def overdub(script: Path, mapping_path: Path, targets: list[str], *, mode: str =
     PerformanceLoop (the studio shows the face with the one and stops the pass with the other)."""
     from faces_core import Engine, load_head
     from faces_core.animate.script import read_facial_script, write_script
-    from rig.loop import PerformanceLoop, open_mapping_devices
-    from rig.mapping import MappingState, load_mapping
-    from rig.output import choose_sinks
-    from rig.overdub import HOLD_FRAMES, check_mode, overdub_sequence, touched_frames
-    from rig.performance import resolved_devices, warm_up
-    from rig.targets import check_target, gaze_targets
+    from rig.show.loop import PerformanceLoop, open_mapping_devices
+    from rig.mapping.state import MappingState, load_mapping
+    from rig.show.output import choose_sinks
+    from rig.takes.overdub import HOLD_FRAMES, check_mode, overdub_sequence, touched_frames
+    from rig.show.performance import resolved_devices, warm_up
+    from rig.mapping.targets import check_target, gaze_targets
 
     check_mode(mode)
     chosen = [check_target(t) for t in targets]
@@ -182,7 +182,7 @@ def overdub(script: Path, mapping_path: Path, targets: list[str], *, mode: str =
     moving = {t: engaged[t] & (touched_frames(recorded[t], HOLD_FRAMES) | touched[t]) for t in chosen}
     if mode == "trim":
         # trim records offsets: the control's value beyond its rest (a centred control: 0)
-        from rig.targets import rest_value
+        from rig.mapping.targets import rest_value
 
         recorded = {t: v - rest_value(t) for t, v in recorded.items()}
     merged = overdub_sequence(base, recorded, chosen, mode, punch, tolerance, moving=moving)

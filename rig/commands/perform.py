@@ -64,11 +64,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if args.list_targets:
-        from rig.targets import list_targets
+        from rig.mapping.targets import list_targets
 
         for name in list_targets():
             print(name)
-        from rig.face_table import load_face_table
+        from rig.mapping.face_table import load_face_table
 
         unmapped = load_face_table().unmapped
         print(f"# unmapped ARKit channels (no action unit in configs/arkit_to_facs.toml): {' '.join(unmapped)}")
@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     if args.calibrate is not None:
         if args.mapping is None:
             raise UserError("--calibrate needs the mapping file to write the calibration into")
-        from rig.calibrate import calibrate
+        from rig.mapping.calibrate import calibrate
 
         found = calibrate(args.mapping, args.calibrate, host=args.host)
         print(f"{args.mapping}: calibrated {len(found)} controls")
@@ -86,15 +86,15 @@ def run(args: argparse.Namespace) -> int:
     if args.learn:
         if args.mapping is None:
             raise UserError("--learn needs the mapping file to write the entry into")
-        from rig.learn import learn
+        from rig.mapping.learn import learn
 
         entry = learn(args.mapping, args.learn, timeout=args.timeout)
         print(f"{args.mapping}: learnt\n{entry}")
         return 0
     from faces_core.render.frames import parse_size
     from faces_core.render.playback import has_display
-    from rig.performance import DEMO_MAPPING, PerformOptions, perform
-    from rig.take import next_take_dir
+    from rig.show.performance import DEMO_MAPPING, PerformOptions, perform
+    from rig.takes.take import next_take_dir
 
     if args.fps is not None and not (args.fps > 0 and math.isfinite(args.fps)):
         raise UserError(f"--fps must be a positive number, got {args.fps}")

@@ -43,8 +43,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _script(args: argparse.Namespace) -> int:
     from faces_core.animate.script import write_script
-    from rig.fitting import key_count, moved_tracks, playback_error, take_to_sequence
-    from rig.take import read_take
+    from rig.takes.fitting import key_count, moved_tracks, playback_error, take_to_sequence
+    from rig.takes.take import read_take
 
     if not args.tolerance > 0:
         raise UserError(f"--tolerance {args.tolerance:g}: expected a positive number, like 0.01")
@@ -65,7 +65,7 @@ def _script(args: argparse.Namespace) -> int:
 
 
 def _info(args: argparse.Namespace) -> int:
-    from rig.take import read_take
+    from rig.takes.take import read_take
 
     take = read_take(args.take)
     m = take.manifest
@@ -118,7 +118,7 @@ def _gaps(take) -> dict[str, list[tuple[float, float | None]]]:
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from rig.replay import replay_take
+    from rig.takes.replay import replay_take
 
     result = replay_take(args.take)
     n = len(result.frames)

@@ -1,6 +1,6 @@
 """The live rig run from the studio: `faces perform` on a thread, its figures for the page.
 
-A `RigSession` runs rig.performance.perform (headless, no renderer of its own: the
+A `RigSession` runs rig.show.performance.perform (headless, no renderer of its own: the
 studio's viewport shows the face) for a mapping file in the workspace, optionally
 recording a take folder in the workspace. Every frame report (target values, latency)
 is kept for the page; `stop()` ends the show, after which the take's script (take.scr)
@@ -49,7 +49,7 @@ class RigSession(_ShowThread):
     """One show of the live rig; see the module docstring."""
 
     def __init__(self, mapping: Path, take: Path | None, on_report: Callable[[Any], None], head: str | None = None):
-        from rig.mapping import load_mapping
+        from rig.mapping.state import load_mapping
 
         self.mapping_path = mapping
         self.mapping = load_mapping(mapping)        # a bad file is refused before anything starts
@@ -70,7 +70,7 @@ class RigSession(_ShowThread):
             raise UserError(self.error)
 
     def _run(self) -> None:
-        from rig.performance import PerformOptions, perform
+        from rig.show.performance import PerformOptions, perform
 
         options = PerformOptions(headless=True, record=self.take, render=False, status=False,
                                  storyboard=False, script=self.take is not None, head=self.head,
@@ -114,9 +114,9 @@ class OverdubSession(_ShowThread):
 
     def __init__(self, script: Path, mapping: Path, targets: list[str], mode: str,
                  punch: tuple[int, int] | None, out: Path, on_values: Callable[[dict], None]):
-        from rig.mapping import load_mapping
-        from rig.overdub import check_mode
-        from rig.targets import check_target
+        from rig.mapping.state import load_mapping
+        from rig.takes.overdub import check_mode
+        from rig.mapping.targets import check_target
 
         load_mapping(mapping)
         check_mode(mode)

@@ -122,7 +122,7 @@ class Studio:
         """The face for the current state and its tint."""
         values = self.rig_values
         if self.source == "rig" and values is not None:
-            from rig.targets import frame_state
+            from rig.mapping.targets import frame_state
 
             state = frame_state(values, 0)
             return self.engine.evaluate(state.intensities, gaze=state.gaze, pupil=state.pupil), dict(state.tint)
@@ -571,7 +571,7 @@ class Studio:
     # --------------------------------------------------------------------- rig
     def takes(self) -> list[dict[str, Any]]:
         """Take folders in the workspace (a take.toml manifest inside), newest first."""
-        from rig.take import MANIFEST
+        from rig.takes.take import MANIFEST
 
         out = []
         for path in sorted(self.workspace.root.iterdir(), key=lambda p: p.stat().st_mtime, reverse=True):

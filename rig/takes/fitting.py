@@ -3,7 +3,7 @@
 A take holds one value per target per frame; a script a person can read and edit holds a
 few keys per movement. For every track the take asks of the face (each AU and expression
 intensity, blush, pallor, the pupil, each eye's gaze target: the FrameState that
-rig.targets.frame_state makes of a frame's values, so a script renders as the live frames
+rig.mapping.targets.frame_state makes of a frame's values, so a script renders as the live frames
 did) the fitter finds, for each of the four laws of motion and for a Kochanek-Bartels
 spline, keys through the recorded values such that the curve is within `tolerance` at
 EVERY recorded frame, and keeps the one with the fewest keys:
@@ -40,7 +40,7 @@ from faces_core.animate import laws
 from faces_core.animate.sequence import SPLINE, Action, Curve, FacialSequence, FrameState
 from faces_core.animate.splines import KochanekBartels
 from faces_base.errors import UserError
-from rig import targets
+from rig.mapping import targets
 
 DEFAULT_TOLERANCE = 0.01
 GAP_FRAMES = 4
@@ -114,7 +114,7 @@ def _eye(gaze, eye: str) -> tuple[float, float, float]:
 
 def take_to_sequence(take, tolerance: float = DEFAULT_TOLERANCE, state_of: StateOf | None = None,
                      library=None) -> FacialSequence:
-    """The facial sequence that replays a take (rig.take.Take) within `tolerance` at every frame."""
+    """The facial sequence that replays a take (rig.takes.take.Take) within `tolerance` at every frame."""
     if not tolerance > 0:
         raise UserError(f"the tolerance must be a positive number, got {tolerance}")
     seq = FacialSequence(fps=take.fps)

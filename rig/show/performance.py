@@ -3,7 +3,7 @@
 `perform(mapping_path, options)` opens the mapping's devices (each writing its raw log
 into the take when recording), runs the `PerformanceLoop` until the duration, the end of
 the simulated scenarios, Ctrl-C or the window closing, then closes everything and turns
-the take into its script (rig.fitting), writes a storyboard, and returns where it all is.
+the take into its script (rig.takes.fitting), writes a storyboard, and returns where it all is.
 """
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from rig.loop import DEFAULT_FPS, LoopStats, PerformanceLoop, open_mapping_devices
-from rig.mapping import PROJECT_ROOT, resolved_devices
+from rig.show.loop import DEFAULT_FPS, LoopStats, PerformanceLoop, open_mapping_devices
+from rig.mapping.state import PROJECT_ROOT, resolved_devices
 
 DEMO_MAPPING = PROJECT_ROOT / "configs" / "demo.toml"
 DEFAULT_SIZE = (384, 384)
@@ -66,8 +66,8 @@ def perform(mapping_path: str | Path, options: PerformOptions, *, max_frames: in
     import time
 
     from faces_core import Engine, load_head
-    from rig.mapping import MappingState, load_mapping
-    from rig.output import choose_sinks
+    from rig.mapping.state import MappingState, load_mapping
+    from rig.show.output import choose_sinks
 
     mapping = load_mapping(mapping_path)
     fps = float(options.fps or getattr(mapping, "fps", None) or DEFAULT_FPS)
@@ -90,7 +90,7 @@ def perform(mapping_path: str | Path, options: PerformOptions, *, max_frames: in
     t0 = time.monotonic()
     existed = options.record is not None and Path(options.record).exists()
     if options.record is not None:
-        from rig.take import TakeRecorder
+        from rig.takes.take import TakeRecorder
 
         manifest = {"mapping": _mapping_text(mapping), "mapping_path": str(Path(mapping_path).resolve()),
                     "devices": dict(urls), "head": options.head or "default", "fps": fps, "t0": t0}
@@ -105,7 +105,7 @@ def perform(mapping_path: str | Path, options: PerformOptions, *, max_frames: in
     started = False
     sender = None
     if options.send:
-        from rig.osc_out import OscSender
+        from rig.show.osc_out import OscSender
 
         sender = OscSender(options.send)
         reporting = on_report
@@ -180,7 +180,7 @@ def _remove_take(take_dir: Path, keep_folder: bool) -> None:
 def warm_up(engine: Any, renderer: Any, targets: list[str]) -> None:
     """One frame with every target half on, before the show: the engine's compiled kernels
     and the renderer's buffers are made now rather than in the middle of the first frames."""
-    from rig.targets import frame_state, rest_value
+    from rig.mapping.targets import frame_state, rest_value
 
     values = {t: rest_value(t) + (0.1 if t.startswith("gaze") else 0.5) for t in targets}
     for chosen in (values, {t: rest_value(t) for t in targets}):
@@ -197,11 +197,11 @@ def _display() -> bool:
 
 
 def write_take_script(take_dir: Path, tolerance: float) -> tuple[Path, int, int]:
-    """take.scr from the take's frames (rig.fitting); returns its path, its key count and
+    """take.scr from the take's frames (rig.takes.fitting); returns its path, its key count and
     frames x the tracks that moved (what the keys stand for)."""
     from faces_core.animate.script import write_script
-    from rig.fitting import key_count, moved_tracks, take_to_sequence
-    from rig.take import read_take
+    from rig.takes.fitting import key_count, moved_tracks, take_to_sequence
+    from rig.takes.take import read_take
 
     take = read_take(take_dir)
     sequence = take_to_sequence(take, tolerance=tolerance)

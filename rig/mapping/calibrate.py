@@ -6,7 +6,7 @@ and samples every control the mapping uses: for the first third of the time the
 performer holds a neutral face (its median is the neutral), for the rest they pull every
 face they can (the farthest value from neutral is the maximum). The result is written
 into the mapping as ``[calibration.DEVICE]`` tables of ``"CONTROL" = [neutral, maximum]``
-(rig.mapping reads them as each control's range), replacing any earlier calibration of
+(rig.mapping.state reads them as each control's range), replacing any earlier calibration of
 that device. The eyes are left out (blinks, gaze: a neutral gaze is wherever the
 performer happened to look), as are controls that did not move enough to measure.
 """
@@ -80,9 +80,9 @@ def calibrate(mapping_path: str | Path, seconds: float, *, host: str | None = No
               say: Callable[[str], Any] = lambda m: print(m, file=sys.stderr),
               ) -> dict[tuple[str, str], tuple[float, float]]:
     """Sample the mapping's devices for `seconds`, write the calibration; returns what was found."""
-    from rig.loop import open_mapping_devices
-    from rig.mapping import load_mapping
-    from rig.mapping import resolved_devices
+    from rig.show.loop import open_mapping_devices
+    from rig.mapping.state import load_mapping
+    from rig.mapping.state import resolved_devices
 
     if not seconds >= 1.0:
         raise UserError(f"--calibrate needs at least 1 second, got {seconds}")

@@ -11,7 +11,7 @@ The modes are the automation modes of mixing desks:
 
 With a punch range (first_frame, last_frame), both inclusive, nothing changes outside it.
 `merge_track` is the pure merge of one track; `overdub_sequence` merges the chosen targets
-of a FacialSequence and fits them again as keyed curves (rig.fitting), keeping every
+of a FacialSequence and fits them again as keyed curves (rig.takes.fitting), keeping every
 other action of the script as it was.
 """
 from __future__ import annotations
@@ -112,9 +112,9 @@ def touched_frames(new: np.ndarray, hold_frames: int = HOLD_FRAMES) -> np.ndarra
 
 # ---------------------------------------------------------------------- sequences
 def target_values(state: FrameState, target: str) -> float:
-    """What a frame state asks of one target (the inverse of rig.targets.frame_state; per-eye
+    """What a frame state asks of one target (the inverse of rig.mapping.targets.frame_state; per-eye
     gaze targets are the eye's offset from the mean of both eyes)."""
-    from rig.targets import GAZE_REST, PUPIL_REST
+    from rig.mapping.targets import GAZE_REST, PUPIL_REST
     if target.startswith("gaze"):
         group, axis = target.split(".")
         i = "xyz".index(axis)
@@ -154,7 +154,7 @@ def _drives(action: Action, targets: set[str]) -> bool:
 
 @dataclass
 class _Tracks:
-    """Take-like values (what rig.fitting reads): targets, frames, values, fps."""
+    """Take-like values (what rig.takes.fitting reads): targets, frames, values, fps."""
 
     targets: list[str]
     frames: np.ndarray
@@ -178,8 +178,8 @@ def overdub_sequence(base: FacialSequence, recorded, targets: Sequence[str], mod
 
     `moving` (target -> bool per frame) says when each control was touched; by default a
     control counts as touched where its recorded value changes (touched_frames)."""
-    from rig.fitting import take_to_sequence
-    from rig.targets import check_target, clamp, gaze_targets
+    from rig.takes.fitting import take_to_sequence
+    from rig.mapping.targets import check_target, clamp, gaze_targets
 
     check_mode(mode)
     chosen = [check_target(t) for t in targets]

@@ -13,11 +13,11 @@ import numpy as np
 
 from faces_base.errors import UserError
 from faces_core.animate.sequence import FrameState
-from rig.targets import check_target, frame_state
+from rig.mapping.targets import check_target, frame_state
 
 
 class RecordedTake(Protocol):
-    """What is read from a take folder (rig.take.Take): frames and one column per target."""
+    """What is read from a take folder (rig.takes.take.Take): frames and one column per target."""
 
     targets: list[str]
     frames: np.ndarray

@@ -9,7 +9,7 @@ uses the newest value of every target.
 Determinism (what makes a take replay exactly): the frame's `time` is seconds since the
 take's start `t0`, and the mapping is asked for ``values(t0 + time)``; the per-device
 count of events consumed by each frame is recorded, so a replay feeds exactly the
-events each frame saw (`rig.replay`).
+events each frame saw (`rig.takes.replay`).
 
 Per frame the loop counts engine time, render time, missed frame slots (a frame that
 could not start within its slot), and latency: from the newest event used (its arrival
@@ -201,7 +201,7 @@ class PerformanceLoop:
     """The frame clock, the mapping, the engine and the renderer joined; see the module docstring.
 
     `devices` maps the mapping's device names to open devices. `recorder` (a
-    `rig.take.TakeRecorder`) receives every frame while recording. `clock` is the time
+    `rig.takes.take.TakeRecorder`) receives every frame while recording. `clock` is the time
     source (time.monotonic, the devices' own clock).
     """
 
@@ -214,7 +214,7 @@ class PerformanceLoop:
                  keep_images_every: float | None = STORYBOARD_EVERY_S, t0: float | None = None,
                  on_frame: Callable[[FrameReport], Any] | None = None,
                  shown: Callable[[int, dict[str, float]], MappingType[str, float]] | None = None):
-        from rig.mapping import MappingState
+        from rig.mapping.state import MappingState
 
         if not fps > 0 or not math.isfinite(fps):
             raise UserError(f"--fps must be a positive number, got {fps}")
@@ -282,7 +282,7 @@ class PerformanceLoop:
 
     def step(self, now: float) -> FrameReport:
         """Make one frame at time `now` (the clock's time): events, mapping, engine, render."""
-        from rig.targets import frame_state
+        from rig.mapping.targets import frame_state
 
         if self.t0 is None:
             self.t0 = now

@@ -1,7 +1,7 @@
 """Mappings: which control of which device drives which target, and how.
 
 A mapping file (TOML; shipped ones in configs/) names its devices by URL and maps their
-controls to targets (rig.targets):
+controls to targets (rig.mapping.targets):
 
     [mapping]
     name = "Generic eight-fader MIDI controller"
@@ -15,12 +15,12 @@ controls to targets (rig.targets):
     range = [0.0, 1.0]        # the control's travel used; output = [0.0, 1.0]
     dead_zone = 0.02          # fraction of travel near rest that gives rest
     invert = false
-    curve = "linear"          # rig.curves: linear | gamma | ease-in | ease-out | ease-in-out
+    curve = "linear"          # rig.mapping.curves: linear | gamma | ease-in | ease-out | ease-in-out
                               #   | s-curve | [[x, y], ...]; gamma = 2.2
     filter = "one-euro"       # or "none"; min_cutoff = 1.0, beta = 0.0, d_cutoff = 1.0
     takeover = "pickup"       # pickup | jump | scale
     [[tracker]]                 # a face tracker's channels through the ARKit -> FACS table
-    device = "phone"          #   (rig.face_table; configs/arkit_to_facs.toml by default)
+    device = "phone"          #   (rig.mapping.face_table; configs/arkit_to_facs.toml by default)
     source = "livelink"       #   the table's [sources.NAME]: how the sender names sides
     invert = ["headYaw"]      #   angles that turn the wrong way; skip = [...] channels unused
     [calibration.phone]       # written by `faces perform MAPPING --calibrate SECONDS`:
@@ -56,10 +56,10 @@ from pathlib import Path
 from faces_base.errors import FileFormatError, UserError
 from faces_base.textfile import read_toml_file, toml_line
 from faces_core.animate import laws
-from rig import targets as tg
-from rig.curves import ALLOWED as CURVES_ALLOWED
-from rig.curves import ResponseCurve, make_curve
-from rig.filters import NoFilter, OneEuroFilter
+from rig.mapping import targets as tg
+from rig.mapping.curves import ALLOWED as CURVES_ALLOWED
+from rig.mapping.curves import ResponseCurve, make_curve
+from rig.mapping.filters import NoFilter, OneEuroFilter
 
 CONNECTION = "connection"
 PROXIMITY = "proximity"
@@ -80,7 +80,7 @@ TABLES = ("mapping", "devices", "control", "button", "tracker", "calibration")
 
 DEFAULT_REST_SECONDS = 0.5
 #: the folder holding configs/ and sim/scenarios/ (beside the installed packages)
-PROJECT_ROOT = Path(__file__).resolve().parent.parent
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_TRIGGER_SECONDS = 0.3
 DEFAULT_RAMP_SECONDS = 0.05
 PICKUP_TOLERANCE = 0.01   # fraction of the output range: near enough counts as crossing
@@ -343,7 +343,7 @@ def _entry_table(r: _Reader, table: str, i: int, row: object, keys: tuple[str, .
 
 def _tracker(r: _Reader, i: int, row: object, devices: dict) -> tuple[list[ControlEntry], set[str]]:
     """One [[tracker]]: a [[control]] per channel of the ARKit table that drives something."""
-    from rig.face_table import load_face_table
+    from rig.mapping.face_table import load_face_table
 
     t = "tracker"
     row = _entry_table(r, t, i, row, TRACKER_KEYS)

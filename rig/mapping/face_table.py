@@ -17,9 +17,9 @@ from pathlib import Path
 from devices.arkit import ANGLES, BLENDSHAPES
 from faces_base.errors import FileFormatError, UserError
 from faces_base.textfile import read_toml_file, toml_line
-from rig import targets as tg
+from rig.mapping import targets as tg
 
-DEFAULT_TABLE = Path(__file__).resolve().parent.parent / "configs" / "arkit_to_facs.toml"
+DEFAULT_TABLE = Path(__file__).resolve().parents[2] / "configs" / "arkit_to_facs.toml"
 TABLES = ("table", "sources", "blendshapes", "angles")
 
 

@@ -80,7 +80,7 @@ class OscSender:
         self._sock = socket.socket(socket.AF_INET6 if ":" in self.address[0] else socket.AF_INET, socket.SOCK_DGRAM)
         self._inverse: dict[str, list[str]] = {}
         if self.profile == "vmc":
-            from rig.face_table import load_face_table
+            from rig.mapping.face_table import load_face_table
 
             inverse = load_face_table(table_path).inverse()
             if pascal:

@@ -15,13 +15,13 @@ from typing import Any, TextIO
 import numpy as np
 
 from faces_base.errors import UserError
-from rig.hud import HudState, draw_hud, hud_lines
-from rig.loop import FrameReport, FrameSink, PerformanceLoop
+from rig.show.hud import HudState, draw_hud, hud_lines
+from rig.show.loop import FrameReport, FrameSink, PerformanceLoop
 
 
 def hud_state(report: FrameReport, loop: PerformanceLoop) -> HudState:
     """The HUD's content for one frame of a running loop."""
-    from rig.targets import rest_value
+    from rig.mapping.targets import rest_value
 
     stats = loop.stats
     recent = list(stats.recent_latency_ms)

@@ -47,7 +47,7 @@ class ReplayResult:
 
 def take_mapping(take) -> object:
     """The mapping the take was performed with, from the text its manifest keeps."""
-    from rig.mapping import load_mapping
+    from rig.mapping.state import load_mapping
 
     text = take.manifest.get("mapping")
     if not isinstance(text, str) or not text.strip():
@@ -71,8 +71,8 @@ def device_events(take, device: str) -> list:
 
 def replay_take(take_dir: str | Path) -> ReplayResult:
     """Replay a take's raw logs through its mapping and compare with frames.tsv."""
-    from rig.mapping import MappingState
-    from rig.take import read_take
+    from rig.mapping.state import MappingState
+    from rig.takes.take import read_take
 
     take = read_take(Path(take_dir))
     mapping = take_mapping(take)

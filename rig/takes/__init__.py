@@ -1,0 +1,1 @@
+"""Takes: recording them, replaying them, overdubbing them and fitting them into scripts."""
