@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import mido
 import pytest
@@ -20,7 +19,7 @@ from sim.scenario import load_scenario, parse_scenario
 
 from device_support import collect_until, essence, played, replayed_on_its_own, until_quiet, wait_for
 
-ROOT = Path(__file__).resolve().parent.parent
+from repo import ROOT
 SCENARIOS = ROOT / "sim" / "scenarios"
 
 

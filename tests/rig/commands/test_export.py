@@ -380,7 +380,7 @@ def _gltf_validator():
 
     if shutil.which("node") is None:
         pytest.skip("node is not installed: the Khronos glTF validator cannot run")
-    root = Path(__file__).resolve().parent.parent
+    from repo import ROOT as root
     where = os.environ.get("FACES_GLTF_VALIDATOR") or str(root / ".venv" / "node" / "node_modules" / "gltf-validator")
     if not Path(where).is_dir():
         pytest.skip(f"the Khronos glTF validator is not at {where} (make setup installs it with npm)")

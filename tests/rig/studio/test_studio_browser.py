@@ -15,7 +15,9 @@ from PIL import Image
 
 from rig.studio.state import slider_groups
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from repo import ROOT as _ROOT
+
+ROOT = str(_ROOT)
 
 
 class Page:

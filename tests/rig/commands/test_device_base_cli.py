@@ -1,12 +1,11 @@
 """`faces devices`: the listing and the live monitor."""
 from __future__ import annotations
 
-from pathlib import Path
 
 from rig.cli import main
 from rig.commands.devices import format_event
 
-ROOT = Path(__file__).resolve().parent.parent
+from repo import ROOT
 
 
 def test_listing_names_every_kind_of_device(capsys):

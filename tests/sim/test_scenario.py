@@ -2,14 +2,13 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import pytest
 
 from faces_base.errors import FileFormatError, UserError
 from sim.scenario import load_scenario, parse_scenario
 
-ROOT = Path(__file__).resolve().parent.parent
+from repo import ROOT
 
 
 def test_curves_in_both_forms_and_all_laws():

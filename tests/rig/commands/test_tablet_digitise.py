@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,7 +13,7 @@ from faces_core.head.photographs import (HalfFace, View, build_head, merge_views
 from rig.cli import main
 from faces_base.errors import FileFormatError, UserError
 
-ROOT = Path(__file__).resolve().parent.parent
+from repo import ROOT
 TRUTH = {1: (0.0, 0.40, 0.30), 2: (0.30, 0.35, 0.15), 3: (0.0, 0.0, 0.48), 4: (0.25, 0.05, 0.30),
          5: (0.0, -0.35, 0.35), 6: (0.30, -0.25, 0.10)}  # the points in sim/scenarios/digitise_*.scn
 

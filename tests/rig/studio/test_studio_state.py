@@ -15,7 +15,9 @@ from rig.studio.protocol import MAX_MESSAGE, ProtocolError, parse_message
 from rig.studio.state import Studio, slider_groups
 from rig.studio.workspace import Workspace
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from repo import ROOT as _ROOT
+
+ROOT = str(_ROOT)
 
 
 @pytest.fixture(scope="module")

@@ -12,7 +12,9 @@ from devices.url import parse_url
 from rig.mapping.state import controls_of, load_mapping
 from device_support import can_faults_pulled_longer, played
 
-CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+from repo import ROOT
+
+CONFIGS = ROOT / "configs"
 #: the mappings (configs/ also holds the ARKit -> FACS table, which is not one)
 SHIPPED = sorted(p for p in CONFIGS.glob("*.toml") if "[blendshapes]" not in p.read_text())
 DBC = CONFIGS / "sliderbox.dbc"

@@ -1,7 +1,6 @@
 """HID: report descriptor parsing, report decoding, the simulated device, raw-log replay."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import pytest
 from hypothesis import given, settings, strategies as st
@@ -18,7 +17,7 @@ from sim.scenario import load_scenario, parse_scenario
 
 from device_support import collect_until, essence, played, replayed_on_its_own, until_quiet
 
-ROOT = Path(__file__).resolve().parent.parent
+from repo import ROOT
 SCENARIOS = ROOT / "sim" / "scenarios"
 SPACENAV = load_hid_profile("spacenavigator")
 SLIDERBOX = load_hid_profile("sliderbox")

@@ -18,7 +18,7 @@ from rig.takes.take import TakeRecorder, next_take_dir, read_take
 
 from device_support import wait_for
 
-ROOT = Path(__file__).resolve().parent.parent
+from repo import ROOT
 TARGETS = ["AU12", "AU1L", "gaze.x", "pupil"]
 
 

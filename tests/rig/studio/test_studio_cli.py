@@ -10,7 +10,9 @@ import pytest
 
 from rig.commands.studio import is_loopback
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from repo import ROOT as _ROOT
+
+ROOT = str(_ROOT)
 ENV = {**os.environ, "PYTHONPATH": ROOT}
 
 

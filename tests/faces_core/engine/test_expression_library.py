@@ -3,8 +3,6 @@ and Friesen's prototype actions added where the thesis set alone does not read, 
 action's source recorded, and each expression's signs present at full strength."""
 from __future__ import annotations
 
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,8 +11,7 @@ from faces_core import Engine, load_head
 from faces_core.engine.expressions import ExpressionLibrary
 from faces_base.errors import FileFormatError
 
-sys.path.insert(0, str(Path(__file__).parent))
-from au_measures import MM  # noqa: E402
+from au_measures import MM
 
 # The thesis's sets (6.6.5, Figure 6.6; "anger comprises AU-4, AU-5 and AU-24, while
 # sadness is composed of AU-1, AU-4 and AU-15"), as the library has carried them.

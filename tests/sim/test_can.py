@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import can
 import pytest
@@ -17,7 +16,7 @@ from sim.scenario import load_scenario, parse_scenario
 
 from device_support import can_faults_pulled_longer, essence, played
 
-ROOT = Path(__file__).resolve().parent.parent
+from repo import ROOT
 SCENARIOS = ROOT / "sim" / "scenarios"
 DB = load_dbc(DEFAULT_DBC)
 NODE_TIMEOUT = 0.8

@@ -2,7 +2,6 @@
 expected, exit code 2, never a traceback."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import pytest
 
@@ -10,7 +9,7 @@ from devices.serial_tablet import SerialTablet
 from devices.url import parse_url
 from rig.cli import main
 
-ROOT = Path(__file__).resolve().parent.parent
+from repo import ROOT
 SCENARIOS = ROOT / "sim" / "scenarios"
 BROWS = SCENARIOS / "brows.scn"
 
