@@ -99,3 +99,14 @@ nav:
       - sim: api/sim.md
       - rig: api/rig.md
   - Contributing: contributing.md
+
+# A page left out of the nav, a link to a missing page or anchor: warnings, so --strict fails.
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+  nav:
+    omitted_files: warn
+    not_found: warn
+    absolute_links: warn

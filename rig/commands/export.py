@@ -94,8 +94,8 @@ def run(args: argparse.Namespace) -> int:
     take = _recorded_take(inputs[0]) if len(inputs) == 1 and inputs[0].is_dir() else None
     scripts = script_paths(inputs) if take is None else []
     head_file = args.head
-    if head_file is None and take is not None and take.manifest.get("head"):
-        head_file = Path(take.manifest["head"])
+    if head_file is None and take is not None and take.manifest.get("head") not in (None, "", "default"):
+        head_file = Path(take.manifest["head"])   # "default": the built-in head the take was performed on
     if head_file is not None and not head_file.is_file():
         raise UserError(f"{head_file}: head file not found")
     palette = load_palette(args)

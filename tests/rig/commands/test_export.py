@@ -441,7 +441,7 @@ def test_export_command_reads_a_recorded_take(tmp_path, capsys):
     import rig.takes.take as take_module
 
     folder = tmp_path / "faces-take-1"
-    manifest = {"fps": 25.0, "t0": 0.0, "mapping": "", "devices": {}}
+    manifest = {"fps": 25.0, "t0": 0.0, "mapping": "", "devices": {}, "head": "default"}   # as faces perform writes
     with take_module.TakeRecorder.create(folder, manifest, ["AU12", "AU26"], []) as recorder:
         for i in range(6):
             recorder.write_frame(i, i / 25.0, {"AU12": i / 5.0, "AU26": 0.5}, {})
