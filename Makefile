@@ -8,7 +8,7 @@ GL_DEBS := libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libgbm1
 BROWSER_DEBS := chromium
 OUT    ?= out
 
-.PHONY: setup demo lint test bench clean gl-libs gltf-validator
+.PHONY: setup demo lint test bench docs clean gl-libs gltf-validator
 
 setup: gl-libs $(STAMP) gltf-validator
 
@@ -40,10 +40,17 @@ demo: setup
 	$(BIN)/faces demo --out $(OUT)/demo
 	mkdir -p $(OUT) && cd $(OUT) && $(abspath $(BIN))/faces perform
 
-# ruff (rules in pyproject.toml) and the import contracts (the layering, [tool.importlinter]).
+# ruff (rules in pyproject.toml), the import contracts (the layering, [tool.importlinter]) and
+# the documentation site built strictly (a broken link, anchor or page fails).
 lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/lint-imports
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+
+# The documentation site (mkdocs.yml, pages under docs/) into site/.
+docs: setup
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+	@echo "the documentation is in site/: open site/index.html"
 
 test: setup lint
 	$(BIN)/python -m pytest -n 2
@@ -52,4 +59,4 @@ bench: setup
 	$(BIN)/faces bench all
 
 clean:
-	rm -rf $(VENV) $(OUT) build *.egg-info
+	rm -rf $(VENV) $(OUT) site build *.egg-info
