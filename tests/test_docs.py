@@ -3,8 +3,9 @@
 Per page, as a reader would type them: every Python example runs in order in one namespace
 (unless it needs a file or a device of the reader's own, when it stops saying so), every
 import line imports, and every `faces ...` command of a console block parses with the
-`faces` command's own parser, so a renamed command or option fails here. The control-name
-tables are checked against the profiles they describe."""
+`faces` command's own parser, so a renamed command or option fails here. Every file path and
+module named in backticks exists, and the control-name tables are checked against the
+profiles they describe."""
 from __future__ import annotations
 
 import re
@@ -94,6 +95,37 @@ def test_the_readme_is_a_front_page_whose_links_resolve():
     assert len(targets) >= 30
     missing = [t for t in targets if "://" not in t and not (ROOT / t).exists()]
     assert not missing, missing
+
+
+PATH = re.compile(r"^(faces_base|faces_core|devices|sim|rig|tests|configs|docs)/[\w./*-]*$")
+DOTTED = re.compile(r"^(faces_base|faces_core|devices|sim|rig)(\.\w+)+")
+
+
+def named_in_error(word: str) -> str | None:
+    """Why a `path/to/file` or `package.module.name` in backticks does not exist, or None."""
+    path = word.split("?")[0]
+    if PATH.match(path):
+        found = list(ROOT.glob(path)) if "*" in path else (ROOT / path).exists()
+        return None if found else "no such file or folder"
+    if not DOTTED.match(word):
+        return None
+    parts = DOTTED.match(word).group(0).split(".")
+    for k in range(len(parts), 0, -1):
+        base = ROOT.joinpath(*parts[:k])
+        source = base.with_suffix(".py") if base.with_suffix(".py").is_file() else base / "__init__.py"
+        if source.is_file():
+            rest = parts[k:]
+            if rest and not re.search(rf"\b{rest[0]}\b", source.read_text(encoding="utf-8")):
+                return f"{'.'.join(parts[:k])} has no {rest[0]}"
+            return None
+    return "no such module"
+
+
+@pytest.mark.parametrize("page", PAGES, ids=name)
+def test_every_path_and_module_named_exists(page):
+    words = set(re.findall(r"`([^`\s]+)`", page.read_text(encoding="utf-8")))
+    wrong = {w: why for w in sorted(words) if (why := named_in_error(w))}
+    assert not wrong, f"{name(page)} names what is not there: {wrong}"
 
 
 # -- the control names page ----------------------------------------------------------------
