@@ -19,7 +19,7 @@ from faces_base.errors import UserError
 from faces_core.head.head import Head
 
 # One head unit is 0.25 m: the default head (inside [-0.5, 0.5]^3) is life-sized, and the
-# midline band of 0.01 units is 2.5 mm (README, the head).
+# midline band of 0.01 units is 2.5 mm (docs/muscles.md: 1 head unit = 250 mm).
 METRES_PER_UNIT = 0.25
 
 
