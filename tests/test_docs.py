@@ -186,3 +186,20 @@ def test_the_hid_and_can_tables_are_the_descriptors_and_the_dbc():
     _, *rows = table_after("## CAN slider box")
     for dbc, cell in rows:
         assert expand(cell) == set(load_dbc(ROOT / dbc).controls)
+
+
+# -- the site --------------------------------------------------------------------------------
+def test_the_api_reference_is_read_from_source_not_imported():
+    """griffe only reads the files (no GL context, numba or device library at build time),
+    and every module the reference pages name is a file of the repository."""
+    import yaml
+
+    config = yaml.safe_load((ROOT / "mkdocs.yml").read_text(encoding="utf-8"))
+    handler = next(p["mkdocstrings"] for p in config["plugins"] if isinstance(p, dict) and "mkdocstrings" in p)
+    assert handler["handlers"]["python"]["options"]["allow_inspection"] is False
+    modules = [m for page in (ROOT / "docs" / "api").glob("*.md")
+               for m in re.findall(r"^::: ([\w.]+)", page.read_text(encoding="utf-8"), re.M)]
+    assert len(modules) >= 15
+    for module in modules:
+        base = ROOT.joinpath(*module.split("."))
+        assert base.with_suffix(".py").is_file() or (base / "__init__.py").is_file(), module
