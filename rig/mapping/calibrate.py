@@ -6,7 +6,7 @@ and samples every control the mapping uses: for the first third of the time the
 performer holds a neutral face (its median is the neutral), for the rest they pull every
 face they can (the farthest value from neutral is the maximum). The result is written
 into the mapping as ``[calibration.DEVICE]`` tables of ``"CONTROL" = [neutral, maximum]``
-(rig.mapping.state reads them as each control's range), replacing any earlier calibration of
+(rig.mapping.file reads them as each control's range), replacing any earlier calibration of
 that device. The eyes are left out (blinks, gaze: a neutral gaze is wherever the
 performer happened to look), as are controls that did not move enough to measure.
 """
@@ -81,15 +81,14 @@ def calibrate(mapping_path: str | Path, seconds: float, *, host: str | None = No
               ) -> dict[tuple[str, str], tuple[float, float]]:
     """Sample the mapping's devices for `seconds`, write the calibration; returns what was found."""
     from rig.show.loop import open_mapping_devices
-    from rig.mapping.state import load_mapping
-    from rig.mapping.state import resolved_devices
+    from rig.mapping.file import load_mapping, resolved_devices
 
     if not seconds >= 1.0:
         raise UserError(f"--calibrate needs at least 1 second, got {seconds}")
     path = Path(mapping_path)
     mapping = load_mapping(path)
     wanted = {(c.device, c.control) for c in mapping.controls if not is_eye(c.control)}
-    centred = {(c.device, c.control) for c in mapping.controls if c.bipolar or c.range[0] < 0.0 < c.range[1]}
+    centred = {(c.device, c.control) for c in mapping.controls if c.centred}
     if not wanted:
         raise UserError(f"{path}: no controls to calibrate (the eyes are left out)")
     urls = resolved_devices(mapping)

@@ -13,12 +13,12 @@ like a scripted action eased in. Every curve maps 0 to its first y and 1 to its 
 """
 from __future__ import annotations
 
-import math
 from bisect import bisect_right
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from faces_base.errors import UserError
+from faces_base.fields import is_number, nearest
 from faces_core.animate import laws
 
 NAMES = ("linear", "gamma", "ease-in", "ease-out", "ease-in-out", "s-curve")
@@ -52,18 +52,17 @@ class ResponseCurve:
 def make_curve(spec: object, gamma: object = 2.2) -> ResponseCurve:
     """A ResponseCurve from a mapping file's `curve` value; UserError says what is allowed."""
     if isinstance(spec, str):
-        name = spec.strip().lower().replace("_", "-")
-        if name not in NAMES:
-            raise UserError(f"{spec!r} is not a curve; expected {ALLOWED}")
-        if isinstance(gamma, bool) or not isinstance(gamma, (int, float)) or not math.isfinite(gamma) \
-                or gamma <= 0:
+        if spec not in NAMES:
+            hint = nearest(spec, NAMES)
+            raise UserError(f"expected {ALLOWED}; got {spec!r}" + (f" (did you mean {hint!r}?)" if hint else ""))
+        if not is_number(gamma) or gamma <= 0:
             raise UserError(f"gamma must be a positive number, got {gamma!r}")
-        return ResponseCurve(name, float(gamma))
+        return ResponseCurve(spec, float(gamma))
     if isinstance(spec, Sequence):
         points = []
         for p in spec:
             if (not isinstance(p, Sequence) or isinstance(p, str) or len(p) != 2
-                    or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in p)):
+                    or not all(is_number(v) for v in p)):
                 raise UserError(f"a curve table is a list of [x, y] number pairs, got {p!r}")
             points.append((float(p[0]), float(p[1])))
         if len(points) < 2:
@@ -73,7 +72,7 @@ def make_curve(spec: object, gamma: object = 2.2) -> ResponseCurve:
         if any(b[0] <= a[0] for a, b in zip(points, points[1:])):
             raise UserError("a curve table's x values must rise from point to point")
         return ResponseCurve("table", points=tuple(points))
-    raise UserError(f"{spec!r} is not a curve; expected {ALLOWED}")
+    raise UserError(f"expected {ALLOWED}; got {spec!r}")
 
 
 Curve = Callable[[float], float]

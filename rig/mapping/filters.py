@@ -27,6 +27,18 @@ def alpha(te: float, cutoff: float) -> float:
     return 1.0 / (1.0 + tau / te)
 
 
+@dataclass(frozen=True)
+class OneEuro:
+    """A control's One Euro settings, as its mapping entry gives them (`make` a filter of them)."""
+
+    min_cutoff: float = 1.0
+    beta: float = 0.0
+    d_cutoff: float = 1.0
+
+    def make(self) -> OneEuroFilter:
+        return OneEuroFilter(self.min_cutoff, self.beta, self.d_cutoff)
+
+
 @dataclass
 class OneEuroFilter:
     min_cutoff: float = 1.0

@@ -20,7 +20,8 @@ import tomlkit
 
 from faces_base.errors import UserError
 from faces_base.textfile import read_text_file, write_text_atomic
-from rig.mapping.state import CONNECTION, PROXIMITY, load_mapping, parse_mapping, resolve_device_url
+from devices.base import CONNECTION, PROXIMITY
+from rig.mapping.file import load_mapping, parse_mapping, resolve_device_url
 from rig.mapping.targets import check_target
 
 LEARN_THRESHOLD = 0.05          # travel (of a 0..1 or -1..1 control) that counts as moved

@@ -9,6 +9,7 @@ import pytest
 
 from devices.base import ControlEvent
 from faces_base.errors import FileFormatError, UserError
+from rig.mapping.filters import OneEuro
 from rig.mapping.state import Command, MappingState, load_mapping
 
 HEAD = """[mapping]
@@ -97,12 +98,12 @@ def test_several_targets_at_once(tmp_path):
 
 
 def test_bipolar_split(tmp_path):
-    s = state(tmp_path, '[[control]]\ninput = "box/axis:rx"\nbipolar = ["AU51", "AU52"]\nfilter = "none"\n')
-    s.feed(move("axis:rx", -0.5, 1.0))
+    s = state(tmp_path, '[[control]]\ninput = "box/pitchbend:1"\nbipolar = ["AU51", "AU52"]\nfilter = "none"\n')
+    s.feed(move("pitchbend:1", -0.5, 1.0))
     assert s.values(1.0) == {"AU51": pytest.approx(0.5), "AU52": 0.0}
-    s.feed(move("axis:rx", 0.8, 1.1))
+    s.feed(move("pitchbend:1", 0.8, 1.1))
     assert s.values(1.1) == {"AU51": 0.0, "AU52": pytest.approx(0.8)}
-    s.feed(move("axis:rx", 0.0, 1.2))
+    s.feed(move("pitchbend:1", 0.0, 1.2))
     assert s.values(1.2) == {"AU51": 0.0, "AU52": 0.0}
 
 
@@ -154,7 +155,7 @@ def test_one_euro_matches_the_papers_formulas_on_event_times(tmp_path, mincutoff
 
 
 def test_one_euro_smooths_jitter_and_settles_between_events(tmp_path):
-    s = state(tmp_path, '[[control]]\ninput = "box/cc:1:1"\ntarget = "AU12"\n')
+    s = state(tmp_path, '[[control]]\ninput = "box/cc:1:1"\ntarget = "AU12"\nfilter = "one-euro"\n')
     s.feed(move("cc:1:1", 0.0, 1.0))
     s.feed(move("cc:1:1", 1.0, 1.01))
     assert 0.0 < s.values(1.01)["AU12"] < 0.2          # a step is smoothed ...
@@ -331,7 +332,7 @@ def test_puck_out_of_proximity_returns_the_eyes_to_the_front(tmp_path):
 # ---------------------------------------------------------------- determinism
 def test_the_same_events_give_the_same_values(tmp_path):
     body = ('[[control]]\ninput = "box/cc:1:1"\ntarget = "AU12"\nbeta = 4.0\ncurve = "s-curve"\n'
-            '[[control]]\ninput = "box/axis:rx"\nbipolar = ["AU51", "AU52"]\n'
+            '[[control]]\ninput = "box/pitchbend:1"\nbipolar = ["AU51", "AU52"]\n'
             '[[button]]\ninput = "box/note:1:36"\naction = "trigger"\ntarget = "wink"\n')
     rng = random.Random(3)
     events, t = [], 100.0
@@ -341,7 +342,7 @@ def test_the_same_events_give_the_same_values(tmp_path):
         if kind < 0.5:
             events.append(move("cc:1:1", rng.random(), t))
         elif kind < 0.9:
-            events.append(move("axis:rx", rng.uniform(-1, 1), t))
+            events.append(move("pitchbend:1", rng.uniform(-1, 1), t))
         elif kind < 0.97:
             events.append(press("note:1:36", rng.random() < 0.5, t))
         else:
@@ -372,7 +373,7 @@ def test_the_same_events_give_the_same_values(tmp_path):
     ('[[control]]\ninput = "box/cc:1:1"\ntarget = "AU12"\nfilter = "kalman"\n', 10, "filter",
      "one-euro, none"),
     ('[[control]]\ninput = "box/cc:1:1"\ntarget = "AU12"\nrange = [1.0, 0.0]\n', 10, "range", "low < high"),
-    ('[[control]]\ninput = "box/cc:1:1"\ntarget = "AU12"\ndead_zone = -1\n', 10, "dead_zone", ">= 0"),
+    ('[[control]]\ninput = "box/cc:1:1"\ntarget = "AU12"\ndead_zone = -1\n', 10, "dead_zone", "in [0, 0.99]"),
     ('[[control]]\ninput = "box/cc:1:1"\ntarget = "AU12"\nmin_cutoff = 0\n', 10, "min_cutoff", "> 0"),
     ('[[control]]\ninput = "box/cc:1:1"\ntarget = "AU12"\ncolour = 1\n', 10, "colour", "takes input, target"),
     ('[[control]]\ninput = "knobs/cc:1:1"\ntarget = "AU12"\n', 8, "input", "box, pad"),
@@ -403,7 +404,7 @@ def test_bad_mappings_get_one_line_errors(tmp_path, body, line, key, words):
 def test_mapping_level_errors(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text('[mapping]\nfps = -3\n[devices]\nbox = "midi://x"\n')
-    with pytest.raises(FileFormatError, match=r"bad.toml:2: key 'fps': expected a positive number"):
+    with pytest.raises(FileFormatError, match=r"bad.toml:2: key 'fps': expected a frame rate > 0, got -3"):
         load_mapping(path)
     path.write_text('[mapping]\nname = "x"\n[devices]\nbox = "midi://x"\n')
     with pytest.raises(FileFormatError, match=r"nothing is mapped"):
@@ -424,12 +425,13 @@ def test_a_good_mapping_loads_with_its_settings(tmp_path):
                 'beta = 2.0\n')
     c = m.controls[0]
     assert m.name == "test" and m.rest_seconds == 0.5 and set(m.devices) == {"box", "pad"}
-    assert c.targets == ("AU12L",) and c.curve.gamma == 1.5 and c.beta == 2.0 and c.line == 7
+    assert c.targets == ("AU12L",) and c.curve.gamma == 1.5 and c.line == 7
+    assert c.smoothing == OneEuro(min_cutoff=1.0, beta=2.0, d_cutoff=1.0)   # a One Euro setting turns it on
     assert c.device == "box" and c.control == "cc:1:1" and c.takeover == "pickup"
 
 
 def test_a_filter_settling_is_not_a_move(tmp_path):
-    s = state(tmp_path, '[[control]]\ninput = "box/cc:1:1"\ntarget = "AU12"\n')
+    s = state(tmp_path, '[[control]]\ninput = "box/cc:1:1"\ntarget = "AU12"\nfilter = "one-euro"\n')
     s.feed(move("cc:1:1", 0.0, 1.0))
     s.feed(move("cc:1:1", 1.0, 1.01))
     before = s.values(1.01)["AU12"]
