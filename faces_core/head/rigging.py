@@ -21,6 +21,7 @@ from faces_core.geometry import vertex_normals
 from faces_core.head.head import Head, Muscle
 from faces_base.textfile import read_toml_file, toml_line
 from faces_base.errors import FileFormatError, UserError
+from faces_base.fields import FieldError, Number, is_number
 from faces_core.data import DATA_DIR
 
 DATA = DATA_DIR
@@ -103,37 +104,35 @@ def mirror_name(name: str) -> str:
 
 
 KIND_KEYS = {"linear": LINEAR_KEYS, "sphincter": SPHINCTER_KEYS, "sheet": SHEET_KEYS}
-RANGES = {  # key: (low, high, high allowed, what it is); low is never allowed
-    "k": (0.0, 1.0, True, "the spring constant"), "c": (0.0, 1.0, True, "a fraction"),
-    "omega": (0.0, 180.0, False, "degrees"), "xt": (0.0, 1.0, True, "a fraction of rf"),
-    "hole": (0.0, 0.5, False, "a fraction of the ellipse"),
+RANGES = {  # the muscle parameters with bounds, each as faces_base.fields declares them
+    "k": Number(0.0, 1.0, lo_open=True, noun="a spring constant"),
+    "c": Number(0.0, 1.0, lo_open=True, noun="a fraction"),
+    "omega": Number(0.0, 180.0, lo_open=True, hi_open=True, noun="an angle in degrees"),
+    "xt": Number(0.0, 1.0, lo_open=True, noun="a fraction of rf"),
+    "hole": Number(0.0, 0.5, lo_open=True, hi_open=True, noun="a fraction of the ellipse"),
 }
-
-
-def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 def _point_problem(key: str, point: Any) -> str | None:
     if not isinstance(point, dict) or "at" not in point:
         return f"{key} must be a table with at = landmark or {{ landmark = weight, ... }}"
     at = point["at"]
-    if not (isinstance(at, str) or (isinstance(at, dict) and at and all(_is_number(w) for w in at.values())
+    if not (isinstance(at, str) or (isinstance(at, dict) and at and all(is_number(w) for w in at.values())
                                     and sum(at.values()) > 0)):
         return f"{key}.at must be a landmark name or a table of landmark = weight (weights > 0 in all)"
     offset = point.get("offset", [0.0, 0.0, 0.0])
-    if not (isinstance(offset, list) and len(offset) == 3 and all(_is_number(v) for v in offset)):
+    if not (isinstance(offset, list) and len(offset) == 3 and all(is_number(v) for v in offset)):
         return f"{key}.offset must be [dx, dy, dz], got {offset!r}"
-    if not _is_number(point.get("depth", 0.0)):
+    if not is_number(point.get("depth", 0.0)):
         return f"{key}.depth must be a number of eye spans"
     return None
 
 
 def _size_problem(key: str, value: Any) -> str | None:
-    if _is_number(value) and value > 0:
+    if is_number(value) and value > 0:
         return None
     if isinstance(value, dict) and isinstance(value.get("span"), list) and len(value["span"]) == 2 \
-            and _is_number(value.get("times")) and value["times"] > 0:
+            and is_number(value.get("times")) and value["times"] > 0:
         return None
     return f"{key} must be a positive number of eye spans or {{ span = [a, b], times = f }}, got {value!r}"
 
@@ -157,21 +156,21 @@ def _spec_problem(spec: dict[str, Any], domains: dict[str, Any]) -> str | None:
     for key in ("lx", "ly", "width", "depth") if kind != "linear" else ():
         if key in spec and (problem := _size_problem(key, spec[key])):
             return problem
-    for key, (low, high, high_allowed, what) in RANGES.items():
-        if key not in spec:
-            continue
-        v = spec[key]
-        if not (_is_number(v) and low < v and (v <= high if high_allowed else v < high)):
-            return f"{key} must be in ({low:g}, {high:g}{']' if high_allowed else ')'} ({what}), got {v!r}"
-    if kind == "linear" and not (_is_number(spec["rs"]) and _is_number(spec["rf"]) and 0 < spec["rs"] < spec["rf"]):
+    for key, field in RANGES.items():
+        if key in spec:
+            try:
+                field.check(spec[key])
+            except FieldError as exc:
+                return f"{key}: {exc}"
+    if kind == "linear" and not (is_number(spec["rs"]) and is_number(spec["rf"]) and 0 < spec["rs"] < spec["rf"]):
         return f"expected 0 < rs < rf (in muscle lengths), got rs={spec['rs']!r}, rf={spec['rf']!r}"
-    if kind == "sheet" and not (_is_number(spec["rf"]) and spec["rf"] > 0):
+    if kind == "sheet" and not (is_number(spec["rf"]) and spec["rf"] > 0):
         return f"rf must be a positive number of muscle lengths, got {spec['rf']!r}"
     if kind == "sphincter":
         axis, normal = spec.get("axis"), spec.get("normal")
         if not (isinstance(axis, list) and len(axis) == 2 and all(isinstance(a, str) for a in axis)):
             return "a sphincter needs axis = [from landmark, to landmark]"
-        if not (isinstance(normal, list) and len(normal) == 3 and all(_is_number(v) for v in normal)):
+        if not (isinstance(normal, list) and len(normal) == 3 and all(is_number(v) for v in normal)):
             return "a sphincter needs normal = [x, y, z]"
     for side in spec.get("sides", []):
         if side not in ("l", "r"):

@@ -6,10 +6,12 @@ or a button pressed; connection and proximity events are noise here) and writes 
 [[control]] (or [[button]], action "hold") entry for it into the mapping file. The file
 is edited with tomlkit so its comments and order stay as they were, checked as a mapping,
 and written through a temporary file renamed into place. Re-learning a control that
-already has an entry retargets that entry.
+already has an entry retargets that entry. A target another control drives already is
+learnt all the same, with a warning naming that control and its line.
 """
 from __future__ import annotations
 
+import sys
 import time
 import tomllib
 from dataclasses import replace
@@ -21,6 +23,7 @@ import tomlkit
 from faces_base.errors import UserError
 from faces_base.textfile import read_text_file, write_text_atomic
 from devices.base import CONNECTION, PROXIMITY
+from rig.mapping.entries import Mapping
 from rig.mapping.file import load_mapping, parse_mapping, resolve_device_url
 from rig.mapping.targets import check_target
 
@@ -138,10 +141,24 @@ def write_entry(mapping_path: Path, table: str, entry: dict) -> str:
     return written
 
 
+def already_driving(mapping: Mapping, target: str, new_input: str) -> list[str]:
+    """One warning line for each other entry of the mapping that drives `target` already."""
+    lines = []
+    for other in mapping.drivers_of(target):
+        if other.input == new_input:
+            continue   # the control being learnt again: its entry is retargeted
+        where = f"{mapping.path}:{other.line}" if other.line is not None else str(mapping.path)
+        lines.append(f"{where}: warning: {target} is already driven by {other.input}; "
+                     f"{new_input} now drives it too (the control moved last leads)")
+    return lines
+
+
 def learn(mapping_path: str | Path, target: str, *, timeout: float = 30.0,
-          opener: Callable[..., object] | None = None) -> str:
+          opener: Callable[..., object] | None = None,
+          say: Callable[[str], object] = lambda line: print(line, file=sys.stderr)) -> str:
     """Wait for the first control of the mapping's devices that moves and map it to `target`;
-    returns the entry written. `opener` opens a device (default devices.open_device)."""
+    returns the entry written. `opener` opens a device (default devices.open_device); `say`
+    is told, one line each, of the other controls that drive the target already."""
     mapping_path = Path(mapping_path)
     mapping = load_mapping(mapping_path)
     target = check_target(target)
@@ -166,4 +183,7 @@ def learn(mapping_path: str | Path, target: str, *, timeout: float = 30.0,
         raise UserError(f"no control moved within {timeout:g} s on {', '.join(mapping.devices)}: "
                         f"move a fader or press a button, or check the devices with `faces devices`")
     table, entry = entry_for(event, target, event.device, seen)
-    return write_entry(mapping_path, table, entry)
+    written = write_entry(mapping_path, table, entry)
+    for line in already_driving(mapping, target, entry["input"]):
+        say(line)
+    return written

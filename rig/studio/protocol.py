@@ -2,15 +2,17 @@
 
 A message is one JSON object {"action": NAME, field: value, ...}. Every message is
 checked here, in pure functions fed text: size, JSON, a known action, known fields of the
-right type and range. Anything else is a `ProtocolError`, which the server sends back as
+right type and range, each field declared once (faces_base.fields, the style of every file
+format of the rig). Anything else is a `ProtocolError`, which the server sends back as
 an error reply (the page shows it) and goes on running.
 """
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 from typing import Any
+
+from faces_base.fields import Choice, FieldError, Flag, Number, Text, Whole, is_number
 
 MAX_MESSAGE = 256 * 1024          # bytes: a script edit is the largest message, far below this
 SIDES = ("both", "l", "r")
@@ -25,103 +27,61 @@ class ProtocolError(ValueError):
 
 
 @dataclass(frozen=True)
-class Num:
-    lo: float
-    hi: float
-    nullable: bool = False
-
-
-@dataclass(frozen=True)
-class Int:
-    lo: int
-    hi: int
-
-
-@dataclass(frozen=True)
-class Str:
-    choices: tuple[str, ...] = ()
-    max_len: int = 200
-
-
-@dataclass(frozen=True)
-class Bool:
-    pass
-
-
-@dataclass(frozen=True)
 class Obj:
     """A JSON object checked by whoever acts on it (a Construct step, a script action)."""
     max_keys: int = 40
 
+    def check(self, value: Any) -> dict:
+        if not isinstance(value, dict) or len(value) > self.max_keys:
+            raise FieldError(f"expected an object of at most {self.max_keys} fields")
+        return value
 
-Spec = Num | Int | Str | Bool | Obj
+
+Spec = Number | Whole | Choice | Text | Flag | Obj
+UNIT = Number(0.0, 1.0)
 
 # action -> {field: (spec, required)}
 MESSAGES: dict[str, dict[str, tuple[Spec, bool]]] = {
-    "set": {"name": (Str(max_len=40), True), "value": (Num(0.0, 1.0), True),
-            "side": (Str(SIDES), False), "drag": (Bool(), False)},
-    "gaze": {"x": (Num(-0.95, 0.95), False), "y": (Num(-0.95, 0.95), False),
-             "z": (Num(0.2, 5.0), False), "off": (Bool(), False)},
-    "pupil": {"value": (Num(0.0, 1.0, nullable=True), True)},
-    "tint": {"name": (Str(TINTS), True), "value": (Num(0.0, 1.0), True)},
-    "mode": {"mode": (Str(MODES), True)},
+    "set": {"name": (Text(40), True), "value": (UNIT, True),
+            "side": (Choice(SIDES), False), "drag": (Flag(), False)},
+    "gaze": {"x": (Number(-0.95, 0.95), False), "y": (Number(-0.95, 0.95), False),
+             "z": (Number(0.2, 5.0), False), "off": (Flag(), False)},
+    "pupil": {"value": (Number(0.0, 1.0, nullable=True), True)},
+    "tint": {"name": (Choice(TINTS), True), "value": (UNIT, True)},
+    "mode": {"mode": (Choice(MODES), True)},
     "reset": {},
-    "undo": {"target": (Str(TARGETS), True)},
-    "redo": {"target": (Str(TARGETS), True)},
-    "expression_load": {"name": (Str(max_len=60), True)},
-    "commit": {"name": (Str(max_len=60), True), "description": (Str(max_len=200), False),
-               "replace": (Bool(), False)},
-    "library_save": {"path": (Str(), False)},
-    "construct": {"step": (Obj(), True), "drag": (Bool(), False)},
+    "undo": {"target": (Choice(TARGETS), True)},
+    "redo": {"target": (Choice(TARGETS), True)},
+    "expression_load": {"name": (Text(60), True)},
+    "commit": {"name": (Text(60), True), "description": (Text(200), False),
+               "replace": (Flag(), False)},
+    "library_save": {"path": (Text(), False)},
+    "construct": {"step": (Obj(), True), "drag": (Flag(), False)},
     "construct_keep": {},
     "construct_ignore": {},
-    "head_save": {"path": (Str(), True)},
-    "recipe_save": {"path": (Str(), True)},
-    "script_open": {"path": (Str(), True), "add": (Bool(), False)},
+    "head_save": {"path": (Text(), True)},
+    "recipe_save": {"path": (Text(), True)},
+    "script_open": {"path": (Text(), True), "add": (Flag(), False)},
     "script_new": {},
-    "script_frame": {"frame": (Num(0.0, 1_000_000.0), True)},
-    "script_edit": {"op": (Str(SCRIPT_OPS), True), "index": (Int(0, 100_000), False),
+    "script_frame": {"frame": (Number(0.0, 1_000_000.0), True)},
+    "script_edit": {"op": (Choice(SCRIPT_OPS), True), "index": (Whole(0, 100_000), False),
                     "item": (Obj(), False)},
-    "script_save": {"path": (Str(), False)},
-    "rig_start": {"mapping": (Str(), True), "take": (Str(), False)},
+    "script_save": {"path": (Text(), False)},
+    "rig_start": {"mapping": (Text(), True), "take": (Text(), False)},
     "rig_stop": {},
-    "rig_overdub": {"mapping": (Str(), True), "targets": (Str(max_len=400), True),
-                    "mode": (Str(("write", "touch", "latch", "trim")), False),
-                    "first": (Int(0, 10_000_000), False), "last": (Int(0, 10_000_000), False),
-                    "out": (Str(), True)},
+    "rig_overdub": {"mapping": (Text(), True), "targets": (Text(400), True),
+                    "mode": (Choice(("write", "touch", "latch", "trim")), False),
+                    "first": (Whole(0, 10_000_000), False), "last": (Whole(0, 10_000_000), False),
+                    "out": (Text(), True)},
 }
-COMMON = {"seq": (Int(0, 2**53), False)}
+COMMON = {"seq": (Whole(0, 2**53), False)}
 
 
 def _check(action: str, name: str, spec: Spec, value: Any) -> Any:
-    where = f"{action}: field {name!r}"
-    if isinstance(spec, Num):
-        if value is None and spec.nullable:
-            return None
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ProtocolError(f"{where} must be a number in [{spec.lo:g}, {spec.hi:g}], got {value!r}"[:200])
-        if not spec.lo <= value <= spec.hi:
-            raise ProtocolError(f"{where} = {value:g} is out of range [{spec.lo:g}, {spec.hi:g}]")
-        return float(value)
-    if isinstance(spec, Int):
-        if isinstance(value, bool) or not isinstance(value, int) or not spec.lo <= value <= spec.hi:
-            raise ProtocolError(f"{where} must be a whole number in [{spec.lo}, {spec.hi}], got {value!r}"[:200])
-        return value
-    if isinstance(spec, Str):
-        if not isinstance(value, str):
-            raise ProtocolError(f"{where} must be text, got {type(value).__name__}")
-        if len(value) > spec.max_len:
-            raise ProtocolError(f"{where} is longer than {spec.max_len} characters")
-        if spec.choices and value not in spec.choices:
-            raise ProtocolError(f"{where} = {value[:40]!r}; expected one of: {', '.join(spec.choices)}")
-        return value
-    if isinstance(spec, Bool):
-        if not isinstance(value, bool):
-            raise ProtocolError(f"{where} must be true or false, got {value!r}"[:200])
-        return value
-    if not isinstance(value, dict) or len(value) > spec.max_keys:
-        raise ProtocolError(f"{where} must be an object of at most {spec.max_keys} fields")
-    return value
+    try:
+        return spec.check(value)
+    except FieldError as exc:
+        raise ProtocolError(f"{action}: field {name!r}: {exc}"[:400]) from None
 
 
 def parse_message(data: str | bytes) -> dict[str, Any]:
@@ -159,7 +119,7 @@ def finite_numbers(value: Any, where: str, limit: float = 100.0) -> None:
     if isinstance(value, bool) or value is None or isinstance(value, str):
         return
     if isinstance(value, (int, float)):
-        if not math.isfinite(value) or abs(value) > limit:
+        if not is_number(value) or abs(value) > limit:
             raise ProtocolError(f"{where}: {value!r} is not a number in [-{limit:g}, {limit:g}]")
         return
     if isinstance(value, (list, tuple)):

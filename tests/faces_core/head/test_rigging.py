@@ -277,8 +277,8 @@ def test_bad_muscle_file_names_file_line_and_muscle(tmp_path: Path):
     with pytest.raises(FileFormatError, match="TOML"):
         read_muscle_data(path)
     for old, new, expected in [
-        ('omega = 22.0', 'omega = 190.0', r"omega must be in \(0, 180\)"),
-        ('k = 0.6\nc = 0.4', 'k = "strong"\nc = 0.4', "k must be in"),
+        ('omega = 22.0', 'omega = 190.0', r"omega: expected an angle in degrees in \(0, 180\), got 190"),
+        ('k = 0.6\nc = 0.4', 'k = "strong"\nc = 0.4', "k: expected a spring constant in \\(0, 1\\]"),
         ('origin = { at = { jaw_angle_l = 0.6, cheek_l = 0.4 }, depth = 0.06 }',
          'origin = { at = 3, depth = 0.06 }', "origin.at must be a landmark"),
         ('insertion = { at = "mouth_corner_l" }\nomega = 22.0',

@@ -116,3 +116,22 @@ def test_a_new_entry_goes_after_the_last_of_its_kind_before_the_next_sections_co
     assert path.read_text().endswith('action = "marker"\n\n[[button]]\ninput = "a/note:1:37"\naction = "hold"\n'
                                      'target = "AU45"\n')
     assert [b.input for b in load_mapping(path).buttons] == ["a/note:1:36", "a/note:1:37"]
+
+
+def test_learning_a_target_another_control_drives_warns_with_its_line(tmp_path):
+    path = rig(tmp_path, "duration 0.6\ncurve slider:3 linear 0:0 0.3:0 0.5:1\n")
+    said = []
+    learn(path, "AU12", timeout=10.0, say=said.append)
+    assert said == [f"{path}:9: warning: AU12 is already driven by faders/cc:1:1; faders/cc:1:3 now drives "
+                    f"it too (the control moved last leads)"]
+    assert [c.input for c in load_mapping(path).controls] == ["faders/cc:1:1", "faders/cc:1:3"]
+
+
+def test_learning_a_free_target_or_relearning_the_same_control_says_nothing(tmp_path):
+    path = rig(tmp_path, "duration 0.5\ncurve slider:1 linear 0:0 0.2:0 0.4:1\n")
+    said = []
+    learn(path, "AU12", timeout=10.0, say=said.append)      # cc:1:1 drives AU12 itself: retargeted in place
+    (tmp_path / "free").mkdir()
+    path = rig(tmp_path / "free", "duration 0.6\ncurve slider:3 linear 0:0 0.3:0 0.5:1\n")
+    learn(path, "AU6", timeout=10.0, say=said.append)         # nothing drives AU6 yet
+    assert said == []
