@@ -70,6 +70,8 @@ class Key:
     default: object
     doc: str
     kind: str = ""
+    #: the default as the reference page says it, when it is not a value ("the file's name")
+    default_text: str = ""
 
     def check(self, value: object) -> object:
         return value if self.field is None else self.field.check(value)
@@ -105,8 +107,8 @@ ONE_EURO = {
 
 TABLES: dict[str, dict[str, Key]] = {
     "mapping": {
-        "name": Key(Text(noun="a text"), "the file's name", "what the HUD and the studio call the mapping",
-                    kind="text"),
+        "name": Key(Text(noun="a text"), None, "what the HUD and the studio call the mapping",
+                    kind="text", default_text="the file's name"),
         "description": Key(Text(2000, noun="a text"), "", "a line about the rig", kind="text"),
         "fps": Key(Number(0.0, math.inf, lo_open=True, noun="a frame rate"), None,
                    "frames per second for `faces perform` (its --fps wins)"),
@@ -238,5 +240,6 @@ def reference(table: str) -> str:
     rows = ["| key | type and range | default | what it does |", "|---|---|---|---|"]
     for name, key in TABLES[table].items():
         kind = key.type.replace("|", "\\|")
-        rows.append(f"| `{name}` | {kind} | {_default_text(key.default)} | {key.doc} |")
+        default = key.default_text or _default_text(key.default)
+        rows.append(f"| `{name}` | {kind} | {default} | {key.doc} |")
     return "\n".join(rows) + "\n"

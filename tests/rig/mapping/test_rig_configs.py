@@ -104,3 +104,21 @@ def test_a_cable_pulled_on_the_simulated_can_box_eases_to_rest_and_resumes(tmp_p
         if e is resumed:
             break
     assert state.values(resumed.time)["AU12"] == pytest.approx(resumed.value) and resumed.value > last.value
+
+
+#: sources that jitter at rest (trackers, tablets, 6-DoF sensors): their shipped entries ask for a filter
+NOISY = ("openface", "livelink", "osc", "summa", "wacom4", "hid")
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
+def test_shipped_noisy_sources_say_how_they_are_smoothed(path):
+    """No filter is the default: every entry of a tracker, tablet or HID sensor says what it wants."""
+    import tomllib
+
+    data = tomllib.loads(path.read_text())
+    schemes = {name: parse_url(url).protocol for name, url in data["devices"].items()}
+    rows = [(row["input"].split("/")[0], row) for row in data.get("control", [])]
+    rows += [(row["device"], row) for row in data.get("tracker", [])]
+    for device, row in rows:
+        if schemes[device] in NOISY:
+            assert {"filter", "min_cutoff", "beta", "d_cutoff"} & set(row), f"{path.name}: {row}"
