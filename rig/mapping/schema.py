@@ -135,12 +135,14 @@ TABLES: dict[str, dict[str, Key]] = {
         "invert": Key(Flag(), False, "reverse the control's travel"),
         "curve": Key(None, "linear", "the response: a named curve or a table [[x, y], ...], x from 0 to 1",
                      kind="one of " + ", ".join(CURVE_NAMES) + ", or [[x, y], ...]"),
-        "gamma": Key(Number(0.0, math.inf, lo_open=True, noun="an exponent"), 2.2, 'with curve = "gamma": y = u ** gamma'),
+        "gamma": Key(Number(0.0, math.inf, lo_open=True, noun="an exponent"), 2.2,
+                     'with curve = "gamma": y = u ** gamma'),
         **ONE_EURO,
         "takeover": Key(Choice(TAKEOVERS), "pickup", "when a target was set elsewhere: wait to cross it, jump, "
                         "or converge"),
         "proximity": Key(Choice(PROXIMITY_MODES), "rest", "a tablet puck lifted: its targets ease to rest, or hold"),
-        "touch": Key(None, None, "the device's touch control of this fader", kind='a control name like "fader:1:touch"'),
+        "touch": Key(None, None, "the device's touch control of this fader",
+                     kind='a control name like "fader:1:touch"'),
     },
     "button": {
         "input": Key(None, REQUIRED, "the button", kind='"DEVICE/CONTROL"'),
@@ -149,7 +151,8 @@ TABLES: dict[str, dict[str, Key]] = {
         "target": Key(None, REQUIRED, "what it drives (not for record, marker, punch)",
                       kind='a target "AU45" or a list'),
         "duration": Key(Number(0.0, noun="a number of seconds"), DEFAULT_TRIGGER_SECONDS,
-                        f"trigger: the whole rise and fall (> 0); hold, toggle: the ramp (default {DEFAULT_RAMP_SECONDS:g})"),
+                        "trigger: the whole rise and fall (> 0); hold, toggle: the ramp "
+                        f"(default {DEFAULT_RAMP_SECONDS:g})"),
         "law": Key(Choice(LAW_NAMES), "accelerate-decelerate", "the law of motion of the rise and fall"),
         "value": Key(Number(noun="a number"), 1.0, "the targets' value when on (within every target's range), "
                      "added to a control on the same target"),

@@ -33,4 +33,5 @@ def test_edited_muscle_data_is_used_and_checked(tmp_path, capsys):
     path.write_text(edited.replace("c = 0.64", "c = 1.64"))
     assert main(["muscles", "--muscles", str(path)]) == 2
     err = capsys.readouterr().err
-    assert "zygomaticus_major" in err and "c: expected a fraction in (0, 1], got 1.64" in err and len(err.strip().splitlines()) == 1
+    assert "zygomaticus_major" in err and "c: expected a fraction in (0, 1], got 1.64" in err
+    assert len(err.strip().splitlines()) == 1

@@ -114,7 +114,7 @@ def test_a_mapping_over_the_cap_is_refused_with_the_cap_named(tmp_path):
 def test_a_file_over_the_size_cap_is_refused_before_it_is_read(tmp_path):
     path = tmp_path / "big.toml"
     path.write_text(HEAD + "# " + "x" * schema.MAX_FILE_BYTES + "\n")
-    with pytest.raises(FileFormatError, match=rf"big.toml: \d+ bytes is larger than a mapping may be"):
+    with pytest.raises(FileFormatError, match=r"big.toml: \d+ bytes is larger than a mapping may be"):
         load_mapping(path)
 
 
