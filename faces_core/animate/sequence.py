@@ -42,6 +42,7 @@ from typing import TYPE_CHECKING
 from faces_core.animate import laws
 from faces_core.animate.splines import KochanekBartels
 from faces_base.errors import UserError
+from faces_base.fields import is_whole
 
 if TYPE_CHECKING:
     from faces_core.engine.expressions import ExpressionLibrary
@@ -331,7 +332,7 @@ class FacialSequence:
 
     @auto_blink.setter
     def auto_blink(self, seed: int | None) -> None:
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+        if seed is not None and (not is_whole(seed) or seed < 0):
             raise UserError(f"an automatic blink seed is a whole number >= 0, got {seed!r}")
         self._auto_blink = seed
         self._blink = None
@@ -432,7 +433,7 @@ def resolve_expression(expression: str | int,
     if library is None:
         from faces_core.engine.expressions import ExpressionLibrary
         library = ExpressionLibrary.default()
-    if isinstance(expression, int) and not isinstance(expression, bool):
+    if is_whole(expression):
         return expression_name(library, expression), expression
     name = str(expression).strip().lower()
     return name, expression_index(library, name)

@@ -21,6 +21,7 @@ from faces_core.animate import laws
 from faces_core.head.head import Head, Muscle
 from faces_core.animate.sequence import DEFAULT_FPS, check_fps
 from faces_base.errors import UserError
+from faces_base.fields import is_whole
 
 CURRENT = "current"
 
@@ -39,7 +40,7 @@ class Metamorphosis:
 
     def __post_init__(self) -> None:
         for what, value in (("start frame", self.start_frame), ("end frame", self.end_frame)):
-            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            if not is_whole(value) or value < 0:
                 raise UserError(f"a metamorphosis {what} must be a whole frame number >= 0, got {value!r}")
         if self.end_frame < self.start_frame:
             raise UserError(f"metamorphosis end frame {self.end_frame} is before its start frame {self.start_frame}")

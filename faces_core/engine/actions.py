@@ -16,6 +16,7 @@ from functools import cache
 from pathlib import Path
 
 from faces_base.textfile import read_text_file, read_toml_file, toml_line
+from faces_base.fields import is_number
 from faces_base.errors import FileFormatError, UserError
 from faces_core.data import DATA_DIR
 
@@ -249,7 +250,7 @@ def _parse_action(path: Path, text: str, code: str, row: object) -> Action:
                    f"{', '.join(sorted(_FIELDS))}")
 
     def number(value: object, what: str) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if not is_number(value):
             raise fail(f"{what} must be a number, got {value!r}")
         return float(value)
 

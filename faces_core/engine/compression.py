@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from faces_base.errors import FileFormatError
+from faces_base.fields import is_number
 from faces_base.textfile import read_toml_file
 from faces_core.data import DATA_DIR
 from faces_core.engine import compiled
@@ -41,7 +42,7 @@ def read_settings(path: Path = SETTINGS_FILE) -> dict[str, dict]:
     _, data = read_toml_file(path, "skin settings")
     for table, key in (("compression", "dead_zone"), ("compression", "full"), ("bulge", "height")):
         value = data.get(table, {}).get(key)
-        if not isinstance(value, (int, float)) or isinstance(value, bool) or value < 0:
+        if not is_number(value) or value < 0:
             raise FileFormatError(path, None, f"[{table}] {key}: expected a number >= 0, got {value!r}")
     if not 0 <= data["compression"]["dead_zone"] < data["compression"]["full"]:
         raise FileFormatError(path, None, "[compression]: expected 0 <= dead_zone < full")

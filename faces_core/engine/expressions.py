@@ -14,6 +14,7 @@ from pathlib import Path
 
 from faces_core.engine.actions import ActionTable, unknown_name_error
 from faces_base.textfile import read_toml_file, toml_line, write_text_atomic
+from faces_base.fields import is_number, is_whole
 from faces_base.errors import FileFormatError, UserError
 from faces_core.data import DATA_DIR
 
@@ -50,7 +51,7 @@ def _canonical_actions(actions: Mapping[str, float], table: ActionTable,
             key = table.resolve(name).key
         except UserError as exc:
             raise type(exc)(f"{where}: {exc}") from None
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value <= 1.0:
+        if not is_number(value) or not 0.0 <= value <= 1.0:
             raise UserError(f"{where}: intensity of {name} must be a number in [0, 1], got {value!r}")
         if value > 0:
             out[key] = float(value)
@@ -110,7 +111,7 @@ class ExpressionLibrary:
             if not isinstance(row, dict):
                 raise FileFormatError(path, line, f"[{name}] expected a table with index and actions")
             index, actions = row.get("index"), row.get("actions")
-            if isinstance(index, bool) or not isinstance(index, int) or index < 0:
+            if not is_whole(index) or index < 0:
                 raise FileFormatError(path, line, f"[{name}] needs index = a whole number >= 0")
             if not isinstance(actions, dict):
                 raise FileFormatError(path, line, f"[{name}] needs actions = {{ AU12 = 1.0, ... }}")
@@ -214,7 +215,7 @@ class ExpressionEditor:
         into the last step when that step set the same action (a slider being dragged is
         one step, however many values it passes through)."""
         key = self.library.table.resolve(action).key
-        if isinstance(intensity, bool) or not isinstance(intensity, (int, float)) or not 0.0 <= intensity <= 1.0:
+        if not is_number(intensity) or not 0.0 <= intensity <= 1.0:
             raise UserError(f"intensity of {action} must be a number in [0, 1], got {intensity!r}")
         state = dict(self._current)
         if intensity > 0:

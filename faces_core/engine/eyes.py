@@ -38,6 +38,7 @@ from faces_core.engine import compiled
 from faces_core.head.head import Head
 from faces_core.engine.pose import rotate_in_place
 from faces_base.textfile import read_toml_file, toml_line
+from faces_base.fields import is_number
 from faces_base.errors import FileFormatError, UserError
 from faces_core.data import DATA_DIR
 
@@ -79,8 +80,8 @@ def read_eye_settings(path: Path) -> EyeSettings:
     for table, keys in expected.items():
         for key in keys:
             value = data.get(table, {}).get(key)
-            ok = (isinstance(value, list) and len(value) == 2 and all(isinstance(v, (int, float)) for v in value)
-                  if key == "interval" else isinstance(value, (int, float)) and not isinstance(value, bool))
+            ok = (isinstance(value, list) and len(value) == 2 and all(is_number(v) for v in value)
+                  if key == "interval" else is_number(value))
             if not ok:
                 line = toml_line(text, table=table, key=key) or toml_line(text, table=table)
                 raise FileFormatError(path, line, f"[{table}] {key}: expected "

@@ -36,6 +36,7 @@ from faces_core.head.files import read_head
 from faces_core.head.meshgraph import MeshGraph, unique_edges
 from faces_core.head.rigging import REQUIRED_LANDMARKS, rig_head, smoothstep
 from faces_base.textfile import read_toml_file, toml_line
+from faces_base.fields import is_whole
 from faces_base.errors import FileFormatError, UserError
 from faces_core.data import DATA_DIR
 
@@ -70,7 +71,7 @@ def read_landmarks(path: str | Path, vertex_count: int,
 
     landmarks: dict[str, int] = {}
     for name, value in data.items():
-        if isinstance(value, bool) or not isinstance(value, int):
+        if not is_whole(value):
             raise FileFormatError(path, line_of(name),
                                   f"landmark {name!r}: expected a vertex index (an integer), got {value!r}")
         if not 0 <= value < vertex_count:

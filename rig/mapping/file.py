@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import dataclasses
 import re
-import tomllib
 from pathlib import Path
 
 from devices.base import CONNECTION, PROXIMITY
 from devices.url import parse_url
 from faces_base.errors import FileFormatError, UserError
 from faces_base.fields import FieldError, NumberPair, shown, unknown_key
-from faces_base.textfile import read_text_file, toml_error_line
+from faces_base.textfile import read_toml_file
 from rig.mapping import schema as sc
 from rig.mapping import targets as tg
 from rig.mapping.curves import make_curve
@@ -132,11 +131,7 @@ def load_mapping(path: str | Path) -> Mapping:
     if size > sc.MAX_FILE_BYTES:
         raise FileFormatError(path, None, f"{size} bytes is larger than a mapping may be "
                                           f"({sc.MAX_FILE_BYTES} bytes)")
-    text = read_text_file(path, "mapping", not_found=f"cannot read mapping {path}: No such file or directory")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise FileFormatError(path, toml_error_line(exc), f"not valid TOML: {exc}") from None
+    text, data = read_toml_file(path, "mapping")
     return parse_mapping(path, text, data)
 
 

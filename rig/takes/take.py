@@ -32,6 +32,7 @@ import numpy as np
 import tomli_w
 
 from faces_base.errors import FileFormatError, UserError
+from faces_base.fields import is_number
 from faces_base.textfile import read_toml_file, write_text_atomic
 
 MANIFEST = "take.toml"
@@ -101,7 +102,7 @@ class TakeRecorder:
         log names added when missing."""
         take_dir = Path(take_dir)
         fps = manifest.get("fps")
-        if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not fps > 0:
+        if not is_number(fps) or not fps > 0:
             raise UserError(f"a take's manifest needs its frame rate 'fps' (a positive number), got {fps!r}")
         for t in targets:
             _check_name(t, "target")
@@ -349,7 +350,7 @@ def read_take(take_dir: Path) -> Take:
                                  not_found=f"{take_dir} is not a take: it has no {MANIFEST}")
     for key in ("fps", "t0"):
         value = manifest.get(key)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        if not is_number(value):
             raise FileFormatError(mpath, None, f"key {key!r}: expected a number, found {value!r}")
     if manifest["fps"] <= 0:
         raise FileFormatError(mpath, None, f"key 'fps': expected a positive number, found {manifest['fps']!r}")

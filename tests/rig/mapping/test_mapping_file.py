@@ -148,7 +148,8 @@ def calls_to_parse(tmp_path, n: int) -> int:
 
 def test_parsing_grows_with_the_number_of_controls_not_its_square(tmp_path):
     small, large = calls_to_parse(tmp_path, 250), calls_to_parse(tmp_path, 1000)
-    assert large / small < 4 * 1.2, (small, large)        # 4x the controls: about 4x the work (was 16x)
+    # 4x the controls: about 4x the work (reading with a line search per entry did 10x)
+    assert large / small < 4 * 1.2, (small, large)
 
 
 def test_last_line_numbers_are_found_for_every_entry(tmp_path):
