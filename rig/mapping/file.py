@@ -26,6 +26,7 @@ from rig.mapping.filters import OneEuro
 #: the folder holding configs/ and sim/scenarios/ (beside the installed packages)
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
 _DEVICE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*")
+_SCHEMA_DEFAULT = object()
 
 
 # ------------------------------------------------------------------ the file's lines
@@ -80,10 +81,10 @@ class _Reader:
         where = f"key {key!r}: " if key else ""
         return FileFormatError(self.path, self.lines.line(table, index, key), where + message)
 
-    def value(self, table: str, index: int, row: dict, key: str, default: object = sc.REQUIRED) -> object:
-        """row[key] (or its default) checked by the schema's spec for the key."""
+    def value(self, table: str, index: int, row: dict, key: str, default: object = _SCHEMA_DEFAULT) -> object:
+        """row[key] (or the schema's default, or `default`) checked by the schema's spec for the key."""
         spec = sc.TABLES[table][key]
-        value = row.get(key, spec.default if default is sc.REQUIRED else default)
+        value = row.get(key, spec.default if default is _SCHEMA_DEFAULT else default)
         try:
             return spec.check(list(value) if isinstance(value, tuple) else value)
         except FieldError as exc:

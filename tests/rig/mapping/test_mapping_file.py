@@ -169,3 +169,12 @@ def test_docs_mapping_holds_every_key_of_the_schema():
                                                 f"{schema.reference(table)}"
     for cap in (f"{schema.MAX_ENTRIES:,}", f"{schema.MAX_DEVICES}", f"{schema.MAX_FILE_BYTES // 1024 // 1024} MiB"):
         assert cap in page, cap
+
+
+def test_lines_are_found_past_multi_line_values_and_in_calibration_tables(tmp_path):
+    body = ('[[control]]\ninput = "box/cc:1:1"\ntarget = "AU12"\ncurve = [\n  [0.0, 0.0],\n  [1.0, 1.0]\n]\n'
+            '[[control]]\ninput = "box/cc:1:2"\ntarget = "AU6"\noutput = [0.0, 2.0]\n')
+    assert error(tmp_path, body).startswith(f"{tmp_path / 'm.toml'}:16: key 'output': ")
+    body = CONTROL + '[calibration.box]\n"cc:1:1" = [0.1, 0.9]\n"cc:1:2" = [0.2, 1.7]\n'
+    assert error(tmp_path, body) == (f"{tmp_path / 'm.toml'}:11: key 'cc:1:2': expected [neutral, maximum] with "
+                                     f"neutral < maximum within [-1, 1], got [0.2, 1.7]")
