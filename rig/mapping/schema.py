@@ -1,7 +1,7 @@
 """The mapping file format, declared: its tables, their keys, what each may hold, the caps.
 
 A mapping file (TOML; shipped ones in configs/) names its devices by URL and maps their
-controls to targets (rig.mapping.targets); docs/mapping.md is the reference page, its key
+controls to targets (rig.mapping.targets); docs/reference/mapping-files.md is the reference page, its key
 tables made by `reference` from the specs below (a test keeps the two alike):
 
     [mapping]
@@ -239,7 +239,7 @@ TABLE_TITLES = {"mapping": "[mapping]", "devices": "[devices]", "control": "[[co
 
 
 def reference(table: str) -> str:
-    """The Markdown table of a table's keys, as docs/mapping.md has it."""
+    """The Markdown table of a table's keys, as docs/reference/mapping-files.md has it."""
     rows = ["| key | type and range | default | what it does |", "|---|---|---|---|"]
     for name, key in TABLES[table].items():
         kind = key.type.replace("|", "\\|")

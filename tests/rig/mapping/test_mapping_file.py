@@ -162,10 +162,10 @@ def test_last_line_numbers_are_found_for_every_entry(tmp_path):
 
 # ---------------------------------------------------------------- the reference page
 def test_docs_mapping_holds_every_key_of_the_schema():
-    page = (ROOT / "docs" / "mapping.md").read_text()
+    page = (ROOT / "docs" / "reference" / "mapping-files.md").read_text()
     for table, title in schema.TABLE_TITLES.items():
         assert f"## {title}" in page, title
-        assert schema.reference(table) in page, f"docs/mapping.md: the {title} table differs from the schema:\n" \
+        assert schema.reference(table) in page, f"docs/reference/mapping-files.md: the {title} table differs from the schema:\n" \
                                                 f"{schema.reference(table)}"
     for cap in (f"{schema.MAX_ENTRIES:,}", f"{schema.MAX_DEVICES}", f"{schema.MAX_FILE_BYTES // 1024 // 1024} MiB"):
         assert cap in page, cap
