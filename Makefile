@@ -8,7 +8,7 @@ GL_DEBS := libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libgbm1
 BROWSER_DEBS := chromium
 OUT    ?= out
 
-.PHONY: setup demo lint test bench clean gl-libs gltf-validator
+.PHONY: setup demo lint test bench dist clean gl-libs gltf-validator
 
 setup: gl-libs $(STAMP) gltf-validator
 
@@ -51,5 +51,11 @@ test: setup lint
 bench: setup
 	$(BIN)/faces bench all
 
+# The sdist and the wheel, into dist/ (the wheel is built from the sdist, so both are
+# complete). Built with the environment's own setuptools: nothing is fetched.
+dist: setup
+	rm -rf dist
+	$(BIN)/python -m build --no-isolation --outdir dist .
+
 clean:
-	rm -rf $(VENV) $(OUT) build *.egg-info
+	rm -rf $(VENV) $(OUT) build dist *.egg-info

@@ -35,10 +35,11 @@ import cantools
 from devices.base import ControlEvent, Device, TransportLost
 from devices.url import DeviceURL
 from faces_base.errors import FileFormatError, UserError
+from faces_base.shipped import local_or_shipped, shipped_path
 
 log = logging.getLogger(__name__)
 
-DEFAULT_DBC = Path(__file__).resolve().parent.parent / "configs" / "sliderbox.dbc"
+DEFAULT_DBC = shipped_path("configs/sliderbox.dbc")
 LOG_SUFFIXES = (".asc", ".blf", ".csv", ".log", ".trc")
 RAW_SUFFIX = ".raw"   # log=FILE.raw: a faces raw log (devices.rawlog) instead of a python-can log
 #: a reader looking for a silent box this much later than its read timeout has been held back
@@ -111,8 +112,9 @@ def _natural_max(signal) -> float:
 
 
 def load_dbc(path: str | Path) -> CanDatabase:
-    """Read a DBC file; a missing or malformed file is a UserError naming it."""
-    path = Path(path)
+    """Read a DBC file (configs/sliderbox.dbc is found from any folder); a missing or
+    malformed file is a UserError naming it."""
+    path = local_or_shipped(path)
     if not path.is_file():
         raise UserError(f"DBC file {path} not found")
     try:

@@ -12,9 +12,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from faces_base.errors import UserError
+from faces_base.shipped import shipped_path
 from faces_base.textfile import read_toml_file
 
-DATA = Path(__file__).resolve().parent / "data"
+DATA = shipped_path("devices/data")
 
 
 def profile_table(data_file: str) -> dict:

@@ -41,6 +41,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
 from faces_base.errors import FileFormatError, UserError
+from faces_base.shipped import local_or_shipped
 from faces_base.textfile import read_text_file
 
 if TYPE_CHECKING:
@@ -324,8 +325,9 @@ def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read a scenario file (see the module docstring for the format)."""
-    path = Path(path)
+    """Read a scenario file (see the module docstring for the format); the shipped ones
+    (sim/scenarios/brows.scn) are found from any folder."""
+    path = local_or_shipped(path)
     return parse_scenario(read_text_file(path, "scenario file"), str(path))
 
 

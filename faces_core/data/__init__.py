@@ -1,4 +1,4 @@
 """The engine's data files (action table, muscles, expressions, eyes, rigging, the default head)."""
-from pathlib import Path
+from faces_base.shipped import shipped_path
 
-DATA_DIR = Path(__file__).resolve().parent
+DATA_DIR = shipped_path("faces_core/data")

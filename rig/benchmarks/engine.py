@@ -10,7 +10,7 @@ at the same vertex count and in the same run, on one thread:
     on the head's own triangles with the engine's normals routine
     (faces_core.engine.normals): what a renderable blendshape frame costs.
 ratio_muscle_to_blendshape divides by the first, ratio_muscle_to_blendshape_normals by the
-second. The per-vertex reference muscles (tests/muscle_reference.py) are timed for one
+second. The per-vertex reference muscles (rig.benchmarks.muscle_reference) are timed for one
 frame at the default head only, and so is inbetween_frame_ms: one frame of a
 conformation sequence's in-between head from scratch (interpolation, Engine, frame).
 compression_ms is the part of a frame that measures the skin's compression and pushes out
@@ -22,9 +22,7 @@ slower figure.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import time
-from pathlib import Path
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -33,7 +31,6 @@ from rig.benchmarks.report import time_per_call
 from faces_base.errors import UserError
 
 BLENDSHAPES = 52
-REFERENCE = Path(__file__).resolve().parents[2] / "tests" / "muscle_reference.py"
 
 
 def register(parser: argparse.ArgumentParser) -> None:
@@ -110,14 +107,13 @@ def muscle_path(engine) -> str:
 
 
 def _reference_ms(head, engine) -> float:
-    spec = importlib.util.spec_from_file_location("muscle_reference", REFERENCE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)  # type: ignore[union-attr]
+    from rig.benchmarks import muscle_reference
+
     tension = engine.tensions(engine.intensities(every_action(engine)))
     pairs = list(zip(head.muscles, tension.tolist()))
     domains = {m.group: head.group(m.group) for m in head.muscles}
     start = time.perf_counter()
-    module.reference_apply(head.positions, pairs, head.elasticity, domains)
+    muscle_reference.reference_apply(head.positions, pairs, head.elasticity, domains)
     return 1e3 * (time.perf_counter() - start)
 
 
@@ -168,8 +164,6 @@ def run(args: argparse.Namespace) -> dict:
     figures["default"]["inbetween_frame_ms"] = _inbetween_ms(head, args.min_time)
     if args.no_reference:
         figures["default"]["reference_ms"] = "skipped (--no-reference)"
-    elif not REFERENCE.exists():
-        figures["default"]["reference_ms"] = f"skipped ({REFERENCE.name} not found)"
     else:
         figures["default"]["reference_ms"] = _reference_ms(head, engine)
         default = figures["default"]

@@ -5,37 +5,25 @@ neck weights), how long importing its skin as a foreign mesh takes (reading, ope
 eyeballs, lids, regions and rigging), how long preparing the candidate zones takes, and
 for each kind (linear, sphincter, sheet) the mean time of one contraction at T = 0.7
 from the vectorised kernel and from the plain per-vertex reference
-(tests/muscle_reference.py) over the same domain.
+(rig.benchmarks.muscle_reference) over the same domain.
 """
 from __future__ import annotations
 
 import argparse
 import copy
-import importlib.util
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from rig.benchmarks import muscle_reference
 from rig.benchmarks.report import time_per_call
-
-REFERENCE = Path(__file__).resolve().parents[2] / "tests" / "muscle_reference.py"
-
 
 def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--min-time", type=float, default=0.3, metavar="S",
                         help="seconds to spend timing each figure (default 0.3)")
     parser.add_argument("--no-reference", action="store_true",
                         help="skip timing the per-vertex reference")
-
-
-def _reference_module():
-    if not REFERENCE.is_file():
-        return None
-    spec = importlib.util.spec_from_file_location("muscle_reference", REFERENCE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)  # type: ignore[union-attr]
-    return module
 
 
 def _import_ms(head, min_time: float) -> float:
@@ -71,7 +59,7 @@ def run(args: argparse.Namespace) -> dict:
     figures["prepare_ms"] = 1e3 * time_per_call(lambda: prepare_head_muscles(head), min_time=args.min_time)
     figures["import_face_ms"] = _import_ms(head, args.min_time)
     prepared = prepare_head_muscles(head)
-    reference = None if args.no_reference else _reference_module()
+    reference = None if args.no_reference else muscle_reference
     work = head.positions.copy()
     for kind in ("linear", "sphincter", "sheet"):
         of_kind = [pm for pm in prepared if pm.muscle.kind == kind]

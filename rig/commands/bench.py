@@ -9,10 +9,14 @@ from rig import benchmarks
 from rig.benchmarks.report import print_report
 
 
+#: modules of rig.benchmarks that the benchmarks use, not benchmarks themselves
+SUPPORT_MODULES = ("report", "muscle_reference")
+
+
 def _names() -> list[str]:
     """Benchmark module names; a module named after a Python keyword ends in `_`
     (import_), and its benchmark is called without it (`faces bench import`)."""
-    return sorted(m.name for m in pkgutil.iter_modules(benchmarks.__path__) if m.name != "report")
+    return sorted(m.name for m in pkgutil.iter_modules(benchmarks.__path__) if m.name not in SUPPORT_MODULES)
 
 
 def _title(name: str) -> str:

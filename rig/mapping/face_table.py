@@ -16,10 +16,11 @@ from pathlib import Path
 
 from devices.arkit import ANGLES, BLENDSHAPES
 from faces_base.errors import FileFormatError, UserError
+from faces_base.shipped import shipped_path
 from faces_base.textfile import read_toml_file, toml_line
 from rig.mapping import targets as tg
 
-DEFAULT_TABLE = Path(__file__).resolve().parents[2] / "configs" / "arkit_to_facs.toml"
+DEFAULT_TABLE = shipped_path("configs/arkit_to_facs.toml")
 TABLES = ("table", "sources", "blendshapes", "angles")
 
 

@@ -79,8 +79,6 @@ TRACKER_KEYS = ("device", "table", "source", "invert", "skip", "filter", "min_cu
 TABLES = ("mapping", "devices", "control", "button", "tracker", "calibration")
 
 DEFAULT_REST_SECONDS = 0.5
-#: the folder holding configs/ and sim/scenarios/ (beside the installed packages)
-PROJECT_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_TRIGGER_SECONDS = 0.3
 DEFAULT_RAMP_SECONDS = 0.05
 PICKUP_TOLERANCE = 0.01   # fraction of the output range: near enough counts as crossing
@@ -245,8 +243,9 @@ def _is_number(v: object) -> bool:
 
 def resolve_device_url(url: str, mapping_dir: Path) -> str:
     """A simulated device's relative scenario path found in the current folder, beside the
-    mapping, or beside the installed package (so the shipped demo runs from anywhere)."""
+    mapping, or among the shipped scenarios (sim/scenarios/..., so the demo runs from anywhere)."""
     from devices.url import parse_url
+    from faces_base.shipped import local_or_shipped
 
     parsed = parse_url(url)
     if not parsed.simulated or not parsed.has("scenario"):
@@ -254,8 +253,7 @@ def resolve_device_url(url: str, mapping_dir: Path) -> str:
     scenario = Path(str(parsed.options["scenario"]))
     if scenario.is_absolute() or scenario.is_file():
         return url
-    for base in (mapping_dir, PROJECT_ROOT):
-        candidate = base / scenario
+    for candidate in (mapping_dir / scenario, local_or_shipped(scenario)):
         if candidate.is_file():
             return parsed.with_options(scenario=str(candidate.resolve())).text
     return url

@@ -13,9 +13,10 @@ from pathlib import Path
 from typing import Any
 
 from rig.show.loop import DEFAULT_FPS, LoopStats, PerformanceLoop, open_mapping_devices
-from rig.mapping.state import PROJECT_ROOT, resolved_devices
+from faces_base.shipped import shipped_path
+from rig.mapping.state import resolved_devices
 
-DEMO_MAPPING = PROJECT_ROOT / "configs" / "demo.toml"
+DEMO_MAPPING = shipped_path("configs/demo.toml")
 DEFAULT_SIZE = (384, 384)
 STORYBOARD_FRAMES = 8
 

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from faces_core.head.head import Muscle
 from faces_core.engine.muscles import (contract, contract_all, displacement, prepare_muscle,
                                 sphincter_frame)
-from muscle_reference import (REFERENCE, reference_apply, reference_linear, reference_sheet,
+from rig.benchmarks.muscle_reference import (REFERENCE, reference_apply, reference_linear, reference_sheet,
                               reference_sphincter)
 
 RNG = np.random.default_rng(1234)

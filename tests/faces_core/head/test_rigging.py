@@ -10,7 +10,7 @@ import pytest
 from faces_core import load_head
 from faces_core.engine.muscles import contract, prepare_head_muscles
 from faces_core.head.rigging import (REQUIRED_LANDMARKS, face_units, read_muscle_data, rig_head)
-from muscle_reference import reference_apply
+from rig.benchmarks.muscle_reference import reference_apply
 from faces_base.errors import FileFormatError, UserError
 
 PAIRED = ["frontalis_medialis", "frontalis_lateralis", "corrugator", "depressor_supercilii",

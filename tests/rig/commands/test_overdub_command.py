@@ -11,7 +11,7 @@ import pytest
 from faces_core.animate.script import read_facial_script, write_script
 from faces_core.animate.sequence import FacialSequence
 from rig.commands.overdub import overdub
-from rig.show.performance import PROJECT_ROOT
+from repo import ROOT
 
 FRAMES = 105           # 1.75 s at 60 fps
 
@@ -139,7 +139,7 @@ def test_trim_adds_the_fader_to_the_curve(rig):
 
 def test_overdub_command_line_errors(rig, tmp_path):
     folder, mapping, script, _ = rig
-    env = {**os.environ, "PYTHONPATH": str(PROJECT_ROOT)}
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
     env.pop("DISPLAY", None)
     out = subprocess.run([sys.executable, "-m", "rig", "overdub", str(script), str(mapping), "--targets", "AU6",
                           "--out", str(tmp_path / "x.scr")], env=env, capture_output=True, text=True, timeout=120)

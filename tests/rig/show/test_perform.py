@@ -13,10 +13,11 @@ import numpy as np
 import pytest
 
 from devices.rawlog import read_raw_log
-from rig.show.performance import PROJECT_ROOT, PerformOptions, perform
+from repo import ROOT
+from rig.show.performance import PerformOptions, perform
 
 PYTHON = sys.executable
-ENV = {**os.environ, "PYTHONPATH": str(PROJECT_ROOT)}
+ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
 ENV.pop("DISPLAY", None)
 ENV.pop("WAYLAND_DISPLAY", None)
 
