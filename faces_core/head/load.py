@@ -3,6 +3,7 @@
     from faces_core import load_head
     head = load_head()                  # the default head, built and rigged (a fresh copy)
     head = load_head("faces/man.head")  # a head file (.head, .pts or .obj); rigged if it has no muscles
+    head = load_head("default")         # the default head by name (as a take's manifest records it)
 """
 from __future__ import annotations
 
@@ -13,6 +14,16 @@ from pathlib import Path
 from faces_core.head.head import Head
 from faces_core.head.rigging import check_rigable, jaw_weights, neck_weights, rig_head
 from faces_base.errors import UserError
+
+
+#: the name of the built-in head, where a head file could be named (a take's manifest says
+#: head = "default"); a file of that name in the current folder is still that file
+BUILT_IN_HEAD = "default"
+
+
+def is_built_in_head(name: str | Path) -> bool:
+    """Whether `name` means the built-in head rather than a head file."""
+    return str(name) == BUILT_IN_HEAD and not Path(name).is_file()
 
 
 @cache
@@ -26,12 +37,12 @@ def _default_rigged() -> Head:
 def load_head(path: str | Path | None = None) -> Head:
     """A head the engine can drive; callers may modify the copy they get.
 
-    None gives the default head (built and rigged once per process, then copied). A path
+    None or "default" gives the default head (built and rigged once per process, then copied). A path
     is read by faces_core.head.files.read_head (format by suffix); a head without muscles is
     rigged, which needs its landmarks (a UserError names any that are missing), and a
     rigged head lacking the 'jaw' or 'neck' weight gets it computed.
     """
-    if path is None:
+    if path is None or is_built_in_head(path):
         return copy.deepcopy(_default_rigged())
     from faces_core.head.files import read_head
 

@@ -92,11 +92,11 @@ def load_palette(args: argparse.Namespace) -> Palette:
 
 
 def load_head_for(args: argparse.Namespace) -> Any:
-    """The head named by --head, or the built-in one."""
-    from faces_core.head.load import load_head
+    """The head named by --head, or the built-in one (also --head default)."""
+    from faces_core.head.load import is_built_in_head, load_head
 
     path = getattr(args, "head", None)
-    if path is not None and not Path(path).is_file():
+    if path is not None and not Path(path).is_file() and not is_built_in_head(path):
         raise UserError(f"{path}: head file not found")
     return load_head(path)
 

@@ -87,7 +87,7 @@ def script_paths(inputs: list[Path]) -> list[Path]:
 def run(args: argparse.Namespace) -> int:
     from faces_core.animate.animation import load_animation
     from faces_core.export import export_animation
-    from faces_core.head.load import load_head
+    from faces_core.head.load import is_built_in_head, load_head
 
     export_format(args.out)                      # a wrong suffix fails before any work
     inputs = list(args.inputs)
@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
     head_file = args.head
     if head_file is None and take is not None and take.manifest.get("head"):
         head_file = Path(take.manifest["head"])
-    if head_file is not None and not head_file.is_file():
+    if head_file is not None and not head_file.is_file() and not is_built_in_head(head_file):
         raise UserError(f"{head_file}: head file not found")
     palette = load_palette(args)
     head = load_head(head_file)
