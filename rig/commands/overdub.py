@@ -21,7 +21,7 @@ from faces_base.errors import UserError
 
 EPILOG = """\
 examples:
-  faces overdub take.scr configs/generic_midi.toml --targets AU12,AU6 --out take2.scr
+  faces overdub take.scr configs/midi_faders.toml --targets AU12,AU6 --out take2.scr
   faces overdub take.scr rig.toml --targets AU12 --mode touch --punch 120:360 --out take2.scr
   faces overdub take.scr rig.toml --targets gaze.x --mode trim --headless --video over.mp4 --out take2.scr
 

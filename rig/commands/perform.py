@@ -11,7 +11,7 @@ from faces_base.errors import UserError
 EPILOG = """\
 examples:
   faces perform                                   # the built-in demo rig, recorded into ./faces-take-N/
-  faces perform configs/generic_midi.toml         # a window with the face and the HUD, until closed
+  faces perform configs/midi_faders.toml         # a window with the face and the HUD, until closed
   faces perform rig.toml --record take1 --headless --duration 30
   faces perform --list-targets
   faces perform rig.toml --learn AU12             # move a control: it is mapped to AU12
