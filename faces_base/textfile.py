@@ -99,8 +99,9 @@ def _read_umask() -> int:
 _UMASK = _read_umask()
 
 
-def _new_file_mode(path: Path) -> int:
-    """The mode the file has, or an ordinary new file's (mkstemp makes files private)."""
+def new_file_mode(path: Path) -> int:
+    """The mode the file has, or an ordinary new file's (0666 less the umask): what a file
+    written through a temporary one gets before the rename (mkstemp makes files private)."""
     if path.exists():
         return path.stat().st_mode & 0o777
     return 0o666 & ~_UMASK
@@ -119,7 +120,7 @@ def write_text_atomic(path: Path, text: str, what: str, *, create_folder: bool =
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
             fh.write(text)
-        os.chmod(tmp, _new_file_mode(path))
+        os.chmod(tmp, new_file_mode(path))
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -161,6 +161,8 @@ def test_perform_then_export_from_an_empty_folder(installed, empty_folder):
     for name in ("take.toml", "frames.tsv", "puck.raw", "faders.raw", "box.raw", "spacenav.raw"):
         assert (take / name).is_file(), name
     assert 'head = "default"' in (take / "take.toml").read_text()
+    modes = {path.name: oct(path.stat().st_mode & 0o777) for path in take.iterdir()}
+    assert len(set(modes.values())) == 1, f"the take's files differ in mode: {modes}"
 
     done = faces(installed, empty_folder, "export", "faces-take-1", "--out", "take.glb")
     assert "to take.glb" in done.stdout

@@ -16,6 +16,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from faces_base.errors import UserError
+from faces_base.textfile import new_file_mode
 from faces_core.head.head import Head
 
 # One head unit is 0.25 m: the default head (inside [-0.5, 0.5]^3) is life-sized, and the
@@ -113,19 +114,13 @@ def write_atomically(path: Path, write: Callable[[Path], None], what: str) -> No
     tmp = Path(tmp_name)
     try:
         write(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())
+        os.chmod(tmp, new_file_mode(path))
         os.replace(tmp, path)
     except OSError as exc:
         raise UserError(f"cannot write {what} {path}: {exc.strerror or exc}") from None
     finally:
         if tmp.exists():
             tmp.unlink()
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def material_colors(head: Head, colors: dict[str, tuple[float, float, float]] | None) -> dict[str, tuple]:

@@ -10,6 +10,7 @@ import numpy as np
 from PIL import Image
 
 from faces_base.errors import UserError
+from faces_base.textfile import new_file_mode
 
 # zlib level 3 writes a 512x512 frame about twice as fast as Pillow's default 6, for
 # files about a fifth larger: rendering whole sequences is dominated by PNG writing.
@@ -29,6 +30,7 @@ def write_png(path: str | os.PathLike, image: np.ndarray) -> Path:
         with os.fdopen(fd, "wb") as out:
             Image.fromarray(np.asarray(image, dtype=np.uint8)).save(out, format="PNG",
                                                                     compress_level=PNG_COMPRESS_LEVEL)
+        os.chmod(tmp, new_file_mode(target))
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -13,6 +13,7 @@ import numpy as np
 from PIL import Image
 
 from faces_base.errors import UserError
+from faces_base.textfile import new_file_mode
 
 VIDEO_SUFFIXES: tuple[str, ...] = (".mp4", ".gif")
 log = logging.getLogger(__name__)
@@ -85,6 +86,7 @@ class VideoWriter:
         else:
             self._mp4.close()
             self._mp4 = None
+        os.chmod(self._tmp, new_file_mode(self.path))
         os.replace(self._tmp, self.path)
         return self.path
 
