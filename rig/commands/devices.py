@@ -11,6 +11,7 @@ import time
 from typing import TYPE_CHECKING
 
 from faces_base.errors import UserError
+from faces_base.wording import count
 
 if TYPE_CHECKING:
     from devices.base import ControlEvent
@@ -192,14 +193,14 @@ def replay_log(path: str, dbc: str | None = None) -> int:
     for event in replayed.events:
         print(format_event(event, replayed.start))
     if replayed.skipped:
-        lines = "1 line" if len(replayed.skipped) == 1 else f"{len(replayed.skipped)} lines"
+        lines = count(len(replayed.skipped), "line")
         print(f"{path}: passed over {lines} that could not be read (the first: {replayed.skipped[0]})",
               file=sys.stderr)
     if not replayed.events and replayed.source.startswith("CAN log"):
         print(f"0 events: no frame in {path} is one the DBC describes; name the box's DBC with --dbc FILE",
               file=sys.stderr)
     else:
-        print(f"{len(replayed.events)} events", file=sys.stderr)
+        print(count(len(replayed.events), "event"), file=sys.stderr)
     return 0
 
 
@@ -217,7 +218,7 @@ def monitor(urls: list[str], seconds: float | None) -> int:
         raise UserError("--seconds must be positive")
     start = time.monotonic()
     deadline = None if seconds is None else start + seconds
-    count = 0
+    printed = 0
     with contextlib.ExitStack() as stack:
         devices = [stack.enter_context(open_device(url)) for url in urls]
         simulators = [d.simulator for d in devices]
@@ -255,14 +256,14 @@ def monitor(urls: list[str], seconds: float | None) -> int:
                 for event in batch:
                     line = format_event(event, start)
                     print(f"{line}  [{event.device}]" if prefix else line, flush=True)
-                    count += 1
+                    printed += 1
         except KeyboardInterrupt:  # Ctrl-C is how a live monitor is stopped: not an error
             print("", file=sys.stderr)
         except BrokenPipeError:  # the output was piped into `head` or similar: stop quietly
             with contextlib.suppress(OSError):
                 os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             return 0
-    print(f"{count} events", file=sys.stderr)
+    print(count(printed, "event"), file=sys.stderr)
     show_dropped(devices, {}, final=True)
     return 0
 

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from faces_base.errors import UserError
+from faces_base.wording import count
 from faces_core.export import SUFFIXES, export_format
 from faces_core.render.frames import parse_frame_range
 from faces_core.render.options import COLOR_OPTIONS, add_head_options, load_palette
@@ -110,5 +111,5 @@ def run(args: argparse.Namespace) -> int:
     colors = {name: palette.color(name) for name in head.material_names}
     written = export_animation(animation, args.out, list(frames), colors=colors, aus=args.aus)
     names = " and ".join(str(p) for p in written)
-    print(f"wrote {len(frames)} frames ({frames[0]}..{frames[-1]}) at {animation.fps:g} fps to {names}")
+    print(f"wrote {count(len(frames), 'frame')} ({frames[0]}..{frames[-1]}) at {animation.fps:g} fps to {names}")
     return 0

@@ -2,6 +2,7 @@
 reshape a head by a conformation recipe."""
 from __future__ import annotations
 
+from faces_base.wording import count
 import argparse
 
 import numpy as np
@@ -144,7 +145,7 @@ def _conform(args: argparse.Namespace) -> int:
     conformer = Conformer(head)
     apply_recipe(conformer, steps, args.recipe)
     write_head(conformer.head, args.out)
-    print(f"wrote {args.out}: {len(steps)} changes applied; {_summary(conformer.head)}")
+    print(f"wrote {args.out}: {count(len(steps), 'change')} applied; {_summary(conformer.head)}")
     return 0
 
 

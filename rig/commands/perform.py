@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from faces_base.errors import UserError
+from faces_base.wording import count
 
 EPILOG = """\
 examples:
@@ -79,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         from rig.mapping.calibrate import calibrate
 
         found = calibrate(args.mapping, args.calibrate, host=args.host)
-        print(f"{args.mapping}: calibrated {len(found)} controls")
+        print(f"{args.mapping}: calibrated {count(len(found), 'control')}")
         for (device, control), (neutral, top) in sorted(found.items()):
             print(f"  {device}/{control}: neutral {neutral:g}, maximum {top:g}")
         return 0

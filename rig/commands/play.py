@@ -1,6 +1,7 @@
 """`faces play SCRIPT`: play an animation in a window (Frame-Rate or Single-Step mode)."""
 from __future__ import annotations
 
+from faces_base.wording import count
 import argparse
 import sys
 from pathlib import Path
@@ -59,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
         if window:
             caption = "FACES " + " + ".join(Path(p).name for p in args.scripts)
             shown = play_window(source, renderer, frames, settings, caption=caption)
-            print(f"played {shown} frames")
+            print(f"played {count(shown, 'frame')}")
             return 0
         print("no display (DISPLAY / WAYLAND_DISPLAY unset): writing the playback as a video instead",
               file=sys.stderr)

@@ -1,6 +1,7 @@
 """`faces render SCRIPT --out DIR`: render an animation script's frames to numbered PNGs."""
 from __future__ import annotations
 
+from faces_base.wording import count
 import argparse
 from pathlib import Path
 
@@ -41,5 +42,5 @@ def run(args: argparse.Namespace) -> int:
     with make_renderer(args, head) as renderer, PngSequenceWriter(args.out) as writer:
         for t, image in render_frames(source, renderer, frames):
             writer.write(t, image)
-    print(f"wrote {len(frames)} frames ({frames[0]}..{frames[-1]}) to {args.out}/")
+    print(f"wrote {count(len(frames), 'frame')} ({frames[0]}..{frames[-1]}) to {args.out}/")
     return 0

@@ -8,6 +8,7 @@ from pathlib import Path
 from faces_core.construct.metamorphosis import ConformationSequence
 from faces_core.animate.script import read_script, write_script
 from faces_base.errors import UserError
+from faces_base.wording import count
 
 EPILOG = """examples:
   faces script check take.scr morph.scr       check scripts, print what each holds
@@ -47,7 +48,7 @@ def _check(args: argparse.Namespace) -> int:
     for path in args.scripts:
         seq = read_script(path)
         if isinstance(seq, ConformationSequence):
-            print(f"{path}: conformation script, {len(seq)} metamorphoses, frames "
+            print(f"{path}: conformation script, {count(len(seq), 'metamorphosis', 'metamorphoses')}, frames "
                   f"{seq.first_frame}-{seq.last_frame}, heads: {', '.join(seq.head_names)}")
             continue
         kinds: dict[str, int] = {}
@@ -90,5 +91,5 @@ def _merge(args: argparse.Namespace) -> int:
     if merged is None:
         raise UserError("no scripts given")
     write_script(merged, args.out)
-    print(f"wrote {args.out} ({len(merged)} entries)")
+    print(f"wrote {args.out} ({count(len(merged), 'entry', 'entries')})")
     return 0

@@ -9,6 +9,7 @@ from faces_core.render.options import (add_render_command, add_view_options, loa
                                         make_renderer)
 from faces_core.render.storyboard import storyboard
 from faces_base.errors import UserError
+from faces_base.wording import count
 
 EPILOG = """\
 examples:
@@ -41,5 +42,5 @@ def run(args: argparse.Namespace) -> int:
     with make_renderer(args, head) as renderer:
         sheet = storyboard(source, renderer, frames, args.columns)
     write_png(args.out, sheet)
-    print(f"wrote a storyboard of {len(frames)} frames ({frames[0]}..{frames[-1]}) to {args.out}")
+    print(f"wrote a storyboard of {count(len(frames), 'frame')} ({frames[0]}..{frames[-1]}) to {args.out}")
     return 0

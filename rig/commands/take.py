@@ -6,6 +6,7 @@ from collections import Counter
 from pathlib import Path
 
 from faces_base.errors import UserError
+from faces_base.wording import count
 
 EPILOG = """examples:
   faces take script faces-take-1                       take.scr beside the take (tolerance 0.01)
@@ -54,7 +55,8 @@ def _script(args: argparse.Namespace) -> int:
     write_script(seq, out)
     keys, moved = key_count(seq), moved_tracks(take, tolerance=args.tolerance)
     ratio = f"{len(take.frames) * moved / keys:.1f}x fewer keys than frames x moved tracks" if keys else "nothing moved"
-    print(f"{out}: {len(seq)} actions, {keys} keys for {len(take.frames)} frames x {moved} moved tracks "
+    print(f"{out}: {count(len(seq), 'action')}, {count(keys, 'key')} for {count(len(take.frames), 'frame')} x "
+          f"{count(moved, 'moved track')} "
           f"({ratio}), tolerance {args.tolerance:g}, {take.fps:g} fps")
     if take.truncated:
         print(f"note: {take.dir} was cut short (its recorder stopped mid-line); "
@@ -71,33 +73,33 @@ def _info(args: argparse.Namespace) -> int:
     m = take.manifest
     n = len(take.frames)
     print(f"take {take.dir}")
-    print(f"  started {m.get('start_time', '?')}, {take.fps:g} fps, {n} frames, {take.duration:.3f} s"
+    print(f"  started {m.get('start_time', '?')}, {take.fps:g} fps, {count(n, 'frame')}, {take.duration:.3f} s"
           + (" (cut short: the recorder was stopped mid-line)" if take.truncated else ""))
     if n > 1:
         expected = int(take.frames[-1] - take.frames[0]) + 1
         if expected != n:
-            print(f"  {expected - n} frame numbers skipped (missed frames)")
+            print(f"  {count(expected - n, 'frame number')} skipped (missed frames)")
     if m.get("head"):
         print(f"  head {m['head']}")
     mapping = m.get("mapping_path") or m.get("mapping_name")
     if mapping:
         print(f"  mapping {mapping}")
-    print(f"  {len(take.targets)} targets: {', '.join(take.targets) or 'none'}")
+    print(f"  {count(len(take.targets), 'target')}: {', '.join(take.targets) or 'none'}")
     urls = take.device_urls
     gaps = _gaps(take)
-    print(f"  {len(take.devices)} devices:" if take.devices else "  no devices")
+    print(f"  {count(len(take.devices), 'device')}:" if take.devices else "  no devices")
     for d in take.devices:
         events = int(take.consumed[d][-1]) if n else 0
         raw = take.raw_log_path(d)
         log = "raw log" if raw.is_file() else "no raw log"
         device_gaps = gaps.get(d, [])
         lost = sum(b - a for a, b in device_gaps if b is not None)
-        gap_text = (f", {len(device_gaps)} gaps ({lost:.2f} s" + (", still lost at the end" if any(
+        gap_text = (f", {count(len(device_gaps), 'gap')} ({lost:.2f} s" + (", still lost at the end" if any(
             b is None for _, b in device_gaps) else "") + ")") if device_gaps else ", no gaps"
-        print(f"  - {d}: {urls.get(d, '?')}, {events} events, {log}{gap_text}")
+        print(f"  - {d}: {urls.get(d, '?')}, {count(events, 'event')}, {log}{gap_text}")
     kinds = Counter(mark.kind for mark in take.marks)
     markers = [mark for mark in take.marks if mark.kind == "marker"]
-    print(f"  {len(markers)} markers" + (":" if markers else ""))
+    print(f"  {count(len(markers), 'marker')}" + (":" if markers else ""))
     for mark in markers:
         print(f"    frame {mark.frame} ({mark.time:.3f} s){' ' + mark.detail if mark.detail else ''}")
     other = {k: v for k, v in kinds.items() if k not in ("marker", "gap-start", "gap-end")}
@@ -123,9 +125,11 @@ def _replay(args: argparse.Namespace) -> int:
     result = replay_take(args.take)
     n = len(result.frames)
     if result.exact:
-        print(f"{args.take}: replay reproduces frames.tsv exactly ({n} frames x {len(result.targets)} targets)")
+        print(f"{args.take}: replay reproduces frames.tsv exactly "
+              f"({count(n, 'frame')} x {count(len(result.targets), 'target')})")
         return 0
-    print(f"{args.take}: replay differs from frames.tsv in {result.mismatch_count} values over {n} frames")
+    print(f"{args.take}: replay differs from frames.tsv in {count(result.mismatch_count, 'value')} "
+          f"over {count(n, 'frame')}")
     for mm in result.mismatches:
         print(f"  frame {mm.frame} {mm.target}: recorded {mm.recorded!r}, replayed {mm.replayed!r}")
     return 1

@@ -1,6 +1,7 @@
 """`faces video SCRIPT --out FILE.mp4|FILE.gif`: render an animation script as a video."""
 from __future__ import annotations
 
+from faces_base.wording import count
 import argparse
 from pathlib import Path
 
@@ -39,5 +40,5 @@ def run(args: argparse.Namespace) -> int:
     with make_renderer(args, head) as renderer, VideoWriter(args.out, fps) as writer:
         for _, image in render_frames(source, renderer, frames):
             writer.append(image)
-    print(f"wrote {len(frames)} frames ({frames[0]}..{frames[-1]}) at {fps:g} fps to {args.out}")
+    print(f"wrote {count(len(frames), 'frame')} ({frames[0]}..{frames[-1]}) at {fps:g} fps to {args.out}")
     return 0

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from faces_base.errors import UserError
+from faces_base.wording import count
 
 MAX_MISMATCHES = 10
 
@@ -110,9 +111,9 @@ def describe(result: ReplayResult) -> str:
     """One line when exact; the first mismatches otherwise."""
     events = sum(result.events.values())
     if result.exact:
-        return (f"{result.take_dir}: replay exact: {len(result.frames)} frames x {len(result.targets)} targets "
-                f"reproduced from {events} events")
-    lines = [f"{result.take_dir}: replay differs in {result.mismatch_count} values; first ones:"]
+        return (f"{result.take_dir}: replay exact: {count(len(result.frames), 'frame')} x "
+                f"{count(len(result.targets), 'target')} reproduced from {count(events, 'event')}")
+    lines = [f"{result.take_dir}: replay differs in {count(result.mismatch_count, 'value')}; first ones:"]
     lines += [f"  frame {m.frame} {m.target}: recorded {m.recorded!r}, replayed {m.replayed!r}"
               for m in result.mismatches]
     return "\n".join(lines)

@@ -43,8 +43,22 @@ def test_take_info(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "30 fps, 90 frames, 2.967 s" in out
     assert "- faders: sim+midi://a, 89 events, no raw log, no gaps" in out
-    assert "- puck: sim+summa://b, 178 events, no raw log, 1 gaps (0.50 s)" in out
-    assert "1 markers:" in out and "frame 60 (2.000 s) button" in out
+    assert "  2 devices:" in out and "  3 targets: AU12, gaze.x, gaze.z" in out
+    assert "- puck: sim+summa://b, 178 events, no raw log, 1 gap (0.50 s)" in out
+    assert "  1 marker:" in out and "frame 60 (2.000 s) button" in out
+
+
+def test_take_info_counts_one_of_a_kind_in_the_singular(tmp_path, capsys):
+    rec = TakeRecorder.create(tmp_path / "one", {"fps": 30, "t0": 0.0, "devices": {"faders": "sim+midi://a"}},
+                              ["AU12"], ["faders"])
+    rec.write_frame(0, 0.0, {"AU12": 0.5}, {"faders": 1})
+    rec.close()
+    assert main(["take", "info", str(tmp_path / "one")]) == 0
+    out = capsys.readouterr().out
+    assert "30 fps, 1 frame, " in out
+    assert "  1 target: AU12" in out and "  1 device:" in out and "- faders: sim+midi://a, 1 event," in out
+    assert "  0 markers" in out
+    assert "devices" not in out and "targets" not in out
 
 
 def test_take_errors_are_one_line(tmp_path, capsys):
@@ -93,7 +107,7 @@ def test_take_replay_and_info_of_a_performed_take(tmp_path, capsys):
     out = capsys.readouterr().out
     take = read_take(take_dir)
     assert "- faders: sim+midi://" in out and f"{take.consumed['faders'][-1]} events, raw log, no gaps" in out
-    assert "1 markers:" in out
+    assert "  1 device:" in out and "  1 marker:" in out
     # a value changed after the performance is found by the replay
     frames = take_dir / "frames.tsv"
     lines = frames.read_text().split("\n")
@@ -103,4 +117,4 @@ def test_take_replay_and_info_of_a_performed_take(tmp_path, capsys):
     frames.write_text("\n".join(lines))
     assert main(["take", "replay", str(take_dir)]) == 1
     out = capsys.readouterr().out
-    assert "differs from frames.tsv in 1 values" in out and "AU12: recorded" in out
+    assert "differs from frames.tsv in 1 value over" in out and "AU12: recorded" in out
