@@ -55,12 +55,17 @@ def _ms(value: float | None) -> str:
     return "-" if value is None else f"{value:.1f}"
 
 
+def device_label(name: str, up: bool, dropped: int) -> str:
+    """One device's state as the HUD and the status line both show it: ``faders:ok``,
+    ``box:LOST drop 3`` (a colon, not a space: the HUD's small font draws a space 2 px wide)."""
+    return f"{name}:{'ok' if up else 'LOST'}" + (f" drop {dropped}" if dropped else "")
+
+
 def hud_lines(state: HudState) -> list[str]:
     """The HUD's text lines (also the headless status line's content)."""
     lines = [f"{state.fps:5.1f} fps  frame {state.frame_ms:.1f} ms  latency p50 {_ms(state.latency_p50_ms)} "
              f"p99 {_ms(state.latency_p99_ms)} ms"]
-    lines.append("  ".join(f"{name}:{'ok' if up else 'LOST'}" + (f" drop {dropped}" if dropped else "")
-                           for name, up, dropped in state.devices))
+    lines.append("  ".join(device_label(name, up, dropped) for name, up, dropped in state.devices))
     if state.recording:
         lines.append(f"REC {state.take_name} {state.elapsed:.1f}s")
     return lines
@@ -79,7 +84,7 @@ def draw_hud(image: np.ndarray, state: HudState) -> np.ndarray:
     draw.text((4, 2), top[0], fill=TEXT, font=font)
     x = 4
     for name, up, dropped in state.devices:
-        label = f"{name} {'ok' if up else 'LOST'}" + (f" drop {dropped}" if dropped else "")
+        label = device_label(name, up, dropped)
         draw.text((x, 2 + line_h), label, fill=OK if up else LOST, font=font)
         x += int(draw.textlength(label, font=font)) + 10
     # recording state, top right under the panel

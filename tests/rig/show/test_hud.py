@@ -1,0 +1,30 @@
+"""The HUD drawn on the frame says what the headless status line says, word for word."""
+from __future__ import annotations
+
+import numpy as np
+from PIL import ImageDraw
+
+from rig.show.hud import HudState, device_label, draw_hud, hud_lines
+
+STATE = HudState(values={"AU12": 0.5}, rests={"AU12": 0.0}, fps=60.0, frame_ms=5.0, latency_p50_ms=7.0,
+                 latency_p99_ms=9.0, devices=[("faders", True, 0), ("box", False, 3)], recording=False)
+
+
+def test_device_labels_drawn_are_the_status_lines(monkeypatch):
+    drawn: list[str] = []
+    text = ImageDraw.ImageDraw.text
+
+    def recording_text(self, xy, words, *args, **kwargs):
+        drawn.append(words)
+        return text(self, xy, words, *args, **kwargs)
+
+    monkeypatch.setattr(ImageDraw.ImageDraw, "text", recording_text)
+    draw_hud(np.zeros((120, 160, 3), np.uint8), STATE)
+    status = hud_lines(STATE)[1].split("  ")
+    assert status == ["faders:ok", "box:LOST drop 3"]
+    assert [words for words in drawn if words in status or words.startswith(("faders", "box"))] == status
+
+
+def test_device_label():
+    assert device_label("faders", True, 0) == "faders:ok"
+    assert device_label("box", False, 3) == "box:LOST drop 3"
