@@ -65,7 +65,10 @@ class Renderer:
     `colors` is a Palette, a Defaults read from a defaults file, or a mapping of colour
     overrides (skin, hair, iris, lip, teeth, mouth, background) on the built-in palette.
     `ctx` lets several renderers (or a window) share one OpenGL context; otherwise a
-    headless one is made and owned.
+    headless one is made and owned. OpenGL sends every call to the thread's current
+    context, and making a context makes it current: so each renderer makes its own
+    context current before it touches the GPU, and renderers made, used and released in
+    any order in one thread never draw with (or free) another's objects.
     """
 
     def __init__(self, head: Head, size: tuple[int, int] = (512, 512), mode: Mode = "shaded",
@@ -104,7 +107,13 @@ class Renderer:
         self._update_camera()
 
     # -- set-up ---------------------------------------------------------------
+    def make_current(self) -> None:
+        """Make this renderer's context the thread's current one. Nothing is restored
+        afterwards: whoever draws next makes its own context current the same way."""
+        self.ctx.__enter__()
+
     def _make_resources(self) -> None:
+        self.make_current()
         ctx, n = self.ctx, self._n
         vert = shader_source("face.vert")
         self.face_program = ctx.program(vertex_shader=vert, fragment_shader=shader_source("gouraud.frag"))
@@ -186,6 +195,7 @@ class Renderer:
 
     def set_palette(self, palette: Palette) -> None:
         """Change colours and light; rewrites the colour buffers (not a per-frame cost)."""
+        self.make_current()
         self.palette = palette
         self.color_buffer.write(vertex_colors(self.head, palette).tobytes())
         self.surface_buffer.write(surface_flags(self.head, palette).tobytes())
@@ -209,6 +219,7 @@ class Renderer:
 
     def set_view(self, *, projection: Projection | None = None, orbit_deg: float | None = None) -> None:
         """Change the camera between frames (cheap: uniforms only)."""
+        self.make_current()
         self.camera = Camera(projection or self.camera.projection,
                              self.camera.orbit_deg if orbit_deg is None else float(orbit_deg),
                              self.camera.aspect)
@@ -251,6 +262,7 @@ class Renderer:
                   normals: np.ndarray | None = None, tint: Mapping[str, float] | None = None) -> None:
         """Draw one frame and resolve it into `target` without reading it back: a window's
         `ctx.screen` when this renderer runs on the window's context."""
+        self.make_current()
         positions, normals = self._frame_arrays(frame_or_positions, normals)
         self.position_buffer.write(positions.tobytes())
         if normals is not None:
@@ -317,6 +329,7 @@ class Renderer:
 
     def draw(self, framebuffer: moderngl.Framebuffer) -> None:
         """Draw the current buffers into `framebuffer` (a window's screen, say)."""
+        self.make_current()
         ctx = self.ctx
         framebuffer.use()
         r, g, b = self.palette.background
@@ -370,6 +383,7 @@ class Renderer:
     # -- lifetime -------------------------------------------------------------
     def release(self) -> None:
         """Free the GPU resources (and the context, if this renderer made it)."""
+        self.make_current()
         for obj in (self.face_vao, self.flat_vao, self.cornea_vao, self.wire_vao,
                     self.plain_face_vao, self.plain_flat_vao,
                     self.position_buffer, self.normal_buffer, self.color_buffer,
