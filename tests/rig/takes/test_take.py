@@ -14,7 +14,7 @@ import pytest
 
 from devices.rawlog import read_raw_log
 from faces_base.errors import FileFormatError, UserError
-from rig.takes.take import TakeRecorder, next_take_dir, read_take
+from rig.takes.take import FLUSH_SECONDS, TakeRecorder, next_take_dir, read_take
 
 from device_support import wait_for
 
@@ -71,14 +71,16 @@ def test_create_refuses_an_existing_take(tmp_path):
 
 
 def test_flushed_while_recording(tmp_path):
-    """Without close(), what was written reaches the files by itself (the background flush
-    runs every 50 ms; a loaded machine may hold its thread back a while, not for seconds)."""
+    """Without close(), what was written reaches the files by itself, within the promised
+    100 ms (the background flush runs every FLUSH_SECONDS, 50 ms): waited for up to ten
+    flush periods, room for a loaded machine, and still well under the second a
+    too-slow flush would take."""
     rec = _record(tmp_path / "t", n=5)
     try:
         def flushed():
             take = read_take(tmp_path / "t")
             return len(take.frames) == 5 and len(take.marks) == 2
-        wait_for(flushed, "the 5 frames and 2 marks to reach the files without close()", limit=5.0)
+        wait_for(flushed, "the 5 frames and 2 marks to reach the files without close()", limit=10 * FLUSH_SECONDS)
     finally:
         rec.close()
 
