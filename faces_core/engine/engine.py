@@ -102,6 +102,7 @@ class Engine:
         self._rest_normals = self._normals.compute(self._rest32)
         self._resolved: dict[str, list[tuple[int, tuple[int, ...], float]]] = {}
         self._drive_matrices: dict[tuple, np.ndarray] = {}
+        self._drives_for: tuple[ExpressionLibrary | None, int] = (None, -1)   # the library they were made from
 
         self._prepare_muscles(actions)
         n = len(actions)
@@ -278,6 +279,7 @@ class Engine:
         product. Any name or value the fast path cannot take goes the checking way, which
         gives the error.
         """
+        self._forget_stale_drives()
         names = tuple(values)
         matrix = self._drive_matrices.get(names)
         if matrix is None:
@@ -298,6 +300,16 @@ class Engine:
         out = (v @ matrix).reshape(2, len(self.codes))
         np.clip(out, 0.0, 1.0, out=out)
         return out
+
+    def _forget_stale_drives(self) -> None:
+        """Drop the drive matrices and resolved names made from another library (one put in
+        `expressions` since), or from this one before an expression was added or replaced."""
+        library = self.expressions
+        made_from, version = self._drives_for
+        if made_from is not library or version != library.version:
+            self._drive_matrices.clear()
+            self._resolved.clear()
+            self._drives_for = (library, library.version)
 
     def _drive_matrix(self, names: tuple) -> np.ndarray:
         """(len(names), 2 * n_actions): what unit intensity of each name adds per side."""

@@ -89,6 +89,9 @@ class ExpressionLibrary:
     def __init__(self, expressions: list[Expression] | None = None, table: ActionTable | None = None):
         self.table = table or ActionTable.default()
         self._by_name: dict[str, Expression] = {}
+        #: counts the changes: what was worked out from the library (an engine's drives)
+        #: is stale once it moves on
+        self.version = 0
         for expression in expressions or []:
             self._insert(expression)
 
@@ -131,6 +134,7 @@ class ExpressionLibrary:
                 raise UserError(f"expression {expression.name!r} has index {expression.index}, "
                                 f"already used by {other.name!r}")
         self._by_name[expression.name] = expression
+        self.version += 1
 
     # --------------------------------------------------------------- queries
     @property
