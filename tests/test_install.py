@@ -194,3 +194,14 @@ def test_devices_lists_from_an_empty_folder(installed, empty_folder):
         assert heading in done.stdout
     # real MIDI is there out of the box: the backend loads (a missing ALSA sequencer is said plainly)
     assert "not installed" not in done.stdout
+
+
+def test_the_help_examples_shipped_files_are_found_from_an_empty_folder(installed, empty_folder):
+    """A scenario named as --help names it (sim/scenarios/brows.scn), and the ARKit table."""
+    done = faces(installed, empty_folder, "devices", "--monitor", "sim+summa://?scenario=sim/scenarios/brows.scn",
+                 "--seconds", "1")
+    events = re.search(r"^(\d+) events?$", done.stderr, re.M)
+    assert events and int(events.group(1)) > 0, done.stderr[-2000:]
+    done = faces(installed, empty_folder, "perform", "--list-targets")
+    assert "AU12" in done.stdout.split() and "# unmapped ARKit channels" in done.stdout
+    assert list(empty_folder.iterdir()) == []                     # and nothing was written here

@@ -53,6 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from faces_base.shipped import local_or_shipped
     from faces_core.render.frames import parse_size
     from rig.takes.overdub import parse_punch
 
@@ -60,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--tolerance must be a positive number, got {args.tolerance}")
     targets = [t.strip() for t in args.targets.split(",") if t.strip()]
     punch = parse_punch(args.punch) if args.punch else None
-    result = overdub(args.script, args.mapping, targets, mode=args.mode, punch=punch, out=args.out,
+    result = overdub(args.script, local_or_shipped(args.mapping), targets, mode=args.mode, punch=punch, out=args.out,
                      tolerance=args.tolerance, headless=args.headless, video=args.video,
                      size=parse_size(args.size), keep_going=args.keep_going)
     print(f"{args.out}: {', '.join(result['targets'])} overdubbed ({args.mode}"

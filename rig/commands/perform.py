@@ -92,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
         entry = learn(args.mapping, args.learn, timeout=args.timeout)
         print(f"{args.mapping}: learnt\n{entry}")
         return 0
+    from faces_base.shipped import local_or_shipped
     from faces_core.render.frames import parse_size
     from faces_core.render.playback import has_display
     from rig.show.performance import DEMO_MAPPING, PerformOptions, perform
@@ -104,7 +105,8 @@ def run(args: argparse.Namespace) -> int:
     if not (args.tolerance > 0 and math.isfinite(args.tolerance)):
         raise UserError(f"--tolerance must be a positive number, got {args.tolerance}")
     demo = args.mapping is None
-    mapping = DEMO_MAPPING if demo else args.mapping
+    # a shipped mapping named as the docs do (configs/midi_faders.toml) plays from any folder
+    mapping = DEMO_MAPPING if demo else local_or_shipped(args.mapping)
     record = args.record
     if demo and record is None:
         record = next_take_dir(Path.cwd())
