@@ -63,6 +63,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
+def _writable_mapping(mapping: Path | None, option: str) -> Path:
+    """The mapping --learn or --calibrate writes into: a file of the user's own, never the
+    installed copy of a shipped one."""
+    from faces_base.shipped import local_or_shipped
+
+    if mapping is None:
+        raise UserError(f"{option} needs the mapping file to write into")
+    shipped = local_or_shipped(mapping)
+    if shipped != mapping:
+        raise UserError(f"{mapping}: not in this folder; {option} writes into the mapping, so start from a "
+                        f"copy of the shipped one: mkdir -p {mapping.parent} && cp {shipped} {mapping}")
+    return mapping
+
+
 def run(args: argparse.Namespace) -> int:
     if args.list_targets:
         from rig.mapping.targets import list_targets
@@ -75,21 +89,17 @@ def run(args: argparse.Namespace) -> int:
         print(f"# unmapped ARKit channels (no action unit in configs/arkit_to_facs.toml): {' '.join(unmapped)}")
         return 0
     if args.calibrate is not None:
-        if args.mapping is None:
-            raise UserError("--calibrate needs the mapping file to write the calibration into")
         from rig.mapping.calibrate import calibrate
 
-        found = calibrate(args.mapping, args.calibrate, host=args.host)
+        found = calibrate(_writable_mapping(args.mapping, "--calibrate"), args.calibrate, host=args.host)
         print(f"{args.mapping}: calibrated {count(len(found), 'control')}")
         for (device, control), (neutral, top) in sorted(found.items()):
             print(f"  {device}/{control}: neutral {neutral:g}, maximum {top:g}")
         return 0
     if args.learn:
-        if args.mapping is None:
-            raise UserError("--learn needs the mapping file to write the entry into")
         from rig.mapping.learn import learn
 
-        entry = learn(args.mapping, args.learn, timeout=args.timeout)
+        entry = learn(_writable_mapping(args.mapping, "--learn"), args.learn, timeout=args.timeout)
         print(f"{args.mapping}: learnt\n{entry}")
         return 0
     from faces_base.shipped import local_or_shipped
