@@ -11,6 +11,8 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path, PurePosixPath
 
+from faces_base.errors import UserError
+
 #: the top-level packages that hold data files (``configs`` holds data only)
 SHIPPED_PACKAGES = ("configs", "sim", "faces_core", "devices", "rig", "faces_base")
 
@@ -28,7 +30,12 @@ def shipped_path(name: str | PurePosixPath) -> Path:
     if not is_shipped_name(name):
         raise ValueError(f"{name}: not a path inside a shipped package ({', '.join(SHIPPED_PACKAGES)})")
     package, *rest = PurePosixPath(name).parts
-    found = resources.files(package)
+    try:
+        found = resources.files(package)
+    except ModuleNotFoundError:
+        # an install made before the package existed (an old editable install): say so
+        raise UserError(f"{name}: the package {package!r} that ships it is not installed; "
+                        "reinstall faces-rig (make setup, or pip install .)") from None
     for part in rest:
         found = found.joinpath(part)
     return Path(str(found))

@@ -42,7 +42,11 @@ def quiet_stdout_after_broken_pipe() -> None:
 
 def main(argv: list[str] | None = None) -> int:
     try:
-        parser = build_parser()
+        try:
+            parser = build_parser()
+        except UserError as exc:     # a command could not be set up (its shipped data is missing)
+            print(f"faces: error: {exc}", file=sys.stderr)
+            return 2
         args = parser.parse_args(argv)
         if not getattr(args, "func", None):
             parser.print_help()

@@ -42,3 +42,16 @@ def test_a_file_of_ones_own_comes_first(tmp_path, monkeypatch):
     (tmp_path / "configs").mkdir()
     (tmp_path / "configs" / "demo.toml").write_text("[mapping]\n")
     assert local_or_shipped("configs/demo.toml") == Path("configs/demo.toml")
+
+
+def test_a_shipped_package_missing_from_the_install_is_one_clear_error(monkeypatch):
+    """An install made before configs/ became a package (an old editable install)."""
+    from faces_base.errors import UserError
+
+    def not_installed(package):
+        raise ModuleNotFoundError(f"No module named {package!r}")
+
+    monkeypatch.setattr(resources, "files", not_installed)
+    with pytest.raises(UserError, match=r"^configs/demo.toml: the package 'configs' that ships it is not "
+                                        r"installed; reinstall faces-rig"):
+        shipped_path("configs/demo.toml")
