@@ -8,7 +8,7 @@ GL_DEBS := libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libgbm1
 BROWSER_DEBS := chromium
 OUT    ?= out
 
-.PHONY: setup demo lint test bench docs clean gl-libs gltf-validator
+.PHONY: setup demo lint test bench docs dist clean gl-libs gltf-validator
 
 setup: gl-libs $(STAMP) gltf-validator
 
@@ -53,10 +53,16 @@ docs: setup
 	@echo "the documentation is in site/: open site/index.html"
 
 test: setup lint
-	$(BIN)/python -m pytest -n 2
+	$(BIN)/python -m pytest -n 2 --dist loadgroup
 
 bench: setup
 	$(BIN)/faces bench all
 
+# The sdist and the wheel, into dist/ (the wheel is built from the sdist, so both are
+# complete). Built with the environment's own setuptools: nothing is fetched.
+dist: setup
+	rm -rf dist
+	$(BIN)/python -m build --no-isolation --outdir dist .
+
 clean:
-	rm -rf $(VENV) $(OUT) site build *.egg-info
+	rm -rf $(VENV) $(OUT) site build dist *.egg-info

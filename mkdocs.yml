@@ -57,7 +57,9 @@ plugins:
 # line each; pages under docs/ not listed here are still built and searchable.
 nav:
   - Home: index.md
-  - Getting started: getting-started.md
+  - Getting started:
+      - Five minutes: getting-started.md
+      - Installing: install.md
   - Perform live:
       - The live rig (faces perform): perform.md
       - Face trackers: face-trackers.md

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from faces_base.errors import UserError
+from faces_base.wording import count
 from faces_core.export import SUFFIXES, export_format
 from faces_core.render.frames import parse_frame_range
 from faces_core.render.options import COLOR_OPTIONS, add_head_options, load_palette
@@ -87,16 +88,16 @@ def script_paths(inputs: list[Path]) -> list[Path]:
 def run(args: argparse.Namespace) -> int:
     from faces_core.animate.animation import load_animation
     from faces_core.export import export_animation
-    from faces_core.head.load import load_head
+    from faces_core.head.load import is_built_in_head, load_head
 
     export_format(args.out)                      # a wrong suffix fails before any work
     inputs = list(args.inputs)
     take = _recorded_take(inputs[0]) if len(inputs) == 1 and inputs[0].is_dir() else None
     scripts = script_paths(inputs) if take is None else []
     head_file = args.head
-    if head_file is None and take is not None and take.manifest.get("head") not in (None, "", "default"):
-        head_file = Path(take.manifest["head"])   # "default": the built-in head the take was performed on
-    if head_file is not None and not head_file.is_file():
+    if head_file is None and take is not None and take.manifest.get("head"):
+        head_file = Path(take.manifest["head"])
+    if head_file is not None and not head_file.is_file() and not is_built_in_head(head_file):
         raise UserError(f"{head_file}: head file not found")
     palette = load_palette(args)
     head = load_head(head_file)
@@ -110,5 +111,5 @@ def run(args: argparse.Namespace) -> int:
     colors = {name: palette.color(name) for name in head.material_names}
     written = export_animation(animation, args.out, list(frames), colors=colors, aus=args.aus)
     names = " and ".join(str(p) for p in written)
-    print(f"wrote {len(frames)} frames ({frames[0]}..{frames[-1]}) at {animation.fps:g} fps to {names}")
+    print(f"wrote {count(len(frames), 'frame')} ({frames[0]}..{frames[-1]}) at {animation.fps:g} fps to {names}")
     return 0

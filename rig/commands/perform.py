@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from faces_base.errors import UserError
+from faces_base.wording import count
 
 EPILOG = """\
 examples:
@@ -62,6 +63,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
+def _writable_mapping(mapping: Path | None, option: str) -> Path:
+    """The mapping --learn or --calibrate writes into: a file of the user's own, never the
+    installed copy of a shipped one."""
+    from faces_base.shipped import local_or_shipped
+
+    if mapping is None:
+        raise UserError(f"{option} needs the mapping file to write into")
+    shipped = local_or_shipped(mapping)
+    if shipped != mapping:
+        raise UserError(f"{mapping}: not in this folder; {option} writes into the mapping, so start from a "
+                        f"copy of the shipped one: mkdir -p {mapping.parent} && cp {shipped} {mapping}")
+    return mapping
+
+
 def run(args: argparse.Namespace) -> int:
     if args.list_targets:
         from rig.mapping.targets import list_targets
@@ -74,23 +89,20 @@ def run(args: argparse.Namespace) -> int:
         print(f"# unmapped ARKit channels (no action unit in configs/arkit_to_facs.toml): {' '.join(unmapped)}")
         return 0
     if args.calibrate is not None:
-        if args.mapping is None:
-            raise UserError("--calibrate needs the mapping file to write the calibration into")
         from rig.mapping.calibrate import calibrate
 
-        found = calibrate(args.mapping, args.calibrate, host=args.host)
-        print(f"{args.mapping}: calibrated {len(found)} controls")
+        found = calibrate(_writable_mapping(args.mapping, "--calibrate"), args.calibrate, host=args.host)
+        print(f"{args.mapping}: calibrated {count(len(found), 'control')}")
         for (device, control), (neutral, top) in sorted(found.items()):
             print(f"  {device}/{control}: neutral {neutral:g}, maximum {top:g}")
         return 0
     if args.learn:
-        if args.mapping is None:
-            raise UserError("--learn needs the mapping file to write the entry into")
         from rig.mapping.learn import learn
 
-        entry = learn(args.mapping, args.learn, timeout=args.timeout)
+        entry = learn(_writable_mapping(args.mapping, "--learn"), args.learn, timeout=args.timeout)
         print(f"{args.mapping}: learnt\n{entry}")
         return 0
+    from faces_base.shipped import local_or_shipped
     from faces_core.render.frames import parse_size
     from faces_core.render.playback import has_display
     from rig.show.performance import DEMO_MAPPING, PerformOptions, perform
@@ -103,7 +115,8 @@ def run(args: argparse.Namespace) -> int:
     if not (args.tolerance > 0 and math.isfinite(args.tolerance)):
         raise UserError(f"--tolerance must be a positive number, got {args.tolerance}")
     demo = args.mapping is None
-    mapping = DEMO_MAPPING if demo else args.mapping
+    # a shipped mapping named as the docs do (configs/midi_faders.toml) plays from any folder
+    mapping = DEMO_MAPPING if demo else local_or_shipped(args.mapping)
     record = args.record
     if demo and record is None:
         record = next_take_dir(Path.cwd())

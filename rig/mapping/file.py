@@ -23,8 +23,6 @@ from rig.mapping.entries import (DEFAULT_RAMP_SECONDS, DEFAULT_TRIGGER_SECONDS, 
                                  Mapping)
 from rig.mapping.filters import OneEuro
 
-#: the folder holding configs/ and sim/scenarios/ (beside the installed packages)
-PROJECT_ROOT = Path(__file__).resolve().parents[2]
 _DEVICE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*")
 _SCHEMA_DEFAULT = object()
 
@@ -94,15 +92,16 @@ class _Reader:
 # ------------------------------------------------------------------ devices
 def resolve_device_url(url: str, mapping_dir: Path) -> str:
     """A simulated device's relative scenario path found in the current folder, beside the
-    mapping, or beside the installed package (so the shipped demo runs from anywhere)."""
+    mapping, or among the shipped scenarios (sim/scenarios/..., so the demo runs from anywhere)."""
+    from faces_base.shipped import local_or_shipped
+
     parsed = parse_url(url)
     if not parsed.simulated or not parsed.has("scenario"):
         return url
     scenario = Path(str(parsed.options["scenario"]))
     if scenario.is_absolute() or scenario.is_file():
         return url
-    for base in (mapping_dir, PROJECT_ROOT):
-        candidate = base / scenario
+    for candidate in (mapping_dir / scenario, local_or_shipped(scenario)):
         if candidate.is_file():
             return parsed.with_options(scenario=str(candidate.resolve())).text
     return url

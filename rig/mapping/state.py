@@ -18,11 +18,11 @@ from devices.base import CONNECTION, PROXIMITY
 from faces_core.animate import laws
 from rig.mapping import targets as tg
 from rig.mapping.entries import ButtonEntry, ControlEntry, Mapping
-from rig.mapping.file import PROJECT_ROOT, load_mapping, parse_mapping, resolve_device_url, resolved_devices
+from rig.mapping.file import load_mapping, parse_mapping, resolve_device_url, resolved_devices
 from rig.mapping.schema import COMMAND_ACTIONS
 
 #: names the rest of the rig imports from here, read from the file by rig.mapping.file
-__all__ = ["PROJECT_ROOT", "ButtonEntry", "Command", "ControlEntry", "Mapping", "MappingState", "controls_of",
+__all__ = ["ButtonEntry", "Command", "ControlEntry", "Mapping", "MappingState", "controls_of",
            "load_mapping", "parse_mapping", "resolve_device_url", "resolved_devices"]
 
 PICKUP_TOLERANCE = 0.01   # fraction of the output range: near enough counts as crossing
