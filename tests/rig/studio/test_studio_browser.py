@@ -218,7 +218,7 @@ def test_a_timeline_edit_saves_a_script_that_script_state_reads(page):
 def test_bad_messages_show_an_error_in_the_page(page):
     page.js("studio.sendRaw('{\"action\": \"set\", \"name\": \"AU12\", \"value\": 5}')")
     page.page.wait_for_function("studio.errors.length > 0")
-    assert "out of range" in page.js("document.getElementById('message').textContent")
+    assert "expected a number in [0, 1]" in page.js("document.getElementById('message').textContent")
     page.js("studio.errors.length = 0")
     page.slide("#slider-AU12", 0.5)                     # still working
     assert page.state(lambda: page.server.server.studio.editor.intensities) == {"AU12": 0.5}
