@@ -84,6 +84,7 @@ def scenarios(folder: Path, seconds: float) -> None:
 
 def run(args: argparse.Namespace) -> dict:
     from faces_core.render.frames import parse_size
+    from rig.show.listener import ShowListener
     from rig.show.performance import PerformOptions, perform, write_take_script
     from rig.takes.replay import device_events
     from rig.takes.take import read_take
@@ -94,17 +95,16 @@ def run(args: argparse.Namespace) -> dict:
     size = parse_size(args.size)
     samples: list[tuple[int, float]] = []
 
-    loops: list = []
-
-    def sample(report) -> None:
-        if report.frame % max(1, frames // 40) == 0:
-            # what the simulators keep of what they sent (for the delay benchmark) is theirs,
-            # not the rig's: let it go so the memory figure is the rig's own
-            for device in loops[0].devices.values() if loops else ():
-                sent = getattr(getattr(device, "simulator", None), "sent", None)
-                if sent is not None:
-                    sent.clear()
-            samples.append((report.frame, rss_mb()))
+    class Sampler(ShowListener):
+        def frame_made(self, report, image, loop) -> None:
+            if report.frame % max(1, frames // 40) == 0:
+                # what the simulators keep of what they sent (for the delay benchmark) is theirs,
+                # not the rig's: let it go so the memory figure is the rig's own
+                for device in loop.devices.values():
+                    sent = getattr(getattr(device, "simulator", None), "sent", None)
+                    if sent is not None:
+                        sent.clear()
+                samples.append((report.frame, rss_mb()))
 
     with tempfile.TemporaryDirectory(prefix="faces-bench-session-") as tmp:
         folder = Path(tmp)
@@ -116,8 +116,7 @@ def run(args: argparse.Namespace) -> dict:
         options = PerformOptions(fps=60.0, headless=True, record=take_dir, size=size, status=False,
                                  storyboard=False, script=False, samples=0)
         started = time.perf_counter()
-        result = perform(mapping, options, max_frames=frames, realtime=False, on_report=sample,
-                         on_loop=loops.append)
+        result = perform(mapping, options, max_frames=frames, realtime=False, listeners=[Sampler()])
         seconds = time.perf_counter() - started
         take = read_take(take_dir)
         sent = {d: len(device_events(take, d)) for d in take.devices}

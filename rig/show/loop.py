@@ -14,6 +14,9 @@ events each frame saw (`rig.takes.replay`).
 Per frame the loop counts engine time, render time, missed frame slots (a frame that
 could not start within its slot), and latency: from the newest event used (its arrival
 time) to the frame being ready.
+
+The loop writes nothing itself: the window, the video, the take, the HUD and OSC out are
+listeners (rig.show.listener), told of every frame; rig.show.show sets a show up.
 """
 from __future__ import annotations
 
@@ -26,22 +29,23 @@ from collections import deque
 from collections.abc import Callable, Mapping as MappingType, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
 from devices.base import CONNECTION, ControlEvent, Device
 from faces_base.errors import UserError
+from rig.show.listener import ShowListener
+
+if TYPE_CHECKING:
+    from faces_core.engine.engine import Frame, Gaze
+    from rig.mapping.state import Command, Mapping
 
 DEFAULT_FPS = 60.0
-#: frame images kept for the storyboard (one every this many frames)
-STORYBOARD_EVERY_S = 0.5
 #: seconds the loop goes on after every simulator has played its scenario
 SIMULATION_TAIL_S = 0.15
 #: frames the HUD's latency percentiles are taken over
 RECENT_FRAMES = 240
-#: frame images kept for the storyboard at most (beyond, every other one is let go)
-MAX_IMAGES = 64
 
 
 @dataclass
@@ -59,7 +63,10 @@ class DeviceStatus:
 
 @dataclass
 class FrameReport:
-    """One frame's figures, handed to sinks (window, video, status line) and kept in stats."""
+    """One frame's figures, handed to the listeners (window, video, take...) and kept in stats.
+    `values` are the mapping's; `shown` what the face showed (the same, unless a listener
+    laid something under them: an overdub's script). `consumed` is the count of events
+    taken from each device up to this frame (a replay feeds each frame exactly these)."""
 
     frame: int
     time: float
@@ -70,9 +77,8 @@ class FrameReport:
     latency_ms: float | None
     device_latency_ms: dict[str, float]
     missed: int
-    recording: bool
-    take_name: str
-    elapsed: float
+    consumed: dict[str, int] = field(default_factory=dict)
+    shown: dict[str, float] = field(default_factory=dict)
 
 
 class Histogram:
@@ -134,7 +140,7 @@ class LoopStats:
         }
 
 
-def dropped_count(device: Any) -> int:
+def dropped_count(device: Device) -> int:
     """Everything a device counted as lost (its `dropped` counters by kind, summed)."""
     dropped = getattr(device, "dropped", 0)
     if isinstance(dropped, MappingType):
@@ -183,37 +189,43 @@ def open_mapping_devices(devices: MappingType[str, str], *, raw_logs: MappingTyp
     return opened
 
 
-class FrameSink:
-    """Where frames go: a window, a video, a status line. Every method is optional."""
+class FaceEngine(Protocol):
+    """What the loop asks of the engine (faces_core.Engine): the face for a frame's state."""
 
-    def show(self, image: np.ndarray, report: FrameReport, loop: PerformanceLoop) -> None:
-        """Take one rendered frame (the HUD is the sink's to draw)."""
+    def evaluate(self, intensities: MappingType[str, float], gaze: Gaze = None,
+                 pupil: float | None = None) -> Frame: ...
 
-    def stop_requested(self) -> bool:
-        """True when the viewer wants to stop (window closed)."""
-        return False
 
-    def close(self) -> None:
-        """Finish (close the window, complete the video)."""
+class FaceRenderer(Protocol):
+    """What the loop asks of the renderer (faces_core.render.renderer.Renderer): an image."""
+
+    def render(self, frame_or_positions: Frame, normals: np.ndarray | None = None,
+               tint: MappingType[str, float] | None = None) -> np.ndarray: ...
+
+
+class ControlState(Protocol):
+    """What the loop asks of the mapping's state (rig.mapping.state.MappingState)."""
+
+    targets: list[str]
+
+    def feed(self, event: ControlEvent) -> list[Command]: ...
+
+    def values(self, t: float) -> dict[str, float]: ...
 
 
 class PerformanceLoop:
     """The frame clock, the mapping, the engine and the renderer joined; see the module docstring.
 
-    `devices` maps the mapping's device names to open devices. `recorder` (a
-    `rig.takes.take.TakeRecorder`) receives every frame while recording. `clock` is the time
-    source (time.monotonic, the devices' own clock).
+    `devices` maps the mapping's device names to open devices. Every event of the show goes
+    to `listeners` (rig.show.listener.ShowListener: window, video, take, OSC out...), in
+    their order. `clock` is the time source (time.monotonic, the devices' own clock); `t0`
+    the show's start on it (default: the first frame's time).
     """
 
-    def __init__(self, mapping: Any, devices: MappingType[str, Device], *, engine: Any,
-                 renderer: Any = None, fps: float = DEFAULT_FPS, recorder: Any = None,
-                 sinks: Sequence[FrameSink] = (), state: Any = None,
-                 on_command: Callable[[Any, PerformanceLoop], Any] | None = None,
-                 before_frame: Callable[[int, float, PerformanceLoop], Any] | None = None,
-                 clock: Callable[[], float] = _time.monotonic, take_name: str = "",
-                 keep_images_every: float | None = STORYBOARD_EVERY_S, t0: float | None = None,
-                 on_frame: Callable[[FrameReport], Any] | None = None,
-                 shown: Callable[[int, dict[str, float]], MappingType[str, float]] | None = None):
+    def __init__(self, mapping: Mapping, devices: MappingType[str, Device], *, engine: FaceEngine,
+                 renderer: FaceRenderer | None = None, fps: float = DEFAULT_FPS,
+                 state: ControlState | None = None, listeners: Sequence[ShowListener] = (),
+                 clock: Callable[[], float] = _time.monotonic, t0: float | None = None):
         from rig.mapping.state import MappingState
 
         if not fps > 0 or not math.isfinite(fps):
@@ -224,16 +236,9 @@ class PerformanceLoop:
         self.renderer = renderer
         self.fps = float(fps)
         self.period = 1.0 / self.fps
-        self.recorder = recorder
-        self.sinks = list(sinks)
-        self.state = state if state is not None else MappingState(mapping)
-        self.on_command = on_command
-        self.before_frame = before_frame
-        self.on_frame = on_frame
-        #: what the face shows given the mapping's values (an overdub shows the script under them)
-        self.shown = shown
+        self.state: ControlState = state if state is not None else MappingState(mapping)
+        self.listeners: list[ShowListener] = list(listeners)
         self.clock = clock
-        self.take_name = take_name
         self.stats = LoopStats()
         self.consumed: dict[str, int] = {name: 0 for name in self.devices}
         self.status = {name: DeviceStatus(name, mapping.devices.get(name, getattr(d, "url", name)),
@@ -242,13 +247,10 @@ class PerformanceLoop:
                        for name, d in self.devices.items()}
         self.frame = -1
         self.t0 = t0
-        self.record_started: float | None = None
-        self.images: list[tuple[int, np.ndarray]] = []
-        self._keep_every = None if keep_images_every is None else max(1, int(round(keep_images_every * self.fps)))
         self._stop = threading.Event()
+        self._started = False
+        self._finished = False
         self.last_values: dict[str, float] = {}
-        #: the record button pauses the take (frames not written) and resumes it
-        self.paused = False
         self.last_report: FrameReport | None = None
 
     # -- control ------------------------------------------------------------------------
@@ -260,14 +262,32 @@ class PerformanceLoop:
     def stopping(self) -> bool:
         return self._stop.is_set()
 
-    @property
-    def recording(self) -> bool:
-        return self.recorder is not None and not self.paused
-
     def simulations_finished(self) -> bool:
         """True when every device is a simulator that has played its whole scenario."""
         sims = [getattr(d, "simulator", None) for d in self.devices.values()]
         return bool(sims) and all(s is not None and s.finished.is_set() for s in sims)
+
+    def start(self) -> None:
+        """Tell the listeners the show starts (once; `run` and the first `step` do it)."""
+        if not self._started:
+            self._started = True
+            for listener in self.listeners:
+                listener.started(self)
+
+    def finish(self) -> None:
+        """Tell every listener the show is over (once), each even when one before it failed;
+        the first failure is raised after all were told."""
+        if self._finished:
+            return
+        self._finished = True
+        failure: BaseException | None = None
+        for listener in self.listeners:
+            try:
+                listener.stopped(self)
+            except BaseException as exc:  # noqa: BLE001 - every listener closes its file first
+                failure = failure or exc
+        if failure is not None:
+            raise failure
 
     # -- one frame ----------------------------------------------------------------------
     def take_events(self) -> dict[str, list[ControlEvent]]:
@@ -284,18 +304,19 @@ class PerformanceLoop:
         """Make one frame at time `now` (the clock's time): events, mapping, engine, render."""
         from rig.mapping.targets import frame_state
 
+        self.start()
         if self.t0 is None:
             self.t0 = now
         self.frame += 1
         time_s = now - self.t0
         t = self.t0 + time_s
-        if self.before_frame is not None:
-            self.before_frame(self.frame, t, self)
+        for listener in self.listeners:
+            listener.frame_starting(self.frame, t, self)
         newest: dict[str, float] = {}
         for name, events in self.take_events().items():
             status = self.status[name]
             for event in events:
-                self._feed(name, event, time_s)
+                self._feed(name, event)
             if events:
                 self.consumed[name] += len(events)
                 status.events += len(events)
@@ -305,10 +326,12 @@ class PerformanceLoop:
             status.dropped = dropped_count(self.devices[name])
         values = self.state.values(t)
         self.last_values = values
-        if self.recorder is not None and not self.paused:
-            self.recorder.write_frame(self.frame, time_s, values, dict(self.consumed))
         started = _time.perf_counter()
-        fs = frame_state(values if self.shown is None else self.shown(self.frame, values), self.frame)
+        shown: MappingType[str, float] = values
+        for listener in self.listeners:
+            shown = listener.face(self.frame, shown)
+        shown = dict(shown)
+        fs = frame_state(shown, self.frame)
         result = self.engine.evaluate(fs.intensities, gaze=fs.gaze, pupil=fs.pupil)
         engine_done = _time.perf_counter()
         image = None
@@ -321,24 +344,15 @@ class PerformanceLoop:
             frame=self.frame, time=time_s, values=values, engine_ms=(engine_done - started) * 1000.0,
             render_ms=(render_done - engine_done) * 1000.0, frame_ms=(ready - now) * 1000.0,
             latency_ms=(ready - max(newest.values())) * 1000.0 if newest else None,
-            device_latency_ms=latency, missed=self.stats.missed_frames, recording=self.recording,
-            take_name=self.take_name,
-            elapsed=(time_s - self.record_started) if self.record_started is not None else 0.0)
+            device_latency_ms=latency, missed=self.stats.missed_frames, consumed=dict(self.consumed),
+            shown=shown)
         self._count(report)
-        if image is not None:
-            if self._keep_every and self.frame % self._keep_every == 0:
-                self.images.append((self.frame, image))
-                if len(self.images) >= MAX_IMAGES:   # a long show: keep half, twice as far apart
-                    self.images = self.images[::2]
-                    self._keep_every *= 2
-            for sink in self.sinks:
-                sink.show(image, report, self)
         self.last_report = report
-        if self.on_frame is not None:
-            self.on_frame(report)
+        for listener in self.listeners:
+            listener.frame_made(report, image, self)
         return report
 
-    def _feed(self, name: str, event: ControlEvent, time_s: float) -> None:
+    def _feed(self, name: str, event: ControlEvent) -> None:
         status = self.status[name]
         if event.control == CONNECTION:
             connected = event.value > 0.5
@@ -346,28 +360,11 @@ class PerformanceLoop:
                 status.connected = connected
                 if not connected:
                     status.gaps += 1
-                if self.recorder is not None:
-                    self.recorder.mark("gap-end" if connected else "gap-start", event.time - self.t0,
-                                       self.frame, name)
+                for listener in self.listeners:
+                    listener.device_changed(name, connected, event.time - (self.t0 or 0.0), self)
         for command in self.state.feed(event) or ():
-            if self.on_command is not None:
-                self.on_command(command, self)
-            else:
-                self.command(command)
-
-    def command(self, command: Any) -> None:
-        """What a mapping's buttons ask: a marker, punch in/out, or the record button, which
-        pauses and resumes writing frames into the take (the raw logs run on throughout)."""
-        if self.recorder is None:
-            return
-        at = command.time - self.t0
-        if command.kind == "marker" and command.pressed:
-            self.recorder.mark("marker", at, self.frame, command.control)
-        elif command.kind == "punch":
-            self.recorder.mark("punch-in" if command.pressed else "punch-out", at, self.frame, command.control)
-        elif command.kind == "record" and command.pressed:
-            self.paused = not self.paused
-            self.recorder.mark("record-stop" if self.paused else "record-start", at, self.frame, command.control)
+            for listener in self.listeners:
+                listener.command(command, self)
 
     def _count(self, report: FrameReport) -> None:
         stats = self.stats
@@ -388,11 +385,12 @@ class PerformanceLoop:
     def run(self, *, duration: float | None = None, until_simulations_end: bool = False,
             max_frames: int | None = None, realtime: bool = True,
             handle_signals: bool = False) -> LoopStats:
-        """Run frames until `duration` seconds, the simulators' end, `max_frames`, a sink's
-        stop request, or `stop()` (Ctrl-C with `handle_signals`). With `realtime` False
+        """Run frames until `duration` seconds, the simulators' end, `max_frames`, or `stop()`
+        (a listener's, e.g. the window closed; Ctrl-C with `handle_signals`). With `realtime` False
         the frames follow one another as fast as they go (benchmarks); frame slots are then
         still `1/fps` apart in the recorded time base only if the caller's clock says so."""
         previous = self._install_signals() if handle_signals else None
+        self.start()
         start = self.clock()
         if self.t0 is None:
             self.t0 = start
@@ -420,8 +418,6 @@ class PerformanceLoop:
                 if until_simulations_end and tail_end is None and self.simulations_finished():
                     tail_end = elapsed + SIMULATION_TAIL_S  # what is still on the wire arrives
                 if tail_end is not None and elapsed >= tail_end:
-                    break
-                if any(sink.stop_requested() for sink in self.sinks):
                     break
         except KeyboardInterrupt:
             pass

@@ -13,18 +13,26 @@ target values in one OSC bundle (python-osc builds it) over UDP:
   reads back.
 
 Sending never stops the show: a failed send (no route, a receiver gone) is counted in
-`errors` and the next frame is sent as usual.
+`errors` and the next frame is sent as usual. The sender is a show listener: each frame
+made is sent, and its socket is closed when the show stops.
 """
 from __future__ import annotations
 
 import socket
 from collections.abc import Mapping
+from typing import TYPE_CHECKING
+
+import numpy as np
 
 from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
 from pythonosc.osc_message_builder import OscMessageBuilder
 
 from devices.url import parse_url
 from faces_base.errors import UserError
+from rig.show.listener import ShowListener
+
+if TYPE_CHECKING:
+    from rig.show.loop import FrameReport, PerformanceLoop
 
 PROFILES = ("vmc", "faces")
 VMC_VAL = "/VMC/Ext/Blend/Val"
@@ -55,7 +63,7 @@ def blendshape_values(values: Mapping[str, float], inverse: Mapping[str, list[st
     return out
 
 
-class OscSender:
+class OscSender(ShowListener):
     """Sends each frame's values to one OSC receiver; see the module docstring."""
 
     def __init__(self, url: str, *, table_path: str | None = None):
@@ -109,3 +117,13 @@ class OscSender:
 
     def close(self) -> None:
         self._sock.close()
+
+    def frame_made(self, report: FrameReport, image: np.ndarray | None, loop: PerformanceLoop) -> None:
+        self.send(report.values)
+
+    def stopped(self, loop: PerformanceLoop) -> None:
+        self.close()
+
+    def figures(self) -> dict[str, object]:
+        """What was sent, for the show's summary."""
+        return {"url": self.url, "frames": self.sent, "errors": self.errors}

@@ -1,8 +1,10 @@
 """Where the live frames go: a window with the HUD, or a video and a status line on stderr.
 
-The window is pygame's, as in faces_core.render.playback: the renderer draws headless
-(EGL) and each image is copied to the window. Without a display the frames are written
-to a video as they are made.
+Each output is a show listener (rig.show.listener). The window is pygame's, as in
+faces_core.render.playback: the renderer draws headless (EGL) and each image is copied to
+the window. Without a display the frames are written to a video as they are made. The HUD
+(`Hud`) is a listener too: told of each frame before the outputs, it draws the frame's HUD
+once for the window and the video, and gives the status line its text.
 """
 from __future__ import annotations
 
@@ -10,17 +12,28 @@ import os
 import sys
 import time as _time
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
 
 from faces_base.errors import UserError
 from rig.show.hud import HudState, draw_hud, hud_lines
-from rig.show.loop import FrameReport, FrameSink, PerformanceLoop
+from rig.show.listener import ShowListener
+from rig.show.loop import FrameReport, PerformanceLoop
+
+if TYPE_CHECKING:
+    from rig.show.recording import TakeRecording
+
+#: how often the status line is rewritten on a terminal, and written as a new line off one (a log)
+STATUS_EVERY_S = 0.25
+STATUS_LOG_EVERY_S = 5.0
+#: frame images kept for the storyboard (one every this many seconds), and at most this many
+STORYBOARD_EVERY_S = 0.5
+MAX_IMAGES = 64
 
 
-def hud_state(report: FrameReport, loop: PerformanceLoop) -> HudState:
-    """The HUD's content for one frame of a running loop."""
+def hud_state(report: FrameReport, loop: PerformanceLoop, take: TakeRecording | None = None) -> HudState:
+    """The HUD's content for one frame of a running loop (REC while `take` records)."""
     from rig.mapping.targets import rest_value
 
     stats = loop.stats
@@ -32,66 +45,119 @@ def hud_state(report: FrameReport, loop: PerformanceLoop) -> HudState:
         latency_p50_ms=float(np.percentile(recent, 50)) if recent else None,
         latency_p99_ms=float(np.percentile(recent, 99)) if recent else None,
         devices=[(s.name, s.connected, s.dropped) for s in loop.status.values()],
-        recording=report.recording, take_name=report.take_name, elapsed=report.elapsed)
+        recording=take is not None and take.recording, take_name=take.name if take is not None else "",
+        elapsed=report.time if take is not None else 0.0)
 
 
-class VideoSink(FrameSink):
-    """Frames (with the HUD) appended to a video file as they are made."""
+class Hud(ShowListener):
+    """The heads-up display of the latest frame: its state and the frame drawn with it,
+    each made at most once a frame, when an output first asks."""
 
-    def __init__(self, path: str | os.PathLike, fps: float, *, hud: bool = True):
+    def __init__(self, take: TakeRecording | None = None):
+        self.take = take
+        self._frame: tuple[FrameReport, np.ndarray | None, PerformanceLoop] | None = None
+        self._state: HudState | None = None
+        self._drawn: np.ndarray | None = None
+
+    def frame_made(self, report: FrameReport, image: np.ndarray | None, loop: PerformanceLoop) -> None:
+        self._frame, self._state, self._drawn = (report, image, loop), None, None
+
+    @property
+    def state(self) -> HudState:
+        if self._state is None:
+            if self._frame is None:
+                raise UserError("the HUD has no frame yet")
+            report, _, loop = self._frame
+            self._state = hud_state(report, loop, self.take)
+        return self._state
+
+    def drawn(self) -> np.ndarray:
+        """The latest frame's image with the HUD over it."""
+        if self._drawn is None:
+            image = self._frame[1] if self._frame is not None else None
+            if image is None:
+                raise UserError("the HUD has no image to draw on (the show does not render)")
+            self._drawn = draw_hud(image, self.state)
+        return self._drawn
+
+
+class VideoOutput(ShowListener):
+    """Frames (with the HUD, when given one) appended to a video file as they are made."""
+
+    def __init__(self, path: str | os.PathLike, fps: float, hud: Hud | None = None):
         from faces_core.render.video import VideoWriter
 
         self.writer = VideoWriter(path, fps)
         self.hud = hud
-        self.path = self.writer.path
+        self.path = Path(self.writer.path)
 
-    def show(self, image: np.ndarray, report: FrameReport, loop: PerformanceLoop) -> None:
-        self.writer.append(draw_hud(image, hud_state(report, loop)) if self.hud else image)
+    def frame_made(self, report: FrameReport, image: np.ndarray | None, loop: PerformanceLoop) -> None:
+        if image is not None:
+            self.writer.append(self.hud.drawn() if self.hud is not None else image)
 
-    def close(self) -> None:
+    @property
+    def written(self) -> bool:
+        return self.path.is_file()
+
+    def stopped(self, loop: PerformanceLoop) -> None:
         if self.writer.frame_count:
             self.writer.close()
         else:
             self.writer._discard()
 
 
-class StatusLine(FrameSink):
-    """A one-line status on stderr, rewritten a few times a second."""
+class StatusLine(ShowListener):
+    """A one-line status on stderr. On a terminal it is rewritten in place a few times a
+    second; into a pipe or a log a new line is written every `log_every_s` seconds, and the
+    last one when the show stops."""
 
-    def __init__(self, stream: TextIO | None = None, every_s: float = 0.25):
+    def __init__(self, hud: Hud, stream: TextIO | None = None, every_s: float = STATUS_EVERY_S,
+                 log_every_s: float = STATUS_LOG_EVERY_S, clock=_time.monotonic):
+        self.hud = hud
         self.stream = stream or sys.stderr
-        self.every_s = every_s
-        self._last = 0.0
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.every_s = every_s if self.tty else log_every_s
+        self.clock = clock
+        self._last: float | None = None
         self._shown = False
+        self._pending = False
 
-    def show(self, image: np.ndarray, report: FrameReport, loop: PerformanceLoop) -> None:
-        now = _time.monotonic()
-        if now - self._last < self.every_s:
+    def frame_made(self, report: FrameReport, image: np.ndarray | None, loop: PerformanceLoop) -> None:
+        now = self.clock()
+        self._pending = True
+        if self._last is not None and now - self._last < self.every_s:
             return
         self._last = now
-        line = " | ".join(hud_lines(hud_state(report, loop)))
-        end = "\r" if self.stream.isatty() else "\n"
-        self.stream.write(f"{line[:160]:<160}{end}" if end == "\r" else line + end)
+        self._write()
+
+    def _write(self) -> None:
+        line = " | ".join(hud_lines(self.hud.state))
+        self.stream.write(f"{line[:160]:<160}\r" if self.tty else line + "\n")
         self.stream.flush()
         self._shown = True
+        self._pending = False
 
-    def close(self) -> None:
-        if self._shown and self.stream.isatty():
-            self.stream.write("\n")
-            self.stream.flush()
+    def stopped(self, loop: PerformanceLoop) -> None:
+        if self.tty:
+            if self._shown:
+                self.stream.write("\n")
+                self.stream.flush()
+        elif self._pending:          # the log ends with the show's last state
+            self._write()
 
 
-class WindowSink(FrameSink):
+class Window(ShowListener):
     """A pygame window showing each frame with the HUD; closing it (or Esc, q) stops the show."""
 
-    def __init__(self, size: tuple[int, int], caption: str = "FACES perform"):
+    def __init__(self, size: tuple[int, int], hud: Hud, caption: str = "FACES perform"):
         os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
         os.environ.setdefault("SDL_FRAMEBUFFER_ACCELERATION", "0")
         import pygame
 
         self.pygame = pygame
         self.size = size
-        self._closed = False
+        self.hud = hud
+        self.closed = False
         try:
             pygame.display.init()
             self.screen = pygame.display.set_mode(size)
@@ -100,37 +166,55 @@ class WindowSink(FrameSink):
             pygame.display.quit()
             raise UserError(f"cannot open the performance window: {exc} (use --headless)") from None
 
-    def show(self, image: np.ndarray, report: FrameReport, loop: PerformanceLoop) -> None:
+    def frame_made(self, report: FrameReport, image: np.ndarray | None, loop: PerformanceLoop) -> None:
         pygame = self.pygame
-        shown = draw_hud(image, hud_state(report, loop))
-        self.screen.blit(pygame.image.frombuffer(shown.tobytes(), self.size, "RGB"), (0, 0))
-        pygame.display.flip()
+        if image is not None:
+            shown = self.hud.drawn()
+            self.screen.blit(pygame.image.frombuffer(shown.tobytes(), self.size, "RGB"), (0, 0))
+            pygame.display.flip()
         for event in pygame.event.get():
             if event.type == pygame.QUIT or (event.type == pygame.KEYDOWN
                                              and event.key in (pygame.K_ESCAPE, pygame.K_q)):
-                self._closed = True
+                self.closed = True
+        if self.closed:
+            loop.stop()
 
-    def stop_requested(self) -> bool:
-        return self._closed
-
-    def close(self) -> None:
+    def stopped(self, loop: PerformanceLoop) -> None:
         self.pygame.display.quit()
 
 
-def choose_sinks(*, headless: bool, size: tuple[int, int], fps: float, video: Path | None,
-                 status: bool = True) -> list[Any]:
-    """A window when there is a display and not `headless`; otherwise a video (when a path
-    is given) and the status line."""
+class Storyboard(ShowListener):
+    """Frame images kept for a storyboard: one every `every_s` seconds; past MAX_IMAGES,
+    every other one is let go and the rest kept twice as far apart (any length of show)."""
+
+    def __init__(self, fps: float, every_s: float = STORYBOARD_EVERY_S):
+        self.every = max(1, int(round(every_s * fps)))
+        self.images: list[tuple[int, np.ndarray]] = []
+
+    def frame_made(self, report: FrameReport, image: np.ndarray | None, loop: PerformanceLoop) -> None:
+        if image is not None and report.frame % self.every == 0:
+            self.images.append((report.frame, image))
+            if len(self.images) >= MAX_IMAGES:
+                self.images = self.images[::2]
+                self.every *= 2
+
+
+def choose_outputs(*, headless: bool, size: tuple[int, int], fps: float, video: Path | None,
+                   status: bool = True, take: TakeRecording | None = None) -> list[ShowListener]:
+    """The HUD, then a window when there is a display and not `headless` (and the video
+    beside it when a path is given); otherwise the video (when a path is given) and the
+    status line."""
     from faces_core.render.playback import has_display
 
-    sinks: list[Any] = []
+    hud = Hud(take)
+    outputs: list[ShowListener] = [hud]
     if not headless and has_display():
-        sinks.append(WindowSink(size))
+        outputs.append(Window(size, hud))
         if video is not None:
-            sinks.append(VideoSink(video, fps))
-        return sinks
+            outputs.append(VideoOutput(video, fps, hud))
+        return outputs
     if video is not None:
-        sinks.append(VideoSink(video, fps))
+        outputs.append(VideoOutput(video, fps, hud))
     if status:
-        sinks.append(StatusLine())
-    return sinks
+        outputs.append(StatusLine(hud))
+    return outputs

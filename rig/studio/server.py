@@ -297,16 +297,21 @@ class StudioServer:
             loop.call_soon_threadsafe(self._rig_news, kind)
 
         self.studio.notify = notify
+        self.studio.overdub_done = lambda done: loop.call_soon_threadsafe(self._overdub_done, done)
+
+    def _overdub_done(self, done: Any) -> None:
+        """An overdub pass is over (rig_session.OverdubDone): its merged script opens."""
+        if done.written:
+            try:
+                name = done.out.relative_to(self.studio.workspace.root).as_posix()
+                self.studio.apply({"action": "script_open", "path": name})
+            except (UserError, ValueError) as exc:
+                self.studio.script_error = str(exc)
+        self._rig_news("status")
 
     def _rig_news(self, kind: str) -> None:
         """The rig made a frame (the face follows it) or changed state; the pages hear its
-        figures at most ten times a second. An overdub pass done opens its script."""
-        if kind.startswith("overdub-done:"):
-            try:
-                self.studio.apply({"action": "script_open", "path": kind.split(":", 1)[1]})
-            except UserError as exc:
-                self.studio.script_error = str(exc)
-            kind = "status"
+        figures at most ten times a second."""
         if self.studio.source == "rig":
             self._dirty.set()
         now = time.monotonic()
@@ -319,8 +324,8 @@ class StudioServer:
     async def _stop(self, app: web.Application) -> None:
         self._task.cancel()
         rig = self.studio.rig
-        if rig is not None and rig.running and rig.loop is not None:
-            rig.loop.stop()
+        if rig is not None and rig.running:
+            rig.stop(wait=False)
         for ws in list(self.pages | self.devices):
             await ws.close()
         if self._renderer is not None:

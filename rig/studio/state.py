@@ -106,6 +106,8 @@ class Studio:
         self.rig_values: dict[str, float] | None = None
         #: called from any thread when the rig has news ("frame", "status"); the server sets it
         self.notify = lambda kind: None
+        #: called from the overdub's thread when a pass is over (rig_session.OverdubDone); the server sets it
+        self.overdub_done = lambda done: self.notify("status")
         self._animation = None
 
     # ------------------------------------------------------------------ the face
@@ -617,8 +619,6 @@ class Studio:
     def _on_rig_overdub(self, msg: dict[str, Any]) -> Changes:
         """Overdub the open script: it plays while the mapping's controls record the targets
         named; the merged script is written to `out` and opened in the timeline."""
-        import threading
-
         from faces_core.animate.script import write_script
         from rig.studio.rig_session import OverdubSession
 
@@ -644,15 +644,10 @@ class Studio:
             self.rig_values = dict(values)
             self.notify("frame")
 
-        session = OverdubSession(base, mapping, targets, msg.get("mode", "write"), punch, out, on_values)
+        session = OverdubSession(base, mapping, targets, msg.get("mode", "write"), punch, out, on_values,
+                                 on_done=lambda done: self.overdub_done(done))
         self.rig, self.rig_values, self.source = session, None, "rig"
-
-        def run() -> None:
-            session.start()
-            session._thread.join()
-            self.notify("overdub-done:" + out_name if session.done else "status")
-
-        threading.Thread(target=run, name="studio overdub wait", daemon=True).start()
+        session.start()
         return Changes(state=True)
 
     def _on_rig_stop(self, msg: dict[str, Any]) -> Changes:

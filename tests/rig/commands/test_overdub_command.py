@@ -10,7 +10,7 @@ import pytest
 
 from faces_core.animate.script import read_facial_script, write_script
 from faces_core.animate.sequence import FacialSequence
-from rig.commands.overdub import overdub
+from rig.show.overdub_pass import overdub
 from rig.show.performance import PROJECT_ROOT
 
 FRAMES = 105           # 1.75 s at 60 fps
@@ -76,8 +76,8 @@ def check_others_unchanged(base, merged) -> None:
 def test_write_replaces_the_track_with_the_fader(rig):
     base = rig[3]
     merged, result = run_mode(rig, "write")
-    recorded = result["recorded"]["AU12"]
-    assert result["frames_played"] + result["missed_frames"] >= FRAMES - 5   # the whole script played
+    recorded = result.recorded["AU12"]
+    assert result.frames_played + result.missed_frames >= FRAMES - 5   # the whole script played
     # the fader's own values: frames before its first report arrived show the script's 0.3,
     # the first report is the fader at rest, then it only rises
     first = first_report(recorded, before=0.3)
@@ -92,7 +92,7 @@ def test_write_replaces_the_track_with_the_fader(rig):
 def test_write_inside_a_punch_range_only(rig):
     base = rig[3]
     merged, result = run_mode(rig, "write", punch=(30, 60), name="punch")
-    recorded = result["recorded"]["AU12"]
+    recorded = result.recorded["AU12"]
     for frame in range(FRAMES):
         expected = recorded[frame] if 30 <= frame <= 60 else au(base, "AU12", frame)
         assert au(merged, "AU12", frame) == pytest.approx(expected, abs=0.01 + 1e-9), frame
@@ -103,7 +103,7 @@ def test_write_inside_a_punch_range_only(rig):
 def test_latch_keeps_the_script_until_the_first_move(rig):
     base = rig[3]
     merged, result = run_mode(rig, "latch")
-    moving = result["moving"]["AU12"]
+    moving = result.moving["AU12"]
     first = int(np.flatnonzero(moving)[0])
     assert first > 0
     for frame in range(first):
@@ -115,7 +115,7 @@ def test_latch_keeps_the_script_until_the_first_move(rig):
 def test_touch_glides_back_to_the_script_when_let_go(rig):
     base = rig[3]
     merged, result = run_mode(rig, "touch")
-    moving = result["moving"]["AU12"]
+    moving = result.moving["AU12"]
     touched = np.flatnonzero(moving)
     assert len(touched)
     last = int(touched[-1])
@@ -128,7 +128,7 @@ def test_touch_glides_back_to_the_script_when_let_go(rig):
 def test_trim_adds_the_fader_to_the_curve(rig):
     base = rig[3]
     merged, result = run_mode(rig, "trim")
-    recorded = result["recorded"]["AU12"]
+    recorded = result.recorded["AU12"]
     for frame in range(FRAMES):
         expected = min(1.0, au(base, "AU12", frame) + recorded[frame])
         assert au(merged, "AU12", frame) == pytest.approx(expected, abs=0.01 + 1e-9)

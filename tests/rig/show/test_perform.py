@@ -405,30 +405,36 @@ def test_the_window_shows_frames_and_closing_it_stops(monkeypatch):
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
     pygame = pytest.importorskip("pygame")
     from rig.show.loop import FrameReport
-    from rig.show.output import WindowSink, choose_sinks
+    from rig.show.output import Hud, Window, choose_outputs
 
-    class Loop:          # what the HUD reads of a running loop
+    class Loop:          # what the HUD reads of a running loop, and the window's stop
         fps = 60.0
         status = {}
+        stopped = False
 
         class stats:
             frames = 10
             recent_latency_ms = [5.0, 7.0]
 
-    sinks = choose_sinks(headless=False, size=(64, 48), fps=60.0, video=None)
-    assert len(sinks) == 1 and isinstance(sinks[0], WindowSink)
-    window = sinks[0]
+        def stop(self):
+            self.stopped = True
+
+    outputs = choose_outputs(headless=False, size=(64, 48), fps=60.0, video=None)
+    assert [type(o) for o in outputs] == [Hud, Window]
+    hud, window = outputs
+    loop = Loop()
     try:
         report = FrameReport(frame=3, time=0.05, values={"AU12": 0.5}, engine_ms=1.0, render_ms=2.0, frame_ms=3.0,
-                             latency_ms=5.0, device_latency_ms={}, missed=0, recording=False, take_name="",
-                             elapsed=0.0)
+                             latency_ms=5.0, device_latency_ms={}, missed=0)
         image = np.full((48, 64, 3), 40, dtype=np.uint8)
-        window.show(image, report, Loop())
-        assert not window.stop_requested()
+        for listener in outputs:
+            listener.frame_made(report, image, loop)
+        assert not window.closed and not loop.stopped
         shown = pygame.surfarray.array3d(window.screen).swapaxes(0, 1)
         assert shown.shape == (48, 64, 3) and shown.max() > 40          # the frame and its HUD
         pygame.event.post(pygame.event.Event(pygame.QUIT))
-        window.show(image, report, Loop())
-        assert window.stop_requested()
+        for listener in outputs:
+            listener.frame_made(report, image, loop)
+        assert window.closed and loop.stopped                           # closing it stops the show
     finally:
-        window.close()
+        window.stopped(loop)
