@@ -9,7 +9,9 @@ uses the newest value of every target.
 Determinism (what makes a take replay exactly): the frame's `time` is seconds since the
 take's start `t0`, and the mapping is asked for ``values(t0 + time)``; the per-device
 count of events consumed by each frame is recorded, so a replay feeds exactly the
-events each frame saw (`rig.takes.replay`).
+events each frame saw (`rig.takes.replay`). Frame slots are counted from `t0` too: frame
+f is made f/fps seconds into the show, as the take's script plays it (the devices open
+after `t0`, so a take's first frame is a few after 0).
 
 Per frame the loop counts engine time, render time, missed frame slots (a frame that
 could not start within its slot), and latency: from the newest event used (its arrival
@@ -395,6 +397,10 @@ class PerformanceLoop:
         if self.t0 is None:
             self.t0 = start
         next_slot = start
+        if self.frame < 0:   # frames count slots from t0: frame f is made f/fps into the show
+            first = max(0, math.ceil((start - self.t0) / self.period - 1e-9))
+            self.frame = first - 1
+            next_slot = self.t0 + first * self.period
         tail_end: float | None = None
         try:
             while not self._stop.is_set():

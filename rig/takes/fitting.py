@@ -24,8 +24,14 @@ into runs where it is off rest (one frame of rest kept at each end, so it eases 
 of rest in the script as it did live; runs closer than GAP_FRAMES are one run). A track
 that never leaves rest writes nothing. Gaze and pupil hold their value between actions, so
 their one run lasts from their first move to the end of the take; before it they are at
-rest (FrameState None). Script frames are the take's frame numbers less its first one;
-FRAME_RATE is the take's fps.
+rest (FrameState None).
+
+The script keeps the take's timing: its frames are the take's own frame numbers (frame 0
+is the take's start, frame f is f/fps seconds into it, as the loop made it) and FRAME_RATE
+is the take's fps. It lasts as the take did, from frame 0 to the take's last frame, so a
+render, a video or a CSV of the script starts at the take's start, not at its first move:
+where no action covers either end, one action of no pallor (which changes no frame) spans
+the take.
 """
 from __future__ import annotations
 
@@ -72,9 +78,7 @@ class Track:
 def frame_states(take, state_of: StateOf | None = None) -> list[FrameState]:
     """The FrameState of every frame of a take, as the live loop rendered it."""
     state_of = state_of or targets.frame_state
-    first = int(take.frames[0]) if len(take.frames) else 0
-    return [state_of(dict(zip(take.targets, row.tolist())), float(f - first))
-            for f, row in zip(take.frames, take.values)]
+    return [state_of(dict(zip(take.targets, row.tolist())), float(f)) for f, row in zip(take.frames, take.values)]
 
 
 def state_tracks(states: list[FrameState]) -> list[Track]:
@@ -113,20 +117,27 @@ def _eye(gaze, eye: str) -> tuple[float, float, float]:
 
 
 def take_to_sequence(take, tolerance: float = DEFAULT_TOLERANCE, state_of: StateOf | None = None,
-                     library=None) -> FacialSequence:
-    """The facial sequence that replays a take (rig.takes.take.Take) within `tolerance` at every frame."""
+                     library=None, *, whole_take: bool = True) -> FacialSequence:
+    """The facial sequence that replays a take (rig.takes.take.Take) within `tolerance` at
+    every frame, on the take's frame numbers. With `whole_take` it lasts from frame 0 to the
+    take's last frame (see the module docstring); without, from its first action to its last."""
     if not tolerance > 0:
         raise UserError(f"the tolerance must be a positive number, got {tolerance}")
     seq = FacialSequence(fps=take.fps)
     if len(take.frames) == 0:
         return seq
-    frames = (take.frames - take.frames[0]).astype(np.int64)
+    frames = np.asarray(take.frames).astype(np.int64)
+    if frames[0] < 0:
+        raise UserError(f"a take's frames are numbered from 0, got frame {frames[0]}")
     for track in state_tracks(frame_states(take, state_of)):
         for curve in fit_track(frames, track, tolerance):
             index = None
             if track.kind == "expression":
                 index = _expression_index(track.name, library)
             seq.add(Action(track.kind, track.name, curve, index=index))
+    last = int(frames[-1])
+    if whole_take and (not len(seq) or seq.first_frame > 0 or seq.last_frame < last):
+        seq.add(Action("tint", "pallor", Curve.between(0, last, 0.0, 0.0)))
     return seq
 
 

@@ -212,7 +212,7 @@ def overdub_sequence(base: FacialSequence, recorded, targets: Sequence[str], mod
         merged = merge_track(base_track, padded, touched, mode, punch, glide_frames)
         columns[t] = np.array([clamp(t, v) for v in merged])
     values = np.column_stack([columns[t] for t in refit])
-    fitted = take_to_sequence(_Tracks(refit, np.arange(n), values, base.fps), tolerance)
+    fitted = take_to_sequence(_Tracks(refit, np.arange(n), values, base.fps), tolerance, whole_take=False)
     out = FacialSequence(fps=base.fps, auto_blink=base.auto_blink)
     keep = set(refit)
     for action in base.actions:

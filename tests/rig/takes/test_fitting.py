@@ -126,10 +126,14 @@ def test_noise_needs_many_keys_but_stays_within_tolerance(tmp_path):
     assert playback_error(seq, take) <= 0.01
 
 
-def test_a_still_take_writes_nothing(tmp_path):
+def test_a_still_take_writes_only_its_length(tmp_path):
     take = record(tmp_path, {"AU12": np.zeros(50), "gaze.x": np.zeros(50), "gaze.z": np.full(50, 2.0),
                              "pupil": np.full(50, 0.5)})
-    assert len(take_to_sequence(take)) == 0
+    seq = take_to_sequence(take)
+    (span,) = seq.actions                     # no pallor over the take's frames: the face stays at rest
+    assert (span.kind, span.name, span.start_frame, span.end_frame) == ("tint", "pallor", 0, 49)
+    assert playback_error(seq, take) == 0.0
+    assert len(take_to_sequence(take, whole_take=False)) == 0
 
 
 def test_one_frame_take(tmp_path):
@@ -139,7 +143,8 @@ def test_one_frame_take(tmp_path):
 
 
 def test_missed_frames_and_a_late_start(tmp_path):
-    """Frame numbers that skip (missed frames) keep their place in the script's frames."""
+    """Frame numbers that skip (missed frames) and a first frame after the take's start keep
+    their place: the script's frames are the take's, and it starts at the take's start."""
     frames = [f for f in range(100, 400) if f % 37]
     rec = TakeRecorder.create(tmp_path / "t", {"fps": 30, "t0": 0.0}, ["AU12", "pupil"], [])
     for f in frames:
@@ -147,8 +152,42 @@ def test_missed_frames_and_a_late_start(tmp_path):
     rec.close()
     take = read_take(tmp_path / "t")
     seq = take_to_sequence(take)
-    assert seq.first_frame == 0 and seq.last_frame == 399 - 100
+    assert seq.first_frame == 0 and seq.last_frame == 399
+    assert min(a.start_frame for a in seq.actions if a.kind == "au") == 100
     assert playback_error(seq, take) <= 0.01
+
+
+def test_a_script_keeps_the_takes_frames_and_times(tmp_path):
+    """take -> script -> CSV: the script's frame f is the take's frame f, f/fps seconds into
+    the take; the CSV starts at the take's start, not at the first move."""
+    import csv
+
+    from rig.cli import main
+
+    fps = 30
+    rec = TakeRecorder.create(tmp_path / "t", {"fps": fps, "t0": 0.0}, ["AU12"], [])
+    first, moves, last = 12, 32, 90            # the devices opened by frame 12; the smile starts at 32
+    for f in range(first, last + 1):
+        rec.write_frame(f, f / fps, {"AU12": 0.8 * min(1.0, max(0.0, (f - moves) / 20))}, {})
+    rec.close()
+    take = read_take(tmp_path / "t")
+    script = tmp_path / "take.scr"
+    write_script(take_to_sequence(take), script)
+    seq = read_facial_script(script)
+    assert (seq.first_frame, seq.last_frame) == (0, last)
+    (smile,) = [a for a in seq.actions if a.name == "AU12"]
+    assert smile.start_frame == moves                    # the first key at its real frame
+    assert playback_error(seq, take) <= 0.01
+    out = tmp_path / "take.csv"
+    assert main(["export", str(script), "--out", str(out)]) == 0
+    with open(out, newline="") as fh:
+        rows = [{k.strip(): v.strip() for k, v in row.items()} for row in csv.DictReader(fh)]
+    assert len(rows) == last + 1                          # frame 0 (the take's start) to its last
+    for f, row in enumerate(rows):                        # row f is the take's frame f, at its time
+        assert float(row["timestamp"]) == pytest.approx(f / fps, abs=1e-3)
+        assert float(row["AU12_r"]) == pytest.approx(5 * take.values[max(0, f - first), 0], abs=0.06)
+    moved = [f for f, row in enumerate(rows) if float(row["AU12_r"]) > 0]
+    assert moved[0] == moves + 1
 
 
 def test_an_empty_take(tmp_path):
@@ -164,6 +203,6 @@ def test_one_eye_moving_alone_keeps_the_other_still(tmp_path):
     f = np.arange(120)
     take = record(tmp_path, {"gaze.x": np.zeros(120), "gaze.z": np.full(120, 2.0),
                              "gaze_l.x": np.where(f > 30, 0.2 * np.sin(f / 15), 0.0)})
-    seq = take_to_sequence(take)
+    seq = take_to_sequence(take, whole_take=False)
     assert {a.name for a in seq.actions} == {"l", "r"}
     assert playback_error(seq, take) <= 0.01
