@@ -144,7 +144,8 @@ class Show:
                                    if x is not None]
         ordered = {name: self.devices[name] for name in self.urls if name in self.devices}
         self.loop = PerformanceLoop(self.mapping, ordered, engine=self.engine, renderer=self.renderer,
-                                    fps=self.fps, state=self.state, listeners=[*own, *listeners], t0=t0)
+                                    fps=self.fps, state=self.state, listeners=[*own, *listeners],
+                                    t0=t0 if record is not None else None)   # else: the first frame's time
 
     def _create_take(self, undo: ExitStack, take_dir: Path, t0: float) -> dict[str, Path]:
         """The take folder and its recorder; removed again should the show not get going."""
