@@ -180,6 +180,9 @@ class Window(ShowListener):
             loop.stop()
 
     def stopped(self, loop: PerformanceLoop) -> None:
+        self.close()
+
+    def close(self) -> None:
         self.pygame.display.quit()
 
 
@@ -208,13 +211,17 @@ def choose_outputs(*, headless: bool, size: tuple[int, int], fps: float, video: 
 
     hud = Hud(take)
     outputs: list[ShowListener] = [hud]
-    if not headless and has_display():
-        outputs.append(Window(size, hud))
+    windowed = not headless and has_display()
+    try:
+        if windowed:
+            outputs.append(Window(size, hud))
         if video is not None:
             outputs.append(VideoOutput(video, fps, hud))
-        return outputs
-    if video is not None:
-        outputs.append(VideoOutput(video, fps, hud))
-    if status:
-        outputs.append(StatusLine(hud))
+        if status and not windowed:
+            outputs.append(StatusLine(hud))
+    except BaseException:
+        for output in outputs:            # a window already open is closed again
+            if isinstance(output, Window):
+                output.close()
+        raise
     return outputs
