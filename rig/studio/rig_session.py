@@ -195,8 +195,8 @@ class OverdubSession(ShowSession):
         super().__init__()
 
     def start(self, timeout: float = 0.0) -> None:
-        """Start the pass (without waiting for it: `on_done` tells how it ended)."""
-        super().start(timeout)
+        """Start the pass without waiting for it: `on_done` tells how it ended."""
+        self._thread.start()
 
     @property
     def running(self) -> bool:
