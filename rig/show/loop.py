@@ -354,6 +354,14 @@ class PerformanceLoop:
             listener.frame_made(report, image, self)
         return report
 
+    def last_step(self) -> FrameReport:
+        """One more frame, now, in the slot of its time (a show's last, after its devices
+        closed: what they delivered before closing)."""
+        now = self.clock()
+        if self.t0 is not None:
+            self.frame = max(self.frame, int((now - self.t0) // self.period) - 1)
+        return self.step(now)
+
     def _feed(self, name: str, event: ControlEvent) -> None:
         status = self.status[name]
         if event.control == CONNECTION:

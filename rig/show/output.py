@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import sys
 import time as _time
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
 
@@ -112,7 +113,7 @@ class StatusLine(ShowListener):
     last one when the show stops."""
 
     def __init__(self, hud: Hud, stream: TextIO | None = None, every_s: float = STATUS_EVERY_S,
-                 log_every_s: float = STATUS_LOG_EVERY_S, clock=_time.monotonic):
+                 log_every_s: float = STATUS_LOG_EVERY_S, clock: Callable[[], float] = _time.monotonic):
         self.hud = hud
         self.stream = stream or sys.stderr
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())

@@ -19,6 +19,7 @@ the devices, also on an error; a take nothing was performed into is removed.
 """
 from __future__ import annotations
 
+import math
 import os
 import sys
 import time
@@ -27,6 +28,7 @@ from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from faces_base.errors import UserError
 from rig.show.listener import ShowListener
 from rig.show.loop import DEFAULT_FPS, LoopStats, PerformanceLoop, open_mapping_devices
 
@@ -50,6 +52,7 @@ class Show:
     """One show of a mapping; see the module docstring. Made by `Show.open`."""
 
     mapping: Mapping
+    head_name: str | None
     fps: float
     urls: dict[str, str]
     state: MappingState
@@ -100,6 +103,8 @@ class Show:
 
         self.mapping = load_mapping(mapping) if isinstance(mapping, (str, os.PathLike)) else mapping
         self.fps = float(fps or self.mapping.fps or DEFAULT_FPS)
+        if not (self.fps > 0 and math.isfinite(self.fps)):
+            raise UserError(f"--fps must be a positive number, got {self.fps:g}")
         urls = resolved_devices(self.mapping)
         if host:
             from devices.udp import with_host
@@ -186,7 +191,7 @@ class Show:
         stats = self.loop.run(duration=duration, max_frames=max_frames, realtime=realtime,
                               until_simulations_end=until_simulations_end, handle_signals=handle_signals)
         self._close_devices()
-        self.loop.step(self.loop.clock())
+        self.loop.last_step()
         return stats
 
     def stop(self) -> None:
