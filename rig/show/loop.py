@@ -162,7 +162,7 @@ def raw_log_name(device: str, url: str) -> str:
 
 
 def open_mapping_devices(devices: MappingType[str, str], *, raw_logs: MappingType[str, Path] | None = None,
-                         keep_going: bool = False, warn: Callable[[str], Any] | None = None) -> dict[str, Device]:
+                         keep_going: bool = False, warn: Callable[[str], None] | None = None) -> dict[str, Device]:
     """Open every device of a mapping (name -> URL), each with its raw log when given.
 
     A device that cannot be opened is an error saying what to check, unless `keep_going`
