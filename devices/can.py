@@ -21,7 +21,6 @@ before saying so, once the frames that came meanwhile have been handed over.
 from __future__ import annotations
 
 import logging
-import queue
 import re
 import threading
 import time as _time
@@ -32,7 +31,8 @@ from pathlib import Path
 import can
 import cantools
 
-from devices.base import ControlEvent, Device, TransportLost
+from devices.base import ControlEvent, TransportLost
+from devices.push import PushDevice
 from devices.url import DeviceURL
 from faces_base.errors import FileFormatError, UserError
 
@@ -284,7 +284,7 @@ def iter_log(path: str | Path, db: CanDatabase, device: str = "can", *, realtime
 
 
 class _FrameListener(can.Listener):
-    """Turns each received frame into events on the device's inbox (runs on the Notifier's thread)."""
+    """Hands each received frame to the device (runs on the Notifier's thread)."""
 
     def __init__(self, device: CanDevice):
         self.device = device
@@ -297,9 +297,11 @@ class _FrameListener(can.Listener):
         self.device._lost.set()
 
 
-class CanDevice(Device):
+class CanDevice(PushDevice):
     """A CAN bus read through a Notifier; frames decoded with a DBC file.
 
+    The Notifier's thread decodes each frame straight into the device's queue
+    (devices.push); the reader thread watches for the box falling silent.
     ``log=FILE.raw`` writes a faces raw log instead of a python-can log: every frame
     with its arrival time and the box falling silent / speaking again, so the log
     replays to the very events the device gave (`decoder_for`)."""
@@ -318,9 +320,6 @@ class CanDevice(Device):
         self._open_bus = open_bus
         self._bus: can.BusABC | None = None
         self._notifier: can.Notifier | None = None
-        self._inbox: queue.Queue[ControlEvent] = queue.Queue()
-        self._arrival = threading.Lock()
-        self._pending: list[tuple[can.Message, float]] = []
         self._lost = threading.Event()
         self._logger = _open_logger(log_path) if log_path else None
         if self._logger is not None:
@@ -340,23 +339,11 @@ class CanDevice(Device):
         return f"CAN {bus}; DBC {self.db.source}: {frames}"
 
     def _frame_arrived(self, msg: can.Message, stamp: float) -> None:
-        # one frame is logged and queued, or the box found silent, never half of one during
+        # one frame is logged and delivered, or the box found silent, never half of one during
         # the other: the raw log then holds frames and silences in the order they were given
-        with self._arrival:
-            if not self._connected:   # the device is not open yet: after its connection is marked
-                self._pending.append((msg, stamp))
-                return
-            self._frame_arrived_locked(msg, stamp)
+        self._arrived(msg, stamp)
 
-    def _set_connected(self, connected: bool) -> None:
-        with self._arrival:
-            super()._set_connected(connected)
-            if connected:
-                pending, self._pending = self._pending, []
-                for msg, stamp in pending:
-                    self._frame_arrived_locked(msg, stamp)
-
-    def _frame_arrived_locked(self, msg: can.Message, stamp: float) -> None:
+    def _take(self, msg: can.Message, stamp: float) -> None:
         if self._logger is not None:
             self._logger.on_message_received(msg)
         self._last_frame = stamp
@@ -364,13 +351,12 @@ class CanDevice(Device):
             self._node_present = True
             if self._seen_once:  # the box speaks again after falling silent: its whole state follows
                 self.decoder.reset()
-                if self._raw_log is not None:
-                    self._raw_log.mark_connection(True, stamp)
-                self._inbox.put(ControlEvent.connection(self.name, True, stamp))
+                self._mark_raw_connection(True, stamp)
+                self._emit(ControlEvent.connection(self.name, True, stamp))
             self._seen_once = True
         self._log_raw(encode_raw_frame(msg), stamp)
         for event in self._feed_decoder(msg, stamp):
-            self._inbox.put(event)
+            self._emit(event)
 
     def _open(self) -> None:
         self._lost.clear()
@@ -387,50 +373,32 @@ class CanDevice(Device):
     def _read(self, timeout: float) -> list[ControlEvent]:
         if self._lost.is_set():
             raise TransportLost(f"{self.name}: CAN bus error")
-        events: list[ControlEvent] = []
-        try:
-            events.append(self._inbox.get(timeout=timeout))
-            while True:
-                events.append(self._inbox.get_nowait())
-        except queue.Empty:
-            pass
-        with self._arrival:
-            while True:   # what arrived while we waited for the lock comes before any silence
-                try:
-                    events.append(self._inbox.get_nowait())
-                except queue.Empty:
-                    break
-            now = _time.monotonic()
-            last = self._last_frame
-            # a reader that was itself held back (the whole process stalled on a loaded machine)
-            # looks once more, after the Notifier has had its turn to hand over the frames that
-            # came meanwhile, rather than taking its own pause for the box's silence
-            held_back = (self._looked is not None and now - self._looked > self.read_timeout + HELD_BACK_S
-                         and not self._looked_again)
-            self._looked, self._looked_again = now, held_back
-            if not held_back and self._node_present and last is not None and now - last > self.node_timeout:
-                self._node_present = False
-                if self._raw_log is not None:
-                    self._raw_log.mark_connection(False, now)
-                events.append(ControlEvent.connection(self.name, False, now))
-        return events
+        return super()._read(timeout)
+
+    def _watch(self) -> None:
+        now = _time.monotonic()
+        last = self._last_frame
+        # a reader that was itself held back (the whole process stalled on a loaded machine)
+        # looks once more, after the Notifier has had its turn to hand over the frames that
+        # came meanwhile, rather than taking its own pause for the box's silence
+        held_back = (self._looked is not None and now - self._looked > self.read_timeout + HELD_BACK_S
+                     and not self._looked_again)
+        self._looked, self._looked_again = now, held_back
+        if not held_back and self._node_present and last is not None and now - last > self.node_timeout:
+            self._node_present = False
+            self._mark_raw_connection(False, now)
+            self._emit(ControlEvent.connection(self.name, False, now))
 
     def _close(self) -> None:
         notifier, self._notifier = self._notifier, None
         bus, self._bus = self._bus, None
         if notifier is not None:
-            notifier.stop()
+            notifier.stop()   # frames it hands over meanwhile are delivered too: the raw log has them
         if bus is not None:
             try:
                 bus.shutdown()
             except (can.CanError, OSError) as exc:  # a bus that has gone fails to shut down: closing goes on
                 log.debug("%s: shutting the CAN bus down: %s", self.name, exc)
-        # frames that arrived after the last read are delivered too: the raw log has them
-        while True:
-            try:
-                self._emit(self._inbox.get_nowait())
-            except queue.Empty:
-                break
 
 
 class _Stopper:

@@ -10,15 +10,15 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
-import queue
 import time as _time
 from collections.abc import Callable, Iterator
 
 import mido
 
-from devices.base import ControlEvent, Device, TransportLost, close_quietly
+from devices.base import ControlEvent, TransportLost, close_quietly
 from devices.midi_messages import MidiDecoder
 from devices.midi_profiles import MidiProfile, load_midi_profile
+from devices.push import PushDevice
 from devices.url import DeviceURL
 from faces_base.errors import UserError
 
@@ -31,12 +31,14 @@ PortOpener = Callable[[MessageCallback], mido.ports.BaseInput]
 PortPresence = Callable[[], bool]
 
 
-class MidiDevice(Device):
+class MidiDevice(PushDevice):
     """A MIDI input port read as control events.
 
-    The port's messages arrive on the backend's callback, are stamped with
-    time.monotonic() there and queued; the reader thread turns their bytes back into
-    events with `MidiDecoder.feed`, the very path a raw log is replayed through.
+    The port's messages arrive on the backend's callback (python-rtmidi's thread, or the
+    simulated port's), are stamped with time.monotonic() there and their bytes decoded
+    with `MidiDecoder.feed` (the very path a raw log is replayed through) straight into
+    the device's queue (devices.push). The reader thread checks that the port is still
+    there (a MIDI port gives no notice when it is unplugged).
     """
 
     presence_interval = 1.0  # seconds between checks that the port still exists
@@ -48,7 +50,6 @@ class MidiDevice(Device):
         self._open_port = open_port
         self._is_present = is_present
         self._port: mido.ports.BaseInput | None = None
-        self._inbox: queue.Queue[tuple[float, bytes]] = queue.Queue()
         self._next_check = 0.0
 
     def describe(self) -> str:
@@ -56,34 +57,24 @@ class MidiDevice(Device):
         profile = self.decoder.profile
         return f"MIDI input {port!r}; profile {profile.name}: {profile.description}"
 
-    def _arrived(self, message: mido.Message) -> None:
-        self._inbox.put((_time.monotonic(), bytes(message.bytes())))
+    def _message_arrived(self, message: mido.Message) -> None:
+        self._arrived(bytes(message.bytes()), _time.monotonic())
 
     def _open(self) -> None:
         self.decoder.reset()
-        self._port = self._open_port(self._arrived)
+        self._port = self._open_port(self._message_arrived)
         self._note_raw("profile", self.decoder.profile.name)
         self._next_check = _time.monotonic() + self.presence_interval
 
     def _read(self, timeout: float) -> list[ControlEvent]:
+        # not under the arrival lock: listing the ports may take a while, the messages go on
         now = _time.monotonic()
         if now >= self._next_check:
             self._next_check = now + self.presence_interval
             if not self._is_present():
                 raise TransportLost(f"{self.name}: MIDI port has gone")
-        try:
-            arrivals = [self._inbox.get(timeout=timeout)]
-        except queue.Empty:
-            return []
-        while True:
-            try:
-                arrivals.append(self._inbox.get_nowait())
-            except queue.Empty:
-                break
-        events: list[ControlEvent] = []
-        for stamp, data in arrivals:
-            events.extend(self._decode_raw(data, stamp))
-        return events
+        self._stop.wait(timeout)
+        return []
 
     def _close(self) -> None:
         port, self._port = self._port, None

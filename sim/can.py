@@ -26,6 +26,7 @@ from devices.can import DEFAULT_DBC, CanDatabase, CanDevice, CanSignal, load_dbc
 from devices.url import DeviceURL
 from sim.pacing import paced
 from sim.scenario import Sample, Scenario, scenario_for
+from sim.simulator import attach_simulator
 
 _channels = itertools.count(1)
 
@@ -148,5 +149,5 @@ def open_url(url: DeviceURL) -> CanDevice:
     device = CanDevice(url.text, open_bus, db, log_path=url.get_str("log"),
                        node_timeout=url.get_float("timeout", 0.25, minimum=0.01, maximum=60.0),
                        after_open=box.start)
-    device.attach_simulator(box)
+    attach_simulator(device, box)
     return device

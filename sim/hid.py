@@ -26,6 +26,7 @@ from devices.hid_profiles import load_hid_profile
 from devices.hid_reports import encode_report, raw_for
 from devices.url import DeviceURL
 from sim.scenario import Sample, Scenario, scenario_for
+from sim.simulator import attach_simulator
 
 DEFAULT_RATE = 125.0  # a full-speed USB HID device polled every 8 ms
 
@@ -164,5 +165,5 @@ def open_url(url: DeviceURL) -> HidDevice:
         return simulated
 
     device = HidDevice(url.text, open_handle, profile=profile, raw_log=url.get_str("log"))
-    device.attach_simulator(simulated)
+    attach_simulator(device, simulated)
     return device

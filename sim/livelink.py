@@ -15,6 +15,7 @@ from devices.udp import UdpDevice
 from devices.url import DeviceURL
 from sim.network import NetworkTracker
 from sim.scenario import scenario_for
+from sim.simulator import attach_simulator
 
 DEVICE_ID = "5B4E0C2A-7D4F-4F0B-9E8A-1C2D3E4F5A6B"
 DEFAULT_RATE = 60.0
@@ -39,7 +40,7 @@ def open_url(url: DeviceURL) -> UdpDevice:
     tracker = NetworkTracker(scenario, rate, packet_encoder(subject, rate), {control(n) for n in CHANNELS},
                              loop=bool(url.get_bool("loop", False)), name="simulated Live Link Face")
     device = open_livelink(url if url.target else _any_port(url), after_open=tracker.start)
-    device.attach_simulator(tracker)
+    attach_simulator(device, tracker)
     return device
 
 

@@ -33,6 +33,7 @@ from devices.midi_profiles import MidiProfile, load_midi_profile
 from devices.url import DeviceURL
 from sim.pacing import paced
 from sim.scenario import Scenario, scenario_for
+from sim.simulator import attach_simulator
 
 DEFAULT_RATE = 100.0  # ticks per second: how often the surface scans its controls
 DIN_BAUD = 31250      # a 5-pin DIN MIDI cable: 10 bits a byte, 0.96 ms for a 3-byte message
@@ -240,5 +241,5 @@ def open_url(url: DeviceURL) -> MidiDevice:
 
     device = MidiDevice(url.text, open_port, is_present, profile=profile, raw_log=url.get_str("log"))
     device.presence_interval = 0.0  # the simulated cable is checked on every read
-    device.attach_simulator(surface)
+    attach_simulator(device, surface)
     return device

@@ -24,6 +24,7 @@ from devices.openface import ANGLES, INTENSITY_AUS, INTENSITY_MAX, PRESENCE_AUS,
 from devices.url import DeviceURL
 from sim.pacing import paced
 from sim.scenario import Scenario, scenario_for
+from sim.simulator import attach_simulator
 
 DEFAULT_RATE = 30.0
 COLUMNS = (["frame", "face_id", "timestamp", "confidence", "success", *ANGLES]
@@ -117,5 +118,5 @@ def open_url(url: DeviceURL) -> OpenFaceDevice:
     simulated = SimulatedOpenFace(scenario, rate, spaces=bool(url.get_bool("spaces", False)))
     device = OpenFaceDevice(url.text, simulated.path, follow=True, realtime=bool(url.get_bool("realtime", False)),
                             confidence=_confidence(url), raw_log=url.raw_log, after_open=simulated.start)
-    device.attach_simulator(simulated)
+    attach_simulator(device, simulated)
     return device

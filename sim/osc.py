@@ -22,6 +22,7 @@ from devices.udp import UdpDevice
 from devices.url import DeviceURL
 from sim.network import NetworkTracker
 from sim.scenario import Scenario, scenario_for
+from sim.simulator import attach_simulator
 
 DEFAULT_RATE = 60.0
 
@@ -86,5 +87,5 @@ def open_url(url: DeviceURL) -> UdpDevice:
                              loop=bool(url.get_bool("loop", False)), name=f"simulated OSC {profile}")
     target = url if url.target else DeviceURL(url.text, url.scheme, "127.0.0.1:0", url.options)
     device = open_osc(target, after_open=tracker.start)
-    device.attach_simulator(tracker)
+    attach_simulator(device, tracker)
     return device

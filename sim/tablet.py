@@ -39,6 +39,7 @@ from devices.base import Device
 from devices.url import DeviceURL
 from faces_base.errors import UserError
 from sim.scenario import Sample, Scenario, scenario_for
+from sim.simulator import attach_simulator
 
 SIM_OPTIONS = ("scenario", "rate", "loop", "tool", "firmware")
 SUMMA_FIRMWARE = "SUMMAGRAPHICS MM1201 REV 2.1"
@@ -428,5 +429,5 @@ def open_url(url: DeviceURL) -> Device:
     except BaseException:
         simulator.close()
         raise
-    device.attach_simulator(simulator)
+    attach_simulator(device, simulator)
     return device

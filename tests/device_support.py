@@ -12,6 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from devices.base import ControlEvent, Device
+from sim.simulator import simulator_of
 
 #: seconds to wait for anything that should happen in a fraction of one
 LIMIT = 30.0
@@ -72,7 +73,7 @@ def until_quiet(device: Device, settle: float = 0.5, limit: float = LIMIT) -> li
 def played(device: Device, settle: float = 0.5, limit: float = LIMIT) -> list[ControlEvent]:
     """Every event of a ``sim+`` device once its simulator has played the whole scenario:
     what came while it played, then what arrives until it is quiet for `settle` seconds."""
-    simulator = device.simulator
+    simulator = simulator_of(device)
     assert simulator is not None, f"{device.name} has no simulator"
     events = collect_until(device, lambda _: simulator.finished.is_set(), "the simulator to finish its scenario",
                            limit)

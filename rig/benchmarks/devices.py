@@ -32,6 +32,7 @@ from faces_base.errors import UserError
 from sim.can import box_frames
 from sim.midi import midi_wire
 from sim.scenario import parse_scenario
+from sim.simulator import simulator_of
 
 PACKETS = 2000
 
@@ -279,7 +280,7 @@ def _midi_delay(seconds: float, workdir: Path, din: bool = False) -> dict:
     with open_device(f"sim+midi://?scenario={path}&profile=cc14&din={int(din)}") as device:
         device.add_listener(arrivals)
         time.sleep(seconds + 0.4)
-        sent = list(device.simulator.sent)
+        sent = list(simulator_of(device).sent)
     decoder = MidiDecoder(profile="cc14")
     first = _first_sent(sent, lambda data: decoder.feed(data, 0.0))
     figures = _percentiles(_match(arrivals, first, "cc:1:1"))
@@ -296,7 +297,7 @@ def _can_delay(seconds: float, workdir: Path) -> dict:
     with open_device(f"sim+can://?scenario={path}") as device:
         device.add_listener(arrivals)
         time.sleep(seconds + 0.4)
-        sent = list(device.simulator.sent)
+        sent = list(simulator_of(device).sent)
     decoder = CanDecoder(db)
     first = _first_sent(sent, lambda frame: decoder.feed(frame, 0.0))
     figures = _percentiles(_match(arrivals, first, "slider:1"))

@@ -212,6 +212,7 @@ def monitor(urls: list[str], seconds: float | None) -> int:
     have arrived (a looping scenario plays until Ctrl-C).
     """
     from devices import open_device
+    from sim.simulator import simulator_of
 
     if seconds is not None and seconds <= 0:
         raise UserError("--seconds must be positive")
@@ -220,7 +221,7 @@ def monitor(urls: list[str], seconds: float | None) -> int:
     count = 0
     with contextlib.ExitStack() as stack:
         devices = [stack.enter_context(open_device(url)) for url in urls]
-        simulators = [d.simulator for d in devices]
+        simulators = [simulator_of(d) for d in devices]
         until_played = seconds is None and all(s is not None for s in simulators)
         prefix = len(devices) > 1
         try:
@@ -231,8 +232,9 @@ def monitor(urls: list[str], seconds: float | None) -> int:
             for device in devices:
                 if device.describe():
                     print(f"# {device.describe()}", flush=True)
-                if device.simulator is not None:
-                    unplayed = device.simulator.scenario.unplayed(device.simulator.playable)
+                simulator = simulator_of(device)
+                if simulator is not None:
+                    unplayed = simulator.scenario.unplayed(simulator.playable)
                     if unplayed:
                         print(f"# {device.name}: the scenario's {', '.join(unplayed)} are not on this "
                               "device, so they are not played (another profile?)", flush=True)

@@ -6,6 +6,7 @@ import can
 from devices import open_device
 from devices.can import decode_raw_frame, encode_raw_frame
 from devices.replay import replay_file
+from sim.simulator import simulator_of
 
 from device_support import can_faults_pulled_longer
 
@@ -22,7 +23,7 @@ def test_live_events_and_replayed_events_are_identical_through_faults(tmp_path):
     scenario = can_faults_pulled_longer(tmp_path)
     device = open_device(f"sim+can://?scenario={scenario}&log={log}")
     try:
-        assert device.simulator.finished.wait(30)
+        assert simulator_of(device).finished.wait(30)
     finally:
         device.close()
     live = device.poll()

@@ -222,10 +222,12 @@ def test_a_reader_held_back_looks_once_more_before_calling_the_box_silent(monkey
     monkeypatch.setattr(can_module, "_time", types.SimpleNamespace(monotonic=lambda: clock[0]))
     device = CanDevice("can://virtual/held", lambda: None, DB, node_timeout=0.25)
     device._set_connected(True)
+    device.poll()
 
-    def look(at):
+    def look(at):   # the reader's turn at `at`: the status events delivered since the last look
         clock[0] = at
-        return [e.value for e in device._read(0) if e.kind == "status"]
+        assert device._read(0) == []       # a push device delivers into its queue, never through _read
+        return [e.value for e in device.poll() if e.kind == "status"]
 
     def slider(raw, at):
         device._frame_arrived(frame(0x100, (raw | raw << 12).to_bytes(6, "little")), at)

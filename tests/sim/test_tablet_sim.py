@@ -14,6 +14,7 @@ from devices.serial_tablet import SerialTablet
 from devices.url import parse_url
 from faces_base.errors import UserError
 from sim.scenario import parse_scenario
+from sim.simulator import simulator_of
 from sim.tablet import TabletSimulator, max_report_rate
 
 from device_support import played
@@ -39,7 +40,7 @@ def play(url, *, settle=0.4):
     """Open `url`, let its simulator play the scenario to the end, return (device, simulator, events)."""
     with open_device(url) as device:
         events = played(device, settle)
-    return device, device.simulator, events
+    return device, simulator_of(device), events
 
 
 def dedup(values):
