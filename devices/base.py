@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from devices.delivery import Delivery
+from devices.errors import DeviceOpenError
 from devices.events import CONNECTION, PROXIMITY, ControlEvent, Listener
 from devices.losses import DECODER_ERRORS, READ_ERRORS, REOPEN_ERRORS, UNREAD, Losses, format_dropped
 from devices.raw_input import RawInput
@@ -76,7 +77,7 @@ class Device(Transport):
             self._closed = True
             self._release()
             if isinstance(exc, OSError):
-                raise UserError(f"{self.name}: cannot open: {exc.strerror or exc}") from None
+                raise DeviceOpenError(self.name, f"cannot open: {exc.strerror or exc}") from None
             raise
         self._set_connected(True)
         self._reader = Reader(self, self.name, self._stop, self._losses, connected=lambda: self._connected,

@@ -32,6 +32,7 @@ import can
 import cantools
 
 from devices.base import ControlEvent, TransportLost
+from devices.errors import DeviceFileNotFound, DeviceOpenError
 from devices.push import PushDevice
 from devices.url import DeviceURL
 from faces_base.errors import FileFormatError, UserError
@@ -114,7 +115,7 @@ def load_dbc(path: str | Path) -> CanDatabase:
     """Read a DBC file; a missing or malformed file is a UserError naming it."""
     path = Path(path)
     if not path.is_file():
-        raise UserError(f"DBC file {path} not found")
+        raise DeviceFileNotFound("DBC file", path)
     try:
         db = cantools.database.load_file(str(path), database_format="dbc")
     except Exception as exc:  # noqa: BLE001 - cantools raises several parse error types
@@ -365,7 +366,9 @@ class CanDevice(PushDevice):
         try:
             self._bus = self._open_bus()
         except (can.CanError, OSError, ValueError) as exc:
-            raise UserError(f"{self.name}: cannot open the CAN bus: {' '.join(str(exc).split())}") from None
+            raise DeviceOpenError(self.name, f"cannot open the CAN bus ({' '.join(str(exc).split())})",
+                                  "check that the interface exists and is up (Linux: sudo ip link set can0 up "
+                                  "type can bitrate 500000) and that the box is plugged in") from None
         self._notifier = can.Notifier(self._bus, [_FrameListener(self)], timeout=0.05)
         if self._after_open is not None:
             self._after_open()

@@ -13,6 +13,7 @@ from collections.abc import Callable
 from typing import Protocol
 
 from devices.base import ControlEvent, Device, TransportLost, close_quietly
+from devices.errors import HID_PERMISSION, PLUGGED_IN, DeviceOpenError
 from devices.hid_descriptor import DescriptorError, HidLayout, parse_report_descriptor
 from devices.hid_profiles import HidProfile, hid_profile_names, load_hid_profile, profile_for_ids
 from devices.hid_reports import HidDecoder
@@ -172,7 +173,8 @@ def open_url(url: DeviceURL) -> HidDevice:
             else:
                 handle.open_path(target.encode())
         except OSError as exc:
-            raise OSError(f"no HID device {target} ({exc}); `faces devices` lists what is connected") from None
+            raise DeviceOpenError(url.text, f"no HID device {target} would open ({exc})",
+                                  f"{PLUGGED_IN}; {HID_PERMISSION}") from None
         return handle
 
     return HidDevice(url.text, open_handle, profile=profile, raw_log=url.get_str("log"))

@@ -16,6 +16,7 @@ from collections.abc import Callable, Iterator
 import mido
 
 from devices.base import ControlEvent, TransportLost, close_quietly
+from devices.errors import DeviceOpenError
 from devices.midi_messages import MidiDecoder
 from devices.midi_profiles import MidiProfile, load_midi_profile
 from devices.push import PushDevice
@@ -166,7 +167,9 @@ def open_url(url: DeviceURL) -> MidiDevice:
         names = input_port_names()
         port = find_port(wanted, names)
         if port is None:
-            raise UserError(f"no MIDI input port matches {wanted!r}; ports here: {', '.join(names) or 'none'}")
+            raise DeviceOpenError(url.text, f"no MIDI input port matches {wanted!r} (ports here: "
+                                  f"{', '.join(names) or 'none'})",
+                                  "check that the surface is plugged in and switched on")
         return port
 
     def open_port(callback: MessageCallback) -> mido.ports.BaseInput:

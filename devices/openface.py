@@ -28,6 +28,7 @@ import time as _time
 from pathlib import Path
 
 from devices.base import ControlEvent, Device, TransportLost, close_quietly
+from devices.errors import DeviceFileNotFound
 from devices.url import DeviceURL
 from faces_base.errors import UserError
 
@@ -196,6 +197,8 @@ class OpenFaceDevice(Device):
             self._file = open(self.path, "rb")
             first = self._file.readline(MAX_LINE + 1)
             self._file.seek(0)
+        except FileNotFoundError:
+            raise DeviceFileNotFound(f"{self.name}: OpenFace CSV", self.path) from None
         except OSError as exc:
             raise UserError(f"{self.name}: cannot read {self.path}: {exc.strerror or exc}") from None
         if first.endswith(b"\n"):          # a header already there: check it now, where the user sees it

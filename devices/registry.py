@@ -6,8 +6,10 @@ optional backend (no MIDI library, say) only matters to those who use it. The
 function is called as ``function(url: DeviceURL) -> Device``; `open_device` then
 opens the device (first connection, reader thread) and returns it.
 
-Simulators are schemes too: ``sim+summa://?scenario=take.scn`` starts the simulated
-tablet and opens the real Summagraphics driver on its serial port.
+Like pyserial's ``serial_for_url``, a simulator is just another scheme: the `sim` package
+registers its ``sim+summa``, ``sim+midi`` ... schemes here when it is imported (the rig
+imports it), so this layer never names the simulators. ``sim+summa://?scenario=take.scn``
+then starts the simulated tablet and opens the real Summagraphics driver on its port.
 """
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ from collections.abc import Callable
 
 from devices.base import Device
 from devices.url import DeviceURL, parse_url
+from devices.errors import UnknownScheme
 from faces_base.errors import UserError
 
 Factory = Callable[[DeviceURL], Device]
@@ -31,14 +34,6 @@ _SCHEMES: dict[str, tuple[str | Factory, str]] = {
     "livelink": ("devices.livelink:open_url", "Live Link Face (iPhone ARKit) on UDP: livelink://127.0.0.1:11111?subject=iPhone"),
     "osc": ("devices.osc:open_url", "OSC face data on UDP: osc://127.0.0.1:39539?profile=vmc|faceosc|faces"),
     "openface": ("devices.openface:open_url", "OpenFace 2.x CSV: openface://take.csv?follow=1&realtime=1"),
-    "sim+summa": ("sim.tablet:open_url", "simulated Summagraphics tablet on a pty: sim+summa://?scenario=FILE.scn"),
-    "sim+wacom4": ("sim.tablet:open_url", "simulated Wacom IV tablet on a pty: sim+wacom4://?scenario=FILE.scn"),
-    "sim+midi": ("sim.midi:open_url", "simulated MIDI surface: sim+midi://?scenario=FILE.scn"),
-    "sim+hid": ("sim.hid:open_url", "simulated HID device: sim+hid://?scenario=FILE.scn"),
-    "sim+can": ("sim.can:open_url", "simulated CAN slider box: sim+can://?scenario=FILE.scn"),
-    "sim+livelink": ("sim.livelink:open_url", "simulated Live Link Face phone: sim+livelink://?scenario=FILE.scn"),
-    "sim+osc": ("sim.osc:open_url", "simulated OSC tracker: sim+osc://?scenario=FILE.scn&profile=vmc"),
-    "sim+openface": ("sim.openface:open_url", "simulated OpenFace run: sim+openface://?scenario=FILE.scn"),
 }
 
 
@@ -55,8 +50,7 @@ def schemes() -> dict[str, str]:
 def _factory(url: DeviceURL) -> Factory:
     entry = _SCHEMES.get(url.scheme)
     if entry is None:
-        raise UserError(f"device URL {url.text!r}: unknown scheme {url.scheme!r}; known schemes: "
-                        + ", ".join(sorted(_SCHEMES)))
+        raise UnknownScheme(url.text, url.scheme, _SCHEMES)
     target = entry[0]
     if callable(target):
         return target

@@ -29,6 +29,7 @@ import serial
 
 from devices import summagraphics, wacom
 from devices.base import ControlEvent, Device, close_quietly
+from devices.errors import SERIAL_PERMISSION, DeviceOpenError
 from devices.url import DeviceURL
 from faces_base.errors import UserError
 
@@ -101,15 +102,20 @@ def serial_settings(url: DeviceURL, defaults: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def port_problem(port: str, exc: Exception) -> str:
-    """What is wrong with a serial port that would not open, said for people."""
+def port_problem(device: str, port: str, exc: Exception) -> UserError:
+    """What is wrong with a serial port that would not open, said for people: a port that is
+    not there or refuses us is the tablet's open failure; a file that is no port, the URL's."""
     if "://" not in port and not os.path.exists(port):
-        return f"serial port {port} does not exist; 'faces devices' lists the serial ports here"
+        return DeviceOpenError(device, f"serial port {port} does not exist",
+                               "check that the tablet (or its USB serial adapter) is plugged in; "
+                               "`faces devices` lists the serial ports here")
     if "ioctl" in str(exc):
-        return f"{port} is not a serial port (it takes no serial settings)"
+        return UserError(f"{device}: {port} is not a serial port (it takes no serial settings); "
+                         "name the tablet's port, e.g. /dev/ttyUSB0")
     if isinstance(exc.__context__, PermissionError) or "Permission denied" in str(exc):
-        return f"no permission to open serial port {port} (on Linux, join the 'dialout' group)"
-    return f"cannot open serial port {port}: {exc}"
+        return DeviceOpenError(device, f"no permission to open serial port {port}", SERIAL_PERMISSION)
+    return DeviceOpenError(device, f"cannot open serial port {port} ({exc})",
+                           "check that the tablet is plugged in and that no other program has the port open")
 
 
 def summa_lpi(url: DeviceURL) -> int:
@@ -183,7 +189,7 @@ class SerialTablet(Device):
         try:
             self.port = serial.serial_for_url(self.port_name, timeout=self.port_timeout, **self.settings)
         except (serial.SerialException, ValueError) as exc:
-            raise UserError(f"{self.name}: {port_problem(self.port_name, exc)}") from None
+            raise port_problem(self.name, self.port_name, exc) from None
         try:
             if self.protocol == "summa":
                 self.info = summagraphics.run_handshake(

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from devices.base import PROXIMITY, ControlEvent
+from devices.errors import DeviceOpenError
 from devices.framing import PHASING_BIT, PhasedDecoder
 
 if TYPE_CHECKING:
@@ -277,10 +278,9 @@ def run_handshake(link: SerialLink, *, lpi: int = 500, increment: int = 0, mode:
             link.write(command)
             reply = link.read_until(b"\r", reply_timeout)
             if not reply.endswith(b"\r"):
-                raise UserError(
-                    f"{link.name}: no answer from the tablet to the firmware id request (z?) within "
-                    f"{reply_timeout:g} s; check that it is switched on, the cable, and the serial "
-                    f"settings ({link.settings_text()})")
+                raise DeviceOpenError(
+                    link.name, f"no answer from the tablet to the firmware id request (z?) within {reply_timeout:g} s",
+                    f"check that it is switched on, the cable, and the serial settings ({link.settings_text()})")
             firmware = "".join(c for c in reply[:-1].decode("ascii", "replace") if c.isprintable()).strip()
         elif command == CONFIGURATION:
             link.write(command)

@@ -130,7 +130,12 @@ class UdpDevice(Device):
 
     def _open(self) -> None:
         if self._listener is None:
-            self._listener = UdpListener(self.host, self.port, self.max_size)
+            try:
+                self._listener = UdpListener(self.host, self.port, self.max_size)
+            except OSError as exc:
+                raise UserError(f"{self.name}: cannot listen on UDP {self.host}:{self.port} "
+                                f"({exc.strerror or exc}): another program may be listening there; "
+                                "name another port in the URL") from None
             if self._after_open is not None:
                 self._after_open(self._listener.address)
 

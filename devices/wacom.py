@@ -29,6 +29,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, TypeVar
 
 from devices.base import PROXIMITY, ControlEvent
+from devices.errors import DeviceOpenError
 from devices.framing import PHASING_BIT, PhasedDecoder
 
 if TYPE_CHECKING:
@@ -232,10 +233,9 @@ def _ask(link: SerialLink, command: bytes, timeout: float, parse: Callable[[str]
     # a packet already in flight may precede the reply: take the text from its '~'
     start = text.find("~")
     if start < 0:
-        raise UserError(
-            f"{link.name}: no answer from the tablet to {command.strip().decode()} ({what}) within "
-            f"{timeout:g} s; check that it is switched on, the cable, and the serial settings "
-            f"({link.settings_text()})")
+        raise DeviceOpenError(
+            link.name, f"no answer from the tablet to {command.strip().decode()} ({what}) within {timeout:g} s",
+            f"check that it is switched on, the cable, and the serial settings ({link.settings_text()})")
     try:
         return parse(text[start:])
     except ValueError:

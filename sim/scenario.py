@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
+from devices.errors import DeviceFileNotFound
 from faces_base.errors import FileFormatError, UserError
 from faces_base.textfile import read_text_file
 
@@ -335,4 +336,7 @@ def scenario_for(url: DeviceURL) -> Scenario:
     if not path:
         raise UserError(f"device URL {url.text!r}: {url.scheme} needs ?scenario=FILE.scn "
                         "(examples in sim/scenarios/)")
+    if not Path(path).exists():
+        raise DeviceFileNotFound("scenario file", path,
+                                 "a relative path is found from the current folder or beside the mapping")
     return load_scenario(path)

@@ -40,6 +40,9 @@ def attach_simulator(device: Device, simulator: Simulator) -> None:
     device.attach(simulator)
 
 
-def simulator_of(device: Device) -> Simulator | None:
-    """The simulator behind a ``sim+`` device; None for a real device."""
-    return _simulators.get(device)
+def simulator_of(device: object) -> Simulator | None:
+    """The simulator behind a ``sim+`` device; None for a real device (or any other object)."""
+    try:
+        return _simulators.get(device)  # type: ignore[call-overload]
+    except TypeError:                   # not a Device: no weak reference to it, no simulator
+        return None

@@ -86,6 +86,7 @@ def run(args: argparse.Namespace) -> dict:
     from faces_core.render.frames import parse_size
     from rig.show.performance import PerformOptions, perform, write_take_script
     from rig.takes.replay import device_events
+    from sim.simulator import simulator_of
     from rig.takes.take import read_take
 
     if not args.minutes > 0:
@@ -101,7 +102,7 @@ def run(args: argparse.Namespace) -> dict:
             # what the simulators keep of what they sent (for the delay benchmark) is theirs,
             # not the rig's: let it go so the memory figure is the rig's own
             for device in loops[0].devices.values() if loops else ():
-                sent = getattr(getattr(device, "simulator", None), "sent", None)
+                sent = getattr(simulator_of(device), "sent", None)
                 if sent is not None:
                     sent.clear()
             samples.append((report.frame, rss_mb()))

@@ -153,7 +153,7 @@ def overdub(script: Path, mapping_path: Path, targets: list[str], *, mode: str =
             on_values(frame, merged)
         return merged
 
-    devices = open_mapping_devices(resolved_devices(mapping), keep_going=keep_going)
+    devices = open_mapping_devices(resolved_devices(mapping), keep_going=keep_going, mapping=mapping)
     sinks: list[Any] = []
     try:
         if renderer is not None:

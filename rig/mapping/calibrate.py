@@ -100,7 +100,7 @@ def calibrate(mapping_path: str | Path, seconds: float, *, host: str | None = No
     neutral_s = seconds / 3.0
     samples: dict[tuple[str, str], list[tuple[float, float]]] = {}
     current: dict[tuple[str, str], float] = {}
-    devices = open_mapping_devices(urls)
+    devices = open_mapping_devices(urls, mapping=mapping)
     try:
         say(f"calibrating {path.name}: hold a neutral face for {neutral_s:.1f} s ...")
         start = _time.monotonic()

@@ -220,6 +220,8 @@ class Mapping:
     combined: frozenset[str] = frozenset()
     #: device -> {control: (neutral, maximum)} from [calibration.DEVICE]
     calibration: dict[str, dict[str, tuple[float, float]]] = field(default_factory=dict)
+    #: device -> the line of its entry in [devices], for errors about opening it
+    device_lines: dict[str, int | None] = field(default_factory=dict)
 
     @property
     def targets(self) -> list[str]:
@@ -328,7 +330,8 @@ def parse_mapping(path: Path, text: str, data: dict) -> Mapping:
     calibration = _calibration(r, data.get("calibration", {}), devices)
     controls = [_calibrated(c, calibration) for c in controls]
     return Mapping(path, name, None if fps is None else float(fps), float(rest), dict(devices),
-                   controls, buttons, text, frozenset(combined), calibration)
+                   controls, buttons, text, frozenset(combined), calibration,
+                   device_lines={d: r.lines.line("devices", 0, d) for d in devices})
 
 
 def _entry_table(r: _Reader, table: str, i: int, row: object, keys: tuple[str, ...]) -> dict:

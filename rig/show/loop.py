@@ -154,10 +154,12 @@ def raw_log_name(device: str, url: str) -> str:
 
 
 def open_mapping_devices(devices: MappingType[str, str], *, raw_logs: MappingType[str, Path] | None = None,
-                         keep_going: bool = False, warn: Callable[[str], Any] | None = None) -> dict[str, Device]:
+                         keep_going: bool = False, warn: Callable[[str], Any] | None = None,
+                         mapping: Any = None) -> dict[str, Device]:
     """Open every device of a mapping (name -> URL), each with its raw log when given.
 
-    A device that cannot be opened is an error saying what to check, unless `keep_going`
+    A device that cannot be opened is an error naming the `mapping` file and line of its
+    entry, then the device's own error (which says what to check), unless `keep_going`
     (then it is left out, with a warning). Devices already opened are closed on error."""
     from devices import open_device
 
@@ -170,8 +172,7 @@ def open_mapping_devices(devices: MappingType[str, str], *, raw_logs: MappingTyp
             try:
                 opened[name] = open_device(url, **options)
             except UserError as exc:
-                message = (f"device {name!r} ({url}) cannot be opened: {exc}. Check that it is plugged in "
-                           "and that the URL names it (faces devices lists what is connected)")
+                message = f"{device_entry(mapping, name, url)} cannot be opened: {exc}"
                 if not keep_going:
                     raise UserError(message) from None
                 if warn is not None:
@@ -181,6 +182,15 @@ def open_mapping_devices(devices: MappingType[str, str], *, raw_logs: MappingTyp
             device.close()
         raise
     return opened
+
+
+def device_entry(mapping: Any, name: str, url: str) -> str:
+    """A device of the mapping, for an error: where its [devices] entry is, when known."""
+    path = getattr(mapping, "path", None)
+    if path is None:
+        return f"device {name!r} ({url})"
+    line = getattr(mapping, "device_lines", {}).get(name)
+    return f"{path}{'' if line is None else f':{line}'}: device {name!r}"
 
 
 class FrameSink:
@@ -266,7 +276,9 @@ class PerformanceLoop:
 
     def simulations_finished(self) -> bool:
         """True when every device is a simulator that has played its whole scenario."""
-        sims = [getattr(d, "simulator", None) for d in self.devices.values()]
+        from sim.simulator import simulator_of
+
+        sims = [simulator_of(d) for d in self.devices.values()]
         return bool(sims) and all(s is not None and s.finished.is_set() for s in sims)
 
     # -- one frame ----------------------------------------------------------------------

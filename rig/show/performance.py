@@ -14,6 +14,7 @@ from typing import Any
 
 from rig.show.loop import DEFAULT_FPS, LoopStats, PerformanceLoop, open_mapping_devices
 from rig.mapping.state import PROJECT_ROOT, resolved_devices
+from sim.simulator import simulator_of
 
 DEMO_MAPPING = PROJECT_ROOT / "configs" / "demo.toml"
 DEFAULT_SIZE = (384, 384)
@@ -116,7 +117,7 @@ def perform(mapping_path: str | Path, options: PerformOptions, *, max_frames: in
                 reporting(report)
     try:
         devices = open_mapping_devices(urls, raw_logs=raw_logs, keep_going=options.keep_going,
-                                       warn=lambda m: print(f"warning: {m}", file=sys.stderr))
+                                       warn=lambda m: print(f"warning: {m}", file=sys.stderr), mapping=mapping)
         if renderer is not None:
             sinks = choose_sinks(headless=options.headless, size=options.size, fps=fps, video=video,
                                  status=options.status)
@@ -131,7 +132,7 @@ def perform(mapping_path: str | Path, options: PerformOptions, *, max_frames: in
         if recorder is not None:
             loop.record_started = 0.0
             recorder.mark("record-start", 0.0, 0)
-        simulated = all(getattr(d, "simulator", None) is not None for d in ordered.values()) and bool(ordered)
+        simulated = all(simulator_of(d) is not None for d in ordered.values()) and bool(ordered)
         stats = loop.run(duration=options.duration, max_frames=max_frames, realtime=realtime,
                          until_simulations_end=options.duration is None and simulated and max_frames is None,
                          handle_signals=True)
