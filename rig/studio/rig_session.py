@@ -108,7 +108,7 @@ class RigSession(_ShowThread):
 
 
 class OverdubSession(_ShowThread):
-    """An overdub pass of the open script (rig.commands.overdub.overdub) on a thread: the
+    """An overdub pass of the open script (rig.takes.overdub_pass.overdub) on a thread: the
     script plays at its frame rate while the mapping's controls record the chosen targets;
     the merged script is written to `out`. Same face as RigSession for the studio."""
 
@@ -136,7 +136,7 @@ class OverdubSession(_ShowThread):
         self._thread.start()
 
     def _run(self) -> None:
-        from rig.commands.overdub import overdub
+        from rig.takes.overdub_pass import overdub
 
         def on_values(frame: int, values: dict) -> None:
             self.frame = frame
