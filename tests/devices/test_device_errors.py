@@ -101,3 +101,60 @@ def test_point_mode_reads_never_outlast_the_next_poll():
 ])
 def test_options_that_do_not_go_together(capsys, argv, expected):
     assert expected in one_line_error(capsys, ["devices", *argv])
+
+
+PLUGGED_IN = "plugged in"
+
+
+@pytest.mark.parametrize("url,expected", [
+    (f"sim+midl://?scenario={BROWS}", "unknown scheme 'sim+midl' (did you mean 'sim+midi'?); known schemes: can,"),
+    ("sumna:///dev/ttyS0", "unknown scheme 'sumna' (did you mean 'summa'?)"),
+    ("sim+summa://?scenario=/faces/no/such.scn", "scenario file /faces/no/such.scn not found"),
+    (f"sim+can://?scenario={BROWS}&dbc=/faces/no/such.dbc", "DBC file /faces/no/such.dbc not found"),
+    ("openface:///faces/no/take.csv", "OpenFace CSV /faces/no/take.csv not found"),
+    ("summa:///dev/null", "/dev/null is not a serial port"),
+    (f"sim+summa://?scenario={BROWS}&lpi=123", "option lpi=123: expected one of"),
+])
+def test_a_mistake_in_the_url_or_a_missing_file_never_says_to_check_the_cable(capsys, url, expected):
+    err = one_line_error(capsys, ["devices", "--monitor", url, "--seconds", "0.1"])
+    assert expected in err
+    assert PLUGGED_IN not in err and "cable" not in err
+
+
+@pytest.mark.parametrize("url,expected,hint", [
+    ("summa:///dev/faces-no-such-port", "serial port /dev/faces-no-such-port does not exist",
+     "check that the tablet (or its USB serial adapter) is plugged in"),
+    ("hid://1234:5678", "no HID device 1234:5678 would open", "udev rule"),
+])
+def test_a_real_device_that_would_not_open_says_what_to_check(capsys, url, expected, hint):
+    err = one_line_error(capsys, ["devices", "--monitor", url, "--seconds", "0.1"])
+    assert expected in err and hint in err
+    assert PLUGGED_IN in err
+
+
+def test_a_serial_port_refusing_us_gives_the_dialout_hint():
+    import serial
+
+    from devices.errors import DeviceOpenError
+    from devices.serial_tablet import port_problem
+
+    refused = serial.SerialException("[Errno 13] could not open port /dev/null: [Errno 13] Permission denied")
+    error = port_problem("summa:///dev/ttyS0", "/dev/null", refused)
+    assert isinstance(error, DeviceOpenError)
+    assert "no permission to open serial port /dev/null" in str(error) and "'dialout' group" in str(error)
+
+
+def test_a_simulated_device_that_would_not_open_has_nothing_to_plug_in():
+    from devices.errors import DeviceOpenError
+
+    real = str(DeviceOpenError("summa:///dev/ttyS0", "cannot open: gone"))
+    simulated = str(DeviceOpenError("sim+summa://?scenario=x.scn", "cannot open: gone"))
+    assert PLUGGED_IN in real
+    assert PLUGGED_IN not in simulated and "nothing to plug in" in simulated
+
+
+def test_an_unknown_simulated_scheme_before_sim_is_imported_says_how_to_register_them():
+    from devices.errors import UnknownScheme
+
+    text = str(UnknownScheme("sim+midi://?scenario=x.scn", "sim+midi", ["midi", "summa"]))
+    assert "registered by importing the sim package" in text
