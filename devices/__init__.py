@@ -4,6 +4,9 @@
     with open_device("summa:///dev/ttyUSB0?lpi=500") as puck:
         for event in puck.events(timeout=None):
             ...
+
+Simulated devices (``sim+summa://?scenario=...``) are schemes the `sim` package registers
+when it is imported; docs/devices.md describes the interface, the schemes and the errors.
 """
 from devices.base import ControlEvent, Device, TransportLost
 from devices.registry import decoder_for, open_device, register_scheme, schemes
