@@ -63,6 +63,7 @@ nav:
   - Perform live:
       - The live rig (faces perform): perform.md
       - Face trackers: face-trackers.md
+      - How a show is built: show.md
   - Record and edit takes:
       - Takes: takes.md
       - Overdub: overdub.md
@@ -76,6 +77,7 @@ nav:
   - Export: export.md
   - Benchmarks: benchmarks.md
   - Devices and simulators:
+      - The device interface: devices.md
       - Controllers by URL: controllers.md
       - MIDI, HID and CAN: midi-hid-can.md
       - Simulators: simulators.md

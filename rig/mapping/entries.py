@@ -117,6 +117,8 @@ class Mapping:
     combined: frozenset[str] = frozenset()
     #: device -> {control: (neutral, maximum)} from [calibration.DEVICE]
     calibration: dict[str, dict[str, tuple[float, float]]] = field(default_factory=dict)
+    #: device -> the line of its entry in [devices], for errors about opening it
+    device_lines: dict[str, int | None] = field(default_factory=dict)
 
     @property
     def targets(self) -> list[str]:

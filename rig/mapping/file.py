@@ -200,7 +200,7 @@ def parse_mapping(path: Path, text: str, data: dict) -> Mapping:
     calibration = _calibration(r, data.get("calibration", {}), devices)
     controls = [_calibrated(c, calibration) for c in controls]
     return Mapping(path, name, fps, rest, dict(devices), controls, buttons, text, frozenset(combined),
-                   calibration)
+                   calibration, device_lines={d: r.lines.line("devices", 0, d) for d in devices})
 
 
 def _entry_table(r: _Reader, table: str, i: int, row: object) -> dict:

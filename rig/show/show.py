@@ -132,7 +132,8 @@ class Show:
         raw_logs: dict[str, Path] = {}
         if record is not None:
             raw_logs = self._create_take(undo, Path(record), t0)
-        self.devices = open_mapping_devices(self.urls, raw_logs=raw_logs, keep_going=keep_going, warn=warn)
+        self.devices = open_mapping_devices(self.urls, raw_logs=raw_logs, keep_going=keep_going, warn=warn,
+                                            mapping=self.mapping)
         undo.callback(self._close_devices)
         self.outputs = []
         if self.renderer is not None:
@@ -179,7 +180,9 @@ class Show:
     def simulated(self) -> bool:
         """Every device is a simulator (the show may end with their scenarios)."""
         devices = self.loop.devices.values()
-        return bool(devices) and all(getattr(d, "simulator", None) is not None for d in devices)
+        from sim.simulator import simulator_of
+
+        return bool(devices) and all(simulator_of(d) is not None for d in devices)
 
     def run(self, *, duration: float | None = None, max_frames: int | None = None, realtime: bool = True,
             until_simulations_end: bool | None = None, handle_signals: bool = True) -> LoopStats:
