@@ -94,6 +94,16 @@ class Conformer:
     def undo_depth(self) -> int:
         return len(self._undo)
 
+    def snapshot(self) -> tuple:
+        """The head, its undo states and any change on trial, to `restore` if a change made
+        after it must not stand (the heads are never changed in place, so this is cheap)."""
+        return self.head, tuple(self._undo), self._pending
+
+    def restore(self, snapshot: tuple) -> None:
+        """Back to exactly what `snapshot` took."""
+        head, undo, pending = snapshot
+        self.head, self._undo, self._pending = head, list(undo), pending
+
     # ------------------------------------------------------------- construct
     def skull_proportions(self, scale: float | tuple[float, float, float], *, keep: bool = True) -> None:
         """Scale the whole head (skull, skin, muscles) in 3D about the head's centre;

@@ -178,20 +178,27 @@ class ExpressionLibrary:
         return expression
 
     def save(self, path: str | Path) -> None:
-        """Write the library as TOML (through a temporary file and a rename)."""
+        """Write the library as TOML (through a temporary file and a rename): one table per
+        expression, its actions and sources inline as in the shipped library."""
+        import tomlkit
+
         path = Path(path)
-        lines = ["# FACES expression library: index, description, actions (intensity 0..1).", ""]
+        doc = tomlkit.document()
+        doc.add(tomlkit.comment("FACES expression library: index, description, actions (intensity 0..1)."))
         for expression in self:
-            body = ", ".join(f"{key} = {float(value)!r}" for key, value in expression.actions.items())
-            lines += [f"[{expression.name}]", f"index = {expression.index}",
-                      f"description = {_toml_string(expression.description)}",
-                      f"actions = {{ {body} }}" if body else "actions = {}"]
+            row = tomlkit.table()
+            row.add("index", expression.index)
+            row.add("description", expression.description)
+            actions = tomlkit.inline_table()
+            actions.update({key: float(value) for key, value in expression.actions.items()})
+            row.add("actions", actions)
             if expression.sources:
-                listed = ", ".join(f"{source} = [{', '.join(_toml_string(k) for k in keys)}]"
-                                   for source, keys in expression.sources.items())
-                lines.append(f"sources = {{ {listed} }}")
-            lines.append("")
-        write_text_atomic(path, "\n".join(lines), "expression library", create_folder=True)
+                sources = tomlkit.inline_table()
+                sources.update({source: list(keys) for source, keys in expression.sources.items()})
+                row.add("sources", sources)
+            doc.add(tomlkit.nl())
+            doc.add(expression.name, row)
+        write_text_atomic(path, tomlkit.dumps(doc), "expression library", create_folder=True)
 
 
 class ExpressionEditor:
@@ -208,6 +215,11 @@ class ExpressionEditor:
     def intensities(self) -> dict[str, float]:
         """The expression as sculpted so far (action key -> intensity), for the engine."""
         return dict(self._current)
+
+    @property
+    def undo_depth(self) -> int:
+        """How many changes can be undone."""
+        return len(self._undo)
 
     def set(self, action: str, intensity: float, *, continues: bool = False) -> None:
         """Set one action's intensity (0 removes it); undoable. `continues` folds the change
@@ -266,6 +278,3 @@ class ExpressionEditor:
             raise UserError("the expression is empty: set at least one action before saving it")
         return self.library.add(name, self._current, description, replace=replace)
 
-
-def _toml_string(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", " ") + '"'

@@ -55,14 +55,14 @@ def run(args: argparse.Namespace) -> dict:
         raise UserError(f"--moves must be >= 1, got {args.moves}")
     with tempfile.TemporaryDirectory(prefix="faces-studio-bench-") as folder:
         studio = Studio(Workspace(folder))
-        studio.editor.set("AU12", 0.5)
+        studio.expressions.editor.set("AU12", 0.5)
 
         def server_frame() -> bytes:
             frame, tint = studio.frame()
             return frame_message(frame.positions, frame.normals, 0, 0, tint)
 
         server_ms = time_per_call(server_frame) * 1000.0
-        studio.editor.clear()
+        studio.expressions.editor.clear()
         server = ServerThread(StudioServer(studio))
         try:
             with sync_playwright() as playwright:
@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> dict:
         "drag_fps": fps,
         "baseline": {"server_frame_ms": server_ms},
         "ratio": {"p50_to_server_frame": p50 / server_ms if server_ms else float("nan")},
-        "vertices": studio.conformer.head.vertex_count,
+        "vertices": studio.head.vertex_count,
         "load_average_1min": os.getloadavg()[0],      # the machine's other work shows here
         "webgl_renderer": renderer,
     }

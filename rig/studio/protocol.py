@@ -56,6 +56,8 @@ class Obj:
 
 Spec = Num | Int | Str | Bool | Obj
 
+RIG_FROM: dict[str, tuple[Spec, bool]] = {"start_from": (Str(), False), "port": (Int(1, 65535), False),
+                                          "token": (Str(max_len=200), False)}
 # action -> {field: (spec, required)}
 MESSAGES: dict[str, dict[str, tuple[Spec, bool]]] = {
     "set": {"name": (Str(max_len=40), True), "value": (Num(0.0, 1.0), True),
@@ -83,9 +85,12 @@ MESSAGES: dict[str, dict[str, tuple[Spec, bool]]] = {
     "script_edit": {"op": (Str(SCRIPT_OPS), True), "index": (Int(0, 100_000), False),
                     "item": (Obj(), False)},
     "script_save": {"path": (Str(), False)},
-    "rig_start": {"mapping": (Str(), True), "take": (Str(), False)},
+    # a rig runs a workspace `mapping`, or one put there from `start_from` (rig/studio/rig_starts.py;
+    # the page's own sliders need the page's `port` and `token`); `record` names the take itself
+    "rig_start": {"mapping": (Str(), False), "take": (Str(), False), "record": (Bool(), False),
+                  **RIG_FROM},
     "rig_stop": {},
-    "rig_overdub": {"mapping": (Str(), True), "targets": (Str(max_len=400), True),
+    "rig_overdub": {"mapping": (Str(), False), "targets": (Str(max_len=400), True), **RIG_FROM,
                     "mode": (Str(("write", "touch", "latch", "trim")), False),
                     "first": (Int(0, 10_000_000), False), "last": (Int(0, 10_000_000), False),
                     "out": (Str(), True)},

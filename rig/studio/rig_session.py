@@ -38,6 +38,10 @@ class _ShowThread:
     def running(self) -> bool:
         return self._thread.is_alive()
 
+    def wait(self, timeout: float | None = None) -> None:
+        """Wait for the show to end by itself (an overdub pass at the end of its script)."""
+        self._thread.join(timeout)
+
     def stop(self, timeout: float = 60.0) -> None:
         """End the loop and wait for what it writes (take, script) to be there."""
         if self.loop is not None:

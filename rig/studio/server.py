@@ -29,8 +29,8 @@ from aiohttp import WSMsgType, web
 from faces_base.errors import UserError
 from faces_core.render.palette import Palette
 from rig.studio.mesh import frame_message, mesh_message
-from rig.studio.protocol import MAX_MESSAGE, MODES, ProtocolError, parse_message
-from rig.studio.state import Studio, slider_groups
+from rig.studio.protocol import MAX_MESSAGE, ProtocolError, parse_message
+from rig.studio.state import Studio
 
 log = logging.getLogger(__name__)
 
@@ -145,11 +145,11 @@ class StudioServer:
         studio = self.studio
         key = (name, studio.head_version, studio.library_version)
         if key not in self._thumbs:
-            if self._renderer is None or self._renderer.head is not studio.conformer.head:
+            if self._renderer is None or self._renderer.head is not studio.head:
                 if self._renderer is not None:
                     self._renderer.release()
-                self._renderer = Renderer(studio.conformer.head, size=(size, size), colors=self.palette)
-            image = self._renderer.render(studio.engine.evaluate({name: 1.0}))
+                self._renderer = Renderer(studio.head, size=(size, size), colors=self.palette)
+            image = self._renderer.render(studio.expression_frame(name))
             out = io.BytesIO()
             Image.fromarray(image).save(out, format="PNG")
             self._thumbs[key] = out.getvalue()
@@ -183,20 +183,17 @@ class StudioServer:
         return ws
 
     def layout(self) -> dict[str, Any]:
-        return {"groups": slider_groups(self.studio.table), "modes": list(MODES),
-                "bars": construct_bars()}
+        return self.studio.layout()
 
     async def _page_hello(self, ws: web.WebSocketResponse) -> None:
         studio = self.studio
         await ws.send_str(json.dumps({"type": "welcome", "layout": self.layout(), "state": studio.snapshot()}))
-        await ws.send_bytes(mesh_message(studio.conformer.head, self.palette, studio.head_version))
+        await ws.send_bytes(mesh_message(studio.head, self.palette, studio.head_version))
         face, tint = self._face()
         await ws.send_bytes(self._page_frame(ws, face, tint, 0))
 
     async def _device_hello(self, ws: web.WebSocketResponse) -> None:
-        controls = [(k, v) for k, v in self.studio.editor.intensities.items()]
-        controls += list(self.studio.expression_levels.items()) + list(self.studio.tint.items())
-        for control, value in controls:
+        for control, value in self.studio.controls():
             await ws.send_str(control_json(control, value))
 
     async def _error(self, ws: web.WebSocketResponse, text: str, seq: int | None = None) -> None:
@@ -301,26 +298,19 @@ class StudioServer:
     def _rig_news(self, kind: str) -> None:
         """The rig made a frame (the face follows it) or changed state; the pages hear its
         figures at most ten times a second. An overdub pass done opens its script."""
-        if kind.startswith("overdub-done:"):
-            try:
-                self.studio.apply({"action": "script_open", "path": kind.split(":", 1)[1]})
-            except UserError as exc:
-                self.studio.script_error = str(exc)
-            kind = "status"
+        kind = self.studio.rig_news(kind)
         if self.studio.source == "rig":
             self._dirty.set()
         now = time.monotonic()
         if kind == "status" or now - self._last_rig_status > 0.1:
             self._last_rig_status = now
             text = json.dumps({"type": "state", "state": self.studio.snapshot()} if kind == "status"
-                              else {"type": "rig", "rig": self.studio.rig.status() if self.studio.rig else None})
+                              else {"type": "rig", "rig": self.studio.rig_status()})
             asyncio.get_running_loop().create_task(self._broadcast(self.pages, text))
 
     async def _stop(self, app: web.Application) -> None:
         self._task.cancel()
-        rig = self.studio.rig
-        if rig is not None and rig.running and rig.loop is not None:
-            rig.loop.stop()
+        self.studio.stop_rig()
         for ws in list(self.pages | self.devices):
             await ws.close()
         if self._renderer is not None:
@@ -334,15 +324,6 @@ async def _no_icon(request: web.Request) -> web.Response:
 def control_json(control: str, value: float) -> str:
     """A control event for studio:// devices (devices/studio.py decodes it)."""
     return json.dumps({"type": "control", "control": control, "value": float(value), "time": time.time()})
-
-
-def construct_bars() -> dict[str, Any]:
-    """The Construct and Modify panel's choices, from the Conformer's own tables."""
-    from faces_core.construct import conformation as c
-
-    return {"regions": list(c.REGIONS), "axes": list(c.AXES), "sides": list(c.SIDES),
-            "bones": {name: paired for name, (_, paired) in c.BONES.items()},
-            "features": {name: paired for name, (_, paired) in c.FEATURES.items()}}
 
 
 class ServerThread:

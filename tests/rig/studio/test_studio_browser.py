@@ -72,7 +72,7 @@ def page(browser, studio_server):
 def corner_pixels(server, image):
     from faces_core.render.camera import Camera
 
-    head = server.server.studio.conformer.head
+    head = server.server.studio.head
     points = head.positions[[head.landmarks["mouth_corner_l"], head.landmarks["mouth_corner_r"]]]
     out = []
     for x, y in Camera().project(points, (image.shape[1], image.shape[0])).round().astype(int):
@@ -85,7 +85,7 @@ def renderer_image(server, mode):
 
     studio = server.server.studio
     frame, tint = server.call(studio.frame)
-    with Renderer(studio.conformer.head, size=(512, 512), mode=mode, samples=4) as renderer:
+    with Renderer(studio.head, size=(512, 512), mode=mode, samples=4) as renderer:
         return renderer.render(frame, tint=tint)
 
 
@@ -98,13 +98,13 @@ def test_page_loads_without_console_errors(page):
 def test_au12_slider_moves_the_mouth_corners_and_the_server_state(page):
     before = page.canvas()
     page.slide("#slider-AU12", 1.0)
-    assert page.state(lambda: page.server.server.studio.editor.intensities) == {"AU12": 1.0}
+    assert page.state(lambda: page.server.server.studio.expressions.editor.intensities) == {"AU12": 1.0}
     after = page.canvas()
     for a, b in zip(corner_pixels(page.server, before), corner_pixels(page.server, after)):
         assert np.abs(a - b).mean() > 4.0
     page.js("document.querySelector('input[name=side-AU12][value=l]').click()")
     page.slide("#slider-AU12", 0.3)
-    assert page.state(lambda: page.server.server.studio.editor.intensities) == {"AU12": 1.0, "AU12L": 0.3}
+    assert page.state(lambda: page.server.server.studio.expressions.editor.intensities) == {"AU12": 1.0, "AU12L": 0.3}
     assert page.console_errors == []
 
 
@@ -131,7 +131,7 @@ def test_viewport_draws_creased_facets_only_where_the_skin_is_compressed(page):
     assert page.js("studio.viewport.creasedIndexCount") == 0          # the rest face: all plain
     page.slide("#slider-AU4", 1.0)
     frame, tint = page.server.call(studio.frame)
-    with Renderer(studio.conformer.head, size=(512, 512), samples=4) as renderer:
+    with Renderer(studio.head, size=(512, 512), samples=4) as renderer:
         rendered = renderer.render(frame, tint=tint).astype(float)
         creased = renderer._creased_index_count
     skin = page.js("studio.viewport.mesh.info.skin_indices")
@@ -152,19 +152,19 @@ def test_construct_bars_change_the_head_and_the_saved_head_reloads_equal(page):
     page.slide("#skull-y", 1.1)
     page.js("document.getElementById('feature-name').value = 'lower_nose'")
     page.slide("#feature-scale", 1.2)
-    assert page.state(lambda: [dict(s) for s in studio.steps]) == [
+    assert page.state(lambda: [dict(s) for s in studio.modelling.steps]) == [
         {"skull_proportions": [1, 1.1, 1]}, {"feature": "lower_nose", "scale": 1.2}]
     assert np.abs(page.canvas().astype(float) - before).mean() > 1.0
     page.page.fill("#head-path", "browser.head")
     page.page.click("#head-save")
     page.page.wait_for_function("studio.lastOk && studio.lastOk.saved === 'browser.head'")
     saved = read_head(studio.workspace.root / "browser.head")
-    np.testing.assert_array_equal(saved.positions, page.state(lambda: studio.conformer.head.positions.copy()))
-    np.testing.assert_array_equal(saved.skull_positions, studio.conformer.head.skull_positions)
+    np.testing.assert_array_equal(saved.positions, page.state(lambda: studio.head.positions.copy()))
+    np.testing.assert_array_equal(saved.skull_positions, studio.head.skull_positions)
     page.js("document.querySelector('[data-undo=construct]').click()")
     page.js("document.querySelector('[data-undo=construct]').click()")
     page.settle()
-    assert page.state(lambda: len(studio.steps)) == 0
+    assert page.state(lambda: len(studio.modelling.steps)) == 0
 
 
 def test_an_expression_committed_in_the_page_is_in_the_library_file(page):
@@ -211,7 +211,7 @@ def test_a_timeline_edit_saves_a_script_that_script_state_reads(page):
     page.page.click("#script-open")
     page.page.wait_for_function("studio.errors.length > 0")
     assert "broken.scr:3" in page.js("document.getElementById('message').textContent")
-    assert page.state(lambda: page.server.server.studio.script_path) == "smile_edited.scr"
+    assert page.state(lambda: page.server.server.studio.scripts.path) == "smile_edited.scr"
     page.js("studio.errors.length = 0")
 
 
@@ -221,7 +221,7 @@ def test_bad_messages_show_an_error_in_the_page(page):
     assert "out of range" in page.js("document.getElementById('message').textContent")
     page.js("studio.errors.length = 0")
     page.slide("#slider-AU12", 0.5)                     # still working
-    assert page.state(lambda: page.server.server.studio.editor.intensities) == {"AU12": 0.5}
+    assert page.state(lambda: page.server.server.studio.expressions.editor.intensities) == {"AU12": 0.5}
 
 
 def test_a_page_from_elsewhere_cannot_drive_the_studio(browser, studio_server):
@@ -240,7 +240,8 @@ def test_a_page_from_elsewhere_cannot_drive_the_studio(browser, studio_server):
     evil.goto("http://evil.test/")
     evil.wait_for_function("window.result !== 'pending'", timeout=10_000)
     assert evil.evaluate("window.result") == "refused"
-    assert studio_server.call(lambda: studio_server.server.studio.editor.intensities.get("AU12")) in (None, 0.5, 0.0)
+    editor = studio_server.server.studio.expressions.editor
+    assert studio_server.call(lambda: editor.intensities.get("AU12")) in (None, 0.5, 0.0)
     evil.close()
 
 
@@ -269,10 +270,10 @@ def test_keyboard_undo_and_redo(page):
     studio = page.server.server.studio
     page.page.keyboard.press("Control+z")
     page.page.wait_for_function("document.getElementById('slider-AU2').value === '0'")
-    assert page.state(lambda: studio.editor.intensities) == {}
+    assert page.state(lambda: studio.expressions.editor.intensities) == {}
     page.page.keyboard.press("Control+Shift+z")
     page.page.wait_for_function("document.getElementById('slider-AU2').value === '0.5'")
-    assert page.state(lambda: studio.editor.intensities) == {"AU2": 0.5}
+    assert page.state(lambda: studio.expressions.editor.intensities) == {"AU2": 0.5}
 
 
 def test_gaze_pad_pupil_and_tint_reach_the_server(page):
@@ -288,7 +289,7 @@ def test_gaze_pad_pupil_and_tint_reach_the_server(page):
     page.slide("#pupil", 0.9)
     page.slide("#pallor", 0.5)
     assert page.state(lambda: (studio.pupil, studio.tint["pallor"])) == (0.9, 0.5)
-    head = studio.conformer.head
+    head = studio.head
     from faces_core.render.camera import Camera
 
     x, y = Camera().project(head.anchors["eye_center_l"], (512, 512)).round().astype(int)[0]
@@ -308,7 +309,7 @@ def test_frame_step_keys_move_the_script_frame(page):
         page.page.keyboard.press(".")
     page.page.keyboard.press(",")
     page.settle()
-    assert page.state(lambda: page.server.server.studio.script_frame) == 2.0
+    assert page.state(lambda: page.server.server.studio.scripts.frame) == 2.0
     assert page.js("document.getElementById('scrub').value") == "2"
 
 

@@ -248,7 +248,7 @@ def test_the_rig_runs_from_the_page_records_the_pages_sliders_and_its_take_opens
         assert reply(ws)["type"] == "ok"
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
-            status = server.call(lambda: studio.rig.status())
+            status = server.call(lambda: studio.rig_status())
             if status.get("devices") and status["devices"][0]["connected"] and status.get("frames", 0) > 3:
                 break
             time.sleep(0.1)
@@ -259,7 +259,7 @@ def test_the_rig_runs_from_the_page_records_the_pages_sliders_and_its_take_opens
             time.sleep(0.3)
         deadline = time.monotonic() + 30        # the rig's frames take the last value in their own time
         while time.monotonic() < deadline:
-            status = server.call(lambda: studio.rig.status())
+            status = server.call(lambda: studio.rig_status())
             if status["values"].get("AU12") == pytest.approx(0.8):
                 break
             time.sleep(0.05)
@@ -270,13 +270,13 @@ def test_the_rig_runs_from_the_page_records_the_pages_sliders_and_its_take_opens
         ws.send(json.dumps({"action": "rig_stop"}))
         assert reply(ws)["type"] == "ok"
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and server.call(lambda: studio.rig.running):
+        while time.monotonic() < deadline and server.call(lambda: studio.live.running):
             time.sleep(0.1)
-        takes = server.call(studio.takes)
+        takes = server.call(studio.live.takes)
         assert takes[0] == {"name": "take1", "script": "take1/take.scr"}
         ws.send(json.dumps({"action": "script_open", "path": "take1/take.scr"}))
         assert reply(ws)["type"] == "ok"
-        seq = server.call(lambda: studio.script)
+        seq = server.call(lambda: studio.scripts.sequence)
         assert max(seq.state(t).intensities.get("AU12", 0.0) for t in range(seq.first_frame, seq.last_frame + 1)) \
             == pytest.approx(0.8, abs=0.02)
         ws.close()
@@ -300,15 +300,15 @@ def test_overdub_from_the_page_records_onto_the_open_script(tmp_path):
                             "mode": "write", "out": "dubbed.scr"}))
         assert reply(ws)["type"] == "ok"
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not server.call(lambda: studio.rig.loop is not None):
+        while time.monotonic() < deadline and "devices" not in (server.call(studio.rig_status) or {}):
             time.sleep(0.05)
         # at once: the pass lasts the script's 1.64 s, and a loaded machine may hold this thread back
         ws.send(json.dumps({"action": "set", "name": "AU6", "value": 0.9}))
         reply(ws)
-        while time.monotonic() < deadline and server.call(lambda: studio.script_path) != "dubbed.scr":
+        while time.monotonic() < deadline and server.call(lambda: studio.scripts.path) != "dubbed.scr":
             time.sleep(0.1)
-        seq = server.call(lambda: studio.script)
-        assert server.call(lambda: studio.script_path) == "dubbed.scr", server.call(lambda: studio.rig.status())
+        seq = server.call(lambda: studio.scripts.sequence)
+        assert server.call(lambda: studio.scripts.path) == "dubbed.scr", server.call(lambda: studio.rig_status())
         assert {a.name for a in seq.actions} >= {"AU12", "AU6"}
         assert seq.state(40).intensities["AU6"] == pytest.approx(0.9, abs=0.02)
         assert seq.state(40).intensities["AU12"] == pytest.approx(1.0)

@@ -88,22 +88,22 @@ def test_sliders_drive_the_face_and_a_drag_is_one_undo_step(studio):
     act(studio, action="set", name="AU12", value=0.3)
     act(studio, action="set", name="AU12", value=0.6, drag=True)
     act(studio, action="set", name="AU12", value=0.9, drag=True)
-    assert studio.editor.intensities == {"AU12": 0.9}
+    assert studio.expressions.editor.intensities == {"AU12": 0.9}
     moved, _ = studio.frame()
-    corner = studio.conformer.head.landmarks["mouth_corner_l"]
+    corner = studio.head.landmarks["mouth_corner_l"]
     assert np.linalg.norm(moved.positions[corner] - rest.positions[corner]) > 0.005
     act(studio, action="undo", target="expression")
-    assert studio.editor.intensities == {}
+    assert studio.expressions.editor.intensities == {}
     act(studio, action="redo", target="expression")
-    assert studio.editor.intensities == {"AU12": 0.9}
+    assert studio.expressions.editor.intensities == {"AU12": 0.9}
     act(studio, action="set", name="AU12", side="l", value=0.4)
-    assert studio.editor.intensities == {"AU12": 0.9, "AU12L": 0.4}
+    assert studio.expressions.editor.intensities == {"AU12": 0.9, "AU12L": 0.4}
     with pytest.raises(ProtocolError, match="no left and right"):
         act(studio, action="set", name="AU26", side="l", value=0.4)
     with pytest.raises(ProtocolError, match="unknown action"):
         act(studio, action="set", name="AU99", value=0.4)
     act(studio, action="reset")
-    assert studio.editor.intensities == {}
+    assert studio.expressions.editor.intensities == {}
 
 
 def test_commit_saves_to_the_library_and_scripts_can_use_it(studio):
@@ -116,20 +116,21 @@ def test_commit_saves_to_the_library_and_scripts_can_use_it(studio):
     (studio.workspace.root / "s.scr").write_text("EXPR 7 smirk\nSTART_FRAME 0\nEND_FRAME 4\n"
                                                  "START_TENSION 0\nEND_TENSION 1\n")
     act(studio, action="script_open", path="s.scr")           # and usable by scripts
-    assert studio.script.actions[0].name == "smirk"
+    assert studio.scripts.sequence.actions[0].name == "smirk"
     act(studio, action="reset")
 
 
 def test_construct_drag_replaces_its_step_and_the_recipe_reproduces_the_head(studio, tmp_path):
-    before = studio.conformer.head.positions.copy()
+    before = studio.head.positions.copy()
     act(studio, action="construct", step={"skull_proportions": [1.0, 1.02, 1.0]})
     act(studio, action="construct", step={"skull_proportions": [1.0, 1.05, 1.0]}, drag=True)
-    assert studio.pending_step == {"skull_proportions": [1.0, 1.05, 1.0]} and studio.conformer.undo_depth == 1
+    assert studio.modelling.pending_step == {"skull_proportions": [1.0, 1.05, 1.0]} and studio.modelling.undo_depth == 1
     act(studio, action="construct_ignore")                    # Keep or Ignore [SPEC 10]
-    np.testing.assert_array_equal(studio.conformer.head.positions, before)
+    np.testing.assert_array_equal(studio.head.positions, before)
     act(studio, action="construct", step={"skull_proportions": [1.0, 1.05, 1.0]})
     act(studio, action="construct_keep")
-    assert len(studio.steps) == 1 and studio.conformer.undo_depth == 1 and studio.pending_step is None
+    modelling = studio.modelling
+    assert len(modelling.steps) == 1 and modelling.undo_depth == 1 and modelling.pending_step is None
     with pytest.raises(UserError, match="no global change"):
         act(studio, action="construct_keep")
     act(studio, action="construct", step={"face_proportions": [1.0, 1.0, 1.1]})
@@ -137,15 +138,15 @@ def test_construct_drag_replaces_its_step_and_the_recipe_reproduces_the_head(stu
     act(studio, action="construct", step={"bone": "zygomatic", "shift": [0.01, 0, 0], "side": "l"})
     act(studio, action="construct", step={"feature": "lower_nose", "scale": 1.1})
     act(studio, action="construct", step={"face_region": "lower", "axis": "y", "at": 0.5, "to": 0.45})
-    assert len(studio.steps) == 6
+    assert len(studio.modelling.steps) == 6
     act(studio, action="undo", target="construct")
-    assert len(studio.steps) == 5
-    assert not np.allclose(studio.conformer.head.positions, before)
+    assert len(studio.modelling.steps) == 5
+    assert not np.allclose(studio.head.positions, before)
     with pytest.raises(ProtocolError):
         act(studio, action="construct", step={"bone": "zygomatic", "shift": [1e9, 0, 0]})
     with pytest.raises(UserError):
         act(studio, action="construct", step={"bone": "femur"})
-    assert len(studio.steps) == 5
+    assert len(studio.modelling.steps) == 5
     act(studio, action="head_save", path="made.head")
     act(studio, action="recipe_save", path="made.toml")
     root = studio.workspace.root
@@ -159,10 +160,10 @@ def test_construct_drag_replaces_its_step_and_the_recipe_reproduces_the_head(stu
     saved, again = read_head(root / "made.head"), read_head(out)
     np.testing.assert_array_equal(saved.positions, again.positions)
     np.testing.assert_array_equal(saved.skull_positions, again.skull_positions)
-    np.testing.assert_array_equal(saved.positions, studio.conformer.head.positions)
+    np.testing.assert_array_equal(saved.positions, studio.head.positions)
     for _ in range(5):
         act(studio, action="undo", target="construct")
-    np.testing.assert_array_equal(studio.conformer.head.positions, before)
+    np.testing.assert_array_equal(studio.head.positions, before)
 
 
 def test_script_editing_round_trips(studio):
@@ -174,20 +175,20 @@ def test_script_editing_round_trips(studio):
     act(studio, action="script_edit", op="add", item={"kind": "au", "name": "AU1", "side": "l",
                                                      "start_frame": 2, "end_frame": 6, "start": [0.2],
                                                      "end": [0.4], "law": "decelerate"})
-    names = sorted(a.name for a in studio.script.actions)
+    names = sorted(a.name for a in studio.scripts.sequence.actions)
     assert names == ["AU12", "AU1L"]
     act(studio, action="undo", target="script")
-    assert len(studio.script.actions) == 1
+    assert len(studio.scripts.sequence.actions) == 1
     act(studio, action="redo", target="script")
     act(studio, action="script_save", path="edited.scr")
     from faces_core.animate.script import read_script
 
     again = read_script(root / "edited.scr")
-    assert again == studio.script
+    assert again == studio.scripts.sequence
     assert again.state(20).intensities["AU12"] == pytest.approx(0.8)
     from faces_core.animate.animation import load_animation      # plays the same as `faces render`
 
-    animation = load_animation(root / "edited.scr", head=studio.conformer.head)
+    animation = load_animation(root / "edited.scr", head=studio.head)
     for t in (3, 12):
         act(studio, action="script_frame", frame=t)
         np.testing.assert_array_equal(studio.frame()[0].positions, animation.frame(t)[0].positions)
@@ -202,8 +203,8 @@ def test_a_bad_script_is_refused_and_the_open_one_kept(studio):
     (root / "bad.scr").write_text("AU 12\nSTART_FRAME 0\nEND_FRAME 4\nLAW fast\n")
     with pytest.raises(UserError, match=r"bad.scr:4: unknown law 'fast'"):
         act(studio, action="script_open", path="bad.scr")
-    assert studio.script_path == "good.scr" and len(studio.script.actions) == 1
-    assert "unknown law" in studio.script_json()["error"]
+    assert studio.scripts.path == "good.scr" and len(studio.scripts.sequence.actions) == 1
+    assert "unknown law" in studio.scripts.json()["error"]
     with pytest.raises(UserError, match="outside|not allowed"):
         act(studio, action="script_open", path="../good.scr")
 
@@ -216,20 +217,20 @@ def test_facial_scripts_merge_and_a_conformation_script_morphs_the_head(studio):
     (root / "b.scr").write_text("AU 1\nSTART_FRAME 5\nEND_FRAME 20\nSTART_TENSION 0\nEND_TENSION 1\n")
     act(studio, action="script_open", path="a.scr")
     act(studio, action="script_open", path="b.scr", add=True)
-    assert sorted(a.name for a in studio.script.actions) == ["AU1", "AU12"]
-    wide = copy.deepcopy(studio.conformer.head)
+    assert sorted(a.name for a in studio.scripts.sequence.actions) == ["AU1", "AU12"]
+    wide = copy.deepcopy(studio.head)
     wide.positions = wide.positions * np.array([1.2, 1.0, 1.0], dtype=np.float32)
     write_head(wide, root / "wide.head")
     (root / "widen.scr").write_text("FROM current\nTO wide\nSTART_FRAME 0\nEND_FRAME 20\nLAW linear\n")
     act(studio, action="script_open", path="widen.scr")
-    info = studio.script_json()
+    info = studio.scripts.json()
     assert info["conformation"] == "widen.scr" and info["morphs"][0]["to"] == "wide"
     assert len(info["actions"]) == 2                        # the facial script stays open
     act(studio, action="script_frame", frame=0)
     start, _ = studio.frame()
     act(studio, action="script_frame", frame=20)
     end, _ = studio.frame()
-    x = np.abs(studio.conformer.head.positions[:, 0]).max()
+    x = np.abs(studio.head.positions[:, 0]).max()
     assert np.abs(end.positions[:, 0]).max() > 1.15 * x > np.abs(start.positions[:, 0]).max()
     outside = root.parent / f"{root.name}_elsewhere.head"
     write_head(wide, outside)
@@ -237,9 +238,9 @@ def test_facial_scripts_merge_and_a_conformation_script_morphs_the_head(studio):
     (root / "far.scr").write_text("FROM current\nTO far\nSTART_FRAME 0\nEND_FRAME 5\n")
     with pytest.raises(UserError, match="outside the workspace"):
         act(studio, action="script_open", path="far.scr")
-    assert studio.morph[2] == "widen.scr"
+    assert studio.scripts.conformation.name == "widen.scr"
     act(studio, action="script_new")
-    assert studio.morph is None
+    assert studio.scripts.conformation is None
 
 
 def test_the_studio_mapping_maps_the_pages_controls_to_their_targets():
@@ -279,10 +280,10 @@ def test_a_keyed_actions_key_curve_can_be_edited(studio):
     act(studio, action="script_open", path="keys.scr")
     act(studio, action="script_edit", op="update", index=0,
         item={"keys": [[0, [0.0]], [8, [0.7]], [16, [0.2]]], "law": "spline"})
-    curve = studio.script.actions[0].curve
+    curve = studio.scripts.sequence.actions[0].curve
     assert curve.keys == ((0, (0.0,)), (8, (0.7,)), (16, (0.2,))) and curve.tension == 0.5
-    assert studio.script.actions[0].name == "AU1L"
+    assert studio.scripts.sequence.actions[0].name == "AU1L"
     act(studio, action="script_edit", op="update", index=0, item={"start_frame": 10, "end_frame": 26})
-    assert [f for f, _ in studio.script.actions[0].curve.keys] == [10, 18, 26]   # moved, keys kept
+    assert [f for f, _ in studio.scripts.sequence.actions[0].curve.keys] == [10, 18, 26]   # moved, keys kept
     with pytest.raises(ProtocolError, match="keys are"):
         act(studio, action="script_edit", op="update", index=0, item={"keys": [5, 6]})

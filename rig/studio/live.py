@@ -1,0 +1,141 @@
+"""The live rig run from the studio: a show (optionally recording a take) or an overdub pass
+of the open script, each on its own thread (rig/studio/rig_session.py).
+
+`LiveRig` starts and stops them through their public methods (start, stop, wait,
+running, status), keeps the target values of their last frame for the viewport, and
+tells the server (`news`) when a frame or the status changed: "frame", "status", or
+"overdub-done:FILE" when a pass wrote its script.
+"""
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from faces_base.errors import UserError
+from rig.studio.changes import Changes
+from rig.studio.workspace import Workspace
+
+OVERDUB_BASE = ".studio_overdub_base.scr"
+TAKE_STEM = "take"
+
+
+class LiveRig:
+    """See the module docstring."""
+
+    def __init__(self, workspace: Workspace, news: Callable[[str], None]):
+        self.workspace = workspace
+        self.news = news
+        self.session = None                          # the show or pass started last
+        self.values: dict[str, float] | None = None  # its last frame's target values
+
+    @property
+    def running(self) -> bool:
+        return self.session is not None and self.session.running
+
+    def status(self) -> dict[str, Any] | None:
+        return self.session.status() if self.session is not None else None
+
+    def takes(self) -> list[dict[str, Any]]:
+        """Take folders in the workspace (a take.toml manifest inside), newest first."""
+        from rig.takes.take import MANIFEST
+
+        out = []
+        for path in sorted(self.workspace.root.iterdir(), key=lambda p: p.stat().st_mtime, reverse=True):
+            if path.is_dir() and not path.is_symlink() and (path / MANIFEST).is_file():
+                script = path / "take.scr"
+                out.append({"name": path.name, "script": f"{path.name}/take.scr" if script.is_file() else None})
+        return out[:50]
+
+    def next_take(self) -> str:
+        """The first take name (take1, take2, ...) not yet in the workspace."""
+        n = 1
+        while self.workspace.path(f"{TAKE_STEM}{n}").exists():
+            n += 1
+        return f"{TAKE_STEM}{n}"
+
+    def _mapping(self, name: str) -> Path:
+        if self.running:
+            raise UserError("the rig is running; stop it first")
+        mapping = self.workspace.path(name)
+        if not mapping.is_file():
+            raise UserError(f"{name}: no such mapping file in the workspace; choose one to start from")
+        return mapping
+
+    def start(self, mapping_name: str, take_name: str | None, head: str | None) -> Changes:
+        """Start the show of a workspace mapping, recording `take_name` (a new folder) if given."""
+        from rig.studio.rig_session import RigSession
+
+        mapping = self._mapping(mapping_name)
+        take = None
+        if take_name:
+            take = self.workspace.path(take_name)
+            if take.exists():
+                raise UserError(f"{take_name}: already exists; name a new take")
+
+        def on_report(report: Any) -> None:
+            self.values = dict(report.values)
+            self.news("frame")
+
+        session = RigSession(mapping, take, on_report, head=head)
+        self.session, self.values = session, None
+
+        def start() -> None:
+            try:
+                session.start()
+            except UserError:
+                pass                  # the session's status says why
+            self.news("status")
+
+        threading.Thread(target=start, name="studio rig start", daemon=True).start()
+        return Changes(state=True, reply={"mapping": mapping_name, "take": take_name})
+
+    def overdub(self, script: Any, library: Any, mapping_name: str, targets: str, mode: str,
+                punch: tuple[int, int] | None, out_name: str) -> Changes:
+        """Overdub `script`: it plays while the mapping's controls record the targets named;
+        the merged script is written to `out_name` (news "overdub-done:" + it)."""
+        from faces_core.animate.script import write_script
+        from rig.studio.rig_session import OverdubSession
+
+        mapping = self._mapping(mapping_name)
+        out = self.workspace.path(out_name)
+        if punch is not None and punch[1] < punch[0]:
+            raise UserError(f"overdub: the punch range {punch[0]}:{punch[1]} ends before it starts")
+        base = self.workspace.path(OVERDUB_BASE)
+        write_script(script, base, library=library)
+        named = [t.strip() for t in targets.split(",") if t.strip()]
+
+        def on_values(values: dict) -> None:
+            self.values = dict(values)
+            self.news("frame")
+
+        session = OverdubSession(base, mapping, named, mode, punch, out, on_values)
+        self.session, self.values = session, None
+
+        def run() -> None:
+            session.start()
+            session.wait()
+            done = (session.status().get("overdub") or {}).get("done")
+            self.news("overdub-done:" + out_name if done else "status")
+
+        threading.Thread(target=run, name="studio overdub wait", daemon=True).start()
+        return Changes(state=True)
+
+    def stop(self) -> Changes:
+        """Stop the show or pass (on a thread: it waits for the take to be written)."""
+        if not self.running:
+            raise UserError("the rig is not running")
+        session = self.session
+
+        def stop() -> None:
+            session.stop()
+            self.news("status")
+
+        threading.Thread(target=stop, name="studio rig stop", daemon=True).start()
+        return Changes(state=True)
+
+    def halt(self) -> None:
+        """Stop what runs and wait for it (the studio is closing)."""
+        if self.running:
+            self.session.stop()
