@@ -204,7 +204,7 @@ class HeadModelling:
 class _Whole:
     """`with modelling._whole(what):` the change inside is made whole or not at all: on any
     failure head, steps, trial, bar and engine go back to what they were, and the reason
-    is a UserError (without the recipe's 'construct: ' prefix)."""
+    is a UserError (without the recipe's 'construct: step 1: ' prefix)."""
 
     def __init__(self, modelling: HeadModelling, what: str):
         self.modelling, self.what = modelling, what
@@ -220,5 +220,5 @@ class _Whole:
         snapshot, m.steps, m.pending_step, m._last_bar, m.engine, m.version = self.saved
         m.conformer.restore(snapshot)
         if isinstance(exc, (UserError, TypeError, ValueError)) and not isinstance(exc, ProtocolError):
-            raise UserError(str(exc).removeprefix("construct: ")) from None
+            raise UserError(str(exc).removeprefix("construct: ").removeprefix("step 1: ")) from None
         return False

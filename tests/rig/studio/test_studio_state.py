@@ -4,8 +4,10 @@ from __future__ import annotations
 import copy
 import json
 import os
+import re
 import subprocess
 import sys
+import tomllib
 
 import numpy as np
 import pytest
@@ -287,3 +289,96 @@ def test_a_keyed_actions_key_curve_can_be_edited(studio):
     assert [f for f, _ in studio.scripts.sequence.actions[0].curve.keys] == [10, 18, 26]   # moved, keys kept
     with pytest.raises(ProtocolError, match="keys are"):
         act(studio, action="script_edit", op="update", index=0, item={"keys": [5, 6]})
+
+
+def modelling_state(studio):
+    """Everything a Construct step may change, to compare before and after."""
+    m = studio.modelling
+    return ([dict(s) for s in m.steps], m.pending_step, m.undo_depth, m.version, m.engine,
+            studio.head.positions.copy(), studio.head.skull_positions.copy())
+
+
+def assert_same_modelling(studio, before):
+    after = modelling_state(studio)
+    assert after[:5] == before[:5]
+    np.testing.assert_array_equal(after[5], before[5])
+    np.testing.assert_array_equal(after[6], before[6])
+
+
+def test_a_construct_value_outside_its_bar_is_refused_with_the_range_and_changes_nothing(tmp_path):
+    from rig.studio.modelling import bar_limits
+
+    studio = Studio(Workspace(tmp_path))
+    act(studio, action="construct", step={"bone": "nasal", "scale": 1.1})
+    before = modelling_state(studio)
+    limits = bar_limits()
+    assert limits["scale"] == {"min": 0.7, "max": 1.3, "rest": 1.0}
+    for step, expected in [({"bone": "mandible", "scale": 10}, "scale = 10 is out of range [0.7, 1.3]"),
+                           ({"bone": "mandible", "rotate": [0, 45, 0]}, "rotate = 45 is out of range [-20, 20]"),
+                           ({"feature": "eyes", "shift": [0, 0, -0.5]}, "shift = -0.5 is out of range [-0.04, 0.04]"),
+                           ({"skull_proportions": [1, 2, 1]}, "skull_proportions = 2 is out of range [0.8, 1.2]"),
+                           ({"face_proportions": 0.1}, "face_proportions = 0.1 is out of range [0.7, 1.3]"),
+                           ({"face_region": "lower", "axis": "y", "at": 0.5, "to": 0.99},
+                            "to = 0.99 is out of range [0.05, 0.95]")]:
+        with pytest.raises(ProtocolError, match=re.escape(expected)):
+            act(studio, action="construct", step=step)
+        assert_same_modelling(studio, before)
+    act(studio, action="recipe_save", path="kept.toml")          # only the step that was made
+    assert tomllib.loads((tmp_path / "kept.toml").read_text()) == {"step": [{"bone": "nasal", "scale": 1.1}]}
+    act(studio, action="construct", step={"bone": "mandible", "scale": 1.3})   # the bar's own end: made
+    act(studio, action="undo", target="construct")
+    act(studio, action="undo", target="construct")
+    assert studio.modelling.steps == [] and studio.modelling.undo_depth == 0
+
+
+def test_a_step_the_head_cannot_take_leaves_the_state_exactly_as_it_was(tmp_path, monkeypatch):
+    studio = Studio(Workspace(tmp_path))
+    act(studio, action="construct", step={"skull_proportions": [1.0, 1.05, 1.0]})      # on trial
+    act(studio, action="construct", step={"feature": "eyelids", "scale": 1.1, "side": "l"})
+    before = modelling_state(studio)
+    assert before[0] == [{"skull_proportions": [1.0, 1.05, 1.0]}, {"feature": "eyelids", "scale": 1.1, "side": "l"}]
+    # the same bar dragged on, to a value the head cannot take: the step it would replace stays
+    with pytest.raises(UserError, match="inside the eyeball"):
+        act(studio, action="construct", step={"feature": "eyelids", "scale": 0.7, "side": "l"}, drag=True)
+    assert_same_modelling(studio, before)
+
+    # an engine that cannot animate the changed head (what a bone scaled tenfold did)
+    import rig.studio.modelling as modelling
+
+    def broken(*args, **kwargs):
+        raise ValueError("need at least one array to concatenate")
+
+    monkeypatch.setattr(modelling, "Engine", broken)
+    with pytest.raises(UserError, match="cannot be animated after that change"):
+        act(studio, action="construct", step={"bone": "mandible", "scale": 1.2})
+    assert_same_modelling(studio, before)
+    with pytest.raises(UserError, match="cannot be animated"):
+        act(studio, action="undo", target="construct")
+    assert_same_modelling(studio, before)
+    monkeypatch.undo()
+    frame, _ = studio.frame()                                  # the face still animates
+    assert np.isfinite(frame.positions).all()
+    act(studio, action="construct", step={"bone": "mandible", "scale": 1.2})
+    act(studio, action="recipe_save", path="after.toml")
+    steps = tomllib.loads((tmp_path / "after.toml").read_text())["step"]
+    assert steps == before[0] + [{"bone": "mandible", "scale": 1.2}]
+    for _ in range(3):
+        act(studio, action="undo", target="construct")
+    assert studio.modelling.steps == [] and studio.modelling.undo_depth == 0
+
+
+def test_a_recipe_and_a_library_are_written_as_toml_that_reads_back_the_same(tmp_path):
+    from faces_core.construct.conformation import read_recipe
+    from faces_core.engine.expressions import ExpressionLibrary
+    from rig.studio.modelling import recipe_text
+
+    steps = [{"skull_proportions": [1.0, 1.05, 1.0]}, {"bone": "zygomatic", "shift": [0.01, 0, -0.02], "side": "l"},
+             {"face_region": "lower", "axis": "y", "at": 0.5, "to": 0.45}, {"feature": "eyes", "scale": 1.1}]
+    (tmp_path / "r.toml").write_text(recipe_text(steps, 'odd "name"'))
+    assert [{k: v for k, v in s.items() if k != "_line"} for s in read_recipe(tmp_path / "r.toml")] == steps
+    library = ExpressionLibrary.default()
+    library.add("quote", {"AU12L": 0.8, "AU6": 0.25}, 'a "quoted" \\ description\nover two lines')
+    library.save(tmp_path / "lib.toml")
+    again = ExpressionLibrary.load(tmp_path / "lib.toml")
+    assert [(e.name, e.index, e.actions, e.description, e.sources) for e in again] == \
+        [(e.name, e.index, e.actions, e.description, e.sources) for e in library]
