@@ -9,6 +9,7 @@ tells the server (`news`) when a frame or the status changed: "frame", "status",
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -19,6 +20,7 @@ from rig.studio.workspace import Workspace
 
 OVERDUB_BASE = ".studio_overdub_base.scr"
 TAKE_STEM = "take"
+START_SECONDS = 60.0          # how long a show may take to start before a stop gives up waiting
 
 
 class LiveRig:
@@ -29,10 +31,12 @@ class LiveRig:
         self.news = news
         self.session = None                          # the show or pass started last
         self.values: dict[str, float] | None = None  # its last frame's target values
+        self._started = threading.Event()            # set once the session's start() returned
 
     @property
     def running(self) -> bool:
-        return self.session is not None and self.session.running
+        """True from the start asked for until the show or pass has ended."""
+        return self.session is not None and (not self._started.is_set() or self.session.running)
 
     def status(self) -> dict[str, Any] | None:
         return self.session.status() if self.session is not None else None
@@ -79,13 +83,15 @@ class LiveRig:
             self.news("frame")
 
         session = RigSession(mapping, take, on_report, head=head)
-        self.session, self.values = session, None
+        started = self._begin(session)
 
         def start() -> None:
             try:
                 session.start()
             except UserError:
                 pass                  # the session's status says why
+            finally:
+                started.set()
             self.news("status")
 
         threading.Thread(target=start, name="studio rig start", daemon=True).start()
@@ -111,10 +117,13 @@ class LiveRig:
             self.news("frame")
 
         session = OverdubSession(base, mapping, named, mode, punch, out, on_values)
-        self.session, self.values = session, None
+        started = self._begin(session)
 
         def run() -> None:
-            session.start()
+            try:
+                session.start()
+            finally:
+                started.set()
             session.wait()
             done = (session.status().get("overdub") or {}).get("done")
             self.news("overdub-done:" + out_name if done else "status")
@@ -122,13 +131,23 @@ class LiveRig:
         threading.Thread(target=run, name="studio overdub wait", daemon=True).start()
         return Changes(state=True)
 
+    def _begin(self, session: Any) -> threading.Event:
+        self.session, self.values = session, None
+        self._started = threading.Event()
+        return self._started
+
     def stop(self) -> Changes:
         """Stop the show or pass (on a thread: it waits for the take to be written)."""
         if not self.running:
             raise UserError("the rig is not running")
-        session = self.session
+        session, started = self.session, self._started
 
         def stop() -> None:
+            # a show still starting has no loop to stop yet: wait until it runs (or has failed)
+            started.wait(START_SECONDS)
+            deadline = time.monotonic() + START_SECONDS
+            while session.running and "devices" not in session.status() and time.monotonic() < deadline:
+                time.sleep(0.02)
             session.stop()
             self.news("status")
 
@@ -138,4 +157,5 @@ class LiveRig:
     def halt(self) -> None:
         """Stop what runs and wait for it (the studio is closing)."""
         if self.running:
+            self._started.wait(START_SECONDS)
             self.session.stop()

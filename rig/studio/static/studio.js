@@ -94,6 +94,10 @@ function connect() {
     else if (msg.type === "ok") {
       if (msg.saved) show(`saved ${msg.saved}`);
       if (msg.committed) show(`committed ${msg.committed} (index ${msg.index})`);
+      if (msg.action === "rig_start" && msg.mapping) {
+        $("#rig-mapping").value = msg.mapping;
+        show(`rig: ${msg.mapping}` + (msg.take ? `, recording ${msg.take}` : ""));
+      }
       studio.lastOk = msg;
     }
     studio.heard[`${msg.type}_done`] = performance.now();
@@ -161,6 +165,7 @@ function build(layout) {
     groups.append(fs);
   }
   buildBars(layout.bars);
+  buildRigStarts(layout.rig_starts);
 }
 
 function buildExpressions(state) {
@@ -207,12 +212,14 @@ function buildBars(bars) {
     input.addEventListener("change", () => { dragging = false; input.value = rest; out.textContent = String(rest); });
     return el("div", {class: "bar"}, el("label", {for: id}, label), input, out);
   };
+  const lim = bars.limits;   // each bar's range (the server refuses a step outside it)
+  const range = (name) => [lim[name].min, lim[name].max, lim[name].rest];
   const skull = el("fieldset", {}, el("legend", {}, "Construct: skull proportions"));
-  ["x", "y", "z"].forEach((a, i) => skull.append(bar(`scale ${a}`, `skull-${a}`, 0.8, 1.2, 1, (v) => {
+  ["x", "y", "z"].forEach((a, i) => skull.append(bar(`scale ${a}`, `skull-${a}`, ...range("skull_proportions"), (v) => {
     const s = [1, 1, 1]; s[i] = v; return {skull_proportions: s};
   })));
   const face = el("fieldset", {}, el("legend", {}, "Modify: face proportions (soft tissue)"));
-  ["x", "y", "z"].forEach((a, i) => face.append(bar(`thickness ${a}`, `face-${a}`, 0.7, 1.3, 1, (v) => {
+  ["x", "y", "z"].forEach((a, i) => face.append(bar(`thickness ${a}`, `face-${a}`, ...range("face_proportions"), (v) => {
     const s = [1, 1, 1]; s[i] = v; return {face_proportions: s};
   })));
   const trial = el("div", {class: "row", id: "trial"}, el("span", {id: "trial-text"}, ""),
@@ -222,9 +229,10 @@ function buildBars(bars) {
   const regions = el("fieldset", {}, el("legend", {}, "Regions (the at / to bars)"));
   const layer = sel("region-layer", ["skull", "face"]), region = sel("region-name", bars.regions), axis = sel("region-axis", bars.axes);
   axis.value = "y";
-  const at = el("input", {id: "region-at", type: "number", min: 0.05, max: 0.95, step: 0.05, value: 0.5});
+  const at = el("input", {id: "region-at", type: "number", min: lim.region.min, max: lim.region.max, step: 0.05,
+                          value: lim.region.rest});
   regions.append(el("div", {class: "row"}, layer, region, axis, "at", at));
-  regions.append(bar("to", "region-to", 0.05, 0.95, 0.5, (v) => {
+  regions.append(bar("to", "region-to", ...range("region"), (v) => {
     const step = {}; step[`${layer.value}_region`] = region.value;
     return Object.assign(step, {axis: axis.value, at: parseFloat(at.value), to: v});
   }));
@@ -238,11 +246,11 @@ function buildBars(bars) {
       if (names[name.value]) step.side = side.value;
       return step;
     };
-    ["x", "y", "z"].forEach((a, i) => fs.append(bar(`shift ${a}`, `${kind}-shift-${a}`, -0.04, 0.04, 0, (v) => {
+    ["x", "y", "z"].forEach((a, i) => fs.append(bar(`shift ${a}`, `${kind}-shift-${a}`, ...range("shift"), (v) => {
       const s = [0, 0, 0]; s[i] = v; return Object.assign(base(), {shift: s});
     })));
-    fs.append(bar("scale", `${kind}-scale`, 0.7, 1.3, 1, (v) => Object.assign(base(), {scale: v})));
-    if (kind === "bone") ["x", "y", "z"].forEach((a, i) => fs.append(bar(`rotate ${a} (°)`, `bone-rotate-${a}`, -20, 20, 0, (v) => {
+    fs.append(bar("scale", `${kind}-scale`, ...range("scale"), (v) => Object.assign(base(), {scale: v})));
+    if (kind === "bone") ["x", "y", "z"].forEach((a, i) => fs.append(bar(`rotate ${a} (°)`, `bone-rotate-${a}`, ...range("rotate"), (v) => {
       const r = [0, 0, 0]; r[i] = v; return Object.assign(base(), {rotate: r});
     })));
     return fs;
@@ -538,19 +546,45 @@ function editAction() {
 $("#rig-start").onclick = () => startRig();
 $("#rig-stop").onclick = () => send({action: "rig_stop"});
 $("#dub-start").onclick = () => {
-  const msg = {action: "rig_overdub", mapping: $("#rig-mapping").value.trim(), targets: $("#dub-targets").value,
+  const msg = {action: "rig_overdub", ...rigFrom(), targets: $("#dub-targets").value,
                mode: $("#dub-mode").value, out: $("#dub-out").value.trim()};
   if ($("#dub-first").value.trim()) msg.first = parseInt($("#dub-first").value, 10);
   if ($("#dub-last").value.trim()) msg.last = parseInt($("#dub-last").value, 10);
   send(msg);
 };
+// What the rig starts from: the choice (a workspace mapping, this page's sliders, a shipped
+// mapping, a device found, a simulated one), put into the workspace as the mapping file named.
+function buildRigStarts(offers) {
+  const select = $("#rig-from");
+  const groups = {};
+  select.replaceChildren();
+  for (const o of offers) {
+    if (!groups[o.group]) { groups[o.group] = el("optgroup", {label: o.group}); select.append(groups[o.group]); }
+    groups[o.group].append(el("option", {value: o.id}, o.label));
+  }
+  studio.rigStarts = Object.fromEntries(offers.map((o) => [o.id, o]));
+  const chosen = studio.rigStarts[select.value];
+  if (chosen && !$("#rig-mapping").value) $("#rig-mapping").value = chosen.file;
+}
+$("#rig-from").addEventListener("change", (e) => { $("#rig-mapping").value = studio.rigStarts[e.target.value].file; });
+function rigFrom() {
+  const msg = {start_from: $("#rig-from").value, port: parseInt(location.port || (location.protocol === "https:" ? 443 : 80), 10)};
+  const mapping = $("#rig-mapping").value.trim();
+  if (mapping) msg.mapping = mapping;
+  if (token) msg.token = token;
+  return msg;
+}
 function startRig() {
-  const msg = {action: "rig_start", mapping: $("#rig-mapping").value.trim()};
-  if ($("#rig-record").checked) msg.take = $("#rig-take").value.trim();
+  const msg = {action: "rig_start", ...rigFrom()};
+  if ($("#rig-record").checked) {
+    msg.record = true;
+    if ($("#rig-take").value.trim()) msg.take = $("#rig-take").value.trim();
+  }
   send(msg);
 }
 function showRig(rig, takes) {
   studio.rig = rig;
+  if (studio.state && studio.state.next_take) $("#rig-take").placeholder = studio.state.next_take;
   const status = $("#rig-status");
   if (!rig) status.textContent = "the rig is not running";
   else {
