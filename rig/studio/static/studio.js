@@ -599,7 +599,8 @@ function showRig(rig, takes) {
     $("#rig-devices").replaceChildren(...(rig.devices || []).map((d) => el("tr", {},
       el("td", {class: d.connected ? "up" : "down"}, d.connected ? "● connected" : "○ lost"),
       el("td", {}, d.name), el("td", {}, d.kind), el("td", {}, d.url), el("td", {}, `${d.events} events`))));
-    const meters = Object.entries(rig.values || {}).filter(([k]) => !k.startsWith("gaze"));
+    let meters = Object.entries(rig.values || {}).filter(([k]) => !k.startsWith("gaze"));
+    if (meters.length > 24) meters = meters.filter(([, v]) => v > 0);   // a large mapping: what moves
     $("#rig-meters").replaceChildren(...meters.map(([k, v]) => el("div", {class: "meter"}, el("span", {}, k),
       el("div", {class: "track"}, Object.assign(el("div", {class: "fill"}), {style: `width: ${Math.round(v * 100)}%`})),
       el("span", {}, v.toFixed(2)))));

@@ -320,6 +320,7 @@ def test_the_rig_panel_records_a_take_that_opens_in_the_timeline(page):
         f'[mapping]\nfps = 30\n[devices]\npage = "studio://127.0.0.1:{server.port}"\n'
         '[[control]]\ninput = "page/AU12"\ntarget = "AU12"\nfilter = "none"\ntakeover = "jump"\n')
     page.js("document.querySelector('nav [data-panel=rig]').click()")
+    page.page.fill("#rig-mapping", "rig.toml")
     page.page.fill("#rig-take", "browser_take")
     page.page.click("#rig-start")
     page.page.wait_for_function("document.getElementById('rig-devices').textContent.includes('connected')",
@@ -337,3 +338,55 @@ def test_the_rig_panel_records_a_take_that_opens_in_the_timeline(page):
                                 timeout=20_000)
     assert any(a["name"] == "AU12" for a in page.js("studio.state.script.actions"))
     assert page.console_errors == []
+
+
+def test_a_fresh_workspace_starts_the_rig_from_the_pages_sliders_or_a_shipped_mapping(browser, tmp_path):
+    from conftest import start_studio
+
+    (tmp_path / "fresh").mkdir()
+    server = start_studio(tmp_path / "fresh")
+    page = Page(browser, server)
+    try:
+        page.js("document.querySelector('nav [data-panel=rig]').click()")
+        groups = page.js("[...document.querySelectorAll('#rig-from optgroup')].map(g => g.label)")
+        assert groups == ["this page", "shipped mappings", "simulated devices"] or "devices found" in groups
+        options = page.js("[...document.querySelectorAll('#rig-from option')].map(o => o.value)")
+        assert {"page", "shipped:demo", "shipped:midi_faders", "shipped:mackie", "shipped:livelink",
+                "simulated:midi_faders"} <= set(options)
+        assert page.js("document.getElementById('rig-mapping').value") == "page.toml"
+        assert page.js("document.getElementById('rig-take').placeholder") == "take1"
+        page.page.click("#rig-start")                 # Start, recording, on a workspace with nothing in it
+        page.page.wait_for_function("document.getElementById('rig-devices').textContent.includes('connected')",
+                                    timeout=60_000)
+        assert (tmp_path / "fresh" / "page.toml").is_file()
+        page.js("(() => { const i = document.getElementById('slider-AU12'); i.value = 0.6; "
+                "i.dispatchEvent(new Event('input')); i.dispatchEvent(new Event('change')); })()")
+        page.page.wait_for_function("document.getElementById('rig-meters').textContent.includes('0.60')",
+                                    timeout=20_000)
+        assert "take take1 (recording)" in page.js("document.getElementById('rig-status').textContent")
+        page.page.screenshot(path=str(tmp_path / "rig_page.png"))
+        page.page.click("#rig-stop")
+        page.page.wait_for_selector("#takes button", timeout=60_000)
+        assert page.js("document.getElementById('takes').textContent").startswith("take1")
+
+        page.page.select_option("#rig-from", "shipped:demo")       # a shipped mapping: copied, then run
+        assert page.js("document.getElementById('rig-mapping').value") == "demo.toml"
+        page.js("document.getElementById('rig-record').checked = false")
+        page.page.click("#rig-start")
+        page.page.wait_for_function("document.querySelectorAll('#rig-devices td.up').length === 4", timeout=60_000)
+        assert (tmp_path / "fresh" / "demo.toml").read_text() == (_ROOT / "configs" / "demo.toml").read_text()
+        assert "demo.toml: running" in page.js("document.getElementById('rig-status').textContent")
+        page.page.screenshot(path=str(tmp_path / "rig_demo.png"))
+        shots = os.environ.get("FACES_STUDIO_SHOTS")           # where to keep the screenshots, if anywhere
+        if shots:
+            import shutil
+
+            for name in ("rig_page.png", "rig_demo.png"):
+                shutil.copy(tmp_path / name, os.path.join(shots, name))
+        page.page.click("#rig-stop")
+        page.page.wait_for_function("document.getElementById('rig-status').textContent.includes('stopped')",
+                                    timeout=60_000)
+        assert page.console_errors == []
+    finally:
+        page.close()
+        server.close()
