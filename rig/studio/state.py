@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import tomllib
 from importlib import resources
+from collections.abc import Callable
 from typing import Any
 from urllib.parse import quote
 
@@ -80,6 +81,7 @@ class Studio:
         self.source = "sliders"          # what the face shows: "sliders", "script" or "rig"
         #: called from any thread when the rig has news ("frame", "status"); the server sets it
         self.notify = lambda kind: None
+        self._routes = self._part_routes()
 
     # ------------------------------------------------------------ what the server reads
     @property
@@ -175,8 +177,38 @@ class Studio:
 
     # ----------------------------------------------------------------------- messages
     def apply(self, msg: dict[str, Any]) -> Changes:
-        """Act on one checked message; UserError / ProtocolError say why it was refused."""
-        return getattr(self, "_on_" + msg["action"])(msg)
+        """Act on one checked message; UserError / ProtocolError say why it was refused.
+        The face's own controls, undo and the rig are handled here, the rest by its part."""
+        own = getattr(self, "_on_" + msg["action"], None)
+        if own is not None:
+            return own(msg)
+        act, shows = self._routes[msg["action"]]
+        changes = act(msg)
+        if shows is not None:
+            self.source = shows
+        return changes
+
+    def _part_routes(self) -> dict[str, tuple[Callable[[dict[str, Any]], Changes], str | None]]:
+        """action -> (the part's method acting on it, what the face shows afterwards: None
+        leaves it as it was)."""
+        e, m, s, ws = self.expressions, self.modelling, self.scripts, self.workspace
+        return {
+            "expression_load": (lambda msg: e.load(msg["name"]), "sliders"),
+            "commit": (lambda msg: e.commit(msg["name"], msg.get("description", ""), bool(msg.get("replace"))),
+                       None),
+            "library_save": (lambda msg: e.save(ws, msg.get("path")), None),
+            "construct": (lambda msg: m.construct(msg["step"], bool(msg.get("drag"))), None),
+            "construct_keep": (lambda msg: m.keep(), None),
+            "construct_ignore": (lambda msg: m.ignore(), None),
+            "head_save": (lambda msg: m.save_head(ws, msg["path"]), None),
+            "recipe_save": (lambda msg: m.save_recipe(ws, msg["path"]), None),
+            "script_new": (lambda msg: s.new(), None),
+            "script_open": (lambda msg: s.open(msg["path"], bool(msg.get("add")), self.head), "script"),
+            "script_frame": (lambda msg: s.set_frame(msg["frame"]), "script"),
+            "script_edit": (lambda msg: s.edit(msg["op"], msg.get("index"), msg.get("item")), "script"),
+            "script_save": (lambda msg: s.save(msg.get("path")), None),
+            "rig_stop": (lambda msg: self.live.stop(), None),
+        }
 
     def _live(self) -> str:
         """What a slider move shows: the rig's face while it runs (the page's sliders reach it
@@ -235,56 +267,6 @@ class Studio:
                 raise UserError("Construct and Modify steps are undone one at a time; there is no redo")
             return self.modelling.undo()
         return self.scripts.undo(undo)
-
-    # expressions
-    def _on_expression_load(self, msg: dict[str, Any]) -> Changes:
-        changes = self.expressions.load(msg["name"])
-        self.source = "sliders"
-        return changes
-
-    def _on_commit(self, msg: dict[str, Any]) -> Changes:
-        return self.expressions.commit(msg["name"], msg.get("description", ""), bool(msg.get("replace")))
-
-    def _on_library_save(self, msg: dict[str, Any]) -> Changes:
-        return self.expressions.save(self.workspace, msg.get("path"))
-
-    # construct / modify
-    def _on_construct(self, msg: dict[str, Any]) -> Changes:
-        return self.modelling.construct(msg["step"], bool(msg.get("drag")))
-
-    def _on_construct_keep(self, msg: dict[str, Any]) -> Changes:
-        return self.modelling.keep()
-
-    def _on_construct_ignore(self, msg: dict[str, Any]) -> Changes:
-        return self.modelling.ignore()
-
-    def _on_head_save(self, msg: dict[str, Any]) -> Changes:
-        return self.modelling.save_head(self.workspace, msg["path"])
-
-    def _on_recipe_save(self, msg: dict[str, Any]) -> Changes:
-        return self.modelling.save_recipe(self.workspace, msg["path"])
-
-    # scripts
-    def _on_script_new(self, msg: dict[str, Any]) -> Changes:
-        return self.scripts.new()
-
-    def _on_script_open(self, msg: dict[str, Any]) -> Changes:
-        changes = self.scripts.open(msg["path"], bool(msg.get("add")), self.head)
-        self.source = "script"
-        return changes
-
-    def _on_script_frame(self, msg: dict[str, Any]) -> Changes:
-        changes = self.scripts.set_frame(msg["frame"])
-        self.source = "script"
-        return changes
-
-    def _on_script_edit(self, msg: dict[str, Any]) -> Changes:
-        changes = self.scripts.edit(msg["op"], msg.get("index"), msg.get("item"))
-        self.source = "script"
-        return changes
-
-    def _on_script_save(self, msg: dict[str, Any]) -> Changes:
-        return self.scripts.save(msg.get("path"))
 
     # the live rig
     def _mapping(self, msg: dict[str, Any]) -> str:
