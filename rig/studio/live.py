@@ -155,7 +155,7 @@ class LiveRig:
         return Changes(state=True)
 
     def halt(self) -> None:
-        """Stop what runs and wait for it (the studio is closing)."""
+        """Ask what runs to stop (the studio is closing) without waiting for it: a studio://
+        device of the show needs the server's loop to close its connection."""
         if self.running:
-            self._started.wait(START_SECONDS)
-            self.session.stop()
+            self.stop()

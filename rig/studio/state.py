@@ -172,7 +172,7 @@ class Studio:
         return kind
 
     def stop_rig(self) -> None:
-        """Stop the rig, if it runs, and wait for it (the studio is closing)."""
+        """Ask the rig, if it runs, to stop (the studio is closing); it ends on its own thread."""
         self.live.halt()
 
     # ----------------------------------------------------------------------- messages
