@@ -157,3 +157,20 @@ def test_construct_outside_a_bar_is_refused_over_the_wire_and_the_studio_goes_on
     assert tomllib.loads((root / "r.toml").read_text()) == {"step": [{"bone": "mandible", "scale": 1.2}]}
     assert ask(ws, action="undo", target="construct")["type"] == "ok"
     np.testing.assert_array_equal(server.call(lambda: studio.head.positions.copy()), before)
+
+
+def test_a_construct_step_the_head_cannot_take_leaves_the_studio_as_it_was_over_the_wire(fresh):
+    server, ws, _, root = fresh
+    studio = server.server.studio
+    step = {"feature": "eyelids", "scale": 1.1, "side": "l"}
+    assert ask(ws, action="construct", step=step)["type"] == "ok"
+    before = server.call(lambda: (studio.head.positions.copy(), studio.modelling.undo_depth))
+    reply = ask(ws, action="construct", step={**step, "scale": 0.7}, drag=True)   # the bar dragged on
+    assert reply["type"] == "error" and "inside the eyeball" in reply["message"]
+    after = server.call(lambda: (studio.head.positions.copy(), studio.modelling.undo_depth))
+    np.testing.assert_array_equal(after[0], before[0])
+    assert after[1] == before[1] == 1
+    assert ask(ws, action="recipe_save", path="lids.toml")["type"] == "ok"
+    assert tomllib.loads((root / "lids.toml").read_text()) == {"step": [step]}
+    assert ask(ws, action="undo", target="construct")["type"] == "ok"
+    assert ask(ws, action="undo", target="construct")["message"] == "nothing to undo in Construct and Modify"
