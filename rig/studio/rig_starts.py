@@ -81,8 +81,15 @@ def offers(workspace: Workspace) -> list[dict[str, str]]:
     """Everything the panel offers, in order: id, label, group and the workspace file it becomes."""
     table = _table()
     out = []
-    for name in workspace.listing((".toml",)):
-        data = _mapping_data(workspace.path(name))
+    for path in sorted(workspace.root.glob("*.toml"))[:MAX_OFFERS]:   # the workspace's own, at its top
+        name = path.name
+        try:
+            inside = workspace.path(name)          # (a symbolic link out is not offered)
+        except UserError:
+            continue
+        if name.startswith(".") or not inside.is_file():
+            continue
+        data = _mapping_data(inside)
         if data is not None:
             label = str(data.get("mapping", {}).get("name", "")) or name
             out.append({"id": f"workspace:{name}", "label": f"{name}: {label}", "group": "in the workspace",

@@ -174,3 +174,22 @@ def test_a_construct_step_the_head_cannot_take_leaves_the_studio_as_it_was_over_
     assert tomllib.loads((root / "lids.toml").read_text()) == {"step": [step]}
     assert ask(ws, action="undo", target="construct")["type"] == "ok"
     assert ask(ws, action="undo", target="construct")["message"] == "nothing to undo in Construct and Modify"
+
+
+def test_only_the_workspaces_own_mappings_are_offered(tmp_path):
+    from rig.studio import rig_starts
+    from rig.studio.workspace import Workspace
+
+    root, elsewhere = tmp_path / "ws", tmp_path / "elsewhere"
+    root.mkdir()
+    elsewhere.mkdir()
+    mapping = '[devices]\npad = "sim+midi://"\n[[control]]\ninput = "pad/cc:1:1"\ntarget = "AU12"\n'
+    (elsewhere / "out.toml").write_text(mapping)
+    (root / "link.toml").symlink_to(elsewhere / "out.toml")             # a link out of the workspace
+    (root / "mine.toml").write_text(mapping)
+    (root / "expressions.toml").write_text("[joy]\nindex = 9\nactions = {}\n")   # not a mapping
+    (root / "broken.toml").write_text("[devices\n")
+    offers = rig_starts.offers(Workspace(root))
+    assert [o["id"] for o in offers if o["group"] == "in the workspace"] == ["workspace:mine.toml"]
+    with pytest.raises(Exception, match="outside the workspace"):
+        rig_starts.prepare(Workspace(root), "workspace:link.toml", None)
