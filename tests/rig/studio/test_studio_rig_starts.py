@@ -11,6 +11,7 @@ import pytest
 from websockets.sync.client import connect
 
 from conftest import start_studio
+from faces_base.errors import UserError
 from repo import ROOT
 
 
@@ -191,5 +192,5 @@ def test_only_the_workspaces_own_mappings_are_offered(tmp_path):
     (root / "broken.toml").write_text("[devices\n")
     offers = rig_starts.offers(Workspace(root))
     assert [o["id"] for o in offers if o["group"] == "in the workspace"] == ["workspace:mine.toml"]
-    with pytest.raises(Exception, match="outside the workspace"):
+    with pytest.raises(UserError, match="outside the workspace"):
         rig_starts.prepare(Workspace(root), "workspace:link.toml", None)
