@@ -40,6 +40,8 @@ class Obj:
 Spec = Number | Whole | Choice | Text | Flag | Obj
 UNIT = Number(0.0, 1.0)
 
+RIG_FROM: dict[str, tuple[Spec, bool]] = {"start_from": (Text(), False), "port": (Whole(1, 65535), False),
+                                          "token": (Text(200), False)}
 # action -> {field: (spec, required)}
 MESSAGES: dict[str, dict[str, tuple[Spec, bool]]] = {
     "set": {"name": (Text(40), True), "value": (UNIT, True),
@@ -67,9 +69,12 @@ MESSAGES: dict[str, dict[str, tuple[Spec, bool]]] = {
     "script_edit": {"op": (Choice(SCRIPT_OPS), True), "index": (Whole(0, 100_000), False),
                     "item": (Obj(), False)},
     "script_save": {"path": (Text(), False)},
-    "rig_start": {"mapping": (Text(), True), "take": (Text(), False)},
+    # a rig runs a workspace `mapping`, or one put there from `start_from` (rig/studio/rig_starts.py;
+    # the page's own sliders need the page's `port` and `token`); `record` names the take itself
+    "rig_start": {"mapping": (Text(), False), "take": (Text(), False), "record": (Flag(), False),
+                  **RIG_FROM},
     "rig_stop": {},
-    "rig_overdub": {"mapping": (Text(), True), "targets": (Text(400), True),
+    "rig_overdub": {"mapping": (Text(), False), "targets": (Text(400), True), **RIG_FROM,
                     "mode": (Choice(("write", "touch", "latch", "trim")), False),
                     "first": (Whole(0, 10_000_000), False), "last": (Whole(0, 10_000_000), False),
                     "out": (Text(), True)},

@@ -73,6 +73,10 @@ class ShowSession(ShowListener, ABC):
     def running(self) -> bool:
         return self._thread.is_alive()
 
+    def wait(self, timeout: float | None = None) -> None:
+        """Wait for the show to end by itself (an overdub pass at the end of its script)."""
+        self._thread.join(timeout)
+
     def stop(self, *, wait: bool = True, timeout: float = 60.0) -> None:
         """End the show; with `wait`, until what it writes (take, script) is there."""
         self._stop_asked = True
