@@ -28,10 +28,8 @@ def _table() -> dict[str, Any]:
 
 
 def configs_folder() -> Path:
-    """The shipped mappings' folder (configs/, beside the installed packages)."""
-    from rig.mapping.state import PROJECT_ROOT
-
-    return PROJECT_ROOT / "configs"
+    """The shipped mappings' folder (the `configs` package)."""
+    return Path(str(resources.files("configs")))
 
 
 def _mapping_data(path: Path) -> dict[str, Any] | None:

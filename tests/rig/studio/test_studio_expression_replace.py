@@ -30,7 +30,7 @@ def test_a_replaced_expression_moves_the_face_by_its_new_actions(tmp_path):
     act(studio, action="set", name="grin", value=1.0)
     assert studio.library.get("grin").actions == {"AU26": 0.9}
     face, _ = studio.frame()
-    fresh = Engine(studio.conformer.head, expressions=studio.library).evaluate(
+    fresh = Engine(studio.head, expressions=studio.library).evaluate(
         studio.intensities(), gaze=studio.gaze, pupil=studio.pupil)
     assert np.array_equal(face.positions, fresh.positions)        # the new drive, not the old
     assert not np.allclose(face.positions, smile.positions)
