@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 MAX_MESSAGE = 256 * 1024          # bytes: a script edit is the largest message, far below this
+MAX_DEPTH = 16                    # nesting of objects and lists: a script edit's keys are 4 deep
 SIDES = ("both", "l", "r")
 TINTS = ("blush", "pallor")
 MODES = ("shaded", "flat", "wire")
@@ -112,6 +113,8 @@ def _check(action: str, name: str, spec: Spec, value: Any) -> Any:
             raise ProtocolError(f"{where} must be text, got {type(value).__name__}")
         if len(value) > spec.max_len:
             raise ProtocolError(f"{where} is longer than {spec.max_len} characters")
+        if any(ord(c) < 32 or ord(c) == 127 for c in value):
+            raise ProtocolError(f"{where} holds a control character (a newline?); one line of text is expected")
         if spec.choices and value not in spec.choices:
             raise ProtocolError(f"{where} = {value[:40]!r}; expected one of: {', '.join(spec.choices)}")
         return value
@@ -132,6 +135,10 @@ def parse_message(data: str | bytes) -> dict[str, Any]:
         message = json.loads(data)
     except (ValueError, UnicodeDecodeError) as exc:
         raise ProtocolError(f"malformed JSON: {exc}"[:200]) from None
+    except RecursionError:       # the decoder recurses: a thousand levels exhaust it
+        raise ProtocolError(f"message nested deeper than {MAX_DEPTH} levels") from None
+    if _depth(message) > MAX_DEPTH:
+        raise ProtocolError(f"message nested deeper than {MAX_DEPTH} levels")
     if not isinstance(message, dict):
         raise ProtocolError("a message is a JSON object like {\"action\": \"set\", ...}")
     action = message.get("action")
@@ -152,6 +159,19 @@ def parse_message(data: str | bytes) -> dict[str, Any]:
     if missing:
         raise ProtocolError(f"{action}: missing field {', '.join(missing)}")
     return out
+
+
+def _depth(value: Any) -> int:
+    """How deep lists and objects nest in a decoded message (without recursing: a hostile
+    message may nest a thousand levels)."""
+    deepest, todo = 0, [(value, 1)]
+    while todo:
+        item, depth = todo.pop()
+        if isinstance(item, (dict, list)):
+            deepest = max(deepest, depth)
+            if depth <= MAX_DEPTH:
+                todo += [(child, depth + 1) for child in (item.values() if isinstance(item, dict) else item)]
+    return deepest
 
 
 def finite_numbers(value: Any, where: str, limit: float = 100.0) -> None:

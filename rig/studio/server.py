@@ -19,6 +19,7 @@ import io
 import json
 import logging
 import time
+from concurrent.futures import ThreadPoolExecutor
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -29,8 +30,9 @@ from aiohttp import WSMsgType, web
 from faces_base.errors import UserError
 from faces_core.render.palette import Palette
 from rig.studio.mesh import frame_message, mesh_message
+from rig.studio.outbox import Outbox
 from rig.studio.protocol import MAX_MESSAGE, MODES, ProtocolError, parse_message
-from rig.studio.state import Studio, slider_groups
+from rig.studio.state import Changes, Studio, slider_groups
 
 log = logging.getLogger(__name__)
 
@@ -40,6 +42,11 @@ SHADERS = ("face.vert", "gouraud.frag", "flat.frag", "cornea.frag", "wire.vert",
 COOKIE = "studio_token"
 LOOPBACK_NAMES = {"127.0.0.1", "localhost", "[::1]"}
 WIRE_LIMIT = 4 * MAX_MESSAGE     # aiohttp closes on larger; below it, the protocol replies an error
+#: messages that read or write files: run on a worker thread, refused after this many seconds
+FILE_ACTIONS = frozenset({"library_save", "head_save", "recipe_save", "script_open", "script_save",
+                          "rig_start", "rig_overdub"})
+FILE_SECONDS = 20.0
+MAX_STATIC_NAME = 255
 
 
 def webgl_shader(name: str) -> str:
@@ -58,14 +65,22 @@ class StudioServer:
         self.studio = studio
         self.token = token
         self.palette = palette or Palette.default()
-        self.pages: set[web.WebSocketResponse] = set()
-        self.devices: set[web.WebSocketResponse] = set()
+        # Every connected page and studio:// device, with what it is still to be sent. A page
+        # is in `pages` once its hello is queued: it is then sent every face and state.
+        self.pages: dict[web.WebSocketResponse, Outbox] = {}
+        self.devices: dict[web.WebSocketResponse, Outbox] = {}
         self._dirty = asyncio.Event()
-        self._frame_lock = asyncio.Lock()
+        self._studio_lock = asyncio.Lock()     # one message acts on the studio at a time
+        self._files = ThreadPoolExecutor(max_workers=1, thread_name_prefix="studio files")
+        self.file_seconds = FILE_SECONDS
+        self._changed = Changes()                # what messages changed since the last publication
+        self._pending: list[tuple[Outbox, str]] = []     # their replies, sent after it
+        self._rig_frame = False
         self._seq: dict[web.WebSocketResponse, int] = {}   # each page's last applied message
         # The face each page was last sent (float32 positions, normals): the next frame
-        # carries only what changed from it. A page is in here once its hello is sent.
+        # carries only what changed from it; and the state's fields (JSON) it was last sent.
         self._sent: dict[web.WebSocketResponse, tuple[Any, Any]] = {}
+        self._shown: dict[web.WebSocketResponse, dict[str, str]] = {}
         self._renderer = None
         self._thumbs: dict[tuple, bytes] = {}
         self.errors = 0
@@ -85,12 +100,18 @@ class StudioServer:
         return hmac.compare_digest(given.encode(), self.token.encode())
 
     def host_ok(self, request: web.Request) -> bool:
-        """Without a token the studio is for this machine only: a Host other than loopback
-        is a page that renamed itself to reach us (DNS rebinding) and is refused."""
+        """Without a token the studio is for this machine only: a Host other than loopback,
+        or naming another port than the one it was reached on, is a page that renamed
+        itself to reach us (DNS rebinding) and is refused."""
         if self.token is not None:
             return True
-        host = request.host.rsplit(":", 1)[0] if not request.host.endswith("]") else request.host
-        return host in LOOPBACK_NAMES
+        name, port = split_host(request.host)
+        if name not in LOOPBACK_NAMES:
+            return False
+        sockname = request.transport.get_extra_info("sockname") if request.transport else None
+        if not sockname:
+            return True
+        return (port if port is not None else 80) == sockname[1]
 
     @web.middleware
     async def _guard(self, request: web.Request, handler):
@@ -117,10 +138,16 @@ class StudioServer:
 
     async def _static(self, request: web.Request) -> web.Response:
         name = request.match_info["name"]
-        path = STATIC / name
-        if "/" in name or name.startswith(".") or path.suffix not in STATIC_TYPES or not path.is_file():
+        if len(name) > MAX_STATIC_NAME or "/" in name or "\x00" in name or name.startswith("."):
             raise web.HTTPNotFound()
-        return web.Response(body=path.read_bytes(), content_type=STATIC_TYPES[path.suffix],
+        path = STATIC / name
+        try:
+            if path.suffix not in STATIC_TYPES or not path.is_file():
+                raise web.HTTPNotFound()
+            body = path.read_bytes()
+        except OSError:
+            raise web.HTTPNotFound() from None
+        return web.Response(body=body, content_type=STATIC_TYPES[path.suffix],
                             headers={"Cache-Control": "no-store"})
 
     async def _shader(self, request: web.Request) -> web.Response:
@@ -162,87 +189,109 @@ class StudioServer:
         ws = web.WebSocketResponse(max_msg_size=WIRE_LIMIT, heartbeat=20)
         await ws.prepare(request)
         device = request.query.get("role") == "device"
-        (self.devices if device else self.pages).add(ws)
+        peer = request.remote or "?"
+        outbox = Outbox(ws, request.transport, f"{'device' if device else 'page'} {peer}", self._render)
+        outbox.start()
         try:
             if device:
-                await self._device_hello(ws)
+                self._device_hello(outbox)
+                self.devices[ws] = outbox
             else:
-                await self._page_hello(ws)
+                self._page_hello(ws, outbox)
             async for message in ws:
                 if message.type == WSMsgType.TEXT:
-                    await self._on_text(ws, message.data, device)
+                    await self._on_text(ws, outbox, message.data, device)
                 elif message.type == WSMsgType.BINARY:
-                    await self._error(ws, "binary messages are not accepted; send JSON text")
+                    self._error(outbox, "binary messages are not accepted; send JSON text")
                 elif message.type == WSMsgType.ERROR:
                     break
+        except (ConnectionError, asyncio.CancelledError) as exc:
+            log.info("studio: %s went away (%s)", outbox.name, type(exc).__name__)
+            if isinstance(exc, asyncio.CancelledError):
+                raise
         finally:
-            self.pages.discard(ws)
-            self.devices.discard(ws)
+            self.pages.pop(ws, None)
+            self.devices.pop(ws, None)
             self._seq.pop(ws, None)
             self._sent.pop(ws, None)
+            self._shown.pop(ws, None)
+            await outbox.stop()
         return ws
 
     def layout(self) -> dict[str, Any]:
         return {"groups": slider_groups(self.studio.table), "modes": list(MODES),
                 "bars": construct_bars()}
 
-    async def _page_hello(self, ws: web.WebSocketResponse) -> None:
+    def _page_hello(self, ws: web.WebSocketResponse, outbox: Outbox) -> None:
+        """Welcome, mesh and the current face, queued in that order; from now on the page
+        is sent every face and state (all in one step: nothing can come between)."""
         studio = self.studio
-        await ws.send_str(json.dumps({"type": "welcome", "layout": self.layout(), "state": studio.snapshot()}))
-        await ws.send_bytes(mesh_message(studio.conformer.head, self.palette, studio.head_version))
-        face, tint = self._face()
-        await ws.send_bytes(self._page_frame(ws, face, tint, 0))
+        snapshot = studio.snapshot()
+        outbox.put(json.dumps({"type": "welcome", "layout": self.layout(), "state": snapshot}))
+        outbox.put(mesh_message(studio.conformer.head, self.palette, studio.head_version))
+        self._shown[ws] = _fields(snapshot)
+        self.pages[ws] = outbox
+        outbox.latest("frame", (ws, *self._face(), 0, studio.head_version))
 
-    async def _device_hello(self, ws: web.WebSocketResponse) -> None:
+    def _device_hello(self, outbox: Outbox) -> None:
         controls = [(k, v) for k, v in self.studio.editor.intensities.items()]
         controls += list(self.studio.expression_levels.items()) + list(self.studio.tint.items())
         for control, value in controls:
-            await ws.send_str(control_json(control, value))
+            outbox.put(control_json(control, value))
 
-    async def _error(self, ws: web.WebSocketResponse, text: str, seq: int | None = None) -> None:
+    def _error(self, outbox: Outbox, text: str, seq: int | None = None) -> None:
         self.errors += 1
-        await ws.send_str(json.dumps({"type": "error", "message": text, "seq": seq}))
+        outbox.put(json.dumps({"type": "error", "message": text, "seq": seq}))
 
-    async def _on_text(self, ws: web.WebSocketResponse, data: str, device: bool) -> None:
-        seq = None
+    async def _on_text(self, ws: web.WebSocketResponse, outbox: Outbox, data: str, device: bool) -> None:
+        seq, msg = None, None
         try:
             if device:
                 raise ProtocolError("a studio:// device only listens; it sends nothing")
             msg = parse_message(data)
             seq = msg.get("seq")
-            changes = self.studio.apply(msg)
+            changes = await self._apply(msg)
         except (ProtocolError, UserError) as exc:
-            await self._error(ws, str(exc).splitlines()[0] if str(exc) else type(exc).__name__, seq)
+            self._error(outbox, str(exc).splitlines()[0] if str(exc) else type(exc).__name__, seq)
             return
         except Exception as exc:  # noqa: BLE001 - one bad message must never stop the studio
             log.exception("studio: message failed")
-            await self._error(ws, f"{msg.get('action')}: failed: {exc}", seq)
+            action = msg.get("action") if isinstance(msg, dict) else "message"
+            self._error(outbox, f"{action}: failed: {type(exc).__name__}: {exc}".splitlines()[0][:300], seq)
             return
         if seq is not None:
             self._seq[ws] = max(self._seq.get(ws, 0), seq)
-        # The face first (what the user is waiting for), the reply last: a page that has its
-        # reply has everything its message changed.
-        if changes.frame:
-            await self._send_frame()
-        if changes.state:
-            text = json.dumps({"type": "state", "state": self.studio.snapshot()})
-            await self._broadcast(self.pages, text)
-        elif changes.values:
-            await self._broadcast(self.pages, json.dumps({"type": "values", "values": self.studio.values()}))
-        if changes.controls:
-            for control, value in changes.controls:
-                await self._broadcast(self.devices, control_json(control, value))
-        await ws.send_str(json.dumps({"type": "ok", "action": msg["action"], "seq": seq, **changes.reply}))
+        # The reply waits for the next publication (`_publish`): the face and the state it
+        # changed are put before it, so a page that has its reply has everything it changed.
+        self._pending.append((outbox, json.dumps({"type": "ok", "action": msg["action"], "seq": seq,
+                                                  **changes.reply})))
+        self._changed.frame |= changes.frame
+        self._changed.state |= changes.state
+        self._changed.values |= changes.values
+        self._changed.controls += changes.controls
+        self._dirty.set()
 
-    async def _broadcast(self, targets: set[web.WebSocketResponse], data: str | bytes) -> None:
-        for ws in list(targets):
-            try:
-                if isinstance(data, bytes):
-                    await ws.send_bytes(data)
-                else:
-                    await ws.send_str(data)
-            except (ConnectionError, RuntimeError):
-                targets.discard(ws)
+    async def _apply(self, msg: dict[str, Any]) -> Changes:
+        """Act on a checked message. One at a time (the lock); one that reads or writes files
+        runs on a worker thread with a time limit, so the loop goes on serving every page."""
+        action = msg["action"]
+        if action not in FILE_ACTIONS:
+            async with self._studio_lock:
+                return self.studio.apply(msg)
+        await self._studio_lock.acquire()
+        work = asyncio.get_running_loop().run_in_executor(self._files, self.studio.apply, msg)
+        try:
+            return await asyncio.wait_for(asyncio.shield(work), self.file_seconds)
+        except TimeoutError:
+            # The thread cannot be stopped: the studio stays locked until it ends (what it
+            # changes is then complete); the page hears now.
+            work.add_done_callback(lambda _: self._studio_lock.release())
+            work = None
+            raise UserError(f"{action}: gave no answer within {self.file_seconds:g} s "
+                            "(a file that never ends?); refused") from None
+        finally:
+            if work is not None:
+                self._studio_lock.release()
 
     # ------------------------------------------------------------------ frames
     def _face(self) -> tuple[tuple[Any, Any, Any], dict[str, float]]:
@@ -253,39 +302,70 @@ class StudioServer:
                 getattr(frame, "compression", None))
         return face, tint
 
-    def _page_frame(self, ws: web.WebSocketResponse, face: tuple[Any, Any, Any], tint: dict[str, float],
-                    seq: int) -> bytes:
-        """The face for one page: with the seq of that page's own last applied message (how
-        it knows its change is drawn), and only the vertices changed since its last frame."""
-        positions, normals, compression = face
-        data = frame_message(positions, normals, seq, self.studio.head_version, tint, compression,
-                             before=self._sent.get(ws))
-        self._sent[ws] = (positions, normals)
-        return data
+    def _render(self, kind: str, value: Any) -> str | bytes:
+        """A latest value as it is sent to its page: a frame carries only the vertices
+        changed since the face that page was last sent, a state only the fields changed
+        since the state it was last sent (the page merges them); the rest is text."""
+        if kind == "frame":
+            ws, face, tint, seq, head_version = value
+            positions, normals, compression = face
+            data = frame_message(positions, normals, seq, head_version, tint, compression,
+                                 before=self._sent.get(ws))
+            self._sent[ws] = (positions, normals)
+            return data
+        if kind == "state":
+            ws, fields = value
+            shown = self._shown.setdefault(ws, {})
+            diff = [f"{json.dumps(k)}: {v}" for k, v in fields.items() if shown.get(k) != v]
+            shown.update(fields)
+            return '{"type": "state", "state": {' + ", ".join(diff) + "}}"
+        if kind == "values":
+            ws, fields, text = value
+            self._shown.setdefault(ws, {}).update(fields)
+            return text
+        return value
 
-    async def _send_frame(self) -> None:
-        """The current face to every page. One at a time (the lock): a face built later is
-        never overtaken by an earlier one on its way to a page."""
-        async with self._frame_lock:
+    def _publish(self) -> None:
+        """What the messages applied since the last publication changed, to every page: the
+        face once (each page with the seq of its own last message), the state or values
+        once, the devices' controls, then the replies."""
+        changed, self._changed = self._changed, Changes()
+        pending, self._pending = self._pending, []
+        rig_frame, self._rig_frame = self._rig_frame, False
+        if changed.frame or rig_frame:
             try:
                 face, tint = self._face()
             except Exception:  # noqa: BLE001
                 log.exception("studio: frame failed")
-                return
-            drawn = dict(self._seq)     # what this face shows, taken before any await
-            for ws in [ws for ws in self.pages if ws in self._sent]:   # (a page in its hello gets this face there)
-                try:
-                    await ws.send_bytes(self._page_frame(ws, face, tint, drawn.get(ws, 0)))
-                except (ConnectionError, RuntimeError):
-                    self.pages.discard(ws)
+            else:
+                version = self.studio.head_version
+                for ws, outbox in self.pages.items():
+                    outbox.latest("frame", (ws, face, tint, self._seq.get(ws, 0), version))
+        if changed.state:
+            fields = _fields(self.studio.snapshot())
+            for ws, outbox in self.pages.items():
+                outbox.forget("values")          # the state holds the newest values
+                outbox.latest("state", (ws, fields))
+        elif changed.values:
+            values = self.studio.values()
+            fields, text = _fields(values), json.dumps({"type": "values", "values": values})
+            for ws, outbox in self.pages.items():
+                outbox.latest("values", (ws, fields, text))
+        for control, value in changed.controls:
+            text = control_json(control, value)
+            for outbox in list(self.devices.values()):
+                outbox.put(text)
+        for outbox, reply in pending:
+            outbox.put(reply)
 
     async def _frames(self) -> None:
-        """Send the face to every page whenever the rig moved it; a burst of rig frames is one
-        frame. (A page's own change is sent at once, before its reply: `_on_text`.)"""
+        """Publish whenever messages changed something or the rig moved the face: a burst
+        of them is one face, so a busy studio answers late rather than never."""
         while True:
             await self._dirty.wait()
             self._dirty.clear()
-            await self._send_frame()
+            async with self._studio_lock:
+                self._publish()
             await asyncio.sleep(0)
 
     async def _start(self, app: web.Application) -> None:
@@ -302,29 +382,66 @@ class StudioServer:
         """The rig made a frame (the face follows it) or changed state; the pages hear its
         figures at most ten times a second. An overdub pass done opens its script."""
         if kind.startswith("overdub-done:"):
-            try:
-                self.studio.apply({"action": "script_open", "path": kind.split(":", 1)[1]})
-            except UserError as exc:
-                self.studio.script_error = str(exc)
-            kind = "status"
+            asyncio.get_running_loop().create_task(self._open_overdub(kind.split(":", 1)[1]))
+            return
         if self.studio.source == "rig":
+            self._rig_frame = True
             self._dirty.set()
         now = time.monotonic()
-        if kind == "status" or now - self._last_rig_status > 0.1:
+        if kind == "status":
             self._last_rig_status = now
-            text = json.dumps({"type": "state", "state": self.studio.snapshot()} if kind == "status"
-                              else {"type": "rig", "rig": self.studio.rig.status() if self.studio.rig else None})
-            asyncio.get_running_loop().create_task(self._broadcast(self.pages, text))
+            self._changed.state = True
+            self._dirty.set()
+        elif now - self._last_rig_status > 0.1:
+            self._last_rig_status = now
+            text = json.dumps({"type": "rig", "rig": self.studio.rig.status() if self.studio.rig else None})
+            for outbox in self.pages.values():
+                outbox.latest("rig", text)
+
+    async def _open_overdub(self, name: str) -> None:
+        """The overdub pass wrote its script: open it in the timeline (as the page would)."""
+        try:
+            await self._apply({"action": "script_open", "path": name})
+        except UserError as exc:
+            self.studio.script_error = str(exc)
+        self._changed.frame = self._changed.state = True
+        self._dirty.set()
 
     async def _stop(self, app: web.Application) -> None:
         self._task.cancel()
         rig = self.studio.rig
         if rig is not None and rig.running and rig.loop is not None:
             rig.loop.stop()
-        for ws in list(self.pages | self.devices):
-            await ws.close()
+        for ws, outbox in list(self.pages.items()) + list(self.devices.items()):
+            await outbox.stop()
+            try:
+                await asyncio.wait_for(ws.close(), 2)
+            except (TimeoutError, ConnectionError, RuntimeError):
+                pass
+        self._files.shutdown(wait=False, cancel_futures=True)
         if self._renderer is not None:
             self._renderer.release()
+
+
+def split_host(host: str) -> tuple[str, int | None]:
+    """A Host header's name and port ("[::1]:8765" -> ("[::1]", 8765)); the port None when
+    absent, -1 when it is not a port at all."""
+    name, port = host, None
+    if host.startswith("["):
+        end = host.find("]")
+        name, rest = host[:end + 1], host[end + 1:]
+        if rest:
+            port = rest[1:] if rest.startswith(":") else "x"
+    elif ":" in host:
+        name, port = host.rsplit(":", 1)
+    if port is None:
+        return name, None
+    return name, int(port) if port.isdigit() and len(port) <= 5 else -1
+
+
+def _fields(state: dict[str, Any]) -> dict[str, str]:
+    """Each field of a state as its JSON text (compared to find what changed, sent as is)."""
+    return {key: json.dumps(value) for key, value in state.items()}
 
 
 async def _no_icon(request: web.Request) -> web.Response:

@@ -22,6 +22,7 @@ from faces_core.engine.actions import ActionTable
 from faces_core.engine.engine import Engine, Frame
 from faces_core.engine.expressions import ExpressionEditor, ExpressionLibrary
 from faces_core.head.head import Head
+from rig.studio.mapping_paths import studio_mapping
 from rig.studio.protocol import ProtocolError, finite_numbers
 from rig.studio.workspace import Workspace
 
@@ -310,7 +311,7 @@ class Studio:
         name = msg.get("path") or LIBRARY_FILE
         if not name.endswith(".toml"):
             raise UserError(f"{name}: an expression library is a .toml file")
-        path = self.workspace.path(name)
+        path = self.workspace.target(name)
         self.library.save(path)
         return Changes(reply={"saved": name})
 
@@ -387,7 +388,7 @@ class Studio:
         name = msg["path"]
         if not name.endswith(".head"):
             raise UserError(f"{name}: save the head as a .head file (it keeps muscles and groups)")
-        write_head(self.conformer.head, self.workspace.path(name))
+        write_head(self.conformer.head, self.workspace.target(name))
         return Changes(reply={"saved": name})
 
     def _on_recipe_save(self, msg: dict[str, Any]) -> Changes:
@@ -415,7 +416,7 @@ class Studio:
         from faces_core.animate.script import read_script
 
         name = msg["path"]
-        path = self.workspace.path(name)
+        path = self.workspace.file(name, "script")
         try:
             seq = read_script(path, library=self.library)
             if not isinstance(seq, FacialSequence):
@@ -450,7 +451,7 @@ class Studio:
                 if head not in ("current", "default"):
                     for suffix in HEAD_SUFFIXES:
                         for folder in (Path(name).parent, Path(".")):
-                            self.workspace.path(folder.joinpath(head + suffix).as_posix())
+                            self.workspace.existing(folder.joinpath(head + suffix).as_posix(), "head")
         animation = load_animation([path], head=self.conformer.head, heads_dir=self.workspace.root)
         heads = {k: v for k, v in animation.heads.items() if k != "current"}
         self.morph = (animation.conformation, heads, name)
@@ -573,21 +574,15 @@ class Studio:
         """Take folders in the workspace (a take.toml manifest inside), newest first."""
         from rig.takes.take import MANIFEST
 
-        out = []
-        for path in sorted(self.workspace.root.iterdir(), key=lambda p: p.stat().st_mtime, reverse=True):
-            if path.is_dir() and not path.is_symlink() and (path / MANIFEST).is_file():
-                script = path / "take.scr"
-                out.append({"name": path.name, "script": f"{path.name}/take.scr" if script.is_file() else None})
-        return out[:50]
+        return [{"name": name, "script": f"{name}/take.scr" if script else None}
+                for name, script in self.workspace.take_folders(MANIFEST)[:50]]
 
     def _on_rig_start(self, msg: dict[str, Any]) -> Changes:
         from rig.studio.rig_session import RigSession
 
         if self.rig is not None and self.rig.running:
             raise UserError("the rig is running; stop it first")
-        mapping = self.workspace.path(msg["mapping"])
-        if not mapping.is_file():
-            raise UserError(f"{msg['mapping']}: no such mapping file in the workspace")
+        mapping = studio_mapping(self.workspace, msg["mapping"])
         take = None
         if msg.get("take"):
             take = self.workspace.path(msg["take"])
@@ -626,11 +621,9 @@ class Studio:
             raise UserError("the rig is running; stop it first")
         if self.script is None or not len(self.script):
             raise UserError("open the script to overdub first")
-        mapping = self.workspace.path(msg["mapping"])
-        if not mapping.is_file():
-            raise UserError(f"{msg['mapping']}: no such mapping file in the workspace")
+        mapping = studio_mapping(self.workspace, msg["mapping"])
         out_name = msg["out"]
-        out = self.workspace.path(out_name)
+        out = self.workspace.target(out_name)
         punch = None
         if "first" in msg or "last" in msg:
             punch = (msg.get("first", 0), msg.get("last", self.script.last_frame))
@@ -677,7 +670,7 @@ class Studio:
         name = msg.get("path") or self.script_path
         if not name:
             raise UserError("name the file to save the script in")
-        path = self.workspace.path(name)
+        path = self.workspace.target(name)
         write_script(self.script, path, library=self.library)
         self.script_path = name
         return Changes(state=True, reply={"saved": name})

@@ -83,7 +83,7 @@ function connect() {
     studio.heard[msg.type] = at;      // when each kind of message last came (the benchmark's figures)
     if (msg.type === "welcome") {
       // A new connection counts its messages afresh, as the server does for it.
-      studio.seq = 0; studio.lastOk = null; viewport.lastSeq = 0;
+      studio.seq = 0; studio.lastOk = null; viewport.lastSeq = 0; studio.state = null;
       studio.layout = msg.layout;
       build(msg.layout);
       applyState(msg.state);
@@ -256,8 +256,9 @@ function buildBars(bars) {
 function setText(node, text) { if (node.textContent !== text) node.textContent = text; }
 function setValue(input, value) { if (input.value !== String(value)) input.value = value; }
 
-function applyState(state) {
-  studio.state = state;
+// A state message carries the fields that changed since the last one (the welcome: all).
+function applyState(changed) {
+  const state = studio.state = Object.assign(studio.state || {}, changed);
   if (viewport.mode !== state.mode) {   // the face may have been drawn before its state came
     viewport.mode = state.mode;
     requestDraw();
