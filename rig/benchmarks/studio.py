@@ -1,5 +1,10 @@
 """studio: slider-to-viewport latency and drag fps of the studio page in headless chromium.
 
+With `--pages N`: a soak instead, no browser. N pages (WebSocket clients) each move
+sliders `--rate` times a second for `--seconds`, while `--stalled` more pages never read
+what they are sent; every move's reply time is recorded per page, and the process's
+resident memory (server and clients share it) once a second.
+
 Each move sets the AU12 slider and dispatches its input event; it ends when the page's
 WebGL viewport has drawn the frame the server computed for it and the GPU has finished it
 (a pixel read back: Chromium's gl.finish does not wait), drawn as a moving slider's frames
@@ -30,6 +35,12 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--moves", type=int, default=200, help="slider moves timed (default 200)")
     parser.add_argument("--drag-seconds", type=float, default=2.0,
                         help="seconds of dragging for the fps figure (default 2)")
+    parser.add_argument("--pages", type=int, default=0,
+                        help="soak: this many pages moving sliders over WebSockets (no browser)")
+    parser.add_argument("--seconds", type=float, default=120.0, help="soak: how long (default 120)")
+    parser.add_argument("--rate", type=float, default=5.0, help="soak: moves per second per page (default 5)")
+    parser.add_argument("--stalled", type=int, default=1,
+                        help="soak: pages that never read what they are sent (default 1)")
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -38,6 +49,8 @@ def _percentile(values: list[float], q: float) -> float:
 
 
 def run(args: argparse.Namespace) -> dict:
+    if args.pages:
+        return soak(args.pages, args.seconds, args.rate, args.stalled)
     from rig.benchmarks.report import time_per_call
     from rig.studio.mesh import frame_message
     from rig.studio.server import ServerThread, StudioServer
@@ -99,4 +112,168 @@ def run(args: argparse.Namespace) -> dict:
         "vertices": studio.conformer.head.vertex_count,
         "load_average_1min": os.getloadavg()[0],      # the machine's other work shows here
         "webgl_renderer": renderer,
+    }
+
+
+SOAK_SLIDERS = ("AU1", "AU2", "AU4", "AU12", "AU26")
+
+
+def _rss_mb() -> float:
+    """This process's resident memory in MiB (Linux /proc; 0 elsewhere)."""
+    try:
+        with open("/proc/self/statm", encoding="ascii") as statm:
+            return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
+def stalled_page(port: int, receive_buffer: int = 4096):
+    """A page that connects (4 KB receive buffer) and never reads: a raw socket after the
+    WebSocket handshake. Close it when done."""
+    import base64
+    import socket
+
+    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, receive_buffer)
+    sock.connect(("127.0.0.1", port))
+    key = base64.b64encode(os.urandom(16)).decode()
+    sock.sendall((f"GET /ws HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nOrigin: http://127.0.0.1:{port}\r\n"
+                  f"Upgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
+                  "Sec-WebSocket-Version: 13\r\n\r\n").encode())
+    head = b""
+    while b"\r\n\r\n" not in head:
+        chunk = sock.recv(1)
+        if not chunk:
+            raise UserError("the studio closed the stalled page's connection during its handshake")
+        head += chunk
+    if b" 101 " not in head.split(b"\r\n", 1)[0]:
+        raise UserError(f"the studio refused the stalled page: {head.splitlines()[0]!r}")
+    return sock
+
+
+class SoakPage:
+    """One page of the soak: a sender moving sliders at `rate`, a reader timing the replies."""
+
+    def __init__(self, port: int, rate: float, index: int):
+        import threading
+
+        from websockets.sync.client import connect
+
+        url = f"ws://127.0.0.1:{port}/ws"
+        self.ws = connect(url, additional_headers={"Origin": f"http://127.0.0.1:{port}"}, max_size=None,
+                          open_timeout=60)
+        self.rate, self.index = rate, index
+        self.sent: dict[int, float] = {}
+        self.latencies: list[float] = []
+        self.errors = 0
+        self.welcomed = threading.Event()
+        self._reader = threading.Thread(target=self._read, daemon=True, name=f"soak page {index} reader")
+        self._reader.start()
+
+    def _read(self) -> None:
+        import json
+        import time
+
+        try:
+            for data in self.ws:
+                if isinstance(data, bytes):
+                    continue
+                msg = json.loads(data)
+                if msg["type"] == "welcome":
+                    self.welcomed.set()
+                elif msg["type"] in ("ok", "error") and msg.get("seq") in self.sent:
+                    self.latencies.append((time.monotonic() - self.sent.pop(msg["seq"])) * 1000.0)
+                    self.errors += msg["type"] == "error"
+        except Exception:  # noqa: BLE001 - the connection closed: what was heard is kept
+            pass
+
+    def move(self, seq: int, t: float) -> None:
+        import json
+        import time
+
+        name = SOAK_SLIDERS[(seq + self.index) % len(SOAK_SLIDERS)]
+        value = round(0.5 + 0.5 * __import__("math").sin(t * 2.0 + self.index), 3)
+        self.sent[seq] = time.monotonic()
+        self.ws.send(json.dumps({"action": "set", "name": name, "value": value, "drag": True, "seq": seq}))
+
+    def close(self) -> None:
+        self.ws.close()
+        self._reader.join(10)
+
+
+def soak(pages: int, seconds: float, rate: float, stalled: int) -> dict:
+    """The soak of `faces bench studio --pages N`; see the module docstring."""
+    import threading
+    import time
+
+    from rig.studio.server import ServerThread, StudioServer
+    from rig.studio.state import Studio
+    from rig.studio.workspace import Workspace
+
+    if pages < 1 or seconds <= 0 or rate <= 0 or stalled < 0:
+        raise UserError("--pages, --seconds and --rate must be positive, --stalled >= 0")
+    rss = [_rss_mb()]
+    with tempfile.TemporaryDirectory(prefix="faces-studio-soak-") as folder:
+        server = ServerThread(StudioServer(Studio(Workspace(folder))))
+        stalls, clients = [], []
+        try:
+            stalls = [stalled_page(server.port) for _ in range(stalled)]
+            clients = [SoakPage(server.port, rate, i) for i in range(pages)]
+            for client in clients:
+                if not client.welcomed.wait(60):
+                    raise UserError("a soak page had no welcome within 60 s")
+            rss.append(_rss_mb())
+            done = threading.Event()
+
+            def drive(client: SoakPage) -> None:
+                start, seq = time.monotonic(), 0
+                while not done.is_set():
+                    seq += 1
+                    try:
+                        client.move(seq, time.monotonic() - start)
+                    except Exception:  # noqa: BLE001 - closed: the reply count shows it
+                        return
+                    done.wait(max(0.0, start + seq / client.rate - time.monotonic()))
+
+            drivers = [threading.Thread(target=drive, args=(c,), daemon=True) for c in clients]
+            start = time.monotonic()
+            for thread in drivers:
+                thread.start()
+            while time.monotonic() - start < seconds:
+                time.sleep(min(1.0, max(0.0, seconds - (time.monotonic() - start))))
+                rss.append(_rss_mb())
+            done.set()
+            for thread in drivers:
+                thread.join(10)
+            grace = time.monotonic() + 10          # the last moves' replies
+            while time.monotonic() < grace and any(c.sent for c in clients):
+                time.sleep(0.05)
+            elapsed = time.monotonic() - start
+            published = server.call(lambda: server.server.faces_made)
+        finally:
+            for client in clients:
+                client.close()
+            for sock in stalls:
+                sock.close()
+            server.close()
+    every = [x for c in clients for x in c.latencies]
+    moved = sum(len(c.latencies) + len(c.sent) for c in clients)
+    per_page = [{"moves": len(c.latencies) + len(c.sent), "answered": len(c.latencies),
+                 "p50_ms": _percentile(c.latencies, 0.5) if c.latencies else None,
+                 "p95_ms": _percentile(c.latencies, 0.95) if c.latencies else None,
+                 "max_ms": max(c.latencies) if c.latencies else None} for c in clients]
+    return {
+        "pages": pages, "stalled_pages": stalled, "seconds": elapsed, "rate_per_page": rate,
+        "moves": moved, "answered": len(every), "errors": sum(c.errors for c in clients),
+        "faces_published": published,
+        "latency_ms": {"p50": _percentile(every, 0.5) if every else None,
+                       "p95": _percentile(every, 0.95) if every else None,
+                       "p99": _percentile(every, 0.99) if every else None,
+                       "max": max(every) if every else None,
+                       "worst_page_p95": max((p["p95_ms"] for p in per_page if p["p95_ms"] is not None),
+                                             default=None)},
+        "rss_mb": {"start": rss[0], "connected": rss[1] if len(rss) > 1 else rss[0], "max": max(rss),
+                   "end": rss[-1]},
+        "per_page": per_page,
+        "load_average_1min": os.getloadavg()[0],
     }

@@ -30,7 +30,7 @@ from aiohttp import WSMsgType, web
 from faces_base.errors import UserError
 from faces_core.render.palette import Palette
 from rig.studio.mesh import frame_message, mesh_message
-from rig.studio.outbox import Outbox
+from rig.studio.outbox import STALL_SECONDS, Outbox
 from rig.studio.protocol import MAX_MESSAGE, MODES, ProtocolError, parse_message
 from rig.studio.state import Changes, Studio, slider_groups
 
@@ -76,6 +76,8 @@ class StudioServer:
         self._changed = Changes()                # what messages changed since the last publication
         self._pending: list[tuple[Outbox, str]] = []     # their replies, sent after it
         self._rig_frame = False
+        self.faces_made = 0                      # faces published (a burst of messages is one)
+        self.stall_seconds = STALL_SECONDS       # a send waiting this long closes its page
         self._seq: dict[web.WebSocketResponse, int] = {}   # each page's last applied message
         # The face each page was last sent (float32 positions, normals): the next frame
         # carries only what changed from it; and the state's fields (JSON) it was last sent.
@@ -190,7 +192,8 @@ class StudioServer:
         await ws.prepare(request)
         device = request.query.get("role") == "device"
         peer = request.remote or "?"
-        outbox = Outbox(ws, request.transport, f"{'device' if device else 'page'} {peer}", self._render)
+        outbox = Outbox(ws, request.transport, f"{'device' if device else 'page'} {peer}", self._render,
+                        stall_seconds=self.stall_seconds)
         outbox.start()
         try:
             if device:
@@ -338,6 +341,7 @@ class StudioServer:
             except Exception:  # noqa: BLE001
                 log.exception("studio: frame failed")
             else:
+                self.faces_made += 1
                 version = self.studio.head_version
                 for ws, outbox in self.pages.items():
                     outbox.latest("frame", (ws, face, tint, self._seq.get(ws, 0), version))
