@@ -13,6 +13,7 @@ workspace's hidden `.studio/` folder): nothing resolves against the server's own
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path, PurePosixPath
 from typing import Any
 
@@ -63,40 +64,41 @@ class _Guard:
     def __init__(self, workspace: Workspace, source: Path, folder: PurePosixPath, text: str):
         self.workspace, self.source, self.folder, self.text = workspace, source, folder, text
 
-    def fail(self, table: str, index: int, key: str, message: str) -> FileFormatError:
-        word = key.split(" ")[0]          # "page ?log=": the device's key
-        line = toml_line(self.text, table=table, key=word, nth=index) or toml_line(self.text, table=table, nth=index)
-        return FileFormatError(self.source, line, f"key {key!r}: {message}")
+    def fail(self, table: str, index: int, key: str, message: str, option: str | None = None) -> FileFormatError:
+        line = toml_line(self.text, table=table, key=key, nth=index) or toml_line(self.text, table=table, nth=index)
+        where = f"key {key!r}" + (f", option {option}=" if option else "")
+        return FileFormatError(self.source, line, f"{where}: {message}")
 
-    def _name(self, value: str, table: str, index: int, key: str) -> str:
+    def _name(self, value: str, table: str, index: int, key: str, option: str | None) -> str:
         """The workspace name of a path the mapping gives (relative to the mapping's folder)."""
         if not value:
-            raise self.fail(table, index, key, "an empty path")
+            raise self.fail(table, index, key, "an empty path", option)
         if PurePosixPath(value).is_absolute() or value.startswith("~"):
             raise self.fail(table, index, key, f"{value[:80]!r} is an absolute path; from the studio a "
-                            "mapping names files inside the workspace, relative to the mapping")
+                            "mapping names files inside the workspace, relative to the mapping", option)
         return (self.folder / value).as_posix()
 
-    def read(self, value: str, table: str, index: int, key: str, shipped: bool = False) -> str:
+    def read(self, value: str, table: str, index: int, key: str, option: str | None = None,
+             shipped: bool = False) -> str:
         """A file the rig reads: a regular file of the workspace (or, failing that, shipped)."""
-        name = self._name(value, table, index, key)
+        name = self._name(value, table, index, key, option)
         try:
             return str(self.workspace.file(name, "file"))
         except UserError as exc:
             found = _shipped(value) if shipped else None
             if found is not None:
                 return str(found)
-            raise self.fail(table, index, key, str(exc)) from None
+            raise self.fail(table, index, key, str(exc), option) from None
 
-    def write(self, value: str, table: str, index: int, key: str) -> str:
+    def write(self, value: str, table: str, index: int, key: str, option: str | None = None) -> str:
         """A file the rig writes: inside the workspace (its folders made there)."""
-        name = self._name(value, table, index, key)
+        name = self._name(value, table, index, key, option)
         try:
             path = self.workspace.target(name)
         except UserError as exc:
-            raise self.fail(table, index, key, str(exc)) from None
-        if path.exists() and not path.is_file():
-            raise self.fail(table, index, key, f"{name} is not a regular file")
+            raise self.fail(table, index, key, str(exc), option) from None
+        if os.path.lexists(path) and not path.is_file():
+            raise self.fail(table, index, key, f"{name} is not a regular file", option)
         return str(path)
 
     def device_url(self, device: str, url: str) -> str:
@@ -110,11 +112,10 @@ class _Guard:
         options: dict[str, Any] = dict(parsed.options)
         for option in READ_OPTIONS:
             if option in options:
-                options[option] = self.read(str(options[option]), "devices", 0, device + f" ?{option}=",
-                                            shipped=True)
+                options[option] = self.read(str(options[option]), "devices", 0, device, option, shipped=True)
         for option in WRITE_OPTIONS:
             if option in options:
-                options[option] = self.write(str(options[option]), "devices", 0, device + f" ?{option}=")
+                options[option] = self.write(str(options[option]), "devices", 0, device, option)
         target = parsed.target
         if parsed.scheme in FILE_TARGETS:
             target = self.read(target, "devices", 0, device)

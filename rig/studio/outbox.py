@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import time
 from collections import deque
 from collections.abc import Callable
 from typing import Any
@@ -49,6 +50,7 @@ class Outbox:
         self._latest: dict[str, tuple[_Latest, Any]] = {}
         self.queued = 0
         self.dropped = 0          # latest values replaced before they were sent
+        self.sending_since: float | None = None     # monotonic time the send under way began
         self.closed = False
         self.why_closed: str | None = None
         self._wake = asyncio.Event()
@@ -130,9 +132,11 @@ class Outbox:
             data = self._next()
             if data is None:
                 continue
+            self.sending_since = time.monotonic()
             try:
                 send = ws.send_bytes(data) if isinstance(data, bytes) else ws.send_str(data)
                 await asyncio.wait_for(send, self.stall_seconds)
+                self.sending_since = None
             except TimeoutError:
                 self.close(f"a message waited {self.stall_seconds:g} s to be sent (the page is not reading)")
             except (ConnectionError, RuntimeError):

@@ -191,7 +191,8 @@ class StudioServer:
         ws = web.WebSocketResponse(max_msg_size=WIRE_LIMIT, heartbeat=20)
         await ws.prepare(request)
         device = request.query.get("role") == "device"
-        peer = request.remote or "?"
+        peer = request.transport.get_extra_info("peername") if request.transport else None
+        peer = f"{peer[0]}:{peer[1]}" if peer else "?"
         outbox = Outbox(ws, request.transport, f"{'device' if device else 'page'} {peer}", self._render,
                         stall_seconds=self.stall_seconds)
         outbox.start()
@@ -208,10 +209,10 @@ class StudioServer:
                     self._error(outbox, "binary messages are not accepted; send JSON text")
                 elif message.type == WSMsgType.ERROR:
                     break
-        except (ConnectionError, asyncio.CancelledError) as exc:
-            log.info("studio: %s went away (%s)", outbox.name, type(exc).__name__)
-            if isinstance(exc, asyncio.CancelledError):
-                raise
+            if ws.exception() is not None and outbox.why_closed is None:
+                log.info("studio: %s went away: %s", outbox.name, _reason(ws.exception()))
+        except ConnectionError as exc:
+            log.info("studio: %s went away: %s", outbox.name, _reason(exc))
         finally:
             self.pages.pop(ws, None)
             self.devices.pop(ws, None)
@@ -425,6 +426,14 @@ class StudioServer:
         self._files.shutdown(wait=False, cancel_futures=True)
         if self._renderer is not None:
             self._renderer.release()
+
+
+def _reason(exc: BaseException | None) -> str:
+    """An exception as the one line the log shows."""
+    if exc is None:
+        return "the connection closed"
+    text = str(exc).splitlines()[0] if str(exc) else ""
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
 def split_host(host: str) -> tuple[str, int | None]:
