@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import unicodedata
 from dataclasses import dataclass
 from typing import Any
 
@@ -113,7 +114,7 @@ def _check(action: str, name: str, spec: Spec, value: Any) -> Any:
             raise ProtocolError(f"{where} must be text, got {type(value).__name__}")
         if len(value) > spec.max_len:
             raise ProtocolError(f"{where} is longer than {spec.max_len} characters")
-        if any(ord(c) < 32 or ord(c) == 127 for c in value):
+        if not one_line(value):
             raise ProtocolError(f"{where} holds a control character (a newline?); one line of text is expected")
         if spec.choices and value not in spec.choices:
             raise ProtocolError(f"{where} = {value[:40]!r}; expected one of: {', '.join(spec.choices)}")
@@ -159,6 +160,11 @@ def parse_message(data: str | bytes) -> dict[str, Any]:
     if missing:
         raise ProtocolError(f"{action}: missing field {', '.join(missing)}")
     return out
+
+
+def one_line(text: str) -> bool:
+    """True when `text` has no control character or line separator (a name, a label)."""
+    return not any(unicodedata.category(c) in ("Cc", "Zl", "Zp") for c in text)
 
 
 def _depth(value: Any) -> int:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import stat
+import unicodedata
 from pathlib import Path, PurePosixPath
 
 from faces_base.errors import UserError
@@ -32,7 +33,7 @@ class Workspace:
         """The file `name` (relative, inside the workspace) or a UserError saying why not."""
         if not isinstance(name, str) or not name.strip():
             raise UserError("a file name in the workspace is expected, like 'mine.head'")
-        if len(name) > MAX_NAME or "\\" in name or any(ord(c) < 32 or ord(c) == 127 for c in name):
+        if len(name) > MAX_NAME or "\\" in name or any(unicodedata.category(c) in ("Cc", "Zl", "Zp") for c in name):
             raise UserError(f"file name {name[:40]!r} is not allowed (too long, or a control character "
                             "such as a newline, or a backslash)")
         pure = PurePosixPath(name)
