@@ -249,7 +249,7 @@ def soak(pages: int, seconds: float, rate: float, stalled: int) -> dict:
             while time.monotonic() < grace and any(c.sent for c in clients):
                 time.sleep(0.05)
             elapsed = time.monotonic() - start
-            published = server.call(lambda: server.server.faces_made)
+            published = server.call(lambda: getattr(server.server, "faces_made", None))
         finally:
             for client in clients:
                 client.close()
