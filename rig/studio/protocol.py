@@ -15,6 +15,7 @@ from typing import Any
 
 MAX_MESSAGE = 256 * 1024          # bytes: a script edit is the largest message, far below this
 MAX_DEPTH = 16                    # nesting of objects and lists: a script edit's keys are 4 deep
+MAX_SCRIPT_KEYS = 1000            # keys of one action in a script edit (the state carries them all)
 SIDES = ("both", "l", "r")
 TINTS = ("blush", "pallor")
 MODES = ("shaded", "flat", "wire")
@@ -159,6 +160,9 @@ def parse_message(data: str | bytes) -> dict[str, Any]:
     missing = [name for name, (_, required) in fields.items() if required and name not in out]
     if missing:
         raise ProtocolError(f"{action}: missing field {', '.join(missing)}")
+    keys = out["item"].get("keys") if isinstance(out.get("item"), dict) else None
+    if isinstance(keys, list) and len(keys) > MAX_SCRIPT_KEYS:
+        raise ProtocolError(f"{action}: {len(keys)} keys is more than the {MAX_SCRIPT_KEYS} an action may have")
     return out
 
 

@@ -251,7 +251,10 @@ def test_a_client_gone_mid_message_is_one_log_line(studio, caplog, how):
 def test_a_state_message_carries_only_what_changed(studio, tmp_path):
     ws, _ = page(studio)
     assert send(ws, action="script_new")["type"] == "ok"
-    keys = [[f, (f % 10) / 10] for f in range(1000)]
+    many = [[f, (f % 10) / 10] for f in range(10_000)]
+    answer = send(ws, action="script_edit", op="add", item={"kind": "au", "name": "AU12", "keys": many})
+    assert answer["type"] == "error" and "more than the 1000" in answer["message"]
+    keys = many[:1000]
     for _ in range(5):
         ws.send(json.dumps({"action": "script_edit", "op": "add",
                             "item": {"kind": "au", "name": "AU12", "keys": keys}}))
