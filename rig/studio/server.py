@@ -83,6 +83,7 @@ class StudioServer:
         # carries only what changed from it; and the state's fields (JSON) it was last sent.
         self._sent: dict[web.WebSocketResponse, tuple[Any, Any]] = {}
         self._shown: dict[web.WebSocketResponse, dict[str, str]] = {}
+        self._frames_made: dict[tuple, tuple[Any, Any, bytes]] = {}
         self._renderer = None
         self._thumbs: dict[tuple, bytes] = {}
         self.errors = 0
@@ -313,8 +314,15 @@ class StudioServer:
         if kind == "frame":
             ws, face, tint, seq, head_version = value
             positions, normals, compression = face
-            data = frame_message(positions, normals, seq, head_version, tint, compression,
-                                 before=self._sent.get(ws))
+            before = self._sent.get(ws)
+            # Pages last sent the same face are sent the same bytes but for their seq: made once.
+            key = (id(positions), id(before[0]) if before is not None else None)
+            made = self._frames_made.get(key)
+            if made is None or made[0] is not positions or (before is not None and made[1] is not before[0]):
+                data = frame_message(positions, normals, seq, head_version, tint, compression, before=before)
+                self._frames_made[key] = (positions, before[0] if before is not None else None, data)
+            else:
+                data = made[2][:4] + (seq & 0xFFFFFFFF).to_bytes(4, "little") + made[2][8:]   # the header's seq
             self._sent[ws] = (positions, normals)
             return data
         if kind == "state":
@@ -343,6 +351,7 @@ class StudioServer:
                 log.exception("studio: frame failed")
             else:
                 self.faces_made += 1
+                self._frames_made = {}           # the frames made of the last face
                 version = self.studio.head_version
                 for ws, outbox in self.pages.items():
                     outbox.latest("frame", (ws, face, tint, self._seq.get(ws, 0), version))

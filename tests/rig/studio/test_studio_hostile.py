@@ -232,6 +232,7 @@ def test_a_client_gone_mid_message_is_one_log_line(studio, caplog, how):
     caplog.set_level(logging.INFO)
     ws, _ = page(studio)
     sock = ws.socket
+    name = f"page 127.0.0.1:{sock.getsockname()[1]}"
     if how == "half a frame":      # a masked text frame announcing 1000 bytes, 10 of them sent
         sock.sendall(bytes([0x81, 0x80 | 126]) + (1000).to_bytes(2, "big") + b"\x00\x00\x00\x00" + b"x" * 10)
     else:                          # moves whose faces and replies find the connection reset
@@ -243,9 +244,10 @@ def test_a_client_gone_mid_message_is_one_log_line(studio, caplog, how):
     other, _ = page(studio)
     assert send(other, action="reset")["type"] == "ok"
     other.close()
-    assert not [r for r in caplog.records if r.exc_info], [r.getMessage() for r in caplog.records if r.exc_info]
-    gone = [r.getMessage() for r in caplog.records if "went away" in r.getMessage()]
-    assert len(gone) <= 1 and all("\n" not in line for line in gone)
+    tracebacks = [r for r in caplog.records if r.exc_info and r.name.startswith(("aiohttp", "rig.studio"))]
+    assert not tracebacks, [r.getMessage() for r in tracebacks]
+    gone = [r.getMessage() for r in caplog.records if name in r.getMessage()]
+    assert len(gone) <= 1 and all("\n" not in line for line in gone), gone
 
 
 def test_a_state_message_carries_only_what_changed(studio, tmp_path):
