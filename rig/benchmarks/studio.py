@@ -3,7 +3,7 @@
 With `--pages N`: a soak instead, no browser. N pages (WebSocket clients) each move
 sliders `--rate` times a second for `--seconds`, while `--stalled` more pages never read
 what they are sent; every move's reply time is recorded per page, and the process's
-resident memory (server and clients share it) once a second.
+resident memory of the studio (`faces studio`, a process of its own) once a second.
 
 Each move sets the AU12 slider and dispatches its input event; it ends when the page's
 WebGL viewport has drawn the frame the server computed for it and the GPU has finished it
@@ -118,13 +118,56 @@ def run(args: argparse.Namespace) -> dict:
 SOAK_SLIDERS = ("AU1", "AU2", "AU4", "AU12", "AU26")
 
 
-def _rss_mb() -> float:
-    """This process's resident memory in MiB (Linux /proc; 0 elsewhere)."""
+def _rss_mb(pid: int) -> float:
+    """A process's resident memory in MiB (Linux /proc; 0 elsewhere)."""
     try:
-        with open("/proc/self/statm", encoding="ascii") as statm:
+        with open(f"/proc/{pid}/statm", encoding="ascii") as statm:
             return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
     except (OSError, ValueError, IndexError):
         return 0.0
+
+
+class StudioProcess:
+    """`faces studio` in a process of its own (its memory alone, its own interpreter), on a
+    free loopback port of a fresh workspace."""
+
+    def __init__(self, workspace: str, timeout: float = 120.0):
+        import re
+        import select
+        import subprocess
+        import sys
+        import time
+
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "rig", "studio", "--workspace", workspace, "--port", "0", "--no-browser"],
+            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        deadline, seen = time.monotonic() + timeout, ""
+        while time.monotonic() < deadline and self.process.poll() is None:
+            ready, _, _ = select.select([self.process.stdout], [], [], 0.5)
+            if ready:
+                line = self.process.stdout.readline()
+                seen += line
+                found = re.search(r"serving .* at http://127\.0\.0\.1:(\d+)/", line)
+                if found:
+                    self.port = int(found.group(1))
+                    return
+        self.close()
+        raise UserError(f"faces studio did not start within {timeout:g} s: {seen.strip()[-200:]}")
+
+    @property
+    def rss_mb(self) -> float:
+        return _rss_mb(self.process.pid)
+
+    def close(self) -> None:
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(20)
+            except Exception:  # noqa: BLE001 - it would not stop: end it
+                self.process.kill()
+                self.process.wait(20)
+        if self.process.stdout is not None:
+            self.process.stdout.close()
 
 
 def stalled_page(port: int, receive_buffer: int = 4096):
@@ -161,7 +204,7 @@ class SoakPage:
 
         url = f"ws://127.0.0.1:{port}/ws"
         self.ws = connect(url, additional_headers={"Origin": f"http://127.0.0.1:{port}"}, max_size=None,
-                          open_timeout=60)
+                          open_timeout=60, ping_interval=None)     # the replies are the measure
         self.rate, self.index = rate, index
         self.sent: dict[int, float] = {}
         self.latencies: list[float] = []
@@ -206,15 +249,11 @@ def soak(pages: int, seconds: float, rate: float, stalled: int) -> dict:
     import threading
     import time
 
-    from rig.studio.server import ServerThread, StudioServer
-    from rig.studio.state import Studio
-    from rig.studio.workspace import Workspace
-
     if pages < 1 or seconds <= 0 or rate <= 0 or stalled < 0:
         raise UserError("--pages, --seconds and --rate must be positive, --stalled >= 0")
-    rss = [_rss_mb()]
     with tempfile.TemporaryDirectory(prefix="faces-studio-soak-") as folder:
-        server = ServerThread(StudioServer(Studio(Workspace(folder))))
+        server = StudioProcess(folder)
+        rss = [server.rss_mb]
         stalls, clients = [], []
         try:
             stalls = [stalled_page(server.port) for _ in range(stalled)]
@@ -222,7 +261,7 @@ def soak(pages: int, seconds: float, rate: float, stalled: int) -> dict:
             for client in clients:
                 if not client.welcomed.wait(60):
                     raise UserError("a soak page had no welcome within 60 s")
-            rss.append(_rss_mb())
+            rss.append(server.rss_mb)
             done = threading.Event()
 
             def drive(client: SoakPage) -> None:
@@ -241,7 +280,7 @@ def soak(pages: int, seconds: float, rate: float, stalled: int) -> dict:
                 thread.start()
             while time.monotonic() - start < seconds:
                 time.sleep(min(1.0, max(0.0, seconds - (time.monotonic() - start))))
-                rss.append(_rss_mb())
+                rss.append(server.rss_mb)
             done.set()
             for thread in drivers:
                 thread.join(10)
@@ -249,7 +288,6 @@ def soak(pages: int, seconds: float, rate: float, stalled: int) -> dict:
             while time.monotonic() < grace and any(c.sent for c in clients):
                 time.sleep(0.05)
             elapsed = time.monotonic() - start
-            published = server.call(lambda: getattr(server.server, "faces_made", None))
         finally:
             for client in clients:
                 client.close()
@@ -265,7 +303,6 @@ def soak(pages: int, seconds: float, rate: float, stalled: int) -> dict:
     return {
         "pages": pages, "stalled_pages": stalled, "seconds": elapsed, "rate_per_page": rate,
         "moves": moved, "answered": len(every), "errors": sum(c.errors for c in clients),
-        "faces_published": published,
         "latency_ms": {"p50": _percentile(every, 0.5) if every else None,
                        "p95": _percentile(every, 0.95) if every else None,
                        "p99": _percentile(every, 0.99) if every else None,

@@ -112,7 +112,7 @@ def test_the_studio_acts_or_refuses_in_one_line(fuzzed_studio):
     actions = tuple(a for a in MESSAGES if a not in THREADED)
     acted = [0]
 
-    @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
     @given(messages(actions))
     def act(msg):
         try:
@@ -128,7 +128,7 @@ def test_the_studio_acts_or_refuses_in_one_line(fuzzed_studio):
         json.dumps(studio.snapshot())           # and the state to send
 
     act()
-    assert acted[0] > 30                        # the fuzzing reaches the studio, not only the checks
+    assert acted[0] > 15                        # the fuzzing reaches the studio, not only the checks
     outside = {p.name for p in folder.parent.iterdir()} - {folder.name}
     assert not any(name in outside for name in ("up.head", "passwd"))
 

@@ -17,6 +17,5 @@ def test_a_short_soak_answers_every_move_and_reports_its_figures():
     assert len(figures["per_page"]) == 3 and all(p["answered"] == p["moves"] > 0 for p in figures["per_page"])
     latency = figures["latency_ms"]
     assert 0 < latency["p50"] <= latency["p95"] <= latency["p99"] <= latency["max"]
-    assert 0 < figures["faces_published"] <= figures["moves"] + 3
     rss = figures["rss_mb"]
     assert 0 < rss["start"] <= rss["max"] and rss["end"] <= rss["max"]
