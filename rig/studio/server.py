@@ -84,6 +84,7 @@ class StudioServer:
         self._sent: dict[web.WebSocketResponse, tuple[Any, Any]] = {}
         self._shown: dict[web.WebSocketResponse, dict[str, str]] = {}
         self._frames_made: dict[tuple, tuple[Any, Any, bytes]] = {}
+        self._mesh: tuple[Any, bytes] = (None, b"")      # the mesh message of the current head
         self._renderer = None
         self._thumbs: dict[tuple, bytes] = {}
         self.errors = 0
@@ -189,7 +190,9 @@ class StudioServer:
     async def _websocket(self, request: web.Request) -> web.WebSocketResponse:
         if not self.origin_ok(request):
             return web.Response(status=403, text="studio: WebSocket from another origin refused")
-        ws = web.WebSocketResponse(max_msg_size=WIRE_LIMIT, heartbeat=20)
+        # No per-message deflate: float32 faces hardly compress, and on loopback compressing
+        # every message for every page costs the server more than it saves.
+        ws = web.WebSocketResponse(max_msg_size=WIRE_LIMIT, heartbeat=20, compress=False)
         await ws.prepare(request)
         device = request.query.get("role") == "device"
         peer = request.transport.get_extra_info("peername") if request.transport else None
@@ -233,7 +236,10 @@ class StudioServer:
         studio = self.studio
         snapshot = studio.snapshot()
         outbox.put(json.dumps({"type": "welcome", "layout": self.layout(), "state": snapshot}))
-        outbox.put(mesh_message(studio.conformer.head, self.palette, studio.head_version))
+        if self._mesh[0] != (studio.head_version, id(studio.conformer.head)):
+            self._mesh = ((studio.head_version, id(studio.conformer.head)),
+                          mesh_message(studio.conformer.head, self.palette, studio.head_version))
+        outbox.put(self._mesh[1])
         self._shown[ws] = _fields(snapshot)
         self.pages[ws] = outbox
         outbox.latest("frame", (ws, *self._face(), 0, studio.head_version))
