@@ -204,7 +204,7 @@ class SoakPage:
 
         url = f"ws://127.0.0.1:{port}/ws"
         self.ws = connect(url, additional_headers={"Origin": f"http://127.0.0.1:{port}"}, max_size=None,
-                          open_timeout=60, ping_interval=None)     # the replies are the measure
+                          open_timeout=60, ping_interval=None).__enter__()    # the replies are the measure
         self.rate, self.index = rate, index
         self.sent: dict[int, float] = {}
         self.latencies: list[float] = []
