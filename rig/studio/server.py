@@ -7,9 +7,17 @@ shaders `faces render` uses); `/thumb/NAME.png` an expression rendered by the re
 binary messages (the mesh once, then a frame of positions and normals whenever the face
 changes). `/ws?role=device` is for `studio://` devices: JSON control events only.
 
-Security: WebSockets whose Origin is not this server's are refused (a page from elsewhere
-in the same browser cannot drive the studio); when a token is required (any host other
-than loopback) every request carries it (`?token=`, or the cookie the page gets with it).
+Security (docs/studio-security.md): WebSockets whose Origin is not this server's are
+refused (a page from elsewhere in the same browser cannot drive the studio); when a token
+is required (any host other than loopback) every request carries it (`?token=`, or the
+cookie the page gets with it); without one, the Host must be loopback on this port.
+
+Serving many pages: no send is ever awaited while a message is handled. Each connection
+has an `Outbox` (rig/studio/outbox.py) that its own task sends, so a page that reads
+slowly gets only the newest face and state, and one that stops reading is closed.
+Messages are applied one at a time, in order; what they changed is published once for a
+burst of them (one face, one state), then their replies. Messages that read or write
+files run on a worker thread with a time limit.
 """
 from __future__ import annotations
 
