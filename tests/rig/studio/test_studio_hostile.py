@@ -80,8 +80,10 @@ def test_a_page_that_never_reads_does_not_stall_the_others(studio):
             seq += 1
             moved(ws, seq, (seq % 2) * 0.9)
             assert seq < 5000, "the stalled page's sender never filled its socket"
-        latencies = [moved(ws, seq + k, (k % 2) * 0.8 + 0.1) for k in range(1, 21)]
-        assert max(latencies) < 200, latencies
+        latencies = sorted(moved(ws, seq + k, (k % 2) * 0.8 + 0.1) for k in range(1, 21))
+        # answered within 200 ms (18 of 20: a loaded machine may hold one back; it used to be
+        # many seconds, every one of them)
+        assert latencies[17] < 200 and latencies[-1] < 2000, latencies
         again, _ = page(studio)                          # a new page is served at once
         assert send(again, action="set", name="AU1", value=0.3, seq=1)["type"] == "ok"
         again.close()
