@@ -89,6 +89,16 @@ def test_a_page_that_never_reads_does_not_stall_the_others(studio):
         again.close()
         held = stalled_outbox(studio, stalled)
         assert held.queued == 0 and held.dropped > 0     # only the newest face waits for it
+        # the rig's faces still reach the reading page
+        state = studio.server.studio
+
+        def rig_frame(value):
+            state.source, state.rig_values = "rig", {"AU12": value}
+            studio.server._rig_news("frame")
+
+        for value in (0.2, 0.6):
+            studio.call(rig_frame, value)
+            wait_for(lambda: isinstance(ws.recv(timeout=5), bytes), what="a rig frame")
     finally:
         stalled.close()
         ws.close()
