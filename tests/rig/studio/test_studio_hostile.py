@@ -330,4 +330,17 @@ def test_closing_an_unreading_page_does_not_wait_on_it():
         box.put("d")                                          # the fourth: the queue is full
         assert box.closed and transport.aborted and "not reading" in box.why_closed
 
-    asyncio.run(scenario())
+    # on a thread of its own: the browser tests' Playwright may hold this thread's loop
+    failed = []
+    thread = threading.Thread(target=lambda: failed.extend(_errors(lambda: asyncio.run(scenario()))))
+    thread.start()
+    thread.join(30)
+    assert not failed, failed
+
+
+def _errors(fn):
+    try:
+        fn()
+    except BaseException as exc:  # noqa: BLE001 - reported to the test's thread
+        return [exc]
+    return []
