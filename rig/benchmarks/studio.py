@@ -138,9 +138,14 @@ class StudioProcess:
         import sys
         import time
 
+        import importlib.util
+
+        # the same code as this process runs: the folder holding this `rig` package first
+        here = str(Path(next(iter(importlib.util.find_spec("rig").submodule_search_locations))).parent)
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join([here, *filter(None, [os.environ.get("PYTHONPATH")])])}
         self.process = subprocess.Popen(
             [sys.executable, "-m", "rig", "studio", "--workspace", workspace, "--port", "0", "--no-browser"],
-            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env)
         deadline, seen = time.monotonic() + timeout, ""
         while time.monotonic() < deadline and self.process.poll() is None:
             ready, _, _ = select.select([self.process.stdout], [], [], 0.5)
