@@ -74,6 +74,7 @@ nav:
       - Construct and Modify: conformation.md
   - The studio:
       - The studio: studio.md
+      - What the studio refuses: studio-security.md
   - Export: export.md
   - Benchmarks: benchmarks.md
   - Devices and simulators:

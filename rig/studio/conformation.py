@@ -28,13 +28,13 @@ class ConformationScript:
         from faces_core.animate.animation import HEAD_SUFFIXES, load_animation
         from faces_core.animate.script import read_script
 
-        path = workspace.path(name)
+        path = workspace.file(name, "script")
         for step in read_script(path).metamorphoses:      # the heads it names: workspace files only
             for named in (step.from_head, step.to_head):
                 if named not in ("current", "default"):
                     for suffix in HEAD_SUFFIXES:
                         for folder in (Path(name).parent, Path(".")):
-                            workspace.path(folder.joinpath(named + suffix).as_posix())
+                            workspace.existing(folder.joinpath(named + suffix).as_posix(), "head")
         animation = load_animation([path], head=head, heads_dir=workspace.root)
         heads = {k: v for k, v in animation.heads.items() if k != "current"}
         return cls(name, animation.conformation, heads)

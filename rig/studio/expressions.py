@@ -99,7 +99,7 @@ class Expressions:
         name = name or LIBRARY_FILE
         if not name.endswith(".toml"):
             raise UserError(f"{name}: an expression library is a .toml file")
-        self.library.save(workspace.path(name))
+        self.library.save(workspace.target(name))
         return Changes(reply={"saved": name})
 
     def json(self) -> dict[str, Any]:

@@ -16,6 +16,7 @@ from typing import Any
 
 from faces_base.errors import UserError
 from rig.studio.changes import Changes
+from rig.studio.mapping_paths import studio_mapping
 from rig.studio.workspace import Workspace
 
 OVERDUB_BASE = ".studio_overdub_base.scr"
@@ -46,12 +47,8 @@ class LiveRig:
         """Take folders in the workspace (a take.toml manifest inside), newest first."""
         from rig.takes.take import MANIFEST
 
-        out = []
-        for path in sorted(self.workspace.root.iterdir(), key=lambda p: p.stat().st_mtime, reverse=True):
-            if path.is_dir() and not path.is_symlink() and (path / MANIFEST).is_file():
-                script = path / "take.scr"
-                out.append({"name": path.name, "script": f"{path.name}/take.scr" if script.is_file() else None})
-        return out[:50]
+        return [{"name": name, "script": f"{name}/take.scr" if script else None}
+                for name, script in self.workspace.take_folders(MANIFEST)[:50]]
 
     def next_take(self) -> str:
         """The first take name (take1, take2, ...) not yet in the workspace."""
@@ -63,10 +60,10 @@ class LiveRig:
     def _mapping(self, name: str) -> Path:
         if self.running:
             raise UserError("the rig is running; stop it first")
-        mapping = self.workspace.path(name)
-        if not mapping.is_file():
+        if not self.workspace.path(name).exists():
             raise UserError(f"{name}: no such mapping file in the workspace; choose one to start from")
-        return mapping
+        # every path the mapping names must be inside the workspace (rig/studio/mapping_paths.py)
+        return studio_mapping(self.workspace, name)
 
     def start(self, mapping_name: str, take_name: str | None, head: str | None) -> Changes:
         """Start the show of a workspace mapping, recording `take_name` (a new folder) if given."""
@@ -106,7 +103,7 @@ class LiveRig:
         from rig.studio.rig_session import OverdubSession
 
         mapping = self._mapping(mapping_name)
-        out = self.workspace.path(out_name)
+        out = self.workspace.target(out_name)
         if punch is not None and punch[1] < punch[0]:
             raise UserError(f"overdub: the punch range {punch[0]}:{punch[1]} ends before it starts")
         base = self.workspace.path(OVERDUB_BASE)

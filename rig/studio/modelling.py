@@ -184,7 +184,7 @@ class HeadModelling:
 
         if not name.endswith(".head"):
             raise UserError(f"{name}: save the head as a .head file (it keeps muscles and groups)")
-        write_head(self.conformer.head, workspace.path(name))
+        write_head(self.conformer.head, workspace.target(name))
         return Changes(reply={"saved": name})
 
     def save_recipe(self, workspace: Workspace, name: str) -> Changes:

@@ -9,12 +9,15 @@ an error reply (the page shows it) and goes on running.
 from __future__ import annotations
 
 import json
+import unicodedata
 from dataclasses import dataclass
 from typing import Any
 
 from faces_base.fields import Choice, FieldError, Flag, Number, Text, Whole, is_number
 
 MAX_MESSAGE = 256 * 1024          # bytes: a script edit is the largest message, far below this
+MAX_DEPTH = 16                    # nesting of objects and lists: a script edit's keys are 4 deep
+MAX_SCRIPT_KEYS = 1000            # keys of one action in a script edit (the state carries them all)
 SIDES = ("both", "l", "r")
 TINTS = ("blush", "pallor")
 MODES = ("shaded", "flat", "wire")
@@ -84,9 +87,13 @@ COMMON = {"seq": (Whole(0, 2**53), False)}
 
 def _check(action: str, name: str, spec: Spec, value: Any) -> Any:
     try:
-        return spec.check(value)
+        checked = spec.check(value)
     except FieldError as exc:
         raise ProtocolError(f"{action}: field {name!r}: {exc}"[:400]) from None
+    if isinstance(checked, str) and not one_line(checked):
+        raise ProtocolError(f"{action}: field {name!r} holds a control character (a newline?); "
+                            "one line of text is expected")
+    return checked
 
 
 def parse_message(data: str | bytes) -> dict[str, Any]:
@@ -97,6 +104,10 @@ def parse_message(data: str | bytes) -> dict[str, Any]:
         message = json.loads(data)
     except (ValueError, UnicodeDecodeError) as exc:
         raise ProtocolError(f"malformed JSON: {exc}"[:200]) from None
+    except RecursionError:       # the decoder recurses: a thousand levels exhaust it
+        raise ProtocolError(f"message nested deeper than {MAX_DEPTH} levels") from None
+    if _depth(message) > MAX_DEPTH:
+        raise ProtocolError(f"message nested deeper than {MAX_DEPTH} levels")
     if not isinstance(message, dict):
         raise ProtocolError("a message is a JSON object like {\"action\": \"set\", ...}")
     action = message.get("action")
@@ -116,7 +127,28 @@ def parse_message(data: str | bytes) -> dict[str, Any]:
     missing = [name for name, (_, required) in fields.items() if required and name not in out]
     if missing:
         raise ProtocolError(f"{action}: missing field {', '.join(missing)}")
+    keys = out["item"].get("keys") if isinstance(out.get("item"), dict) else None
+    if isinstance(keys, list) and len(keys) > MAX_SCRIPT_KEYS:
+        raise ProtocolError(f"{action}: {len(keys)} keys is more than the {MAX_SCRIPT_KEYS} an action may have")
     return out
+
+
+def one_line(text: str) -> bool:
+    """True when `text` has no control character or line separator (a name, a label)."""
+    return not any(unicodedata.category(c) in ("Cc", "Zl", "Zp") for c in text)
+
+
+def _depth(value: Any) -> int:
+    """How deep lists and objects nest in a decoded message (without recursing: a hostile
+    message may nest a thousand levels)."""
+    deepest, todo = 0, [(value, 1)]
+    while todo:
+        item, depth = todo.pop()
+        if isinstance(item, (dict, list)):
+            deepest = max(deepest, depth)
+            if depth <= MAX_DEPTH:
+                todo += [(child, depth + 1) for child in (item.values() if isinstance(item, dict) else item)]
+    return deepest
 
 
 def finite_numbers(value: Any, where: str, limit: float = 100.0) -> None:

@@ -59,7 +59,7 @@ class ScriptEditor:
         conformation script whose metamorphoses the facial actions then play on."""
         from faces_core.animate.script import read_script
 
-        path = self.workspace.path(name)
+        path = self.workspace.file(name, "script")
         try:
             seq = read_script(path, library=self.expressions.library)
             if not isinstance(seq, FacialSequence):
@@ -90,7 +90,7 @@ class ScriptEditor:
         name = name or self.path
         if not name:
             raise UserError("name the file to save the script in")
-        write_script(seq, self.workspace.path(name), library=self.expressions.library)
+        write_script(seq, self.workspace.target(name), library=self.expressions.library)
         self.path = name
         return Changes(state=True, reply={"saved": name})
 

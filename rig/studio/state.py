@@ -5,7 +5,7 @@
 the current state; `snapshot()` and `values()` what the pages show; `layout()` how they
 build their panels; `head`, `head_version`, `library`, `library_version`,
 `expression_frame()` the mesh and the thumbnails; `controls()` what studio:// devices
-hear first; `rig_news()`, `rig_status()` and `stop_rig()` the live rig's side.
+hear first; `overdub_script()`, `rig_status()` and `stop_rig()` the live rig's side.
 
 It holds what the face shows (`source`: the sliders, the open script's frame or the
 running rig), the eyes, pupils and tint, the render mode, and one part per concept:
@@ -161,19 +161,16 @@ class Studio:
     def rig_status(self) -> dict[str, Any] | None:
         return self.live.status()
 
-    def rig_news(self, kind: str) -> str:
-        """The rig's news, acted on: an overdub pass over opens the script it wrote (or the
-        script panel says why it cannot). Returns "frame" or "status" for the pages."""
-        if kind == "overdub-done":
-            done = self.live.finished_pass
-            if done is not None and done.written:
-                try:
-                    name = Path(done.out).resolve().relative_to(self.workspace.root.resolve()).as_posix()
-                    self.apply({"action": "script_open", "path": name})
-                except (UserError, ValueError):
-                    pass                  # the script panel shows why (scripts.error)
-            return "status"
-        return kind
+    def overdub_script(self) -> str | None:
+        """The workspace name of the script the last overdub pass wrote, when it wrote one
+        (the server opens it in the timeline, off its event loop)."""
+        done = self.live.finished_pass
+        if done is None or not done.written:
+            return None
+        try:
+            return Path(done.out).resolve().relative_to(self.workspace.root.resolve()).as_posix()
+        except ValueError:
+            return None
 
     def stop_rig(self) -> None:
         """Ask the rig, if it runs, to stop (the studio is closing); it ends on its own thread."""
