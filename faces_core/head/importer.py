@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from faces_core.head.closed_openings import joined_far, socket_lining, sphere_fit
 from faces_core.head.eyeball import make_eyeball
 from faces_core.geometry import vertex_normals
 from faces_core.head.head import MATERIALS, Head
@@ -40,6 +41,8 @@ from faces_base.errors import FileFormatError, UserError
 from faces_core.data import DATA_DIR
 
 SETTINGS_FILE = DATA_DIR / "importer.toml"
+# An imported head's materials: the engine's, and a tongue when the mesh brings one
+IMPORT_MATERIALS: tuple[str, ...] = MATERIALS + ("tongue",)
 SIDES = ("l", "r")
 
 
@@ -176,7 +179,7 @@ class _Builder:
         start = self.count
         self.positions.append(np.asarray(positions, dtype=np.float64))
         self.triangles.append(np.asarray(triangles, dtype=np.int32) + start)
-        self.materials.append(np.full(len(positions), MATERIALS.index(material), dtype=np.int16))
+        self.materials.append(np.full(len(positions), IMPORT_MATERIALS.index(material), dtype=np.int16))
         self.count += len(positions)
         return np.arange(start, self.count)
 
@@ -316,6 +319,7 @@ def _near_features(p: np.ndarray, lm: dict[str, int], P: dict[str, np.ndarray], 
     sources: dict[str, tuple[list[str], float]] = {
         "lips": (lips, float(reach["lips"]) * mouth_width),
         "mouth": (lips, float(reach["mouth"]) * mouth_width),
+        "mouth_inside": (lips, float(reach["mouth_inside"]) * mouth_width),
         "nose": (nose, float(reach["nose"]) * span),
     }
     for s in SIDES:
@@ -423,12 +427,17 @@ def _eyeball_centre(face: _Face, s: str, r: float, cfg: dict[str, Any], lids: np
 
 
 def _add_eyeballs(face: _Face, eyes: dict[str, Opening], cfg: dict[str, Any], build: _Builder,
-                  groups: dict, landmarks: dict, anchors: dict) -> None:
-    """An eyeball behind each opening, sized from its corners; pupil landmarks, eye centres."""
+                  groups: dict, landmarks: dict, anchors: dict,
+                  own: dict[str, tuple[np.ndarray, float]] | None = None) -> None:
+    """An eyeball behind each opening, sized from its corners (or where the mesh's own eye
+    is, as large); pupil landmarks, eye centres."""
     for s in SIDES:
-        r = float(cfg["radius"]) * 2.0 * eyes[s].half_width
-        lids = np.concatenate([groups[f"lid_upper_{s}"], groups[f"lid_lower_{s}"]])
-        centre = _eyeball_centre(face, s, r, cfg, lids)
+        if own and s in own:
+            centre, r = np.asarray(own[s][0], dtype=np.float64), float(own[s][1])
+        else:
+            r = float(cfg["radius"]) * 2.0 * eyes[s].half_width
+            lids = np.concatenate([groups[f"lid_upper_{s}"], groups[f"lid_lower_{s}"]])
+            centre = _eyeball_centre(face, s, r, cfg, lids)
         pos, tri, parts = make_eyeball(centre, r, rings=int(cfg["rings"]), segments=int(cfg["segments"]),
                                        pupil_radius=float(cfg["pupil_radius"]) * r,
                                        iris_radius=float(cfg["iris_radius"]) * r)
@@ -444,9 +453,10 @@ def _add_eyeballs(face: _Face, eyes: dict[str, Opening], cfg: dict[str, Any], bu
 
 
 def _add_lips_and_mouth(face: _Face, inner: Opening, cfg: dict[str, Any], build: _Builder,
-                        groups: dict) -> None:
+                        groups: dict, own: OwnParts, report: ImportReport) -> None:
     """Lip groups and material between the lip line and the outer lip line, near the lip
-    landmarks along the surface; a mouth interior."""
+    landmarks along the surface; the mouth inside: the mesh's own teeth and tongue where it
+    has them, and a dark interior behind them unless the lips roll into a mouth of its own."""
     P = face.P
     outer = Opening.from_points(P["mouth_corner_r"], P["mouth_corner_l"], P["upper_lip_mid"],
                                 P["lower_lip_mid"])
@@ -461,9 +471,44 @@ def _add_lips_and_mouth(face: _Face, inner: Opening, cfg: dict[str, Any], build:
     groups["lip_lower"] = np.flatnonzero(in_lips & ~upper_side).astype(np.int32)
     build.materials[0][in_lips] = MATERIALS.index("lip")
     width = 2.0 * outer.half_width
+    for part, material in (("teeth_upper", "teeth"), ("teeth_lower", "teeth"), ("tongue", "tongue")):
+        mesh = getattr(own, part)
+        if mesh is not None:
+            groups[part] = build.add(mesh[0], mesh[1], material).astype(np.int32)
+    if "mouth" in report.openings and report.openings["mouth"].startswith("lip line open"):
+        # the lips roll inward into the mesh's own mouth: its skin behind the lip line is
+        # the mouth's inside, and the lips' colour stops where they turn in
+        inside = face.near["mouth_inside"] & face.used
+        build.materials[0][inside] = MATERIALS.index("mouth")
+        groups["mouth"] = groups["mouth_inside"] = np.flatnonzero(inside).astype(np.int32)
+        for g in ("lips", "lip_upper", "lip_lower"):
+            groups[g] = groups[g][~inside[groups[g]]]
+        return
     back_z = min(P["mouth_corner_l"][2], P["mouth_corner_r"][2]) - float(cfg["mouth"]["setback"]) * width
     mpos, mtri = _mouth_interior(inner, width, cfg["mouth"], back_z)
     groups["mouth"] = build.add(mpos, mtri, "mouth").astype(np.int32)
+
+
+def _add_lashes(own: OwnParts, build: _Builder, groups: dict, weights: dict, p: np.ndarray) -> None:
+    """The mesh's own lashes, in hair colour, each vertex closing with its lid as the lid's
+    skin nearest it does (so the lashes ride the lid margin through a blink)."""
+    from scipy.spatial import cKDTree
+
+    for key in sorted(own.lashes):
+        which, side = key.split("_")
+        pos, tri = own.lashes[key]
+        idx = build.add(pos, tri, "hair").astype(np.int32)
+        name = f"lid_{which}_{side}"
+        lid = groups[name]
+        if len(lid):
+            near = cKDTree(p[lid]).query(pos)[1]
+            w = weights[name][lid][near]
+        else:
+            w = np.zeros(len(pos), np.float32)
+        weights[name] = np.concatenate([weights[name], np.zeros(build.count - len(weights[name]), np.float32)])
+        weights[name][idx] = w
+        groups[name] = np.concatenate([lid, idx[w > 0]]).astype(np.int32)
+        groups[f"lashes_{side}"] = np.concatenate([groups.get(f"lashes_{side}", np.zeros(0, np.int32)), idx])
 
 
 def _add_regions(face: _Face, cfg: dict[str, Any], groups: dict) -> None:
@@ -615,6 +660,23 @@ def _check_parts(head: Head, span: float, cfg: dict[str, Any], report: ImportRep
                                        "is it on the right vertex?")
 
 
+Mesh = tuple[np.ndarray, np.ndarray]   # positions (V, 3), triangles (T, 3)
+
+
+@dataclass
+class OwnParts:
+    """Parts a mesh brings of its own, in the skin's coordinates: each eye's mesh (its
+    centre and size place the engine's eyeball, which turns, and its lids close round it),
+    teeth and tongue (the mouth inside, the lower teeth and tongue moving with the jaw) and
+    lashes (keyed 'upper_l', 'lower_r' ...: following their lid)."""
+
+    eyes: dict[str, np.ndarray] = field(default_factory=dict)      # side -> (V, 3) eye mesh points
+    teeth_upper: Mesh | None = None
+    teeth_lower: Mesh | None = None
+    tongue: Mesh | None = None
+    lashes: dict[str, Mesh] = field(default_factory=dict)
+
+
 def import_face(mesh_path: str | Path, landmarks_path: str | Path,
                 settings: dict[str, Any] | None = None) -> Head:
     """A rigged head from a face mesh (.obj or .pts) and its landmarks file (TOML)."""
@@ -624,11 +686,46 @@ def import_face(mesh_path: str | Path, landmarks_path: str | Path,
 def import_face_with_report(mesh_path: str | Path, landmarks_path: str | Path,
                             settings: dict[str, Any] | None = None) -> tuple[Head, ImportReport]:
     """The rigged head and what the import found (parts, openings, neck rows, warnings)."""
-    start = time.perf_counter()
-    cfg = settings or read_settings()
     raw, tris = read_mesh(mesh_path)
     lm = read_landmarks(landmarks_path, len(raw))
-    p = normalise(raw, lm, float(cfg["normalise"]["fill"]), landmarks_path)
+    return import_mesh(raw, tris, lm, Path(mesh_path).stem, landmarks_path, settings)
+
+
+def _normalise_parts(raw: np.ndarray, own: OwnParts, lm: dict[str, int], fill: float,
+                     source: object) -> tuple[np.ndarray, OwnParts]:
+    """The skin and its own parts normalised together (one rotation, centre and scale)."""
+    pieces: list[np.ndarray] = [raw]
+    pieces += [own.eyes[s] for s in sorted(own.eyes)]
+    meshes = [("teeth_upper", own.teeth_upper), ("teeth_lower", own.teeth_lower), ("tongue", own.tongue)]
+    pieces += [m[0] for _, m in meshes if m is not None]
+    pieces += [own.lashes[k][0] for k in sorted(own.lashes)]
+    moved = normalise(np.concatenate(pieces), lm, fill, source)
+    bounds = np.cumsum([0] + [len(x) for x in pieces])
+    out = iter(moved[a:b] for a, b in zip(bounds[:-1], bounds[1:]))
+    p = next(out)
+    placed = OwnParts(eyes={s: next(out) for s in sorted(own.eyes)})
+    for name, m in meshes:
+        if m is not None:
+            setattr(placed, name, (next(out), m[1]))
+    placed.lashes = {k: (next(out), own.lashes[k][1]) for k in sorted(own.lashes)}
+    return p, placed
+
+
+def import_mesh(raw: np.ndarray, tris: np.ndarray, lm: dict[str, int], name: str, source: object = None,
+                settings: dict[str, Any] | None = None, own: OwnParts | None = None
+                ) -> tuple[Head, ImportReport]:
+    """A rigged head from a skin mesh (positions, triangles), its landmarks and the parts
+    it brings of its own; what the import found."""
+    start = time.perf_counter()
+    cfg = settings or read_settings()
+    tris = np.asarray(tris, dtype=np.int32)
+    landmarks_path = source if source is not None else name
+    if own is None:
+        own = OwnParts()
+        p = normalise(raw, lm, float(cfg["normalise"]["fill"]), landmarks_path)
+    else:
+        p, own = _normalise_parts(np.asarray(raw, dtype=np.float64), own, lm,
+                                  float(cfg["normalise"]["fill"]), landmarks_path)
     P = {name: p[i] for name, i in lm.items()}
     eye_open = {s: np.mean([P[f"eye_inner_{s}"], P[f"eye_outer_{s}"], P[f"upper_lid_mid_{s}"],
                             P[f"lower_lid_mid_{s}"]], axis=0) for s in SIDES}
@@ -645,15 +742,38 @@ def import_face_with_report(mesh_path: str | Path, landmarks_path: str | Path,
                                 P["lower_lip_inner"])
     cuts = [(f"eye_{s}", eyes[s], float(cfg["eye_opening"]["rim"]), near[f"eye_{s}"]) for s in SIDES]
     cuts.append(("mouth", inner, float(cfg["lips"]["rim"]), near["mouth"]))
+    own_eyes = {s: sphere_fit(own.eyes[s]) for s in own.eyes}
     for name, opening, rim, where in cuts:
         if existing[name] is not None:
             report.openings[name] = f"found ({len(existing[name])} edge vertices)"
+            continue
+        side = name[-1]
+        if name.startswith("eye") and side in own_eyes:   # a lined socket round the mesh's own eye
+            centre, radius = own_eyes[side]
+            lining = socket_lining(p, tris, centre, radius, float(cfg["socket"]["reach"]))
+            tris = tris[~lining]
+            report.openings[name] = f"socket lining cut ({int(lining.sum())} triangles facing the eye)"
+            continue
+        if name == "mouth" and joined_far(p, tris, lm["upper_lip_inner"], lm["lower_lip_inner"],
+                                          float(cfg["lips"]["joined_far"])):
+            report.openings[name] = "lip line open (the lips touch but are not joined)"
             continue
         before = len(tris)
         tris = _cut_opening(p, tris, opening, rim, where)
         report.openings[name] = f"cut ({before - len(tris)} triangles)"
     used = np.zeros(len(p), bool)
     used[tris.ravel()] = True
+    if report.openings["mouth"].startswith("lip line open"):
+        # the mouth's own inside: nearer the inner lip line than the lips' outer line along
+        # the skin (the lips roll inward; the chin and cheeks lie the other way)
+        upper_d, lower_d = graph.distance([lm["upper_lip_inner"]]), graph.distance([lm["lower_lip_inner"]])
+        inner_d = np.minimum(upper_d, lower_d)
+        outer_d = graph.distance([lm["upper_lip_mid"], lm["lower_lip_mid"], lm["mouth_corner_l"], lm["mouth_corner_r"]])
+        near["mouth_inside"] &= inner_d < outer_d
+        # its floor follows the jaw, its roof stays: by which inner lip is nearer along the skin
+        gap = np.where(np.isfinite(upper_d - lower_d), upper_d - lower_d, 0.0)
+        band = float(cfg["mouth"]["inside_band"]) * float(np.linalg.norm(P["mouth_corner_l"] - P["mouth_corner_r"]))
+        mouth_jaw = smoothstep(0.5 + gap / (2.0 * band)).astype(np.float32)
     face = _Face(p, P, used, span, float(np.linalg.norm(P["forehead_mid"] - P["chin"])), eye_open, near)
     face.neck = find_neck(p, used, P, span, graph.mean_edge, cfg["neck"])
 
@@ -670,7 +790,7 @@ def import_face_with_report(mesh_path: str | Path, landmarks_path: str | Path,
                              float(lid_cfg[f"{which}_height"]) * width, float(lid_cfg["corner_shape"]))
             weights[f"lid_{which}_{s}"] = w
             groups[f"lid_{which}_{s}"] = np.flatnonzero(w > 0).astype(np.int32)
-    _add_eyeballs(face, eyes, cfg["eyeball"], build, groups, landmarks, anchors)
+    _add_eyeballs(face, eyes, cfg["eyeball"], build, groups, landmarks, anchors, own_eyes)
     for s in SIDES:   # the upper lid's weights again, now the eye centre it turns about is known
         centre = anchors[f"eye_center_{s}"]
         up, low = P[f"upper_lid_mid_{s}"] - centre, P[f"lower_lid_mid_{s}"] - centre
@@ -681,21 +801,25 @@ def import_face_with_report(mesh_path: str | Path, landmarks_path: str | Path,
                          float(lid_cfg["corner_shape"]), turn=(centre, full, rim))
         weights[f"lid_upper_{s}"] = w
         groups[f"lid_upper_{s}"] = np.flatnonzero(w > 0).astype(np.int32)
-    _add_lips_and_mouth(face, inner, cfg, build, groups)
+    _add_lips_and_mouth(face, inner, cfg, build, groups, own, report)
+    if "mouth_inside" in groups:
+        weights["mouth_jaw"] = mouth_jaw
+    _add_lashes(own, build, groups, weights, p)
     _add_regions(face, cfg, groups)
     _jaw_and_neck_anchors(face, cfg["anchors"], anchors)
 
     positions = np.concatenate(build.positions).astype(np.float32)
     for name, w in list(weights.items()):
         full = np.zeros(len(positions), dtype=np.float32)
-        full[:len(p)] = w
+        full[:len(w)] = w
         weights[name] = full
     normals = vertex_normals(positions[:len(p)], tris)      # the skull: skin set in
     skull = positions[:len(p)] - normals * float(cfg["skull"]["thickness"]) * face.span
     groups["mirror"] = _mirror_map(positions.astype(np.float64))
-    head = Head(name=Path(mesh_path).stem, positions=positions,
+    head = Head(name=name, positions=positions,
                 triangles=np.concatenate(build.triangles).astype(np.int32), groups=groups,
                 landmarks=landmarks, anchors=anchors, vertex_material=np.concatenate(build.materials),
+                material_names=IMPORT_MATERIALS if own.tongue is not None else MATERIALS,
                 weights=weights, skull_positions=skull.astype(np.float32),
                 skull_triangles=tris.astype(np.int32))
     head = rig_head(head)

@@ -361,7 +361,7 @@ def jaw_weights(head: Head, params: dict[str, Any] | None = None) -> np.ndarray:
     across the cheek; mid-mouth the lower lip follows fully and the upper lip not at all,
     towards the corners both blend into the band; the weight fades out under the
     mandible's border, behind its back edge and up to the joints' height (the skull).
-    Lower teeth follow fully, upper teeth not.
+    Lower teeth and the tongue follow fully, upper teeth not.
     """
     prm = params or _rigging_params()["jaw"]
     units = face_units(head)
@@ -409,6 +409,12 @@ def jaw_weights(head: Head, params: dict[str, Any] | None = None) -> np.ndarray:
     w[np.intersect1d(upper, lower)] = 0.5
     w[np.asarray(head.groups.get("teeth_upper", empty))] = 0.0
     w[np.asarray(head.groups.get("teeth_lower", empty))] = 1.0
+    w[np.asarray(head.groups.get("tongue", empty))] = 1.0
+    # a mesh's own mouth inside (its lips rolling into a mouth bag) brings its own split:
+    # the floor follows the mandible, the roof stays (weight 'mouth_jaw', from the import)
+    bag = np.asarray(head.groups.get("mouth_inside", empty))
+    if len(bag) and "mouth_jaw" in head.weights:
+        w[bag] = head.weights["mouth_jaw"][bag]
     return w.astype(np.float32)
 
 
