@@ -481,6 +481,7 @@ def _add_lips_and_mouth(face: _Face, inner: Opening, cfg: dict[str, Any], build:
         inside = face.near["mouth_inside"] & face.used
         build.materials[0][inside] = MATERIALS.index("mouth")
         groups["mouth"] = groups["mouth_inside"] = np.flatnonzero(inside).astype(np.int32)
+        groups["skin"] = groups["skin"][~inside[groups["skin"]]]     # the muscles' domain is the face
         for g in ("lips", "lip_upper", "lip_lower"):
             groups[g] = groups[g][~inside[groups[g]]]
         return
@@ -711,7 +712,7 @@ def _normalise_parts(raw: np.ndarray, own: OwnParts, lm: dict[str, int], fill: f
     return p, placed
 
 
-def import_mesh(raw: np.ndarray, tris: np.ndarray, lm: dict[str, int], name: str, source: object = None,
+def import_mesh(raw: np.ndarray, tris: np.ndarray, lm: dict[str, int], head_name: str, source: object = None,
                 settings: dict[str, Any] | None = None, own: OwnParts | None = None
                 ) -> tuple[Head, ImportReport]:
     """A rigged head from a skin mesh (positions, triangles), its landmarks and the parts
@@ -719,7 +720,7 @@ def import_mesh(raw: np.ndarray, tris: np.ndarray, lm: dict[str, int], name: str
     start = time.perf_counter()
     cfg = settings or read_settings()
     tris = np.asarray(tris, dtype=np.int32)
-    landmarks_path = source if source is not None else name
+    landmarks_path = source if source is not None else head_name
     if own is None:
         own = OwnParts()
         p = normalise(raw, lm, float(cfg["normalise"]["fill"]), landmarks_path)
@@ -816,7 +817,7 @@ def import_mesh(raw: np.ndarray, tris: np.ndarray, lm: dict[str, int], name: str
     normals = vertex_normals(positions[:len(p)], tris)      # the skull: skin set in
     skull = positions[:len(p)] - normals * float(cfg["skull"]["thickness"]) * face.span
     groups["mirror"] = _mirror_map(positions.astype(np.float64))
-    head = Head(name=name, positions=positions,
+    head = Head(name=head_name, positions=positions,
                 triangles=np.concatenate(build.triangles).astype(np.int32), groups=groups,
                 landmarks=landmarks, anchors=anchors, vertex_material=np.concatenate(build.materials),
                 material_names=IMPORT_MATERIALS if own.tongue is not None else MATERIALS,

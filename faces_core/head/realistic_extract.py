@@ -288,9 +288,9 @@ def find_landmarks(arrays: dict[str, np.ndarray]) -> dict[str, int]:
         cx = centres[s][0]
         lm[f"inner_brow_{s}"] = front_at(sign * 0.22 * span, eye_y + 0.296 * span)
         lm[f"outer_brow_{s}"] = front_at(sign * 0.80 * span, eye_y + 0.30 * span)
-        lm[f"cheek_{s}"] = front_at(cx, eye_y - 0.386 * lower * span)
+        lm[f"cheek_{s}"] = front_at(1.25 * cx, eye_y - 0.386 * lower * span)
         # the jaw's angle: the outermost skin at its height and depth
-        y, z = eye_y - 1.3 * lower * span, centres[s][2] - 1.1 * span
+        y, z = eye_y - 1.25 * lower * span, centres[s][2] - 0.6 * span
         near = np.flatnonzero(skin & (np.abs(p[:, 1] - y) < 0.08 * span) & (np.abs(p[:, 2] - z) < 0.08 * span)
                               & (sign * p[:, 0] > 0))
         lm[f"jaw_angle_{s}"] = int(near[np.argmax(sign * p[near, 0])])

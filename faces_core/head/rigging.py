@@ -223,13 +223,31 @@ class SkinSurface:
         skin = head.groups.get("skin")
         idx = np.arange(head.vertex_count) if skin is None or len(skin) == 0 else np.asarray(skin)
         normals = vertex_normals(head.positions, head.triangles)[idx]
-        self.points = head.positions[idx[normals[:, 2] > 0.2]].astype(np.float64)
+        points = head.positions[idx[normals[:, 2] > 0.2]].astype(np.float64)
+        self.points = points[_seen_from_front(points)]
 
     def z_at(self, x: float, y: float) -> float:
         d = np.hypot(self.points[:, 0] - x, self.points[:, 1] - y)
         near = np.argsort(d)[:3]
         w = 1.0 / np.maximum(d[near], 1e-9)
         return float(np.sum(w * self.points[near, 2]) / np.sum(w))
+
+
+# Skin hidden from the front: another skin point within FRONT_RADIUS across lies more than
+# FRONT_GAP in front of it (head units), as a mouth bag or a socket lining lies behind the face.
+FRONT_RADIUS = 0.005
+FRONT_GAP = 0.03
+
+
+def _seen_from_front(points: np.ndarray) -> np.ndarray:
+    """(P,) bool: the points no other point hides, seen along -z."""
+    from scipy.spatial import cKDTree
+
+    if len(points) == 0:
+        return np.zeros(0, bool)
+    near = cKDTree(points[:, :2]).query_ball_point(points[:, :2], FRONT_RADIUS)
+    front = np.array([points[n, 2].max() for n in near])
+    return front <= points[:, 2] + FRONT_GAP
 
 
 def _flip(v: list[float] | tuple[float, ...], side: str) -> np.ndarray:
