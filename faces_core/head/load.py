@@ -3,6 +3,7 @@
     from faces_core import load_head
     head = load_head()                  # the default head, built and rigged (a fresh copy)
     head = load_head("faces/man.head")  # a head file (.head, .pts or .obj); rigged if it has no muscles
+    head = load_head("realistic")       # a built-in head by name (BUILT_IN_HEADS)
 """
 from __future__ import annotations
 
@@ -13,6 +14,12 @@ from pathlib import Path
 from faces_core.head.head import Head
 from faces_core.head.rigging import check_rigable, jaw_weights, neck_weights, rig_head
 from faces_base.errors import UserError
+
+
+BUILT_IN_HEADS: tuple[str, ...] = ("default", "realistic")
+# The head the demo and `faces perform` show when none is named: "realistic" once it
+# passes every action-unit check the default head passes (AU20's lip-corner pull is short).
+SHOW_HEAD = "default"
 
 
 @cache
@@ -26,13 +33,18 @@ def _default_rigged() -> Head:
 def load_head(path: str | Path | None = None) -> Head:
     """A head the engine can drive; callers may modify the copy they get.
 
-    None gives the default head (built and rigged once per process, then copied). A path
+    None or "default" gives the default head (built and rigged once per process, then
+    copied); "realistic" the MakeHuman head (faces_core/head/realistic.py). A path
     is read by faces_core.head.files.read_head (format by suffix); a head without muscles is
     rigged, which needs its landmarks (a UserError names any that are missing), and a
     rigged head lacking the 'jaw' or 'neck' weight gets it computed.
     """
-    if path is None:
+    if path is None or str(path) == "default":
         return copy.deepcopy(_default_rigged())
+    if str(path) == "realistic" and not Path(path).is_file():
+        from faces_core.head.realistic import build_realistic_head
+
+        return build_realistic_head()
     from faces_core.head.files import read_head
 
     path = Path(path)

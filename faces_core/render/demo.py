@@ -122,8 +122,8 @@ def render_animation(head, out: Path, size: tuple[int, int], script: Path | None
 
 def run_demo(out: Path, size: tuple[int, int] = (384, 384)) -> list[Path]:
     """Everything the demo makes, on the default head."""
-    from faces_core.head.load import load_head
+    from faces_core.head.load import SHOW_HEAD, load_head
 
-    head = load_head()
+    head = load_head(SHOW_HEAD)
     return (render_expressions(head, out, size) + render_glance_page(head, out, size)
             + render_animation(head, out, size))

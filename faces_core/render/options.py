@@ -49,7 +49,8 @@ def add_script_options(parser: argparse.ArgumentParser) -> None:
 def add_head_options(parser: argparse.ArgumentParser) -> None:
     """--head, --heads-dir and --frames: the head scripts play on, and which frames."""
     parser.add_argument("--head", type=Path, default=None, metavar="H",
-                        help="head file (.head, .pts, .obj); default: the built-in head")
+                        help="head file (.head, .pts, .obj), or a built-in head: default or realistic; "
+                             "default: the built-in default head")
     parser.add_argument("--heads-dir", type=Path, default=None, metavar="DIR",
                         help="where a conformation script finds the heads it names")
     parser.add_argument("--frames", default=None, metavar="A:B",
@@ -95,9 +96,11 @@ def load_head_for(args: argparse.Namespace) -> Any:
     """The head named by --head, or the built-in one."""
     from faces_core.head.load import load_head
 
+    from faces_core.head.load import BUILT_IN_HEADS
+
     path = getattr(args, "head", None)
-    if path is not None and not Path(path).is_file():
-        raise UserError(f"{path}: head file not found")
+    if path is not None and not Path(path).is_file() and str(path) not in BUILT_IN_HEADS:
+        raise UserError(f"{path}: head file not found (built-in heads: {', '.join(BUILT_IN_HEADS)})")
     return load_head(path)
 
 

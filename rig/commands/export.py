@@ -96,8 +96,10 @@ def run(args: argparse.Namespace) -> int:
     head_file = args.head
     if head_file is None and take is not None and take.manifest.get("head"):
         head_file = Path(take.manifest["head"])
-    if head_file is not None and not head_file.is_file():
-        raise UserError(f"{head_file}: head file not found")
+    from faces_core.head.load import BUILT_IN_HEADS
+
+    if head_file is not None and not head_file.is_file() and str(head_file) not in BUILT_IN_HEADS:
+        raise UserError(f"{head_file}: head file not found (built-in heads: {', '.join(BUILT_IN_HEADS)})")
     palette = load_palette(args)
     head = load_head(head_file)
     if take is not None:

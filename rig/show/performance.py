@@ -77,7 +77,9 @@ def perform(mapping_path: str | Path, options: PerformOptions, *, max_frames: in
 
         urls = {name: with_host(url, options.host) for name, url in urls.items()}
     state = MappingState(mapping)
-    head = load_head(options.head)
+    from faces_core.head.load import SHOW_HEAD
+
+    head = load_head(options.head or SHOW_HEAD)
     engine = Engine(head)
     renderer = None
     if options.render:
