@@ -66,9 +66,9 @@ def lip_slit(p: np.ndarray, tris: np.ndarray, region: np.ndarray, gap: float) ->
     return idx[np.unique(pairs[apart])]
 
 
-def joined_far(p: np.ndarray, tris: np.ndarray, a: int, b: int, ratio: float) -> bool:
-    """True when the skin joins vertices a and b only by a path more than `ratio` times
-    their straight distance (or not at all): the opening between them is already open."""
+def joined_far(p: np.ndarray, tris: np.ndarray, a: int, b: int, farther_than: float) -> bool:
+    """True when the skin joins vertices a and b only by a path longer than `farther_than`
+    (or not at all): the opening between them is already open, however close they lie."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import dijkstra
 
@@ -77,6 +77,5 @@ def joined_far(p: np.ndarray, tris: np.ndarray, a: int, b: int, ratio: float) ->
     w = np.maximum(np.linalg.norm(p[edges[:, 0]] - p[edges[:, 1]], axis=1), 1e-12)
     n = len(p)
     graph = coo_matrix((w, (edges[:, 0], edges[:, 1])), shape=(n, n)).tocsr()
-    straight = float(np.linalg.norm(p[a] - p[b]))
-    along = dijkstra(graph, directed=False, indices=[a], limit=ratio * straight)[0, b]
+    along = dijkstra(graph, directed=False, indices=[a], limit=farther_than)[0, b]
     return not np.isfinite(along)

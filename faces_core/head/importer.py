@@ -755,8 +755,9 @@ def import_mesh(raw: np.ndarray, tris: np.ndarray, lm: dict[str, int], head_name
             tris = tris[~lining]
             report.openings[name] = f"socket lining cut ({int(lining.sum())} triangles facing the eye)"
             continue
+        mouth_width = float(np.linalg.norm(P["mouth_corner_l"] - P["mouth_corner_r"]))
         if name == "mouth" and joined_far(p, tris, lm["upper_lip_inner"], lm["lower_lip_inner"],
-                                          float(cfg["lips"]["joined_far"])):
+                                          float(cfg["lips"]["joined_far"]) * mouth_width):
             report.openings[name] = "lip line open (the lips touch but are not joined)"
             continue
         before = len(tris)
