@@ -825,6 +825,10 @@ def import_mesh(raw: np.ndarray, tris: np.ndarray, lm: dict[str, int], head_name
                 weights=weights, skull_positions=skull.astype(np.float32),
                 skull_triangles=tris.astype(np.int32))
     head = rig_head(head)
+    if cfg.get("magnitudes", {}).get("calibrate", False):
+        from faces_core.head.magnitudes import calibrate_magnitudes
+
+        head = calibrate_magnitudes(head)
     if face.neck:
         report.neck = {"lower": int(len(face.neck["lower"])), "upper": int(len(face.neck["upper"])),
                        "shoulders below": int(np.sum(used & (p[:, 1] < face.neck["base_y"])))}

@@ -15,7 +15,6 @@ from faces_core.head import realistic_extract
 from faces_core.head.realistic import arkit_rig, build_realistic_head_with_report
 
 FLOOR_IDS = [f"{au}-{name}" for au, name in FLOORS]
-SHORT = {("AU20", "corner_out")}   # measured 4.8 mm against a 5.0 mm floor: not yet
 
 
 @functools.cache
@@ -89,7 +88,5 @@ def test_built_in_name_loads_it():
 
 @pytest.mark.parametrize("au,name", list(FLOORS), ids=FLOOR_IDS)
 def test_realistic_head_moves_as_far_as_a_real_face(au, name):
-    if (au, name) in SHORT:
-        pytest.xfail(f"{au} {name} is short of its floor on this head")
     value = _measured()[au][name]
     assert value >= FLOORS[(au, name)], f"{au} {name}: {value:.1f} mm < {FLOORS[(au, name)]} mm"

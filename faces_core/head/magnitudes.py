@@ -1,0 +1,180 @@
+"""Action-unit magnitudes in millimetres, and calibrating an imported head's muscles to them.
+
+The muscles are placed through landmarks, so on a foreign head of other proportions (a
+narrow jaw, a long upper lip, a coarse mesh) the same muscle can pull a lip corner 3 mm
+where the default head's pulls it 6. The calibrated magnitudes (faces_core/data/
+magnitudes.toml) are what the default head does at intensity 1.0, at its eye span; an
+imported head is measured at the same intensity, at its own eye span (so a smaller face
+moves less, in proportion), and each action unit's chief muscle has its contraction scaled
+until the measure matches, a few rounds since muscles act one after another.
+
+    from faces_core.head.magnitudes import calibrate_magnitudes, measure_magnitudes
+    head = calibrate_magnitudes(head)          # a copy; the muscles' c (or k) rescaled
+    measure_magnitudes(head)                   # {'AU12': 11.2, ...} in mm
+"""
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+from faces_base.errors import FileFormatError
+from faces_base.textfile import read_toml_file, toml_line
+from faces_core.data import DATA_DIR
+from faces_core.head.head import Head
+
+MAGNITUDES_FILE = DATA_DIR / "magnitudes.toml"
+MEASURES = ("inner_brow_up", "outer_brow_up", "inner_brow_down", "inner_brow_in", "cheek_up", "ala_up", "upper_lip_up",
+            "corner_moves", "corner_down", "corner_out")
+
+
+@dataclass(frozen=True)
+class Magnitude:
+    """One action unit's calibrated magnitude: the measure, its millimetres at the
+    reference eye span, and the muscle (without its side) whose contraction is scaled."""
+
+    action: str
+    measure: str
+    mm: float
+    muscle: str
+
+
+@dataclass(frozen=True)
+class Calibration:
+    eye_span_mm: float          # the reference head's pupil-to-pupil distance
+    rounds: int
+    tolerance: float            # a measure within this fraction of its target is left
+    largest_step: float         # no round scales a muscle by more than this (or 1/this)
+    magnitudes: tuple[Magnitude, ...]
+
+
+def read_calibration(path: Path = MAGNITUDES_FILE) -> Calibration:
+    """The calibrated magnitudes file; a bad entry names the file and line."""
+    text, data = read_toml_file(path, "magnitudes file")
+    items = []
+    for action, row in data.get("action", {}).items():
+        line = toml_line(text, table=f"action.{action}")
+        if not isinstance(row, dict) or row.get("measure") not in MEASURES:
+            raise FileFormatError(path, line, f"[action.{action}] measure: expected one of {', '.join(MEASURES)}")
+        if not isinstance(row.get("mm"), (int, float)) or not isinstance(row.get("muscle"), str):
+            raise FileFormatError(path, line, f"[action.{action}]: expected mm (a number) and muscle (a name)")
+        items.append(Magnitude(action, row["measure"], float(row["mm"]), row["muscle"]))
+    try:
+        c = data["calibration"]
+        return Calibration(float(data["eye_span_mm"]), int(c["rounds"]), float(c["tolerance"]),
+                           float(c["largest_step"]), tuple(items))
+    except (KeyError, TypeError, ValueError) as error:
+        raise FileFormatError(path, None, f"expected eye_span_mm and [calibration] rounds, tolerance, "
+                                          f"largest_step ({error})") from None
+
+
+@cache
+def calibration() -> Calibration:
+    return read_calibration()
+
+
+def eye_span(head: Head) -> float:
+    """Pupil to pupil, in head units."""
+    p = head.positions
+    return float(np.linalg.norm(p[head.landmarks["pupil_l"]] - p[head.landmarks["pupil_r"]]))
+
+
+def _front_skin_point(head: Head, x: float, y: float, window: float) -> int:
+    """The skin vertex seen from the front nearest (x, y): the most forward one near it."""
+    p = head.positions
+    skin = np.asarray(head.groups["skin"], dtype=np.int64)
+    for w in (window, 2 * window, 4 * window):
+        near = skin[(np.abs(p[skin, 0] - x) < w) & (np.abs(p[skin, 1] - y) < w)]
+        if len(near):
+            return int(near[np.argmax(p[near, 2])])
+    return int(skin[np.argmin(np.hypot(p[skin, 0] - x, p[skin, 1] - y))])
+
+
+def _points(head: Head) -> dict[str, int]:
+    """The landmarks, plus the nose wings and the malar skin the measures need."""
+    lm = dict(head.landmarks)
+    p = head.positions
+    window = 0.054 * eye_span(head)
+    tip, inner = p[lm["nose_tip"]], p[lm["eye_inner_l"]]
+    for side, sign in (("l", 1.0), ("r", -1.0)):
+        lm[f"ala_{side}"] = _front_skin_point(head, sign * 0.85 * inner[0], tip[1] + 0.018 * eye_span(head), window)
+        lid, cheek = p[lm[f"lower_lid_mid_{side}"]], p[lm[f"cheek_{side}"]]
+        width = np.linalg.norm(p[lm[f"eye_outer_{side}"]] - p[lm[f"eye_inner_{side}"]])
+        lm[f"malar_{side}"] = _front_skin_point(head, cheek[0], lid[1] - 0.75 * width, window)
+    return lm
+
+
+def _measure(measure: str, d) -> float:
+    """One measure from d(name) -> displacement (mm) of a named point; both sides where
+    there are two, the smaller."""
+    if measure == "inner_brow_up":
+        return min(d("inner_brow_l")[1], d("inner_brow_r")[1])
+    if measure == "outer_brow_up":
+        return min(d("outer_brow_l")[1], d("outer_brow_r")[1])
+    if measure == "inner_brow_down":
+        return -max(d("inner_brow_l")[1], d("inner_brow_r")[1])
+    if measure == "inner_brow_in":
+        return min(-d("inner_brow_l")[0], d("inner_brow_r")[0])
+    if measure == "cheek_up":
+        return min(d("malar_l")[1], d("malar_r")[1])
+    if measure == "ala_up":
+        return min(d("ala_l")[1], d("ala_r")[1])
+    if measure == "upper_lip_up":
+        return d("upper_lip_mid")[1]
+    if measure == "corner_moves":
+        return float(np.linalg.norm(d("mouth_corner_l")))
+    if measure == "corner_down":
+        return -max(d("mouth_corner_l")[1], d("mouth_corner_r")[1])
+    return min(d("mouth_corner_l")[0], -d("mouth_corner_r")[0])      # corner_out
+
+
+def measure_magnitudes(head: Head, engine=None, settings: Calibration | None = None) -> dict[str, float]:
+    """Each calibrated action unit's measure at intensity 1.0, in mm at the head's own eye
+    span taken as the reference's."""
+    from faces_core.engine.engine import Engine
+
+    settings = settings or calibration()
+    engine = engine or Engine(head)
+    mm = settings.eye_span_mm / eye_span(head)
+    points = _points(head)
+    rest = head.positions.astype(np.float64)
+    out = {}
+    for item in settings.magnitudes:
+        moved = engine.evaluate({item.action: 1.0}).positions.astype(np.float64)
+        out[item.action] = float(_measure(item.measure, lambda n: (moved[points[n]] - rest[points[n]]) * mm))
+    return out
+
+
+def _scale_muscle(head: Head, base: str, factor: float) -> None:
+    """Scale a muscle's contraction (both sides): c for linear and sheet muscles (at most
+    0.95, so no skin passes the origin), k for sphincters (at most 1)."""
+    for muscle in head.muscles:
+        if muscle.name not in (base, f"{base}_l", f"{base}_r"):
+            continue
+        key, cap = ("k", 1.0) if muscle.kind == "sphincter" else ("c", 0.95)
+        muscle.params[key] = float(min(float(muscle.params[key]) * factor, cap))
+
+
+def calibrate_magnitudes(head: Head, settings: Calibration | None = None) -> Head:
+    """A copy of a rigged head whose action units move as far as the calibrated magnitudes
+    say (at its own eye span): each one's chief muscle scaled, a few rounds."""
+    from faces_core.engine.engine import Engine
+
+    settings = settings or calibration()
+    out = copy.deepcopy(head)
+    for _ in range(settings.rounds):
+        measured = measure_magnitudes(out, Engine(out), settings)
+        done = True
+        for item in settings.magnitudes:
+            now = measured[item.action]
+            if abs(now - item.mm) <= settings.tolerance * item.mm:
+                continue
+            done = False
+            step = item.mm / now if now > 1e-6 else settings.largest_step
+            _scale_muscle(out, item.muscle, float(np.clip(step, 1.0 / settings.largest_step, settings.largest_step)))
+        if done:
+            break
+    return out
