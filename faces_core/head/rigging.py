@@ -224,7 +224,11 @@ class SkinSurface:
         idx = np.arange(head.vertex_count) if skin is None or len(skin) == 0 else np.asarray(skin)
         normals = vertex_normals(head.positions, head.triangles)[idx]
         points = head.positions[idx[normals[:, 2] > 0.2]].astype(np.float64)
-        self.points = points[_seen_from_front(points)]
+        t = np.asarray(head.triangles, dtype=np.int64)
+        edge = float(np.median(np.linalg.norm(head.positions[t[:, 0]] - head.positions[t[:, 1]], axis=1))) \
+            if len(t) else 0.0
+        span = face_units(head).span
+        self.points = points[_seen_from_front(points, max(FRONT_RADIUS * span, 1.5 * edge), FRONT_GAP * span)]
 
     def z_at(self, x: float, y: float) -> float:
         d = np.hypot(self.points[:, 0] - x, self.points[:, 1] - y)
@@ -233,21 +237,22 @@ class SkinSurface:
         return float(np.sum(w * self.points[near, 2]) / np.sum(w))
 
 
-# Skin hidden from the front: another skin point within FRONT_RADIUS across lies more than
-# FRONT_GAP in front of it (head units), as a mouth bag or a socket lining lies behind the face.
-FRONT_RADIUS = 0.005
-FRONT_GAP = 0.03
+# Skin hidden from the front: another skin point within FRONT_RADIUS (or 1.5 edges, on a
+# coarse mesh) across lies more than FRONT_GAP in front of it (both in eye spans), as a
+# mouth bag or a socket lining lies behind the face.
+FRONT_RADIUS = 0.0225
+FRONT_GAP = 0.22
 
 
-def _seen_from_front(points: np.ndarray) -> np.ndarray:
-    """(P,) bool: the points no other point hides, seen along -z."""
+def _seen_from_front(points: np.ndarray, radius: float, gap: float) -> np.ndarray:
+    """(P,) bool: the points no other point within `radius` across lies `gap` in front of."""
     from scipy.spatial import cKDTree
 
     if len(points) == 0:
         return np.zeros(0, bool)
-    near = cKDTree(points[:, :2]).query_ball_point(points[:, :2], FRONT_RADIUS)
+    near = cKDTree(points[:, :2]).query_ball_point(points[:, :2], radius)
     front = np.array([points[n, 2].max() for n in near])
-    return front <= points[:, 2] + FRONT_GAP
+    return front <= points[:, 2] + gap
 
 
 def _flip(v: list[float] | tuple[float, ...], side: str) -> np.ndarray:
