@@ -17,9 +17,9 @@ from faces_base.errors import UserError
 
 
 BUILT_IN_HEADS: tuple[str, ...] = ("default", "realistic")
-# The head the demo and `faces perform` show when none is named: "realistic" once it
-# passes every action-unit check the default head passes (AU20's lip-corner pull is short).
-SHOW_HEAD = "default"
+# The head the demo, `faces perform` and the studio show when none is named (the generated
+# head stays the FACES look, as "default").
+SHOW_HEAD = "realistic"
 
 
 @cache

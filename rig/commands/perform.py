@@ -43,7 +43,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         help="how far the take's script may stray from the take, in intensity (default 0.01)")
     parser.add_argument("--video", type=Path, metavar="FILE", help="also write the frames to this .mp4 or .gif")
     parser.add_argument("--size", default="384x384", metavar="WxH", help="image size (default 384x384)")
-    parser.add_argument("--head", help="head file (default: the default head)")
+    parser.add_argument("--head", help="head file, or a built-in head: default or realistic "
+                                         "(default: realistic)")
     parser.add_argument("--keep-going", action="store_true",
                         help="go on without a device that cannot be opened (default: stop with an error)")
     parser.add_argument("--list-targets", action="store_true", help="print every target name and stop")

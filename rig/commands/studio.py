@@ -24,7 +24,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("studio", help="open the studio: a web page to puppeteer and edit the face",
                             description="Serve the studio page and open it in the default browser.",
                             epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--head", default=None, help="head file (.head, .pts, .obj); default: the built-in head")
+    parser.add_argument("--head", default=None,
+                        help="head file (.head, .pts, .obj), or a built-in head: default or realistic; "
+                             "default: the show head (faces_core.head.load.SHOW_HEAD)")
     parser.add_argument("--script", default=None, help="a facial script in the workspace to open in the timeline")
     parser.add_argument("--workspace", type=Path, default=Path("."),
                         help="the folder the page reads and writes files in (default: this folder)")
@@ -67,11 +69,17 @@ def run(args: argparse.Namespace) -> int:
     if not 0 <= args.port <= 65535:
         raise UserError(f"--port must be in 0..65535, got {args.port}")
     workspace = Workspace(args.workspace)
+    from faces_core.head.load import BUILT_IN_HEADS, SHOW_HEAD, load_head
+
+    name = args.head or SHOW_HEAD
     head, head_name = None, "default"
-    if args.head:
+    if name in BUILT_IN_HEADS and not Path(name).is_file():
+        if name != "default":
+            head, head_name = load_head(name), name
+    else:
         from faces_core.head.files import read_head
 
-        head, head_name = read_head(args.head), args.head
+        head, head_name = read_head(name), name
     studio = Studio(workspace, head, head_name)
     if args.script:
         from rig.studio.protocol import parse_message

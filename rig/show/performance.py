@@ -66,6 +66,7 @@ def perform(mapping_path: str | Path, options: PerformOptions, *, max_frames: in
     import time
 
     from faces_core import Engine, load_head
+    from faces_core.head.load import SHOW_HEAD
     from rig.mapping.state import MappingState, load_mapping
     from rig.show.output import choose_sinks
 
@@ -77,8 +78,6 @@ def perform(mapping_path: str | Path, options: PerformOptions, *, max_frames: in
 
         urls = {name: with_host(url, options.host) for name, url in urls.items()}
     state = MappingState(mapping)
-    from faces_core.head.load import SHOW_HEAD
-
     head = load_head(options.head or SHOW_HEAD)
     engine = Engine(head)
     renderer = None
@@ -95,7 +94,7 @@ def perform(mapping_path: str | Path, options: PerformOptions, *, max_frames: in
         from rig.takes.take import TakeRecorder
 
         manifest = {"mapping": _mapping_text(mapping), "mapping_path": str(Path(mapping_path).resolve()),
-                    "devices": dict(urls), "head": options.head or "default", "fps": fps, "t0": t0}
+                    "devices": dict(urls), "head": options.head or SHOW_HEAD, "fps": fps, "t0": t0}
         recorder = TakeRecorder.create(Path(options.record), manifest, list(state.targets), list(urls))
         raw_logs = {name: recorder.raw_log_path(name) for name in urls}
     video = options.video
