@@ -466,15 +466,42 @@ def _add_lips_and_mouth(face: _Face, inner: Opening, cfg: dict[str, Any], build:
     in_lips = (np.abs(u) <= grow) & (h <= outer.rim(u / grow, "upper") * grow + 1e-9) \
         & (h >= outer.rim(u / grow, "lower") * grow - 1e-9) & face.used & face.near["lips"]
     upper_side = h >= line
+    # lips whose margins are two coincident rows (an open lip line, as modellers leave it):
+    # a vertex on the line belongs to the lip its neighbours are on
+    mouth_width = 2.0 * outer.half_width
+    on_line = in_lips & (np.abs(h - line) <= 0.02 * mouth_width)
+    if on_line.any():
+        tris = build.triangles[0]
+        total = np.zeros(len(h))
+        count = np.zeros(len(h))
+        for a in range(3):
+            for b in range(3):
+                if a != b:
+                    np.add.at(total, tris[:, a], h[tris[:, b]] - line[tris[:, a]])
+                    np.add.at(count, tris[:, a], 1.0)
+        leaning = total / np.maximum(count, 1.0)
+        upper_side = np.where(on_line, leaning >= 0.0, upper_side)
     groups["lips"] = np.flatnonzero(in_lips).astype(np.int32)
     groups["lip_upper"] = np.flatnonzero(in_lips & upper_side).astype(np.int32)
     groups["lip_lower"] = np.flatnonzero(in_lips & ~upper_side).astype(np.int32)
     build.materials[0][in_lips] = MATERIALS.index("lip")
     width = 2.0 * outer.half_width
+    fitted: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    if own.teeth_upper is None or own.teeth_lower is None or own.tongue is None:
+        from faces_core.head.mouth_fit import fit_teeth, fit_tongue
+
+        normals = vertex_normals(face.p, build.triangles[0])
+        skin, facing = face.p[face.used], normals[face.used]
+        line_y = 0.5 * float(P["upper_lip_inner"][1] + P["lower_lip_inner"][1])
+        corners = (P["mouth_corner_r"], P["mouth_corner_l"])
+        inner_z = min(float(P["upper_lip_inner"][2]), float(P["lower_lip_inner"][2]))
+        fitted = fit_teeth(skin, facing, *corners, line_y, inner_z, cfg["mouth_fit"]["teeth"])
+        fitted["tongue"] = fit_tongue(*corners, line_y, inner_z, cfg["mouth_fit"]["tongue"])
     for part, material in (("teeth_upper", "teeth"), ("teeth_lower", "teeth"), ("tongue", "tongue")):
-        mesh = getattr(own, part)
+        mesh = getattr(own, part) or fitted.get(part)
         if mesh is not None:
             groups[part] = build.add(mesh[0], mesh[1], material).astype(np.int32)
+    report.parts_fitted = sorted(k for k in fitted if getattr(own, k) is None)
     if "mouth" in report.openings and report.openings["mouth"].startswith("lip line open"):
         # the lips roll inward into the mesh's own mouth: its skin behind the lip line is
         # the mouth's inside, and the lips' colour stops where they turn in
@@ -603,13 +630,16 @@ class ImportReport:
     openings: dict[str, str] = field(default_factory=dict)
     neck: dict[str, int] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    parts_fitted: list[str] = field(default_factory=list)   # mouth parts the mesh lacked, fitted in
 
     def lines(self) -> list[str]:
         out = [f"imported in {self.seconds:.2f} s",
                "parts: " + ", ".join(f"{k} {v}" for k, v in self.parts.items()),
                "openings: " + ", ".join(f"{k} {v}" for k, v in self.openings.items()),
                ("neck rows: " + ", ".join(f"{k} {v}" for k, v in self.neck.items())) if self.neck
-               else "neck rows: none (no neck below the jaw; the whole head turns)"]
+               else "neck rows: none (no neck below the jaw; the whole head turns)",
+               "mouth: " + (f"fitted {', '.join(self.parts_fitted)}" if self.parts_fitted
+                            else "the mesh's own teeth and tongue")]
         return out + [f"warning: {w}" for w in self.warnings]
 
 
@@ -821,7 +851,7 @@ def import_mesh(raw: np.ndarray, tris: np.ndarray, lm: dict[str, int], head_name
     head = Head(name=head_name, positions=positions,
                 triangles=np.concatenate(build.triangles).astype(np.int32), groups=groups,
                 landmarks=landmarks, anchors=anchors, vertex_material=np.concatenate(build.materials),
-                material_names=IMPORT_MATERIALS if own.tongue is not None else MATERIALS,
+                material_names=IMPORT_MATERIALS,
                 weights=weights, skull_positions=skull.astype(np.float32),
                 skull_triangles=tris.astype(np.int32))
     head = rig_head(head)

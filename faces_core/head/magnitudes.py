@@ -48,6 +48,7 @@ class Calibration:
     rounds: int
     tolerance: float            # a measure within this fraction of its target is left
     largest_step: float         # no round scales a muscle by more than this (or 1/this)
+    largest_gain: float         # nor all rounds together
     magnitudes: tuple[Magnitude, ...]
 
 
@@ -65,10 +66,10 @@ def read_calibration(path: Path = MAGNITUDES_FILE) -> Calibration:
     try:
         c = data["calibration"]
         return Calibration(float(data["eye_span_mm"]), int(c["rounds"]), float(c["tolerance"]),
-                           float(c["largest_step"]), tuple(items))
+                           float(c["largest_step"]), float(c["largest_gain"]), tuple(items))
     except (KeyError, TypeError, ValueError) as error:
         raise FileFormatError(path, None, f"expected eye_span_mm and [calibration] rounds, tolerance, "
-                                          f"largest_step ({error})") from None
+                                          f"largest_step, largest_gain ({error})") from None
 
 
 @cache
@@ -148,14 +149,20 @@ def measure_magnitudes(head: Head, engine=None, settings: Calibration | None = N
     return out
 
 
-def _scale_muscle(head: Head, base: str, factor: float) -> None:
-    """Scale a muscle's contraction (both sides): c for linear and sheet muscles (at most
-    0.95, so no skin passes the origin), k for sphincters (at most 1)."""
+def _set_gain(head: Head, rigged: Head, base: str, gain: float) -> None:
+    """Set a muscle's contraction (both sides) to `gain` times its rigged one: c for linear
+    and sheet muscles (at most 0.95, so no skin passes the origin), then its spring
+    constant k for what c could not take (at most 1); k alone for sphincters."""
+    original = {m.name: m for m in rigged.muscles}
     for muscle in head.muscles:
         if muscle.name not in (base, f"{base}_l", f"{base}_r"):
             continue
-        key, cap = ("k", 1.0) if muscle.kind == "sphincter" else ("c", 0.95)
-        muscle.params[key] = float(min(float(muscle.params[key]) * factor, cap))
+        was = original[muscle.name].params
+        left = gain
+        if muscle.kind != "sphincter":
+            muscle.params["c"] = float(min(float(was["c"]) * gain, 0.95))
+            left = gain * float(was["c"]) / muscle.params["c"]
+        muscle.params["k"] = float(min(float(was["k"]) * left, 1.0))
 
 
 def calibrate_magnitudes(head: Head, settings: Calibration | None = None) -> Head:
@@ -165,16 +172,23 @@ def calibrate_magnitudes(head: Head, settings: Calibration | None = None) -> Hea
 
     settings = settings or calibration()
     out = copy.deepcopy(head)
-    for _ in range(settings.rounds):
+    best, best_error = copy.deepcopy(out), np.inf
+    gain = {m.action: 1.0 for m in settings.magnitudes}
+    for _ in range(settings.rounds + 1):
         measured = measure_magnitudes(out, Engine(out), settings)
-        done = True
-        for item in settings.magnitudes:
-            now = measured[item.action]
-            if abs(now - item.mm) <= settings.tolerance * item.mm:
-                continue
-            done = False
-            step = item.mm / now if now > 1e-6 else settings.largest_step
-            _scale_muscle(out, item.muscle, float(np.clip(step, 1.0 / settings.largest_step, settings.largest_step)))
-        if done:
+        errors = {m.action: abs(measured[m.action] - m.mm) / m.mm for m in settings.magnitudes}
+        error = max(errors.values(), default=0.0)
+        if error < best_error:       # the rounds may overshoot: the closest kept
+            best, best_error = copy.deepcopy(out), error
+        if error <= settings.tolerance:
             break
-    return out
+        for item in settings.magnitudes:
+            if errors[item.action] <= settings.tolerance:
+                continue
+            now = measured[item.action]
+            step = item.mm / now if now > 1e-6 else settings.largest_step
+            step = float(np.clip(step, 1.0 / settings.largest_step, settings.largest_step))
+            gain[item.action] = float(np.clip(gain[item.action] * step, 1.0 / settings.largest_gain,
+                                              settings.largest_gain))
+            _set_gain(out, head, item.muscle, gain[item.action])
+    return best

@@ -22,7 +22,7 @@ from faces_base.textfile import read_toml_file
 
 RGB = tuple[float, float, float]
 
-USER_COLORS: tuple[str, ...] = ("skin", "hair", "iris", "lip", "teeth", "mouth", "background")
+USER_COLORS: tuple[str, ...] = ("skin", "hair", "iris", "lip", "teeth", "tongue", "mouth", "background")
 FIXED_COLORS: tuple[str, ...] = ("sclera", "pupil")
 # Material names in the thesis's defaults file, and the renderer's name for each.
 DEFAULTS_MATERIAL_NAMES: dict[str, str] = {

@@ -1,0 +1,85 @@
+"""Teeth and a tongue fitted into an imported mouth that has none, so an open mouth shows
+teeth and a tongue, never a hole.
+
+Both are sized by the mouth's width (corner to corner) and set behind the skin of the lip
+line: each row of teeth a curved strip following the lip line round the mouth and running
+back towards the corners (the dental arch), the upper row reaching a little below the lip
+line so it shows when the lips part; the tongue a low dome on the mouth's floor behind the
+lower teeth. Their numbers are data (faces_core/data/importer.toml, [mouth_fit]).
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+def _front_z(skin: np.ndarray, normals: np.ndarray, x: np.ndarray, y: np.ndarray,
+             nearest: int = 6, deepest: bool = False) -> np.ndarray:
+    """The depth of the skin seen from the front at each (x, y): the front-most (or, with
+    `deepest`, the hindmost) of the `nearest` forward-facing skin vertices across."""
+    from scipy.spatial import cKDTree
+
+    front = skin[normals[:, 2] > 0.2] if (normals[:, 2] > 0.2).sum() >= 8 else skin
+    tree = cKDTree(front[:, :2])
+    _, near = tree.query(np.stack([x, y], axis=1), k=min(nearest, len(front)))
+    z = front[np.asarray(near).reshape(len(x), -1)][..., 2]
+    return z.min(axis=-1) if deepest else z.max(axis=-1)
+
+
+def _strip(columns: int) -> np.ndarray:
+    """Triangles of a two-row strip of `columns` points a row, facing +z."""
+    tris = []
+    for j in range(columns - 1):
+        a, b, c, d = j, j + 1, columns + j, columns + j + 1
+        tris += [(a, b, d), (a, d, c)]
+    return np.asarray(tris, dtype=np.int32)
+
+
+def fit_teeth(skin: np.ndarray, normals: np.ndarray, corner_r: np.ndarray, corner_l: np.ndarray,
+              line_y: float, inner_z: float, cfg: dict[str, Any]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Upper and lower rows of teeth, behind the inner lips (at depth `inner_z` mid-mouth)
+    and the skin round the mouth: name -> (positions, triangles)."""
+    width = float(np.linalg.norm(corner_l - corner_r))
+    mid_x = 0.5 * float(corner_l[0] + corner_r[0])
+    n = int(cfg["columns"])
+    half = float(cfg["half_width"]) * width
+    x = mid_x + np.linspace(-half, half, n)
+    z_line = _front_z(skin, normals, x, np.full(n, line_y))
+    u = (x - mid_x) / width
+    setback = float(cfg["setback"]) * width
+    z = np.minimum(z_line - setback, inner_z - setback - float(cfg["arch"]) * width * u * u)
+    height, show, gap = (float(cfg[k]) * width for k in ("height", "show", "gap"))
+    rows = {"teeth_upper": (line_y - show, line_y - show + height),
+            "teeth_lower": (line_y - show - gap - height, line_y - show - gap)}
+    out = {}
+    for name, (lo, hi) in rows.items():
+        pts = np.concatenate([np.stack([x, np.full(n, y), z], axis=1) for y in (lo, hi)])
+        # and behind the skin in front of every point (the chin below, the lip above)
+        pts[:, 2] = np.minimum(pts[:, 2], _front_z(skin, normals, pts[:, 0], pts[:, 1], 3, deepest=True) - setback)
+        out[name] = (pts, _strip(n))
+    return out
+
+
+def fit_tongue(corner_r: np.ndarray, corner_l: np.ndarray, line_y: float, inner_z: float,
+               cfg: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """A low dome on the mouth's floor behind the lower teeth (the inner lips at depth
+    `inner_z` mid-mouth): (positions, triangles)."""
+    width = float(np.linalg.norm(corner_l - corner_r))
+    mid_x = 0.5 * float(corner_l[0] + corner_r[0])
+    centre = np.array([mid_x, line_y - float(cfg["below"]) * width, inner_z - float(cfg["back"]) * width])
+    a, b, c = (float(cfg[k]) * width for k in ("half_width", "height", "half_length"))
+    rings, segments = int(cfg["rings"]), int(cfg["segments"])
+    pts = [centre + np.array([0.0, b, 0.0])]
+    for i in range(1, rings + 1):
+        t = 0.5 * np.pi * i / rings
+        for j in range(segments):
+            phi = 2.0 * np.pi * j / segments
+            pts.append(centre + np.array([a * np.sin(t) * np.cos(phi), b * np.cos(t), c * np.sin(t) * np.sin(phi)]))
+    tris = [(0, 1 + (j + 1) % segments, 1 + j) for j in range(segments)]
+    for i in range(rings - 1):
+        s0, s1 = 1 + i * segments, 1 + (i + 1) * segments
+        for j in range(segments):
+            k = (j + 1) % segments
+            tris += [(s0 + j, s0 + k, s1 + j), (s0 + k, s1 + k, s1 + j)]
+    return np.asarray(pts), np.asarray(tris, dtype=np.int32)
