@@ -132,19 +132,25 @@ def _measure(measure: str, d) -> float:
     return min(d("mouth_corner_l")[0], -d("mouth_corner_r")[0])      # corner_out
 
 
-def measure_magnitudes(head: Head, engine=None, settings: Calibration | None = None) -> dict[str, float]:
+def measure_magnitudes(head: Head, engine=None, settings: Calibration | None = None,
+                       pose=None) -> dict[str, float]:
     """Each calibrated action unit's measure at intensity 1.0, in mm at the head's own eye
-    span taken as the reference's."""
-    from faces_core.engine.engine import Engine
-
+    span taken as the reference's; `pose(action)` -> positions replaces the engine (to
+    measure a blendshape rig the same way)."""
     settings = settings or calibration()
-    engine = engine or Engine(head)
+    if pose is None:
+        from faces_core.engine.engine import Engine
+
+        engine = engine or Engine(head)
+
+        def pose(action: str) -> np.ndarray:
+            return engine.evaluate({action: 1.0}).positions
     mm = settings.eye_span_mm / eye_span(head)
     points = _points(head)
     rest = head.positions.astype(np.float64)
     out = {}
     for item in settings.magnitudes:
-        moved = engine.evaluate({item.action: 1.0}).positions.astype(np.float64)
+        moved = np.asarray(pose(item.action), dtype=np.float64)
         out[item.action] = float(_measure(item.measure, lambda n: (moved[points[n]] - rest[points[n]]) * mm))
     return out
 
@@ -165,12 +171,19 @@ def _set_gain(head: Head, rigged: Head, base: str, gain: float) -> None:
         muscle.params["k"] = float(min(float(was["k"]) * left, 1.0))
 
 
-def calibrate_magnitudes(head: Head, settings: Calibration | None = None) -> Head:
+def calibrate_magnitudes(head: Head, settings: Calibration | None = None,
+                         at_least: dict[str, float] | None = None) -> Head:
     """A copy of a rigged head whose action units move as far as the calibrated magnitudes
-    say (at its own eye span): each one's chief muscle scaled, a few rounds."""
+    say (at its own eye span), or as far as `at_least` says where that is more (a head's
+    own blendshapes): each one's chief muscle scaled, a few rounds."""
+    from dataclasses import replace
+
     from faces_core.engine.engine import Engine
 
     settings = settings or calibration()
+    if at_least:
+        settings = replace(settings, magnitudes=tuple(
+            replace(m, mm=max(m.mm, float(at_least.get(m.action, 0.0)))) for m in settings.magnitudes))
     out = copy.deepcopy(head)
     best, best_error = copy.deepcopy(out), np.inf
     gain = {m.action: 1.0 for m in settings.magnitudes}

@@ -23,11 +23,12 @@ import numpy as np
 from faces_base.textfile import read_toml_file
 from faces_core.data import DATA_DIR
 from faces_core.head.head import Head
-from faces_core.head.importer import ImportReport, OwnParts, import_mesh
+from faces_core.head.importer import ImportReport, OwnParts, import_mesh, read_settings
 
 DATA = DATA_DIR / "realistic"
 EXTRACT = DATA / "realistic.npz"
 LANDMARKS = DATA / "landmarks.toml"
+ARKIT_UNITS = DATA / "arkit_units.toml"
 NAME = "realistic"
 
 
@@ -64,9 +65,25 @@ def build_realistic_head_with_report() -> tuple[Head, ImportReport]:
                    tongue=_part(d, "tongue"),
                    lashes={f"{w}_{s}": _part(d, f"lashes_{w}_{s}") for w in ("upper", "lower") for s in ("l", "r")})
     raw = d["positions"][:n].astype(np.float64)
+    settings = read_settings()
+    settings["magnitudes"] = {"calibrate": False}       # calibrated once, below
     head, report = import_mesh(raw, _triangles(d["faces_skin"]), {k: int(v) for k, v in landmarks.items()},
-                               NAME, LANDMARKS, own=own)
+                               NAME, LANDMARKS, settings, own=own)
+    # the muscles move at least as far as the head's own blendshapes do
+    from faces_core.head.magnitudes import calibrate_magnitudes
+
+    head = calibrate_magnitudes(head, at_least=blendshape_magnitudes(head))
     return head, report
+
+
+def blendshape_magnitudes(head: Head) -> dict[str, float]:
+    """The calibrated action units' measures (mm) on the head's own ARKit blendshapes
+    posed as those units (faces_core/data/realistic/arkit_units.toml)."""
+    from faces_core.head.magnitudes import measure_magnitudes
+
+    _, units = read_toml_file(ARKIT_UNITS, "ARKit units")
+    rig = arkit_rig(head)
+    return measure_magnitudes(head, pose=lambda action: rig.pose({n: 1.0 for n in units.get(action, [])}))
 
 
 @cache

@@ -90,3 +90,16 @@ def test_built_in_name_loads_it():
 def test_realistic_head_moves_as_far_as_a_real_face(au, name):
     value = _measured()[au][name]
     assert value >= FLOORS[(au, name)], f"{au} {name}: {value:.1f} mm < {FLOORS[(au, name)]} mm"
+
+
+def test_the_muscles_do_at_least_what_the_heads_own_blendshapes_do():
+    """The calibrated units' measures (the same measure for both) on the muscle rig and on
+    the head's own ARKit units posed as those units."""
+    from faces_core.head.magnitudes import measure_magnitudes
+    from faces_core.head.realistic import blendshape_magnitudes
+
+    head = _built()[0]
+    muscles, shapes = measure_magnitudes(head), blendshape_magnitudes(head)
+    assert shapes["AU12"] > 5.0 and shapes["AU1"] > 2.0           # the blendshapes do move
+    for action, value in shapes.items():
+        assert muscles[action] >= 0.95 * value, f"{action}: muscles {muscles[action]:.1f} mm, blendshapes {value:.1f} mm"
