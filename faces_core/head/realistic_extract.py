@@ -44,8 +44,9 @@ MESH_LICENSE = "anny/data/mpfb2/LICENSE.md"
 TARGETS = "anny/data/faceunits01/targets/faceunits/"
 WHEEL_LICENSE = "anny-0.6.2.dist-info/licenses/LICENSE"
 # The body is cut below the neck: every body face with all its corners above this height
-# (base-mesh units, decimetres, +y up) is kept; about 4,350 vertices of head and neck.
-NECK_CUT_Y = 5.7
+# (base-mesh units, decimetres, +y up) is kept: the head and the neck to just below the
+# neck joint (about 4,300 vertices), above where the trapezius starts to slope out.
+NECK_CUT_Y = 5.9
 # OBJ face group -> part name (lashes are told upper from lower by height, below)
 PARTS = {"body": "skin", "helper-l-eye": "eye_l", "helper-r-eye": "eye_r",
          "helper-upper-teeth": "teeth_upper", "helper-lower-teeth": "teeth_lower",
