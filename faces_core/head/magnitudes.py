@@ -149,9 +149,11 @@ def measure_magnitudes(head: Head, engine=None, settings: Calibration | None = N
     points = _points(head)
     rest = head.positions.astype(np.float64)
     out = {}
+    def shift(moved: np.ndarray):
+        return lambda n: (moved[points[n]] - rest[points[n]]) * mm
+
     for item in settings.magnitudes:
-        moved = np.asarray(pose(item.action), dtype=np.float64)
-        out[item.action] = float(_measure(item.measure, lambda n: (moved[points[n]] - rest[points[n]]) * mm))
+        out[item.action] = float(_measure(item.measure, shift(np.asarray(pose(item.action), dtype=np.float64))))
     return out
 
 

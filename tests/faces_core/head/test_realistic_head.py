@@ -31,7 +31,8 @@ def _measured() -> dict:
 def test_extract_re_derives_from_the_wheel(tmp_path):
     wheel = realistic_extract.find_wheel()
     if wheel is None:
-        pytest.skip("the anny 0.6.2 wheel is not at $FACES_ANNY_WHEEL or /tmp/anny (pip download --no-deps anny==0.6.2)")
+        pytest.skip("the anny 0.6.2 wheel is not at $FACES_ANNY_WHEEL or /tmp/anny "
+                    "(pip download --no-deps anny==0.6.2)")
     realistic_extract.write_extract(wheel, tmp_path)
     for name in ("realistic.npz", "landmarks.toml", "LICENSE-CC0.md", "PROVENANCE.md"):
         assert (tmp_path / name).read_bytes() == (realistic_extract.OUT_DIR / name).read_bytes(), name
@@ -102,4 +103,5 @@ def test_the_muscles_do_at_least_what_the_heads_own_blendshapes_do():
     muscles, shapes = measure_magnitudes(head), blendshape_magnitudes(head)
     assert shapes["AU12"] > 5.0 and shapes["AU1"] > 2.0           # the blendshapes do move
     for action, value in shapes.items():
-        assert muscles[action] >= 0.95 * value, f"{action}: muscles {muscles[action]:.1f} mm, blendshapes {value:.1f} mm"
+        assert muscles[action] >= 0.95 * value, \
+            f"{action}: muscles {muscles[action]:.1f} mm, blendshapes {value:.1f} mm"
