@@ -62,6 +62,96 @@ def read_mesh(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     return mesh.positions.astype(np.float64), mesh.triangles.astype(np.int32)
 
 
+def obj_triangle_groups(path: str | Path) -> list[str]:
+    """The OBJ group (or object) name of each triangle, in the order read_mesh gives them
+    (each face of n corners is n - 2 triangles); '' outside any group."""
+    names: list[str] = []
+    group = ""
+    for line in Path(path).read_text(errors="replace").splitlines():
+        tokens = line.split()
+        if not tokens:
+            continue
+        if tokens[0] in ("g", "o"):
+            group = " ".join(tokens[1:])
+        elif tokens[0] == "f" and len(tokens) >= 4:
+            names.extend([group] * (len(tokens) - 3))
+    return names
+
+
+def _part_kind(name: str) -> str:
+    """What a mesh part named `name` is: lashes, eye, teeth, tongue, or skin."""
+    n = name.lower()
+    if "lash" in n:
+        return "lashes"
+    if "tongue" in n:
+        return "tongue"
+    if "teeth" in n or "tooth" in n:
+        return "teeth"
+    if "eye" in n and not any(w in n for w in ("brow", "lid", "socket")):
+        return "eye"
+    return "skin"
+
+
+def split_own_parts(raw: np.ndarray, tris: np.ndarray, names: list[str], lm: dict[str, int],
+                    source: object) -> tuple[np.ndarray, np.ndarray, dict[str, int], OwnParts | None]:
+    """The skin and the parts a mesh brings of its own, told by their group names (eyes,
+    teeth, tongue, lashes; each one's side and upper or lower by the landmarks it lies
+    nearest): the skin's positions, triangles and landmarks renumbered, and the parts (None
+    when the mesh names none)."""
+    kinds = np.array([_part_kind(n) for n in names]) if len(names) == len(tris) else np.full(len(tris), "skin")
+    if (kinds == "skin").all():
+        return raw, tris, lm, None
+    P = {k: raw[v] for k, v in lm.items()}
+    sides = {s: np.mean([P[f"eye_inner_{s}"], P[f"eye_outer_{s}"]], axis=0) for s in SIDES}
+    own = OwnParts()
+
+    def mesh(sel: np.ndarray) -> Mesh:
+        ids, local = np.unique(tris[sel], return_inverse=True)
+        return raw[ids], local.reshape(-1, 3).astype(np.int32)
+
+    def nearer(point: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
+        return bool(np.linalg.norm(point - a) <= np.linalg.norm(point - b))
+
+    grouped: dict[tuple[str, str], list[str]] = {}
+    for name in dict.fromkeys(names):
+        kind = _part_kind(name)
+        if kind == "skin":
+            continue
+        centre = raw[np.unique(tris[np.asarray(names) == name])].mean(axis=0)
+        if kind in ("eye", "lashes"):
+            side = "l" if nearer(centre, sides["l"], sides["r"]) else "r"
+            if kind == "lashes":
+                which = "upper" if nearer(centre, P[f"upper_lid_mid_{side}"], P[f"lower_lid_mid_{side}"]) else "lower"
+                side = f"{which}_{side}"
+        elif kind == "teeth":
+            low = name.lower()
+            side = "upper" if ("upper" in low or "top" in low) else "lower" if ("lower" in low or "bottom" in low) \
+                else ("upper" if nearer(centre, P["upper_lip_mid"], P["lower_lip_mid"]) else "lower")
+        else:
+            side = ""
+        grouped.setdefault((kind, side), []).append(name)
+    label = np.asarray(names)
+    for (kind, side), members in grouped.items():
+        part = mesh(np.isin(label, members))
+        if kind == "eye":
+            own.eyes[side] = part[0]
+        elif kind == "lashes":
+            own.lashes[side] = part
+        elif kind == "teeth":
+            setattr(own, f"teeth_{side}", part)
+        else:
+            own.tongue = part
+    skin_tris = tris[kinds == "skin"]
+    keep = np.unique(skin_tris)
+    off = [n for n, v in lm.items() if not np.isin(v, keep)]
+    if off:
+        raise UserError(f"{source}: landmark(s) {', '.join(off)} lie on the mesh's own eyes, teeth, "
+                        "tongue or lashes, not on its skin")
+    renumber = np.full(len(raw), -1, dtype=np.int64)
+    renumber[keep] = np.arange(len(keep))
+    return (raw[keep], renumber[skin_tris].astype(np.int32), {n: int(renumber[v]) for n, v in lm.items()}, own)
+
+
 def read_landmarks(path: str | Path, vertex_count: int,
                    required: tuple[str, ...] = REQUIRED_LANDMARKS) -> dict[str, int]:
     """Landmark name -> 0-based vertex index; every problem names the file and line."""
@@ -719,7 +809,10 @@ def import_face_with_report(mesh_path: str | Path, landmarks_path: str | Path,
     """The rigged head and what the import found (parts, openings, neck rows, warnings)."""
     raw, tris = read_mesh(mesh_path)
     lm = read_landmarks(landmarks_path, len(raw))
-    return import_mesh(raw, tris, lm, Path(mesh_path).stem, landmarks_path, settings)
+    own = None
+    if Path(mesh_path).suffix.lower() == ".obj":   # eyes, teeth, tongue, lashes by their group names
+        raw, tris, lm, own = split_own_parts(raw, tris, obj_triangle_groups(mesh_path), lm, mesh_path)
+    return import_mesh(raw, tris, lm, Path(mesh_path).stem, landmarks_path, settings, own)
 
 
 def _normalise_parts(raw: np.ndarray, own: OwnParts, lm: dict[str, int], fill: float,

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from faces_base.errors import UserError
 from faces_core.render.frames import frame_tint, progress_bar
 from faces_core.render.images import write_png
 from faces_core.render.renderer import Renderer
@@ -120,10 +121,14 @@ def render_animation(head, out: Path, size: tuple[int, int], script: Path | None
     return [copy, mp4.path, gif.path, write_png(out / "storyboard.png", sheet)]
 
 
-def run_demo(out: Path, size: tuple[int, int] = (384, 384)) -> list[Path]:
-    """Everything the demo makes, on the default head."""
-    from faces_core.head.load import SHOW_HEAD, load_head
+def run_demo(out: Path, size: tuple[int, int] = (384, 384), head: str | None = None) -> list[Path]:
+    """Everything the demo makes, on the named head (a built-in name or a head file;
+    default: the show head)."""
+    from faces_core.head.load import BUILT_IN_HEADS, SHOW_HEAD, load_head
 
-    head = load_head(SHOW_HEAD)
-    return (render_expressions(head, out, size) + render_glance_page(head, out, size)
-            + render_animation(head, out, size))
+    name = head or SHOW_HEAD
+    if name not in BUILT_IN_HEADS and not Path(name).is_file():
+        raise UserError(f"{name}: head file not found (built-in heads: {', '.join(BUILT_IN_HEADS)})")
+    shown = load_head(name)
+    return (render_expressions(shown, out, size) + render_glance_page(shown, out, size)
+            + render_animation(shown, out, size))

@@ -20,19 +20,21 @@ with 'faces video').
 
 def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser(
-        "demo", help="render the expression library and a short animation on the default head",
-        description="Render neutral and every library expression on the default head, plus a "
+        "demo", help="render the expression library and a short animation on the show head",
+        description="Render neutral and every library expression on the show head (realistic), plus a "
                     "short animation from a script, and say where the files are.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for the outputs")
     parser.add_argument("--size", default="384x384", metavar="WxH", help="image size (default 384x384)")
+    parser.add_argument("--head", default=None, metavar="H",
+                        help="a built-in head (default or realistic) or a head file; default: realistic")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from faces_core.render.demo import run_demo
 
-    paths = run_demo(args.out, parse_size(args.size))
+    paths = run_demo(args.out, parse_size(args.size), head=args.head)
     print(f"demo outputs in {args.out}/:")
     for path in paths:
         print(f"  {path}")

@@ -34,6 +34,13 @@ Optional ones improve the fit: nasion, subnasale, ear_l/r, neck_front, neck_back
 A full head (skull, ears, neck, shoulders) works as well as a face mask: parts are
 found along the surface from their landmarks, openings the mesh already has are
 used as they are, and a neck below the jaw gets rows that hold the shoulders still.
+A mesh's own eyes, teeth, tongue and lashes are used when its OBJ groups (or objects)
+are named for them ("eye", "teeth"/"tooth" with "upper"/"lower", "tongue", "lash"):
+the eyes place the eyeballs, the lower teeth and tongue move with the jaw, the lashes
+follow the lids. Sockets lined with inward-turned skin are cut at the lid margins, and
+lips that touch without being joined are left as they are; a mesh without teeth or a
+tongue has them fitted behind its lips. Every import is calibrated so its action units
+move as far as the default head's, at its own face size.
 The import's time, parts, openings (found or cut) and neck rows are printed, with a
 warning for a part that looks too large or too far from its landmarks. Without --out
 a summary of the imported head is printed too.

@@ -105,3 +105,32 @@ def test_the_muscles_do_at_least_what_the_heads_own_blendshapes_do():
     for action, value in shapes.items():
         assert muscles[action] >= 0.95 * value, \
             f"{action}: muscles {muscles[action]:.1f} mm, blendshapes {value:.1f} mm"
+
+
+def test_import_face_takes_an_objs_own_eyes_teeth_tongue_and_lashes_by_their_groups(tmp_path):
+    """The extract written as an OBJ with its modeller's group names imports through
+    `faces import-face` as the built-in head does: lining cut, lips left, own parts used."""
+    from faces_core.head.importer import import_face_with_report
+    from faces_core.head.realistic import LANDMARKS, _extract
+
+    d = _extract()
+    groups = {"body": "skin", "helper-l-eye": "eye_l", "helper-r-eye": "eye_r", "helper-upper-teeth": "teeth_upper",
+              "helper-lower-teeth": "teeth_lower", "helper-tongue": "tongue"}
+    groups.update({f"helper-{s}-eyelashes-{k}": f"lashes_{w}_{s}"
+                   for s in "lr" for k, w in ((1, "lower"), (2, "upper"))})
+    lines = [f"v {x:.5f} {y:.5f} {z:.5f}\n" for x, y, z in d["positions"]]
+    for group, part in groups.items():
+        lines.append(f"g {group}\n")
+        lines += ["f " + " ".join(str(i + 1) for i in q) + "\n" for q in d[f"faces_{part}"]]
+    obj = tmp_path / "makehuman_head.obj"
+    obj.write_text("".join(lines))
+    head, report = import_face_with_report(obj, LANDMARKS)
+    assert report.openings["eye_l"].startswith("socket lining cut")
+    assert report.openings["mouth"].startswith("lip line open")
+    assert report.parts_fitted == []
+    for group in ("teeth_upper", "teeth_lower", "tongue", "lashes_l", "lashes_r"):
+        assert len(head.group(group)) > 0, group
+    upper_teeth_y = head.positions[head.group("teeth_upper"), 1].mean()
+    assert upper_teeth_y > head.positions[head.group("teeth_lower"), 1].mean()
+    lash = head.group("lashes_l")
+    assert head.positions[lash, 0].mean() > 0                      # the subject's left
