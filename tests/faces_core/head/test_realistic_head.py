@@ -134,3 +134,81 @@ def test_import_face_takes_an_objs_own_eyes_teeth_tongue_and_lashes_by_their_gro
     assert upper_teeth_y > head.positions[head.group("teeth_lower"), 1].mean()
     lash = head.group("lashes_l")
     assert head.positions[lash, 0].mean() > 0                      # the subject's left
+
+
+@functools.cache
+def _engine() -> Engine:
+    return Engine(_built()[0])
+
+
+def _jaw_actions() -> set[str]:
+    import tomllib
+
+    from faces_core.data import DATA_DIR
+
+    with open(DATA_DIR / "au_table.toml", "rb") as fh:
+        table = tomllib.load(fh)
+    return {code for code, entry in table.items() if isinstance(entry, dict)
+            and (entry.get("jaw") or entry.get("jaw_thrust") or entry.get("jaw_sideways"))}
+
+
+def test_every_action_is_finite_and_stays_on_the_face():
+    """No facial action moves the back of the skull (behind the jaw's joints and above
+    them); only the jaw's actions reach down the neck; every one moves something."""
+    from faces_core.head.rigging import face_units
+
+    engine = _engine()
+    head = engine.head
+    p = head.positions
+    span = face_units(head).span
+    rest = engine.evaluate({}).positions
+    skin = np.zeros(head.vertex_count, bool)
+    skin[head.group("skin")] = True
+    back = skin & (p[:, 2] < head.anchors["jaw_pivot_l"][2] - 0.5 * span) & (p[:, 1] > head.anchors["jaw_pivot_l"][1])
+    neck = skin & (p[:, 1] < p[head.landmarks["chin"], 1] - 0.6 * span)
+    jaw = _jaw_actions()
+    actions = [n for n in engine.action_names() if n.startswith("AU") and n[2:].isdigit()
+               and not 51 <= int(n[2:]) <= 58]
+    assert len(actions) > 40
+    for action in actions:
+        frame = engine.evaluate({action: 1.0}, gaze=(0.1, 0.1, 1.0))
+        assert np.isfinite(frame.positions).all() and np.isfinite(frame.normals).all(), action
+        moved = np.linalg.norm(engine.evaluate({action: 1.0}).positions - rest, axis=1) / span
+        assert moved.max() > 0.0 or action == "AU0", action
+        still = back if action in jaw else back | neck
+        assert moved[still].max() < 1e-3, (action, float(moved[still].max()))
+
+
+def test_it_smiles_closes_its_eyes_turns_and_stays_symmetric():
+    engine = _engine()
+    head = engine.head
+    lm, rest = head.landmarks, head.positions
+
+    def d(values: dict, name: str) -> np.ndarray:
+        return engine.evaluate(values).positions[lm[name]] - rest[lm[name]]
+
+    assert d({"AU12": 1.0}, "mouth_corner_l")[1] > 0.01 and d({"AU12": 1.0}, "mouth_corner_l")[0] > 0.005
+    assert d({"AU12R": 1.0}, "mouth_corner_l")[1] < 0.2 * d({"AU12": 1.0}, "mouth_corner_l")[1]   # one side
+    for side in "lr":
+        opening = np.linalg.norm(rest[lm[f"upper_lid_mid_{side}"]] - rest[lm[f"lower_lid_mid_{side}"]])
+        closed = engine.evaluate({"AU43": 1.0}).positions
+        assert np.linalg.norm(closed[lm[f"upper_lid_mid_{side}"]] - closed[lm[f"lower_lid_mid_{side}"]]) \
+            < 0.25 * opening
+    assert d({"AU51": 1.0}, "nose_tip")[0] > 0.05
+    assert d({"AU26": 1.0}, "chin")[1] < -0.03
+    mirror = head.groups["mirror"]
+    p = engine.evaluate({"happiness": 1.0, "AU26": 0.5}).positions.astype(np.float64)
+    assert np.abs(p[mirror] * (-1.0, 1.0, 1.0) - p).max() < 2e-3
+
+
+def test_its_eyes_focus_on_a_target():
+    """Both pupils turn towards a target to the subject's left, and converge on a near one."""
+    engine = _engine()
+    head = engine.head
+    lm = head.landmarks
+    far = engine.evaluate({}, gaze=(5.0, 0.0, 10.0)).positions
+    for side in "lr":
+        assert far[lm[f"pupil_{side}"], 0] > head.positions[lm[f"pupil_{side}"], 0] + 0.005
+    near = engine.evaluate({}, gaze=(0.0, 0.1, 0.8)).positions
+    assert near[lm["pupil_l"], 0] < head.positions[lm["pupil_l"], 0]
+    assert near[lm["pupil_r"], 0] > head.positions[lm["pupil_r"], 0]
