@@ -607,14 +607,22 @@ def _add_lips_and_mouth(face: _Face, inner: Opening, cfg: dict[str, Any], build:
     groups["mouth"] = build.add(mpos, mtri, "mouth").astype(np.int32)
 
 
-def _add_lashes(own: OwnParts, build: _Builder, groups: dict, weights: dict, p: np.ndarray) -> None:
+def _add_lashes(own: OwnParts, build: _Builder, groups: dict, weights: dict, p: np.ndarray,
+                tris: np.ndarray, cfg: dict[str, Any]) -> None:
     """The mesh's own lashes, in hair colour, each vertex closing with its lid as the lid's
-    skin nearest it does (so the lashes ride the lid margin through a blink)."""
+    skin nearest it does (so the lashes ride the lid margin through a blink). Drawn solid
+    (no transparency), a lash card reads as a dark band: it is shortened towards the lid
+    margin by [lashes] upper or lower."""
     from scipy.spatial import cKDTree
 
+    edges, count = unique_edges(tris, len(p))
+    margin = np.unique(edges[count == 1])
     for key in sorted(own.lashes):
         which, side = key.split("_")
         pos, tri = own.lashes[key]
+        if len(margin):
+            root = p[margin[cKDTree(p[margin]).query(pos)[1]]]
+            pos = root + float(cfg[which]) * (pos - root)
         idx = build.add(pos, tri, "hair").astype(np.int32)
         name = f"lid_{which}_{side}"
         lid = groups[name]
@@ -929,7 +937,7 @@ def import_mesh(raw: np.ndarray, tris: np.ndarray, lm: dict[str, int], head_name
     _add_lips_and_mouth(face, inner, cfg, build, groups, own, report)
     if "mouth_inside" in groups:
         weights["mouth_jaw"] = mouth_jaw
-    _add_lashes(own, build, groups, weights, p)
+    _add_lashes(own, build, groups, weights, p, tris, cfg["lashes"])
     _add_regions(face, cfg, groups)
     _jaw_and_neck_anchors(face, cfg["anchors"], anchors)
 
