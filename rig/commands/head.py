@@ -10,6 +10,7 @@ EPILOG = """examples:
   faces head default default.head                 # the project's head, no muscles
   faces head default rigged.head --rigged         # with muscles and jaw/neck weights
   faces head default fine.obj --subdivide 1       # about 16,800 vertices, as Wavefront OBJ
+  faces head realistic realistic.head             # the realistic head, rigged (docs/realistic-head.md)
   faces head info scan.head
   faces head convert mask.pts mask.head           # the thesis data file to the project's format
   faces head convert mask.head mask.obj --subdivide 2
@@ -62,6 +63,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     _add_subdivide(default)
     default.set_defaults(func=_default)
 
+    realistic = what.add_parser("realistic", help="write the realistic head, rigged, to a file",
+                                epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    realistic.add_argument("out", help="the file to write (.head keeps the rig; .pts and .obj the geometry)")
+    realistic.set_defaults(func=_realistic)
+
     info = what.add_parser("info", help="describe a head file",
                            epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     info.add_argument("path", help="a head file (.head, .pts or .obj)")
@@ -76,7 +82,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     conform = what.add_parser("conform", help="reshape a head by a conformation recipe (bones, regions, features)",
                               epilog=CONFORM_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    conform.add_argument("source", help="the head file to reshape, or 'default' for the default head")
+    conform.add_argument("source", help="the head file to reshape, or 'default' or 'realistic' for a built-in head")
     conform.add_argument("out", help="the file to write (.head keeps muscles and groups)")
     conform.add_argument("--recipe", required=True, help="a TOML file of [[step]] tables, applied in order")
     conform.set_defaults(func=_conform)
@@ -122,6 +128,17 @@ def _default(args: argparse.Namespace) -> int:
     return 0
 
 
+def _realistic(args: argparse.Namespace) -> int:
+    from faces_core.head.files import write_head
+    from faces_core.head.load import load_head
+
+    _check_suffix(args.out)
+    head = load_head("realistic")
+    write_head(head, args.out)
+    print(f"wrote {args.out}: {_summary(head)}")
+    return 0
+
+
 def _convert(args: argparse.Namespace) -> int:
     from faces_core.head.files import read_head, write_head
     from faces_core.head.subdivide import subdivide
@@ -134,13 +151,20 @@ def _convert(args: argparse.Namespace) -> int:
 
 
 def _conform(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from faces_core.construct.conformation import Conformer, apply_recipe, read_recipe
     from faces_core.head.default import build_default_head
     from faces_core.head.files import read_head, write_head
 
     _check_suffix(args.out)
     steps = read_recipe(args.recipe)
-    head = build_default_head() if args.source == "default" else read_head(args.source)
+    if args.source == "realistic" and not Path(args.source).is_file():
+        from faces_core.head.load import load_head
+
+        head = load_head("realistic")
+    else:
+        head = build_default_head() if args.source == "default" else read_head(args.source)
     conformer = Conformer(head)
     apply_recipe(conformer, steps, args.recipe)
     write_head(conformer.head, args.out)

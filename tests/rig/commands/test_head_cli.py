@@ -51,3 +51,25 @@ def test_errors_are_one_line(tmp_path, capsys):
     assert f"{bad}:2:" in err and "Traceback" not in err
     assert main(["head", "default", str(tmp_path / "x.stl")]) == 2
     assert "unknown head file type" in capsys.readouterr().err
+
+
+def test_head_realistic_writes_the_rigged_realistic_head(tmp_path, capsys):
+    """`faces head realistic OUT.head` writes the built-in head with its rig, which loads
+    back and moves the same; `--head realistic` renders it."""
+    import numpy as np
+
+    from faces_core import Engine, load_head
+    from rig.cli import main
+
+    out = tmp_path / "realistic.head"
+    assert main(["head", "realistic", str(out)]) == 0
+    assert "38 muscles" in capsys.readouterr().out
+    back, built = load_head(out), load_head("realistic")
+    assert back.material_names == built.material_names
+    values = {"AU12": 1.0, "AU26": 0.5, "AU45": 1.0}
+    assert np.abs(Engine(back).evaluate(values).positions - Engine(built).evaluate(values).positions).max() < 1e-5
+    script = tmp_path / "smile.txt"
+    script.write_text("EXPR 0 happiness\nSTART_FRAME 0\nEND_FRAME 1\nSTART_TENSION 0.0\nEND_TENSION 1.0\nLAW linear\n")
+    assert main(["render", str(script), "--head", "realistic", "--out", str(tmp_path / "frames"),
+                 "--size", "64x64"]) == 0
+    assert len(list((tmp_path / "frames").glob("*.png"))) == 2
