@@ -80,6 +80,11 @@ def test_arkit_blendshapes_load_on_the_head():
     assert smile[corner, 1] > head.positions[corner, 1]
     with pytest.raises(KeyError):
         rig.pose({"nope": 1.0})
+    from faces_core.render.renderer import Renderer
+
+    with Renderer(head, size=(96, 96), samples=0) as r:     # side by side with the muscles
+        rest, smiling = r.render(head.positions), r.render(smile)
+    assert np.abs(rest.astype(int) - smiling.astype(int)).max() > 20
 
 
 def test_built_in_name_loads_it():
