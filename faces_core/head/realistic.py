@@ -23,7 +23,8 @@ import numpy as np
 from faces_base.textfile import read_toml_file
 from faces_core.data import DATA_DIR
 from faces_core.head.head import Head
-from faces_core.head.importer import ImportReport, OwnParts, import_mesh, read_settings
+from faces_core.head.importer import ImportReport, import_mesh, read_settings
+from faces_core.head.own_parts import OwnParts
 
 DATA = DATA_DIR / "realistic"
 EXTRACT = DATA / "realistic.npz"
