@@ -137,3 +137,12 @@ def browser(tmp_path_factory):
     yield context
     context.close()
     manager.stop()
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _head_cache(tmp_path_factory):
+    """The realistic head's rig is cached in a folder of the test run, not the user's."""
+    import os
+
+    os.environ.setdefault("FACES_CACHE_DIR", str(tmp_path_factory.mktemp("faces-cache")))
+    yield

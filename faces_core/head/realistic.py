@@ -10,13 +10,16 @@ mouth is not cut and its own mouth bag is the mouth's inside; its teeth and tong
 (the lower teeth and the tongue moving with the jaw); its lashes follow their lids.
 
     from faces_core.head.realistic import build_realistic_head, arkit_rig
-    head = build_realistic_head()          # rigged, about 5,000 vertices
+    head = build_realistic_head()          # rigged, about 5,500 vertices (cached between runs)
     rig = arkit_rig(head)                  # its 52 ARKit blendshapes, on the same vertices
 """
 from __future__ import annotations
 
+import hashlib
+import os
 from dataclasses import dataclass
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 
@@ -87,9 +90,45 @@ def blendshape_magnitudes(head: Head) -> dict[str, float]:
     return measure_magnitudes(head, pose=lambda action: rig.pose({n: 1.0 for n in units.get(action, [])}))
 
 
+def cache_path() -> Path | None:
+    """Where the rigged head is kept between runs: $FACES_CACHE_DIR, else the user's cache
+    folder ($XDG_CACHE_HOME or ~/.cache)/faces-rig, under a name that changes with any of
+    faces_core's code or data (so a stale rig is never read); None when caching is off
+    (FACES_CACHE_DIR set empty)."""
+    folder = os.environ.get("FACES_CACHE_DIR")
+    if folder == "":
+        return None
+    if folder is None:
+        folder = str(Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "faces-rig")
+    digest = hashlib.sha256()
+    package = Path(DATA_DIR).parent
+    for file in sorted(package.rglob("*")):
+        if file.suffix in (".py", ".toml", ".npz") and file.is_file():
+            digest.update(file.relative_to(package).as_posix().encode())
+            digest.update(file.read_bytes())
+    return Path(folder) / f"realistic-{digest.hexdigest()[:16]}.head"
+
+
 @cache
 def _rigged() -> Head:
-    return build_realistic_head_with_report()[0]
+    """Read from the cache when it is there and sound, else built (about 2 s) and kept."""
+    from faces_base.errors import FileFormatError, UserError
+    from faces_core.head.files import read_head, write_head
+
+    path = cache_path()
+    if path is not None and path.is_file():
+        try:
+            return read_head(path)
+        except (FileFormatError, UserError, OSError):
+            pass                                    # rebuilt below
+    head = build_realistic_head_with_report()[0]
+    if path is not None:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            write_head(head, path)
+        except (OSError, UserError):
+            pass                                    # a read-only home: built each run
+    return head
 
 
 def build_realistic_head() -> Head:

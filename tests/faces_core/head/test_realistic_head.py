@@ -217,3 +217,26 @@ def test_its_eyes_focus_on_a_target():
     near = engine.evaluate({}, gaze=(0.0, 0.1, 0.8)).positions
     assert near[lm["pupil_l"], 0] < head.positions[lm["pupil_l"], 0]
     assert near[lm["pupil_r"], 0] > head.positions[lm["pupil_r"], 0]
+
+
+def test_the_rigged_head_is_cached_between_runs_and_a_bad_cache_is_rebuilt(tmp_path, monkeypatch):
+    from faces_core.head import realistic
+
+    monkeypatch.setenv("FACES_CACHE_DIR", str(tmp_path))
+    realistic._rigged.cache_clear()
+    try:
+        first = realistic.build_realistic_head()
+        path = realistic.cache_path()
+        assert path is not None and path.parent == tmp_path and path.is_file()
+        realistic._rigged.cache_clear()
+        again = realistic.build_realistic_head()                     # read from the file
+        values = {"AU12": 1.0, "AU26": 0.5}
+        assert np.abs(Engine(again).evaluate(values).positions - Engine(first).evaluate(values).positions).max() < 1e-5
+        path.write_text("HEAD broken\n")
+        realistic._rigged.cache_clear()
+        assert realistic.build_realistic_head().vertex_count == first.vertex_count
+        assert path.read_text().startswith("FACES_HEAD")              # rewritten whole
+        monkeypatch.setenv("FACES_CACHE_DIR", "")
+        assert realistic.cache_path() is None
+    finally:
+        realistic._rigged.cache_clear()
