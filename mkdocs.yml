@@ -69,6 +69,7 @@ nav:
       - Overdub: overdub.md
   - Digitise and build heads:
       - Heads: heads.md
+      - The realistic head: realistic-head.md
       - Digitising photographs: digitising.md
       - Importing a face: import-face.md
       - Construct and Modify: conformation.md

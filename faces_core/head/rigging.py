@@ -222,13 +222,36 @@ class SkinSurface:
         skin = head.groups.get("skin")
         idx = np.arange(head.vertex_count) if skin is None or len(skin) == 0 else np.asarray(skin)
         normals = vertex_normals(head.positions, head.triangles)[idx]
-        self.points = head.positions[idx[normals[:, 2] > 0.2]].astype(np.float64)
+        points = head.positions[idx[normals[:, 2] > 0.2]].astype(np.float64)
+        t = np.asarray(head.triangles, dtype=np.int64)
+        edge = float(np.median(np.linalg.norm(head.positions[t[:, 0]] - head.positions[t[:, 1]], axis=1))) \
+            if len(t) else 0.0
+        span = face_units(head).span
+        self.points = points[_seen_from_front(points, max(FRONT_RADIUS * span, 1.5 * edge), FRONT_GAP * span)]
 
     def z_at(self, x: float, y: float) -> float:
         d = np.hypot(self.points[:, 0] - x, self.points[:, 1] - y)
         near = np.argsort(d)[:3]
         w = 1.0 / np.maximum(d[near], 1e-9)
         return float(np.sum(w * self.points[near, 2]) / np.sum(w))
+
+
+# Skin hidden from the front: another skin point within FRONT_RADIUS (or 1.5 edges, on a
+# coarse mesh) across lies more than FRONT_GAP in front of it (both in eye spans), as a
+# mouth bag or a socket lining lies behind the face.
+FRONT_RADIUS = 0.0225
+FRONT_GAP = 0.22
+
+
+def _seen_from_front(points: np.ndarray, radius: float, gap: float) -> np.ndarray:
+    """(P,) bool: the points no other point within `radius` across lies `gap` in front of."""
+    from scipy.spatial import cKDTree
+
+    if len(points) == 0:
+        return np.zeros(0, bool)
+    near = cKDTree(points[:, :2]).query_ball_point(points[:, :2], radius)
+    front = np.array([points[n, 2].max() for n in near])
+    return front <= points[:, 2] + gap
 
 
 def _flip(v: list[float] | tuple[float, ...], side: str) -> np.ndarray:
@@ -360,7 +383,7 @@ def jaw_weights(head: Head, params: dict[str, Any] | None = None) -> np.ndarray:
     across the cheek; mid-mouth the lower lip follows fully and the upper lip not at all,
     towards the corners both blend into the band; the weight fades out under the
     mandible's border, behind its back edge and up to the joints' height (the skull).
-    Lower teeth follow fully, upper teeth not.
+    Lower teeth and the tongue follow fully, upper teeth not.
     """
     prm = params or _rigging_params()["jaw"]
     units = face_units(head)
@@ -408,6 +431,12 @@ def jaw_weights(head: Head, params: dict[str, Any] | None = None) -> np.ndarray:
     w[np.intersect1d(upper, lower)] = 0.5
     w[np.asarray(head.groups.get("teeth_upper", empty))] = 0.0
     w[np.asarray(head.groups.get("teeth_lower", empty))] = 1.0
+    w[np.asarray(head.groups.get("tongue", empty))] = 1.0
+    # a mesh's own mouth inside (its lips rolling into a mouth bag) brings its own split:
+    # the floor follows the mandible, the roof stays (weight 'mouth_jaw', from the import)
+    bag = np.asarray(head.groups.get("mouth_inside", empty))
+    if len(bag) and "mouth_jaw" in head.weights:
+        w[bag] = head.weights["mouth_jaw"][bag]
     return w.astype(np.float32)
 
 

@@ -88,7 +88,7 @@ def script_paths(inputs: list[Path]) -> list[Path]:
 def run(args: argparse.Namespace) -> int:
     from faces_core.animate.animation import load_animation
     from faces_core.export import export_animation
-    from faces_core.head.load import is_built_in_head, load_head
+    from faces_core.head.load import BUILT_IN_HEADS, is_built_in_head, load_head
 
     export_format(args.out)                      # a wrong suffix fails before any work
     inputs = list(args.inputs)
@@ -98,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
     if head_file is None and take is not None and take.manifest.get("head"):
         head_file = Path(take.manifest["head"])
     if head_file is not None and not head_file.is_file() and not is_built_in_head(head_file):
-        raise UserError(f"{head_file}: head file not found")
+        raise UserError(f"{head_file}: head file not found (built-in heads: {', '.join(BUILT_IN_HEADS)})")
     palette = load_palette(args)
     head = load_head(head_file)
     if take is not None:

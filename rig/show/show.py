@@ -118,8 +118,10 @@ class Show:
             self.sender = OscSender(send)
             undo.callback(self.sender.close)
         self.state = MappingState(self.mapping)
-        self.head_name = head
-        face = load_head(head)
+        from faces_core.head.load import SHOW_HEAD
+
+        self.head_name = head or SHOW_HEAD
+        face = load_head(self.head_name)
         self.engine = Engine(face)
         self.renderer = None
         if render:
@@ -163,7 +165,7 @@ class Show:
         path = getattr(self.mapping, "path", None)
         manifest = {"mapping": read_text_file(path, "mapping") if path else "",
                     "mapping_path": str(Path(path).resolve()) if path else "",
-                    "devices": dict(self.urls), "head": self.head_name or "default", "fps": self.fps, "t0": t0}
+                    "devices": dict(self.urls), "head": self.head_name, "fps": self.fps, "t0": t0}
         recorder = TakeRecorder.create(take_dir, manifest, list(self.state.targets), list(self.urls))
         undo.callback(_remove_take, take_dir, existed)
         undo.callback(recorder.close)
