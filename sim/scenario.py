@@ -338,7 +338,7 @@ def scenario_for(url: DeviceURL) -> Scenario:
     if not path:
         raise UserError(f"device URL {url.text!r}: {url.scheme} needs ?scenario=FILE.scn "
                         "(examples in sim/scenarios/)")
-    if not Path(path).exists():
-        raise DeviceFileNotFound("scenario file", path,
-                                 "a relative path is found from the current folder or beside the mapping")
+    if not local_or_shipped(path).exists():
+        raise DeviceFileNotFound("scenario file", path, "a relative path is found from the current folder, "
+                                 "beside the mapping, or among the shipped sim/scenarios/")
     return load_scenario(path)

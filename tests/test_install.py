@@ -23,6 +23,7 @@ from pathlib import Path
 
 import pytest
 
+from faces_core.head.load import SHOW_HEAD
 from repo import ROOT
 
 # one build and one environment for all of this module, on one xdist worker
@@ -150,7 +151,7 @@ def test_the_installed_packages_are_the_wheels(installed, empty_folder):
 # ---------------------------------------------------------------------------- what it does
 def test_perform_then_export_from_an_empty_folder(installed, empty_folder):
     """The demo performance records a take from the shipped mapping and scenarios, and
-    `faces export TAKE --out take.glb` (the take says head = "default") writes the glTF."""
+    `faces export TAKE --out take.glb` (the take names the built-in head it was played on) writes the glTF."""
     done = faces(installed, empty_folder, "perform", "--headless", "--duration", "3")
     assert str(installed["purelib"] / "configs" / "demo.toml") in done.stderr   # the shipped demo
     said = dict(re.findall(r"^(\w+):\s+(\S+)", done.stdout, re.M))
@@ -160,7 +161,7 @@ def test_perform_then_export_from_an_empty_folder(installed, empty_folder):
         assert Path(said[key]).is_file() and Path(said[key]).stat().st_size > 0, key
     for name in ("take.toml", "frames.tsv", "puck.raw", "faders.raw", "box.raw", "spacenav.raw"):
         assert (take / name).is_file(), name
-    assert 'head = "default"' in (take / "take.toml").read_text()
+    assert f'head = "{SHOW_HEAD}"' in (take / "take.toml").read_text()
     modes = {path.name: oct(path.stat().st_mode & 0o777) for path in take.iterdir()}
     assert len(set(modes.values())) == 1, f"the take's files differ in mode: {modes}"
 

@@ -31,7 +31,7 @@ def test_a_missing_head_file_is_still_one_line(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     recorded_take(tmp_path / "faces-take-1", head="gone.head")
     assert main(["export", "faces-take-1", "--out", "take.glb"]) == 2
-    assert capsys.readouterr().err.strip().endswith("gone.head: head file not found")
+    assert capsys.readouterr().err.strip().startswith("faces export: error: gone.head: head file not found")
 
 
 def test_default_names_the_built_in_head_unless_such_a_file_is_here(tmp_path, monkeypatch):
