@@ -27,7 +27,9 @@ import numpy as np
 from faces_core.geometry import vertex_normals
 from faces_core.head.head import Head
 from faces_core.render.camera import Camera, Projection
+from faces_core.render.lighting import LOOKS
 from faces_core.render.palette import Palette
+from faces_core.render.regions import eye_vertices
 from faces_core.render.surface import cornea_vertices, surface_flags, unique_edges, vertex_colors
 from faces_base.errors import UserError
 
@@ -65,13 +67,19 @@ class Renderer:
     `colors` is a Palette, a Defaults read from a defaults file, or a mapping of colour
     overrides (skin, hair, iris, lip, teeth, mouth, background) on the built-in palette.
     `ctx` lets several renderers (or a window) share one OpenGL context; otherwise a
-    headless one is made and owned.
+    headless one is made and owned. `look` is "natural" (skin, eyes, brows and lashes
+    under a studio light: natural.py; shaded mode only) or "faces" (the thesis's Gouraud
+    look); `beard` is the natural look's beard shadow (0..1; default look.toml's).
     """
 
     def __init__(self, head: Head, size: tuple[int, int] = (512, 512), mode: Mode = "shaded",
                  colors: Palette | Mapping[str, Any] | None = None,
                  projection: Projection = "ortho", orbit_deg: float = 0.0, samples: int = 4,
-                 ctx: moderngl.Context | None = None):
+                 ctx: moderngl.Context | None = None, look: str = "natural", beard: float | None = None):
+        if look not in LOOKS:
+            raise UserError(f"unknown look {look!r}; expected one of {', '.join(LOOKS)}")
+        self.look = look
+        self.beard = beard
         width, height = (int(v) for v in size)
         if not (0 < width <= MAX_SIDE and 0 < height <= MAX_SIDE):
             raise UserError(f"image size must be between 1x1 and {MAX_SIDE}x{MAX_SIDE}, "
@@ -132,7 +140,9 @@ class Renderer:
         # with specular light, so the rest of the face keeps a cheap fragment shader.
         # Within each part, facets nearest the viewer come first so that the depth test
         # rejects what lies behind them before it is shaded.
-        cornea = cornea_vertices(self.head)[self._triangles].any(axis=1)
+        # (the natural look draws the whole eyeball with its eye shader)
+        eye_part = cornea_vertices(self.head) if self.look == "faces" else eye_vertices(self.head)
+        cornea = eye_part[self._triangles].any(axis=1)
         depth = np.asarray(self.head.positions, dtype=np.float64)[self._triangles][:, :, 2].mean(axis=1)
         front_first = np.argsort(-depth, kind="stable")
         by_depth = self._triangles[front_first]
@@ -177,6 +187,11 @@ class Renderer:
                                                 depth_attachment=self._renderbuffers[1])
         self.resolve_framebuffer = ctx.framebuffer(color_attachments=[self._renderbuffers[2]])
         self._image = np.empty((size[1], size[0], 3), dtype=np.uint8)
+        self.natural = None
+        if self.look == "natural":
+            from faces_core.render.natural import NaturalLook
+
+            self.natural = NaturalLook(self, self.beard)
 
     def _set(self, name: str, value: Any) -> None:
         """Set a uniform on every program that uses it."""
@@ -205,6 +220,8 @@ class Renderer:
         bg = np.asarray(palette.background)
         contrast = (0.0, 0.0, 0.0) if float(bg @ (0.299, 0.587, 0.114)) > 0.5 else (1.0, 1.0, 1.0)
         self.wire_program["u_contrast"].value = contrast
+        if self.natural is not None:
+            self.natural.set_palette(palette)
         self._update_camera()
 
     def set_view(self, *, projection: Projection | None = None, orbit_deg: float | None = None) -> None:
@@ -223,6 +240,8 @@ class Renderer:
             prog["u_proj"].write(proj.T.astype("f4").tobytes())
         self._set("u_to_light", tuple(float(c) for c in to_light))
         self._set("u_perspective", int(self.camera.projection == "perspective"))
+        if self.natural is not None:
+            self.natural.update_camera(view, proj, self.camera.projection == "perspective")
 
     @property
     def mode(self) -> str:
@@ -259,10 +278,35 @@ class Renderer:
         tint = tint or {}
         self._set("u_blush", _unit(tint.get("blush", 0.0)))
         self._set("u_pallor", _unit(tint.get("pallor", 0.0)))
+        if self.natural is not None and self._mode == "shaded":
+            self._render_natural(target, positions, tint)
+            return
         self.draw(self.msaa_framebuffer)
         # Resolve into our own single-sample target first: a multisample buffer may only
         # be resolved into one of the same format, which a window's need not be.
         self.ctx.copy_framebuffer(self.resolve_framebuffer, self.msaa_framebuffer)
+        if target is not self.resolve_framebuffer:
+            self.ctx.copy_framebuffer(target, self.resolve_framebuffer)
+
+    def _render_natural(self, target: moderngl.Framebuffer, positions: np.ndarray,
+                        tint: Mapping[str, float]) -> None:
+        """The natural look: multisampled and resolved, or drawn single-sample and
+        anti-aliased by the post-process pass."""
+        natural = self.natural
+        natural.set_tint(_unit(tint.get("blush", 0.0)), _unit(tint.get("pallor", 0.0)))
+        natural.pose_strands(positions)
+        natural.shade_eyes(positions)
+        framebuffer = self.msaa_framebuffer if self.samples else natural.framebuffer
+        framebuffer.use()
+        r, g, b = self.palette.background
+        framebuffer.clear(r, g, b, float(np.dot((r, g, b), (0.299, 0.587, 0.114))), depth=1.0)
+        self.ctx.enable(moderngl.DEPTH_TEST)
+        self.ctx.disable(moderngl.CULL_FACE)
+        natural.draw(framebuffer)
+        if self.samples:
+            self.ctx.copy_framebuffer(self.resolve_framebuffer, self.msaa_framebuffer)
+        else:
+            natural.antialias(self.resolve_framebuffer)
         if target is not self.resolve_framebuffer:
             self.ctx.copy_framebuffer(target, self.resolve_framebuffer)
 
@@ -313,7 +357,7 @@ class Renderer:
         """A new renderer like this one (head, size, mode, palette, view, samples) on
         another context; None makes a headless one."""
         return Renderer(self.head, self.size, self.mode, self.palette, self.camera.projection,
-                        self.camera.orbit_deg, self.samples, ctx=ctx)
+                        self.camera.orbit_deg, self.samples, ctx=ctx, look=self.look, beard=self.beard)
 
     def draw(self, framebuffer: moderngl.Framebuffer) -> None:
         """Draw the current buffers into `framebuffer` (a window's screen, say)."""
@@ -370,6 +414,8 @@ class Renderer:
     # -- lifetime -------------------------------------------------------------
     def release(self) -> None:
         """Free the GPU resources (and the context, if this renderer made it)."""
+        if self.natural is not None:
+            self.natural.release()
         for obj in (self.face_vao, self.flat_vao, self.cornea_vao, self.wire_vao,
                     self.plain_face_vao, self.plain_flat_vao,
                     self.position_buffer, self.normal_buffer, self.color_buffer,

@@ -1,0 +1,271 @@
+"""The natural look: skin, eyes, brows and lashes under a studio light.
+
+`NaturalLook` draws for a Renderer, sharing its position, normal, compression and rest
+buffers and its triangle order (creased skin facets first, then plain, then the eyes).
+It adds what it needs per head, computed once from the head's geometry and materials:
+
+- albedo per vertex, linear: material colours blended across the lip and brow borders,
+  redder cheeks, nose and ears, the brow's skin a little darker, an optional beard
+  shadow and a large-scale mottle of solid noise (regions.py);
+- baked ambient occlusion (ao.py), roughness by region (T-zone, lips, the wet margin of
+  the lower lid), and where each eye vertex lies on its eye (eye_surface.py);
+- brow and lash strands (hair.py), posed each frame from the skin they grow on.
+
+Shaders: natural.vert with skin.frag and eye.frag, hair.vert/hair.frag, and fxaa.frag for
+the post-process anti-aliasing a frame gets when it is drawn without multisampling.
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import moderngl
+import numpy as np
+
+from faces_core.render.ao import head_occlusion
+from faces_core.render.eye_surface import eye_surface
+from faces_core.render.hair import POINTS, head_strands, ribbon_indices, ribbon_vertices
+from faces_core.render.lighting import look_settings, studio_light
+from faces_core.render.palette import Palette
+from faces_core.render.regions import eye_vertices, lid_margins, skin_regions
+
+if TYPE_CHECKING:
+    from faces_core.render.renderer import Renderer
+
+
+def srgb_to_linear(c: np.ndarray) -> np.ndarray:
+    c = np.asarray(c, dtype=np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def mottle(rest: np.ndarray) -> np.ndarray:
+    """(N,) solid noise in [-1, 1] on the rest shape: a few octaves of random waves, about
+    1-3 cm across (head units are 25 cm)."""
+    rng = np.random.default_rng(11)
+    out = np.zeros(len(rest))
+    for scale, amp in ((0.12, 0.5), (0.06, 0.3), (0.03, 0.2)):
+        k = rng.normal(size=(6, 3))
+        k *= (2 * np.pi / scale) / np.linalg.norm(k, axis=1, keepdims=True)
+        phase = rng.uniform(0, 2 * np.pi, 6)
+        out += amp * np.sin(rest @ k.T + phase).mean(axis=1) * np.sqrt(2.0)
+    return np.clip(out, -1.0, 1.0)
+
+
+class NaturalLook:
+    """GPU resources of the natural look for one Renderer (see the module docstring)."""
+
+    def __init__(self, renderer: Renderer, beard: float | None = None):
+        from faces_core.render.renderer import shader_source, without_creases
+
+        self.r = renderer
+        ctx, head = renderer.ctx, renderer.head
+        self.settings = look_settings()
+        self.beard = float(self.settings["skin"]["beard"] if beard is None else beard)
+        vert = shader_source("natural.vert")
+        self.skin_program = ctx.program(vertex_shader=vert, fragment_shader=shader_source("skin.frag"))
+        self.plain_skin_program = ctx.program(vertex_shader=without_creases(vert),
+                                              fragment_shader=without_creases(shader_source("skin.frag")))
+        self.eye_program = ctx.program(vertex_shader=without_creases(vert),
+                                       fragment_shader=shader_source("eye.frag"))
+        self.hair_program = ctx.program(vertex_shader=shader_source("hair.vert"),
+                                        fragment_shader=shader_source("hair.frag"))
+        self.fxaa_program = ctx.program(vertex_shader=shader_source("fxaa.vert"),
+                                        fragment_shader=shader_source("fxaa.frag"))
+        self.programs = (self.skin_program, self.plain_skin_program, self.eye_program, self.hair_program)
+        n = head.vertex_count
+        self.regions = skin_regions(head)
+        self.eyes = eye_surface(head)
+        self.occlusion = head_occlusion(head)
+        self.albedo_buffer = ctx.buffer(reserve=n * 12)
+        self.skin_buffer = ctx.buffer(reserve=n * 16)
+        eye = np.zeros((n, 4), dtype=np.float32)
+        eye[:, :3] = self.eyes.directions
+        eye[:, 3] = eye_vertices(head)
+        self.eye_buffer = ctx.buffer(eye.tobytes(), dynamic=True)
+        self._eye_data = eye
+        self._eye_index = np.flatnonzero(eye[:, 3] > 0)
+        upper, lower = lid_margins(head, reach=0.008)
+        self._upper_lid, self._lower_lid = np.flatnonzero(upper > 0), np.flatnonzero(lower > 0)
+        attributes = [(renderer.position_buffer, "3f", "in_position"), (renderer.normal_buffer, "3f", "in_normal"),
+                      (self.albedo_buffer, "3f", "in_albedo"), (self.skin_buffer, "4f", "in_skin"),
+                      (renderer.surface_buffer, "3f", "in_surface"), (self.eye_buffer, "4f", "in_eye"),
+                      (renderer.crease_buffer, "3f", "in_crease"), (renderer.rest_buffer, "3f", "in_rest")]
+
+        def vao(program: moderngl.Program) -> moderngl.VertexArray:
+            used = [a for a in attributes if a[2] in program]
+            return ctx.vertex_array(program, used, index_buffer=renderer.triangle_buffer, index_element_size=4)
+
+        self.skin_vao = vao(self.skin_program)
+        self.plain_skin_vao = vao(self.plain_skin_program)
+        self.eye_vao = vao(self.eye_program)
+        # Strands
+        self.strands = head_strands(head)
+        self.hair_objects: tuple = ()
+        if self.strands is not None:
+            s = self.strands.count
+            per_vertex = np.zeros((s, POINTS, 2, 4), dtype=np.float32)
+            per_vertex[..., 0] = np.array([-1.0, 1.0])[None, None, :]
+            per_vertex[..., 1] = np.linspace(0.0, 1.0, POINTS)[None, :, None]
+            per_vertex[..., 2] = self.strands.width[:, None, None]
+            per_vertex[..., 3] = self.strands.kind[:, None, None]
+            self.hair_buffer = ctx.buffer(reserve=s * POINTS * 2 * 24, dynamic=True)
+            self.strand_buffer = ctx.buffer(per_vertex.tobytes())
+            self.hair_index_buffer = ctx.buffer(ribbon_indices(s).tobytes())
+            self.hair_vao = ctx.vertex_array(
+                self.hair_program, [(self.hair_buffer, "3f 3f", "in_position", "in_tangent"),
+                                    (self.strand_buffer, "4f", "in_strand")],
+                index_buffer=self.hair_index_buffer, index_element_size=4)
+            self.hair_objects = (self.hair_vao, self.hair_buffer, self.strand_buffer, self.hair_index_buffer)
+        # The anti-aliasing pass reads a single-sample colour texture.
+        size = renderer.size
+        self.color_texture = ctx.texture(size, 4)
+        self.color_texture.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        self.color_texture.repeat_x = self.color_texture.repeat_y = False
+        self.depth = ctx.depth_renderbuffer(size)
+        self.framebuffer = ctx.framebuffer(color_attachments=[self.color_texture], depth_attachment=self.depth)
+        self.fxaa_vao = ctx.vertex_array(self.fxaa_program, [])
+        self.fxaa_program["u_texel"].value = (1.0 / size[0], 1.0 / size[1])
+        self.fxaa_program["u_image"].value = 0
+
+    # -- per head and palette -------------------------------------------------
+    def set_palette(self, palette: Palette) -> None:
+        head, reg, s = self.r.head, self.regions, self.settings["skin"]
+        names = list(head.material_names)
+        table = srgb_to_linear(np.array([palette.color(name) for name in names]))
+        albedo = reg.weights.astype(np.float64) @ table
+        skin_w = reg.weights[:, names.index("skin")] if "skin" in names else np.ones(head.vertex_count)
+        hair_w = reg.weights[:, names.index("hair")] if "hair" in names else np.zeros(head.vertex_count)
+        # the brow: skin, darkened towards the hair colour (the strands do the rest)
+        skin_lin = srgb_to_linear(palette.color("skin"))
+        hair_lin = srgb_to_linear(palette.color("hair"))
+        brow_skin = skin_lin + (hair_lin - skin_lin) * float(s["brow_skin"])
+        albedo += hair_w[:, None] * (brow_skin - table[names.index("hair")] if "hair" in names else 0.0)
+        red = srgb_to_linear(s["redness"])
+        albedo += (reg.redness * float(s["redness_strength"]))[:, None] * (red - albedo) * skin_w[:, None]
+        beard = srgb_to_linear(s["beard_color"])
+        albedo += (reg.beard * self.beard * 0.35)[:, None] * (albedo * beard - albedo)
+        noise = mottle(np.asarray(head.positions, dtype=np.float64))
+        skinny = (skin_w + reg.weights[:, names.index("lip")] if "lip" in names else skin_w)
+        albedo *= (1.0 + float(s["mottle"]) * noise * skinny)[:, None] * np.array([1.0, 0.97, 0.97]) ** noise[:, None]
+        self.albedo_buffer.write(np.clip(albedo, 0.0, 1.0).astype(np.float32).tobytes())
+        lip_w = reg.weights[:, names.index("lip")] if "lip" in names else np.zeros(head.vertex_count)
+        roughness = float(s["roughness"]) + (float(s["tzone_roughness"]) - float(s["roughness"])) * reg.tzone
+        roughness += (float(s["lip_roughness"]) - roughness) * lip_w
+        roughness += (float(s["wet_roughness"]) - roughness) * reg.wet
+        skin = np.stack([self.occlusion, roughness, reg.wet, skin_w], axis=1).astype(np.float32)
+        self.skin_buffer.write(skin.tobytes())
+        light = studio_light(palette)
+        self._light = light
+        self._set("u_key_color", tuple(light.key_color))
+        self._set("u_fill_color", tuple(light.fill_color))
+        self._set("u_rim_color", tuple(light.rim_color))
+        for program in self.programs:
+            if "u_sh" in program:
+                program["u_sh"].write(light.sh.astype("f4").tobytes())
+        img, fold, eye, hair = (self.settings[k] for k in ("image", "fold", "eye", "hair"))
+        self._set("u_exposure", float(img["exposure"]))
+        self._set("u_occlusion", float(img["occlusion"]))
+        self._set("u_wrap", tuple(float(c) for c in s["wrap"]))
+        self._set("u_f0", float(s["specular"]))
+        self._set("u_pores", float(s["pores"]))
+        self._set("u_pore_size", float(s["pore_size"]))
+        self._set("u_fold_depth", float(fold["depth"]) * palette.crease_depth / 0.6)
+        self._set("u_fold_width", float(fold["width"]))
+        self._set("u_crease_spacing", float(palette.crease_spacing))
+        self._set("u_iris_cos", self.eyes.iris_cos)
+        self._set("u_pupil_cos", self.eyes.pupil_cos)
+        self._set("u_iris_color", tuple(srgb_to_linear(palette.color("iris"))))
+        self._set("u_sclera_color", tuple(srgb_to_linear(palette.color("sclera")) * 0.92))
+        self._set("u_limbus", float(eye["limbus"]))
+        self._set("u_fibres", float(eye["fibres"]))
+        self._set("u_cornea_roughness", float(eye["cornea_roughness"]))
+        self._set("u_sclera_roughness", float(eye["sclera_roughness"]))
+        self._set("u_catch_size", float(eye["catch_size"]))
+        self._set("u_catch_strength", float(eye["catch_strength"]))
+        self._set("u_hair_color", tuple(srgb_to_linear(palette.color("hair"))))
+        self._set("u_lash_color", tuple(srgb_to_linear(palette.color("hair")) * 0.35))
+        self._set("u_min_pixels", float(hair["min_pixels"]))
+        for name in ("u_blush_color", "u_blush_strength", "u_pallor_desaturate", "u_pallor_lighten"):
+            value = {"u_blush_color": tuple(float(c) for c in palette.blush_color),
+                     "u_blush_strength": float(palette.blush_strength),
+                     "u_pallor_desaturate": float(palette.pallor_desaturate),
+                     "u_pallor_lighten": float(palette.pallor_lighten)}[name]
+            self._set(name, value)
+
+    def _set(self, name: str, value) -> None:
+        for program in self.programs:
+            if name in program:
+                program[name].value = value
+
+    def update_camera(self, view: np.ndarray, proj: np.ndarray, perspective: bool) -> None:
+        for program in self.programs:
+            program["u_view"].write(view.T.astype("f4").tobytes())
+            if "u_proj" in program:
+                program["u_proj"].write(proj.T.astype("f4").tobytes())
+        self._set("u_perspective", int(perspective))
+        light = getattr(self, "_light", None)
+        if light is not None:
+            rot = view[:3, :3]
+            self._set("u_key_dir", tuple(float(c) for c in rot @ light.key))
+            self._set("u_fill_dir", tuple(float(c) for c in rot @ light.fill))
+            self._set("u_rim_dir", tuple(float(c) for c in rot @ light.rim))
+        # eye-space size of one pixel (at unit depth, in perspective)
+        self._set("u_pixel", 2.0 / (float(proj[1, 1]) * self.r.size[1]))
+
+    def set_tint(self, blush: float, pallor: float) -> None:
+        self._set("u_blush", blush)
+        self._set("u_pallor", pallor)
+
+    # -- per frame ------------------------------------------------------------
+    def shade_eyes(self, positions: np.ndarray) -> None:
+        """The lids' shadow on the eyeballs this frame: darker near the lid margins as they
+        are now (so it follows a blink), most under the upper lid, which the light comes over."""
+        eye = self._eye_index
+        if not len(eye) or not len(self._upper_lid):
+            return
+        p = positions[eye].astype(np.float64)
+
+        def nearest(lid: np.ndarray) -> np.ndarray:
+            if not len(lid):
+                return np.full(len(eye), np.inf)
+            d = p[:, None, :] - positions[lid][None, :, :]
+            return np.sqrt(np.einsum("ijk,ijk->ij", d, d).min(axis=1))
+
+        shade = (1.0 - 0.6 * np.exp(-(nearest(self._upper_lid) / 0.012) ** 2)
+                 - 0.3 * np.exp(-(nearest(self._lower_lid) / 0.006) ** 2))
+        self._eye_data[eye, 3] = np.clip(shade, 0.15, 1.0)
+        self.eye_buffer.write(self._eye_data.tobytes())
+
+    def pose_strands(self, positions: np.ndarray) -> None:
+        if self.strands is not None:
+            self.hair_buffer.write(ribbon_vertices(self.strands.points(positions)).tobytes())
+
+    def draw(self, framebuffer: moderngl.Framebuffer) -> None:
+        """The surfaces and strands into `framebuffer` (already cleared and bound)."""
+        r, ctx = self.r, self.r.ctx
+        skin, eyes, creased = r._skin_index_count, r._cornea_index_count, r._creased_index_count
+        if creased:
+            self.skin_vao.render(moderngl.TRIANGLES, vertices=creased)
+        if skin - creased:
+            self.plain_skin_vao.render(moderngl.TRIANGLES, vertices=skin - creased, first=creased)
+        if eyes:
+            self.eye_vao.render(moderngl.TRIANGLES, vertices=eyes, first=skin)
+        if self.strands is not None:
+            ctx.enable(moderngl.BLEND)
+            ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ZERO, moderngl.ONE)
+            ctx.depth_mask = False
+            self.hair_vao.render(moderngl.TRIANGLES)
+            ctx.depth_mask = True
+            ctx.disable(moderngl.BLEND)
+
+    def antialias(self, target: moderngl.Framebuffer) -> None:
+        """The post-process anti-aliasing from this look's texture into `target`."""
+        target.use()
+        self.r.ctx.disable(moderngl.DEPTH_TEST)
+        self.color_texture.use(0)
+        self.fxaa_vao.render(moderngl.TRIANGLES, vertices=3)
+
+    def release(self) -> None:
+        for obj in (self.skin_vao, self.plain_skin_vao, self.eye_vao, self.fxaa_vao, *self.hair_objects,
+                    self.albedo_buffer, self.skin_buffer, self.eye_buffer, self.framebuffer,
+                    self.color_texture, self.depth, *self.programs, self.fxaa_program):
+            obj.release()

@@ -1,0 +1,34 @@
+#version 330
+// Post-process anti-aliasing in the manner of FXAA (Lottes): where the luma (kept in
+// alpha) has an edge, blend along it with two and then four taps on the filtered image.
+
+uniform sampler2D u_image;
+uniform vec2 u_texel;          // 1 / size
+
+in vec2 v_uv;
+out vec4 f_color;
+
+const float REDUCE_MIN = 1.0 / 128.0;
+const float REDUCE_MUL = 1.0 / 8.0;
+const float SPAN_MAX = 8.0;
+
+void main() {
+    vec4 m = texture(u_image, v_uv);
+    float nw = textureOffset(u_image, v_uv, ivec2(-1, -1)).a;
+    float ne = textureOffset(u_image, v_uv, ivec2(1, -1)).a;
+    float sw = textureOffset(u_image, v_uv, ivec2(-1, 1)).a;
+    float se = textureOffset(u_image, v_uv, ivec2(1, 1)).a;
+    float lo = min(m.a, min(min(nw, ne), min(sw, se)));
+    float hi = max(m.a, max(max(nw, ne), max(sw, se)));
+    if (hi - lo < max(0.0312, hi * 0.125)) {
+        f_color = vec4(m.rgb, 1.0);
+        return;
+    }
+    vec2 dir = vec2(-((nw + ne) - (sw + se)), (nw + sw) - (ne + se));
+    float reduce = max((nw + ne + sw + se) * 0.25 * REDUCE_MUL, REDUCE_MIN);
+    float scale = 1.0 / (min(abs(dir.x), abs(dir.y)) + reduce);
+    dir = clamp(dir * scale, -SPAN_MAX, SPAN_MAX) * u_texel;
+    vec4 a = 0.5 * (texture(u_image, v_uv + dir * (1.0 / 3.0 - 0.5)) + texture(u_image, v_uv + dir * (2.0 / 3.0 - 0.5)));
+    vec4 b = 0.5 * a + 0.25 * (texture(u_image, v_uv - dir * 0.5) + texture(u_image, v_uv + dir * 0.5));
+    f_color = vec4((b.a < lo || b.a > hi) ? a.rgb : b.rgb, 1.0);
+}
