@@ -116,6 +116,15 @@ def build_gltf(baked: BakedFrames, colors: dict | None = None) -> tuple[gl.GLTF2
         targets.append({gl.POSITION: p, gl.NORMAL: q})
 
     palette = material_colors(head, colors)
+    # Colours per vertex, blended across the lip and brow borders, so a viewer shows a
+    # smooth border instead of the zigzag of the triangles (COLOR_0 times a white factor).
+    from faces_core.render.regions import blended_colors
+
+    linear = np.vectorize(srgb_to_linear)(blended_colors(head, palette).astype(np.float64)).astype(np.float32)
+    color = blob.accessor(gl.Accessor(bufferView=blob.view(np.c_[linear, np.ones(len(linear), np.float32)],
+                                                           gl.ARRAY_BUFFER),
+                                      componentType=gl.FLOAT, count=len(linear), type=gl.VEC4,
+                                      name="vertex colours"))
     tri_material = triangle_materials(head)
     triangles = np.asarray(head.triangles, dtype=np.int64)
     index_dtype, index_type = ("<u2", gl.UNSIGNED_SHORT) if head.vertex_count <= 0xFFFF else ("<u4", gl.UNSIGNED_INT)
@@ -124,16 +133,15 @@ def build_gltf(baked: BakedFrames, colors: dict | None = None) -> tuple[gl.GLTF2
         chosen = triangles[tri_material == m]
         if not len(chosen):
             continue
-        r, g, b = (srgb_to_linear(float(c)) for c in palette[material])
         gltf.materials.append(gl.Material(
             name=material, doubleSided=True, pbrMetallicRoughness=gl.PbrMetallicRoughness(
-                baseColorFactor=[r, g, b, 1.0], metallicFactor=0.0, roughnessFactor=0.25 if material in
+                baseColorFactor=[1.0, 1.0, 1.0, 1.0], metallicFactor=0.0, roughnessFactor=0.25 if material in
                 ("sclera", "iris", "pupil", "teeth") else 0.6)))
         flat = chosen.reshape(-1).astype(index_dtype)
         indices = blob.accessor(gl.Accessor(
             bufferView=blob.view(flat, gl.ELEMENT_ARRAY_BUFFER), componentType=index_type, count=len(flat),
             type=gl.SCALAR, min=[int(flat.min())], max=[int(flat.max())], name=f"{material} triangles"))
-        primitives.append(gl.Primitive(attributes=gl.Attributes(POSITION=position, NORMAL=normal),
+        primitives.append(gl.Primitive(attributes=gl.Attributes(POSITION=position, NORMAL=normal, COLOR_0=color),
                                        indices=indices, material=len(gltf.materials) - 1,
                                        targets=[dict(t) for t in targets]))
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from faces_core.export.baked import (METRES_PER_UNIT, BakedFrames, material_colors, vertex_materials,
+from faces_core.export.baked import (METRES_PER_UNIT, BakedFrames, material_colors,
                                      write_atomically)
 
 
@@ -29,7 +29,9 @@ def write_usd(baked: BakedFrames, path: str | Path, colors: dict | None = None) 
     if baked.positions is None:
         raise ValueError("a USD export needs the frames' positions (bake with geometry)")
     palette = material_colors(head, colors)
-    vertex_rgb = np.array([palette[m] for m in head.material_names], dtype=np.float32)[vertex_materials(head)]
+    from faces_core.render.regions import blended_colors
+
+    vertex_rgb = blended_colors(head, palette)   # smooth across the lip and brow borders
 
     def write(tmp: Path) -> None:
         stage = Usd.Stage.CreateNew(str(tmp))

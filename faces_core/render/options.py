@@ -8,6 +8,7 @@ from typing import Any
 
 from faces_core.render.frames import FrameSource, parse_frame_range, parse_size
 from faces_core.render.palette import Palette, parse_rgb
+from faces_core.render.lighting import LOOKS
 from faces_core.render.renderer import MODES, Renderer
 from faces_base.errors import UserError
 
@@ -63,6 +64,11 @@ def add_view_options(parser: argparse.ArgumentParser, *, size: str = "512x512") 
     parser.set_defaults(default_size=size)
     parser.add_argument("--mode", choices=MODES, default="shaded",
                         help="shaded (Gouraud), flat (one shade per facet) or wire (wireframe)")
+    parser.add_argument("--look", choices=LOOKS, default="natural",
+                        help="natural (skin, eyes, brows and lashes under a studio light; default) or "
+                             "faces (the thesis's Gouraud look, exactly as before)")
+    parser.add_argument("--beard", type=float, default=None, metavar="S",
+                        help="beard shadow of the natural look, 0 (none, the default) to 1")
     parser.add_argument("--orbit", type=float, default=0.0, metavar="DEG",
                         help="turn the camera about the vertical axis; positive looks at the subject's left")
     parser.add_argument("--perspective", action="store_true",
@@ -139,6 +145,13 @@ def make_renderer(args: argparse.Namespace, head: Any, *, size: tuple[int, int] 
     return Renderer(
         head, size=size or image_size(args), mode=args.mode, colors=load_palette(args),
         projection="perspective" if args.perspective else "ortho", orbit_deg=args.orbit,
-        samples=args.samples,
+        samples=args.samples, look=getattr(args, "look", "natural"), beard=_beard(args),
     )
+
+
+def _beard(args: argparse.Namespace) -> float | None:
+    value = getattr(args, "beard", None)
+    if value is not None and not 0.0 <= value <= 1.0:
+        raise UserError(f"--beard must be between 0 and 1, got {value}")
+    return value
 

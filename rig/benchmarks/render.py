@@ -6,6 +6,10 @@ Figures:
                     the position/normal upload, multisample resolve and readback to numpy
   fps.shaded_no_msaa  shaded again with anti-aliasing off, measured beside it: on Mesa's
                     software rasteriser multisampling is most of a frame's cost
+  live.*            a live frame as the show loop makes it: the engine evaluates a pose, the
+                    renderer draws it without multisampling and reads it back; once in the
+                    natural look (post-process anti-aliasing) and once in `--look faces`,
+                    interleaved in the same run, with natural_to_faces_time (budget 1.3)
   baseline          the same framebuffer cleared, resolved and read back with no geometry
                     (the fixed cost any frame pays on this machine)
   script.*          a --frames-long script (the SPEC 7 example stretched to that length)
@@ -66,6 +70,33 @@ def stretched_script(frames: int) -> str:
                   lambda m: f"{m.group(1)} {round(int(m.group(2)) * scale)}", SPEC7_EXAMPLE, flags=re.M)
 
 
+def live_frames(head, size: tuple[int, int], min_time: float) -> dict:
+    """Engine plus no-MSAA render of changing poses, natural look against faces look."""
+    from faces_core.engine.engine import Engine
+    from faces_core.render import Renderer
+
+    engine = Engine(head)
+    poses = [{"happiness": 0.2 + 0.6 * (k % 7) / 6, "surprise": 0.3 * (k % 3) / 2} for k in range(21)]
+    times: dict[str, list[float]] = {"natural": [], "faces": []}
+    with Renderer(head, size=size, samples=0, look="natural") as natural, \
+            Renderer(head, size=size, samples=0, look="faces", ctx=natural.ctx) as faces:
+        renderers = {"natural": natural, "faces": faces}
+        for renderer in renderers.values():      # warm up: shaders compiled, buffers made
+            renderer.render(engine.evaluate(poses[0]))
+        count = 0
+        start = time.perf_counter()
+        while time.perf_counter() - start < 2 * min_time or count < 10:
+            for name, renderer in renderers.items():     # interleaved, so load hits both alike
+                t0 = time.perf_counter()
+                renderer.render(engine.evaluate(poses[count % len(poses)]))
+                times[name].append(time.perf_counter() - t0)
+            count += 1
+    median = {name: float(sorted(t)[len(t) // 2]) for name, t in times.items()}
+    return {"frames": count, "natural_ms": 1e3 * median["natural"], "faces_ms": 1e3 * median["faces"],
+            "natural_fps": 1.0 / median["natural"], "faces_fps": 1.0 / median["faces"],
+            "natural_to_faces_time": median["natural"] / median["faces"]}
+
+
 def run(args: argparse.Namespace) -> dict:
     from faces_core.animate.animation import load_animation
     from faces_core.engine.engine import Engine
@@ -80,7 +111,8 @@ def run(args: argparse.Namespace) -> dict:
     figures: dict = {"size": f"{size[0]}x{size[1]}", "vertices": head.vertex_count,
                      "triangles": int(len(head.triangles))}
     figures["samples"] = args.samples
-    with Renderer(head, size=size, samples=0) as plain:
+    figures["live"] = live_frames(head, size, args.min_time)
+    with Renderer(head, size=size, samples=0, look="faces") as plain:
         no_msaa = 1.0 / time_per_call(lambda: plain.render(frame), min_time=args.min_time)
     with Renderer(head, size=size, samples=args.samples) as renderer:
         fps = {}

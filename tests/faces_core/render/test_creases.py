@@ -190,7 +190,7 @@ def creased(engine):
 @pytest.mark.parametrize("mode", MODES)
 def test_every_render_mode_shows_the_creases(engine, creased, mode):
     plain = dataclasses.replace(creased, compression=np.zeros_like(creased.compression))
-    with Renderer(engine.head, size=(160, 160), mode=mode, samples=0) as r:
+    with Renderer(engine.head, size=(160, 160), mode=mode, samples=0, look="faces") as r:
         with_creases = r.render(creased).astype(np.int32)
         without = r.render(plain).astype(np.int32)
         differs = np.abs(with_creases - without).max(axis=2) > 8

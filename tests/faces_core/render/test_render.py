@@ -11,6 +11,7 @@ SIZE = (128, 128)
 
 
 def make(sphere_head, ctx, **kw):
+    kw.setdefault("look", "faces")       # these tests pin the thesis look [SPEC 9]
     return Renderer(sphere_head, size=kw.pop("size", SIZE), ctx=ctx, **kw)
 
 
@@ -135,7 +136,7 @@ def test_wireframe_hides_edges_behind_the_surface(gl_context):
     from faces_core.head.head import Head
 
     quad_head = Head("quads", positions, triangles)
-    with Renderer(quad_head, size=(200, 200), mode="wire", ctx=gl_context) as r:
+    with Renderer(quad_head, size=(200, 200), mode="wire", ctx=gl_context, look="faces") as r:
         image = r.render(positions).astype(int)
     bg = np.round(np.array(r.palette.background) * 255).astype(int)
     cam = Camera()
