@@ -158,9 +158,8 @@ class NaturalLook:
         self._set("u_key_color", tuple(light.key_color))
         self._set("u_fill_color", tuple(light.fill_color))
         self._set("u_rim_color", tuple(light.rim_color))
-        for program in self.programs:
-            if "u_sh" in program:
-                program["u_sh"].write(light.sh.astype("f4").tobytes())
+        self.light_sh = light.sh
+        self.set_sh(light.sh)
         img, fold, eye, hair = (self.settings[k] for k in ("image", "fold", "eye", "hair"))
         self._set("u_exposure", float(img["exposure"]))
         self._set("u_occlusion", float(img["occlusion"]))
@@ -190,6 +189,14 @@ class NaturalLook:
                      "u_pallor_desaturate": float(palette.pallor_desaturate),
                      "u_pallor_lighten": float(palette.pallor_lighten)}[name]
             self._set(name, value)
+
+    def set_sh(self, sh: np.ndarray, *, sheen: bool = True) -> None:
+        """The environment's (9, 3) SH coefficients; `sheen` False drops the skin's
+        reflection of it (what is left of the environment then ignores the normal)."""
+        for program in self.programs:
+            if "u_sh" in program:
+                program["u_sh"].write(np.asarray(sh, dtype="f4").tobytes())
+        self._set("u_sheen", 1.0 if sheen else 0.0)
 
     def _set(self, name: str, value) -> None:
         for program in self.programs:

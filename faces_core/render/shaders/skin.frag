@@ -16,6 +16,7 @@ uniform float u_f0;
 uniform float u_occlusion;
 uniform float u_pores;        // pore depth, head units
 uniform float u_pore_size;
+uniform float u_sheen;        // 1: the skin mirrors the environment faintly at grazing angles
 
 in vec3 v_eye_pos;
 in vec3 v_normal;
@@ -65,7 +66,7 @@ void main() {
               + u_rim_color * ggx_specular(n, v, u_rim_dir, roughness * 0.8, f0);
     // a faint sheen of the environment at grazing angles
     float fresnel = f0 + (1.0 - f0) * pow(1.0 - max(dot(n, v), 0.0), 5.0);
-    spec += fresnel * sh_irradiance(reflect(-v, n) * mat3(u_view)) * (0.25 / PI) * (1.0 - roughness);
+    spec += fresnel * sh_irradiance(reflect(-v, n) * mat3(u_view)) * (0.25 / PI) * (1.0 - roughness) * u_sheen;
     color += spec * spec_occlusion;
     f_color = encoded(color);
 }
