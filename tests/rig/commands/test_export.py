@@ -140,9 +140,15 @@ def test_glb_round_trip(baked, tmp_path):
     targets = mesh.primitives[0].targets
     assert gltf.accessors[targets[0]["POSITION"]].sparse is not None
     assert gltf.accessors[targets[0]["POSITION"]].sparse.count < baked.head.vertex_count // 4
-    # the palette's colours, linear: the skin's sRGB (0.91, 0.74, 0.63)
+    # the palette's colours, linear, per vertex (COLOR_0 under a white factor): the skin's
+    # sRGB (0.91, 0.74, 0.63) away from any border
     skin = next(m for m in gltf.materials if m.name == "skin")
-    assert skin.pbrMetallicRoughness.baseColorFactor[0] == pytest.approx(((0.91 + 0.055) / 1.055) ** 2.4)
+    assert skin.pbrMetallicRoughness.baseColorFactor == [1.0, 1.0, 1.0, 1.0]
+    acc = gltf.accessors[mesh.primitives[0].attributes.COLOR_0]
+    view = gltf.bufferViews[acc.bufferView]
+    colors = np.frombuffer(blob, "<f4", acc.count * 4, view.byteOffset).reshape(-1, 4)
+    forehead = baked.head.landmarks["forehead_mid"]
+    assert colors[forehead, 0] == pytest.approx(((0.91 + 0.055) / 1.055) ** 2.4, abs=1e-6)
     assert {m.name for m in gltf.materials} >= {"skin", "lip", "iris", "sclera", "pupil"}
     assert all(m.doubleSided for m in gltf.materials)
 
