@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 
 import moderngl
 import numpy as np
+from scipy.spatial import cKDTree
 
 from faces_core.render.ao import head_occlusion
 from faces_core.render.eye_surface import eye_surface
@@ -53,7 +54,7 @@ def mottle(rest: np.ndarray) -> np.ndarray:
 class NaturalLook:
     """GPU resources of the natural look for one Renderer (see the module docstring)."""
 
-    def __init__(self, renderer: Renderer, beard: float | None = None):
+    def __init__(self, renderer: Renderer, beard: float | None = None, per_pixel: bool = True):
         from faces_core.render.renderer import shader_source, without_creases
 
         self.r = renderer
@@ -64,13 +65,20 @@ class NaturalLook:
         self.skin_program = ctx.program(vertex_shader=vert, fragment_shader=shader_source("skin.frag"))
         self.plain_skin_program = ctx.program(vertex_shader=without_creases(vert),
                                               fragment_shader=without_creases(shader_source("skin.frag")))
+        # the live tier lights the skin per vertex (the creased facets keep the pixels)
+        self.per_pixel = per_pixel
+        self.vertex_skin_program = ctx.program(vertex_shader=without_creases(shader_source("skin_vertex.vert")),
+                                               fragment_shader=without_creases(shader_source("skin_vertex.frag")))
+        self.vertex_fold_program = ctx.program(vertex_shader=shader_source("skin_vertex.vert"),
+                                               fragment_shader=shader_source("skin_vertex.frag"))
         self.eye_program = ctx.program(vertex_shader=without_creases(vert),
                                        fragment_shader=shader_source("eye.frag"))
         self.hair_program = ctx.program(vertex_shader=shader_source("hair.vert"),
                                         fragment_shader=shader_source("hair.frag"))
-        self.fxaa_program = ctx.program(vertex_shader=shader_source("fxaa.vert"),
+        self.fxaa_program = ctx.program(vertex_shader=shader_source("edge_aa.vert"),
                                         fragment_shader=shader_source("fxaa.frag"))
-        self.programs = (self.skin_program, self.plain_skin_program, self.eye_program, self.hair_program)
+        self.programs = (self.skin_program, self.plain_skin_program, self.vertex_skin_program,
+                         self.vertex_fold_program, self.eye_program, self.hair_program)
         n = head.vertex_count
         self.regions = skin_regions(head)
         self.eyes = eye_surface(head)
@@ -97,6 +105,8 @@ class NaturalLook:
         self.skin_vao = vao(self.skin_program)
         self.plain_skin_vao = vao(self.plain_skin_program)
         self.eye_vao = vao(self.eye_program)
+        self.vertex_skin_vao = vao(self.vertex_skin_program)
+        self.vertex_fold_vao = vao(self.vertex_fold_program)
         # Strands
         self.strands = head_strands(head)
         self.hair_objects: tuple = ()
@@ -122,7 +132,11 @@ class NaturalLook:
         self.color_texture.repeat_x = self.color_texture.repeat_y = False
         self.depth = ctx.depth_renderbuffer(size)
         self.framebuffer = ctx.framebuffer(color_attachments=[self.color_texture], depth_attachment=self.depth)
-        self.fxaa_vao = ctx.vertex_array(self.fxaa_program, [])
+        self.outline = Outline(head)
+        self.outline_buffer = ctx.buffer(reserve=max(self.outline.edge_count, 1) * 8, dynamic=True)
+        self.fxaa_vao = ctx.vertex_array(self.fxaa_program, [(renderer.position_buffer, "3f", "in_position")],
+                                         index_buffer=self.outline_buffer, index_element_size=4)
+        self._outline_count = 0
         self.fxaa_program["u_texel"].value = (1.0 / size[0], 1.0 / size[1])
         self.fxaa_program["u_image"].value = 0
 
@@ -204,7 +218,7 @@ class NaturalLook:
                 program[name].value = value
 
     def update_camera(self, view: np.ndarray, proj: np.ndarray, perspective: bool) -> None:
-        for program in self.programs:
+        for program in (*self.programs, self.fxaa_program):
             program["u_view"].write(view.T.astype("f4").tobytes())
             if "u_proj" in program:
                 program["u_proj"].write(proj.T.astype("f4").tobytes())
@@ -229,13 +243,12 @@ class NaturalLook:
         eye = self._eye_index
         if not len(eye) or not len(self._upper_lid):
             return
-        p = positions[eye].astype(np.float64)
+        p = positions[eye]
 
         def nearest(lid: np.ndarray) -> np.ndarray:
             if not len(lid):
                 return np.full(len(eye), np.inf)
-            d = p[:, None, :] - positions[lid][None, :, :]
-            return np.sqrt(np.einsum("ijk,ijk->ij", d, d).min(axis=1))
+            return cKDTree(positions[lid]).query(p)[0]
 
         shade = (1.0 - 0.6 * np.exp(-(nearest(self._upper_lid) / 0.012) ** 2)
                  - 0.3 * np.exp(-(nearest(self._lower_lid) / 0.006) ** 2))
@@ -251,9 +264,10 @@ class NaturalLook:
         r, ctx = self.r, self.r.ctx
         skin, eyes, creased = r._skin_index_count, r._cornea_index_count, r._creased_index_count
         if creased:
-            self.skin_vao.render(moderngl.TRIANGLES, vertices=creased)
+            (self.skin_vao if self.per_pixel else self.vertex_fold_vao).render(moderngl.TRIANGLES, vertices=creased)
         if skin - creased:
-            self.plain_skin_vao.render(moderngl.TRIANGLES, vertices=skin - creased, first=creased)
+            plain = self.plain_skin_vao if self.per_pixel else self.vertex_skin_vao
+            plain.render(moderngl.TRIANGLES, vertices=skin - creased, first=creased)
         if eyes:
             self.eye_vao.render(moderngl.TRIANGLES, vertices=eyes, first=skin)
         if self.strands is not None:
@@ -264,15 +278,73 @@ class NaturalLook:
             ctx.depth_mask = True
             ctx.disable(moderngl.BLEND)
 
+    def find_outline(self, positions: np.ndarray) -> None:
+        """This frame's outline edges (see Outline) into the anti-aliasing pass's indices."""
+        view = self.r.camera.view_matrix()
+        if self.r.camera.projection == "perspective":
+            eye = -view[:3, :3].T @ view[:3, 3]
+        else:
+            eye = None
+        edges = self.outline.edges(positions, view[:3, :3].T @ np.array([0.0, 0.0, 1.0]), eye)
+        self._outline_count = len(edges)
+        if len(edges):
+            self.outline_buffer.write(edges.tobytes())
+
     def antialias(self, target: moderngl.Framebuffer) -> None:
-        """The post-process anti-aliasing from this look's texture into `target`."""
+        """Copy this look's image into `target`, then anti-alias the pixels along the outline
+        in a band two pixels wide (lines drawn again a pixel across)."""
+        ctx = self.r.ctx
+        ctx.copy_framebuffer(target, self.framebuffer)
+        if not self._outline_count:
+            return
         target.use()
-        self.r.ctx.disable(moderngl.DEPTH_TEST)
+        ctx.disable(moderngl.DEPTH_TEST)
         self.color_texture.use(0)
-        self.fxaa_vao.render(moderngl.TRIANGLES, vertices=3)
+        px, py = 2.0 / self.r.size[0], 2.0 / self.r.size[1]
+        for nudge in ((0.0, 0.0), (px, 0.0), (0.0, py)):
+            self.fxaa_program["u_nudge"].value = nudge
+            self.fxaa_vao.render(moderngl.LINES, vertices=2 * self._outline_count)
 
     def release(self) -> None:
-        for obj in (self.skin_vao, self.plain_skin_vao, self.eye_vao, self.fxaa_vao, *self.hair_objects,
+        for obj in (self.skin_vao, self.plain_skin_vao, self.vertex_skin_vao, self.vertex_fold_vao, self.eye_vao,
+                    self.fxaa_vao, self.outline_buffer, *self.hair_objects,
                     self.albedo_buffer, self.skin_buffer, self.eye_buffer, self.framebuffer,
                     self.color_texture, self.depth, *self.programs, self.fxaa_program):
             obj.release()
+
+
+class Outline:
+    """The edges along which the image has hard steps: open edges (the neck's cut, the
+    lids' margins, the mouth), edges between two materials, and each frame's silhouette
+    (an edge between a facet turned to the viewer and one turned away)."""
+
+    def __init__(self, head):
+        tri = np.asarray(head.triangles, dtype=np.int64).reshape(-1, 3)
+        edges = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+        faces = np.tile(np.arange(len(tri)), 3)
+        edges.sort(axis=1)
+        unique, inverse, counts = np.unique(edges, axis=0, return_inverse=True, return_counts=True)
+        inverse = inverse.ravel()
+        order = np.argsort(inverse, kind="stable")
+        first = np.searchsorted(inverse[order], np.arange(len(unique)))
+        self.faces = np.stack([faces[order][first], faces[order][np.minimum(first + 1, len(order) - 1)]], axis=1)
+        material = (np.zeros(head.vertex_count, dtype=np.int64) if head.vertex_material is None
+                    else np.asarray(head.vertex_material))
+        self.fixed = (counts == 1) | (material[unique[:, 0]] != material[unique[:, 1]])
+        self.pairs = counts >= 2
+        self.unique = unique.astype(np.int32)
+        self.triangles = tri
+        self.edge_count = len(unique)
+
+    def edges(self, positions: np.ndarray, towards_viewer: np.ndarray, eye: np.ndarray | None) -> np.ndarray:
+        """(K, 2) int32 outline edges of a posed head; `eye` is the camera's position in
+        head coordinates (perspective), else the viewer lies along `towards_viewer`."""
+        p = positions
+        a, b, c = p[self.triangles[:, 0]], p[self.triangles[:, 1]], p[self.triangles[:, 2]]
+        normal = np.cross(b - a, c - a)
+        if eye is None:
+            facing = normal @ towards_viewer.astype(np.float32) > 0
+        else:
+            facing = np.einsum("ij,ij->i", normal, eye.astype(np.float32) - a) > 0
+        silhouette = self.pairs & (facing[self.faces[:, 0]] != facing[self.faces[:, 1]])
+        return np.ascontiguousarray(self.unique[silhouette | self.fixed])

@@ -191,7 +191,9 @@ class Renderer:
         if self.look == "natural":
             from faces_core.render.natural import NaturalLook
 
-            self.natural = NaturalLook(self, self.beard)
+            # without multisampling (the live loop) the skin is lit per vertex, as cheap as
+            # the faces look; multisampled (offline) renders light every pixel
+            self.natural = NaturalLook(self, self.beard, per_pixel=self.samples > 1)
 
     def _set(self, name: str, value: Any) -> None:
         """Set a uniform on every program that uses it."""
@@ -296,6 +298,8 @@ class Renderer:
         natural.set_tint(_unit(tint.get("blush", 0.0)), _unit(tint.get("pallor", 0.0)))
         natural.pose_strands(positions)
         natural.shade_eyes(positions)
+        if not self.samples:
+            natural.find_outline(positions)
         framebuffer = self.msaa_framebuffer if self.samples else natural.framebuffer
         framebuffer.use()
         r, g, b = self.palette.background

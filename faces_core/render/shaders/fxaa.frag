@@ -1,11 +1,11 @@
 #version 330
 // Post-process anti-aliasing in the manner of FXAA (Lottes): where the luma (kept in
 // alpha) has an edge, blend along it with two and then four taps on the filtered image.
+// Run over the whole screen, or only over the pixels along the outline (edge_aa.vert).
 
 uniform sampler2D u_image;
 uniform vec2 u_texel;          // 1 / size
 
-in vec2 v_uv;
 out vec4 f_color;
 
 const float REDUCE_MIN = 1.0 / 128.0;
@@ -13,6 +13,7 @@ const float REDUCE_MUL = 1.0 / 8.0;
 const float SPAN_MAX = 8.0;
 
 void main() {
+    vec2 v_uv = gl_FragCoord.xy * u_texel;
     vec4 m = texture(u_image, v_uv);
     float nw = textureOffset(u_image, v_uv, ivec2(-1, -1)).a;
     float ne = textureOffset(u_image, v_uv, ivec2(1, -1)).a;

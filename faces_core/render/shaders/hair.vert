@@ -2,22 +2,43 @@
 // Brow and lash strands as ribbons facing the viewer: each strand point comes twice
 // (in_side -1, +1) and is pushed sideways, across the strand and the view, by half its
 // width, or by half a pixel at least, with the coverage it lost kept for the alpha.
+// Lit here, per strand point: Kajiya-Kay diffuse and two shifted specular lobes
+// (Scheuermann 2004) from the three lights, the environment's light, darker at the root.
+
+#include "lighting.glsl"
 
 uniform mat4 u_view;
 uniform mat4 u_proj;
 uniform int u_perspective;
 uniform float u_pixel;        // eye-space size of a pixel at unit depth (or everywhere, ortho)
 uniform float u_min_pixels;
+uniform vec3 u_hair_color;    // linear
+uniform vec3 u_lash_color;
 
 in vec3 in_position;
 in vec3 in_tangent;
 in vec4 in_strand;            // side (-1, +1), along (0 root .. 1 tip), width, kind (0 brow, 1 lash)
 
-out vec3 v_tangent;
-out vec3 v_eye_pos;
-out float v_along;
-out float v_coverage;
-out float v_kind;
+out vec4 v_color;
+
+float strand_spec(vec3 t, vec3 h, float e) {
+    float th = dot(t, h);
+    return smoothstep(-1.0, 0.0, th) * pow(sqrt(max(1.0 - th * th, 0.0)), e);
+}
+
+vec3 strand_light(vec3 t, vec3 v, vec3 base) {
+    vec3 color = vec3(0.0);
+    vec3 dirs[3] = vec3[3](u_key_dir, u_fill_dir, u_rim_dir);
+    vec3 cols[3] = vec3[3](u_key_color, u_fill_color, u_rim_color);
+    for (int i = 0; i < 3; i++) {
+        float tl = dot(t, dirs[i]);
+        float diffuse = sqrt(max(1.0 - tl * tl, 0.0));
+        vec3 h = normalize(dirs[i] + v);
+        color += cols[i] * (base * diffuse * 0.6 + vec3(0.05 * strand_spec(t, h, 80.0))
+                            + base * 0.6 * strand_spec(t, h, 20.0));
+    }
+    return color + base * sh_irradiance(normalize(cross(t, cross(v, t)) + 1e-4) * mat3(u_view)) * (0.8 / PI);
+}
 
 void main() {
     vec4 eye = u_view * vec4(in_position, 1.0);
@@ -27,15 +48,12 @@ void main() {
     float len = length(across);
     across = len > 1e-5 ? across / len : vec3(1.0, 0.0, 0.0);
     float pixel = u_pixel * (u_perspective == 1 ? -eye.z : 1.0);
-    float taper = mix(1.0, 0.35, in_strand.y);
-    float width = in_strand.z * taper;
+    float width = in_strand.z * mix(1.0, 0.35, in_strand.y);
     float drawn = max(width, u_min_pixels * pixel);
-    v_coverage = width / drawn;
     eye.xyz += across * (0.5 * drawn * in_strand.x);
     eye.xyz += view * 0.0008;   // just in front of the skin it grows from
-    v_tangent = t;
-    v_eye_pos = eye.xyz;
-    v_along = in_strand.y;
-    v_kind = in_strand.w;
+    vec3 base = mix(u_hair_color, u_lash_color, in_strand.w) * mix(0.55, 1.0, in_strand.y);
+    float alpha = clamp(width / drawn * mix(1.0, 0.4, in_strand.y * in_strand.y), 0.0, 1.0);
+    v_color = vec4(tone_map(strand_light(t, view, base)), alpha);
     gl_Position = u_proj * eye;
 }

@@ -1,5 +1,6 @@
 #version 330
 #include "crease.glsl"
+#include "tint.glsl"
 // The natural look's surfaces (skin and eyes): positions and normals to eye space, the
 // per-vertex albedo (regions blended, linear) with the frame's blush and pallor, and the
 // data the fragment shaders need: occlusion, roughness, the wet lid margin, the rest
@@ -7,12 +8,6 @@
 
 uniform mat4 u_view;
 uniform mat4 u_proj;
-uniform float u_blush;
-uniform vec3 u_blush_color;
-uniform float u_blush_strength;
-uniform float u_pallor;
-uniform float u_pallor_desaturate;
-uniform float u_pallor_lighten;
 
 in vec3 in_position;
 in vec3 in_normal;
@@ -34,13 +29,7 @@ out vec4 v_along;
 
 void main() {
     vec4 eye = u_view * vec4(in_position, 1.0);
-    vec3 base = in_albedo;
-    // blush and pallor as the faces look has them, on linear colour
-    float blush = clamp(u_blush * u_blush_strength * in_surface.x, 0.0, 1.0);
-    base = mix(base, pow(u_blush_color, vec3(2.2)), blush);
-    float grey = dot(base, vec3(0.2126, 0.7152, 0.0722));
-    vec3 pale = mix(mix(base, vec3(grey), u_pallor_desaturate), vec3(1.0), u_pallor_lighten);
-    v_albedo = mix(base, pale, u_pallor * in_surface.y);
+    v_albedo = tinted_albedo(in_albedo, in_surface);
     v_eye_pos = eye.xyz;
     v_normal = mat3(u_view) * in_normal;
     v_skin = in_skin;
