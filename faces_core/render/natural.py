@@ -132,6 +132,9 @@ class NaturalLook:
         self.color_texture.repeat_x = self.color_texture.repeat_y = False
         self.depth = ctx.depth_renderbuffer(size)
         self.framebuffer = ctx.framebuffer(color_attachments=[self.color_texture], depth_attachment=self.depth)
+        # the resolve target's colour with this look's depth, for the outline pass
+        self.aa_framebuffer = ctx.framebuffer(color_attachments=[renderer._renderbuffers[2]],
+                                              depth_attachment=self.depth)
         self.outline = Outline(head)
         self.outline_buffer = ctx.buffer(reserve=max(self.outline.edge_count, 1) * 8, dynamic=True)
         self.fxaa_vao = ctx.vertex_array(self.fxaa_program, [(renderer.position_buffer, "3f", "in_position")],
@@ -290,24 +293,28 @@ class NaturalLook:
         if len(edges):
             self.outline_buffer.write(edges.tobytes())
 
-    def antialias(self, target: moderngl.Framebuffer) -> None:
-        """Copy this look's image into `target`, then anti-alias the pixels along the outline
-        in a band two pixels wide (lines drawn again a pixel across)."""
+    def antialias(self) -> None:
+        """Copy this look's image into the renderer's resolve target, then anti-alias the
+        pixels along the outline: its edges drawn as lines 2.5 pixels wide, depth-tested
+        against the face so hidden edges cost nothing."""
         ctx = self.r.ctx
-        ctx.copy_framebuffer(target, self.framebuffer)
+        ctx.copy_framebuffer(self.r.resolve_framebuffer, self.framebuffer)
         if not self._outline_count:
             return
-        target.use()
-        ctx.disable(moderngl.DEPTH_TEST)
+        self.aa_framebuffer.use()
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.depth_func = "<="
+        ctx.depth_mask = False
+        ctx.line_width = 2.5
         self.color_texture.use(0)
-        px, py = 2.0 / self.r.size[0], 2.0 / self.r.size[1]
-        for nudge in ((0.0, 0.0), (px, 0.0), (0.0, py)):
-            self.fxaa_program["u_nudge"].value = nudge
-            self.fxaa_vao.render(moderngl.LINES, vertices=2 * self._outline_count)
+        self.fxaa_vao.render(moderngl.LINES, vertices=2 * self._outline_count)
+        ctx.line_width = 1.0
+        ctx.depth_mask = True
+        ctx.depth_func = "<"
 
     def release(self) -> None:
         for obj in (self.skin_vao, self.plain_skin_vao, self.vertex_skin_vao, self.vertex_fold_vao, self.eye_vao,
-                    self.fxaa_vao, self.outline_buffer, *self.hair_objects,
+                    self.fxaa_vao, self.outline_buffer, self.aa_framebuffer, *self.hair_objects,
                     self.albedo_buffer, self.skin_buffer, self.eye_buffer, self.framebuffer,
                     self.color_texture, self.depth, *self.programs, self.fxaa_program):
             obj.release()

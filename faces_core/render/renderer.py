@@ -310,7 +310,7 @@ class Renderer:
         if self.samples:
             self.ctx.copy_framebuffer(self.resolve_framebuffer, self.msaa_framebuffer)
         else:
-            natural.antialias(self.resolve_framebuffer)
+            natural.antialias()
         if target is not self.resolve_framebuffer:
             self.ctx.copy_framebuffer(target, self.resolve_framebuffer)
 

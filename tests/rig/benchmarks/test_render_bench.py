@@ -4,6 +4,8 @@ from __future__ import annotations
 import argparse
 import math
 
+import pytest
+
 from faces_core import load_head
 from rig.benchmarks import render
 
@@ -20,6 +22,9 @@ def test_render_benchmark_reports_every_figure():
     rates = [*figures["fps"].values(), figures["baseline"]["clear_resolve_readback_fps"]]
     assert all(isinstance(v, float) and math.isfinite(v) and v > 0 for v in rates)
     assert "ratio_shaded_to_baseline_time" in figures
+    live = figures["live"]     # the natural look's live frame against the faces look's, same run
+    assert live["frames"] >= 10 and live["natural_ms"] > 0 and live["faces_ms"] > 0
+    assert live["natural_to_faces_time"] == pytest.approx(live["natural_ms"] / live["faces_ms"])
     script = figures["script"]
     # Every frame of the 6-frame script is rendered, step by step and pipelined.
     assert script["frames"] == 6
