@@ -7,6 +7,8 @@ Outputs (names relative to the folder):
   at_a_glance.png        the six generic expressions, front and three-quarter, at full and
                          half strength, beside neutral; then the single action units whose
                          signs are creases (AU1 AU2 AU4 AU6 AU9 AU12 AU15 AU17 AU20 AU26)
+  look_before_after.png  the six generic expressions at 1.0 and 0.5, front and
+                         three-quarter, in the faces look beside the natural look
   animation.mp4, animation.gif                               the demo script, rendered
   storyboard.png                                             consecutive frames of it
   demo_script.txt                                            the script itself
@@ -94,6 +96,32 @@ def render_glance_page(head, out: Path, size: tuple[int, int]) -> list[Path]:
     return [write_png(out / "at_a_glance.png", glance_page(head, size))]
 
 
+def look_sheet(head, size: tuple[int, int]) -> np.ndarray:
+    """The before/after page: one row per generic expression; at 1.0 then 0.5, front
+    then three-quarter, the faces look beside the natural look (multisampled)."""
+    from faces_core.engine.engine import Engine
+
+    engine = Engine(head)
+    images: list[np.ndarray] = []
+    labels: list[str] = []
+    with Renderer(head, size=size, look="faces") as faces, \
+            Renderer(head, size=size, look="natural", ctx=faces.ctx) as natural:
+        for name in GENERIC:
+            for strength in (1.0, 0.5):
+                frame = engine.evaluate({name: strength})
+                for view, orbit in (("front", 0.0), ("3/4", THREE_QUARTER_DEG)):
+                    for look, renderer in (("faces", faces), ("natural", natural)):
+                        renderer.set_view(orbit_deg=orbit)
+                        images.append(renderer.render(frame))
+                        labels.append(f"{name} {strength:g} {view} {look}")
+    return contact_sheet(images, labels, columns=8)
+
+
+def render_look_sheet(head, out: Path, size: tuple[int, int]) -> list[Path]:
+    """The page of look_sheet() as look_before_after.png; returns the path written."""
+    return [write_png(out / "look_before_after.png", look_sheet(head, size))]
+
+
 def render_animation(head, out: Path, size: tuple[int, int], script: Path | None = None) -> list[Path]:
     """The demo script as an MP4, a half-size GIF and a storyboard; returns the paths."""
     from faces_core.animate.animation import load_animation
@@ -126,4 +154,4 @@ def run_demo(out: Path, size: tuple[int, int] = (384, 384)) -> list[Path]:
 
     head = load_head()
     return (render_expressions(head, out, size) + render_glance_page(head, out, size)
-            + render_animation(head, out, size))
+            + render_look_sheet(head, out, size) + render_animation(head, out, size))

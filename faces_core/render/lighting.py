@@ -1,8 +1,8 @@
 """The natural look's settings (look.toml) and its studio light: a three-point rig (the
 palette's key light, a fill and a rim) and a soft environment as spherical harmonics.
 
-The key light is the palette's light, so a defaults file's LT_* lines still aim, colour
-and scale it; fill and rim follow it (the fill mirrors it across the face, the rim sits
+The key light is the palette's light (turned further to the side by look.toml's
+key.spread), so a defaults file's LT_* lines still aim, colour and scale it; fill and rim follow it (the fill mirrors it across the face, the rim sits
 behind the head on the other side). The environment is a sky/horizon/ground gradient
 projected onto nine SH coefficients once; the shader evaluates the irradiance
 (Ramamoorthi & Hanrahan 2001) and the palette's ambient scales it.
@@ -72,6 +72,8 @@ def studio_light(palette: Palette) -> StudioLight:
     s = look_settings()
     light = palette.light
     key = palette.light.towards_light()
+    spread = float(s["key"]["spread"])
+    key = _unit(np.array([key[0] * spread, key[1] * spread, key[2]]))
     key_color = np.asarray(light.color, dtype=np.float64) * light.intensity
     fill = _unit(np.array([-key[0], key[1] - float(s["fill"]["lower"]) - 0.2, max(key[2], 0.3)]))
     fill_color = np.asarray(s["fill"]["color"], dtype=np.float64) * float(s["fill"]["intensity"]) * light.intensity

@@ -34,7 +34,7 @@ vec3 strand_light(vec3 t, vec3 v, vec3 base) {
         float tl = dot(t, dirs[i]);
         float diffuse = sqrt(max(1.0 - tl * tl, 0.0));
         vec3 h = normalize(dirs[i] + v);
-        color += cols[i] * (base * diffuse * 0.6 + vec3(0.05 * strand_spec(t, h, 80.0))
+        color += cols[i] * (base * diffuse * 0.6 + vec3(0.02 * strand_spec(t, h, 80.0))
                             + base * 0.6 * strand_spec(t, h, 20.0));
     }
     return color + base * sh_irradiance(normalize(cross(t, cross(v, t)) + 1e-4) * mat3(u_view)) * (0.8 / PI);

@@ -21,8 +21,10 @@ vec3 skin_color(vec3 albedo_in, vec3 n, vec3 v, vec4 skin) {
     float occlusion = mix(1.0, skin.x * skin.x, u_occlusion);
     float roughness = skin.y;
     vec3 albedo = albedo_in;
+    // the rim light only grazes the outline, where the surface turns away from the viewer
+    float grazing = 1.0 - max(dot(n, v), 0.0);
     vec3 diffuse = diffuse_light(n, u_key_dir, u_key_color) + diffuse_light(n, u_fill_dir, u_fill_color)
-                 + diffuse_light(n, u_rim_dir, u_rim_color) * 0.6;
+                 + diffuse_light(n, u_rim_dir, u_rim_color) * (1.5 * grazing * grazing);
     vec3 ambient = sh_irradiance(n * mat3(u_view)) * (occlusion / PI);
     // occlusion also stands for the light a cavity's walls keep from the direct lights
     vec3 color = albedo * (diffuse * mix(1.0, occlusion, 0.6) + ambient);
