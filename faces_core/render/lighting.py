@@ -1,11 +1,12 @@
 """The natural look's settings (look.toml) and its studio light: a three-point rig (the
 palette's key light, a fill and a rim) and a soft environment as spherical harmonics.
 
-The key light is the palette's light (turned further to the side by look.toml's
-key.spread), so a defaults file's LT_* lines still aim, colour and scale it; fill and rim follow it (the fill mirrors it across the face, the rim sits
-behind the head on the other side). The environment is a sky/horizon/ground gradient
-projected onto nine SH coefficients once; the shader evaluates the irradiance
-(Ramamoorthi & Hanrahan 2001) and the palette's ambient scales it.
+The key light is the palette's light, turned further to the side by look.toml's
+key.spread, so a defaults file's LT_* lines still aim, colour and scale it; fill and rim
+follow it (the fill mirrors it across the face, the rim sits behind the head on the
+other side). The environment is a sky/horizon/ground gradient projected onto nine SH
+coefficients once; the shader evaluates the irradiance (Ramamoorthi & Hanrahan 2001)
+and the palette's ambient scales it.
 """
 from __future__ import annotations
 
