@@ -8,8 +8,9 @@ opening and forward, curling away from the eye.
 
 Every strand is a few points, each stored in the frame of one skin triangle near its
 root at rest (barycentric root, offsets along the triangle's edge, its in-plane normal
-and its normal). Each frame the points are rebuilt from the deformed triangles, so the
-strands ride on the skin: the brows follow a brow raise, the lashes a blink. A strand's
+and its normal). Each frame the points are rebuilt from the deformed triangles (by the
+shader, hair.vert; `Strands.points` does the same in numpy), so the strands ride on the
+skin: the brows follow a brow raise, the lashes a blink. A strand's
 width is real (a tenth of a millimetre); the shader draws it at least a pixel wide
 and fades it by the share of the pixel it covers.
 """
@@ -87,6 +88,39 @@ def _attach(head: Head, curves: np.ndarray, allowed: np.ndarray) -> tuple[np.nda
     return tris.astype(np.int32), bary.astype(np.float32), offsets.astype(np.float32)
 
 
+def _attach_to_edges(head: Head, curves: np.ndarray, first: np.ndarray, second: np.ndarray,
+                     share: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tie curves whose roots lie on the segment first->second (at `share` along it) to a
+    skin triangle with both ends as corners, so the root stays on that edge however the
+    triangle stretches; a segment that is no edge falls back to a triangle at `first`."""
+    pos = np.asarray(head.positions, dtype=np.float64)
+    tri = np.asarray(head.triangles, dtype=np.int64).reshape(-1, 3)
+    skin = head.material_mask("skin")
+    by_edge: dict[tuple[int, int], int] = {}
+    by_vertex: dict[int, int] = {}
+    for f in np.flatnonzero(skin[tri].all(axis=1)):
+        for k in range(3):
+            i, j = int(tri[f, k]), int(tri[f, (k + 1) % 3])
+            by_edge.setdefault((min(i, j), max(i, j)), f)
+            by_vertex.setdefault(i, f)
+    tris = np.zeros((len(curves), 3), dtype=np.int64)
+    bary = np.zeros((len(curves), 3))
+    for n, (i, j, u) in enumerate(zip(first.tolist(), second.tolist(), share.tolist())):
+        f = by_edge.get((min(i, j), max(i, j)))
+        if f is None:
+            f, j, u = by_vertex[i], i, 0.0
+        tris[n] = tri[f]
+        corners = tri[f].tolist()
+        bary[n, corners.index(i)] += 1.0 - u
+        bary[n, corners.index(j)] += u
+    a, b, c = (pos[tris[:, k]] for k in range(3))
+    e1, e2, nrm = _frames(a, b, c)
+    base = bary[:, 0:1] * a + bary[:, 1:2] * b + bary[:, 2:3] * c
+    rel = curves - base[:, None, :]
+    offsets = np.stack([(rel * e1[:, None]).sum(2), (rel * e2[:, None]).sum(2), (rel * nrm[:, None]).sum(2)], axis=2)
+    return tris.astype(np.int32), bary.astype(np.float32), offsets.astype(np.float32)
+
+
 def _curve(root: np.ndarray, out: np.ndarray, bend: np.ndarray, length: np.ndarray) -> np.ndarray:
     """(S, P, 3): from each root along `out`, bending towards `bend` as it goes."""
     s = np.linspace(0.0, 1.0, POINTS)[None, :, None]
@@ -136,18 +170,18 @@ def brow_strands(head: Head, rng: np.random.Generator) -> tuple[np.ndarray, np.n
     return curves, on_brow
 
 
-def lash_strands(head: Head, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray] | None:
-    """Rest curves on the lid margins and their triangle mask, or None without eyes."""
+def lash_strands(head: Head, rng: np.random.Generator) -> tuple[np.ndarray, ...] | None:
+    """Rest curves on the lid margins and, per lash, the margin vertices its root lies
+    between and how far along; None without eyes."""
     settings = look_settings()["hair"]
     pos = np.asarray(head.positions, dtype=np.float64)
-    tri = np.asarray(head.triangles, dtype=np.int64).reshape(-1, 3)
     eye = eye_vertices(head)
     skin = head.material_mask("skin")
     if not eye.any() or "pupil" not in head.material_names:
         return None
     pupil = head.material_mask("pupil")
     cx = float(np.median(pos[:, 0]))
-    curves, allowed = [], np.zeros(len(tri), dtype=bool)
+    curves, firsts, seconds, shares = [], [], [], []
     for side in (pos[:, 0] < cx, pos[:, 0] >= cx):
         part = eye & side
         if part.sum() < 8 or not (pupil & side).any():
@@ -176,14 +210,21 @@ def lash_strands(head: Head, rng: np.random.Generator) -> tuple[np.ndarray, np.n
         mtheta = np.arctan2(rel[margin, 1], rel[margin, 0])
         order = np.argsort(mtheta)
         margin, mtheta = margin[order], mtheta[order]
-        mpos = pos[margin]
         for upper, count, length in ((True, int(settings["upper_lashes"]), float(settings["upper_lash_length"])),
                                      (False, int(settings["lower_lashes"]), float(settings["lower_lash_length"]))):
             # lashes span the lid between the corners, thinning towards them
             lo, hi = (0.12 * np.pi, 0.88 * np.pi) if upper else (-0.85 * np.pi, -0.2 * np.pi)
             t = np.sort(rng.uniform(lo, hi, count))
-            ext = np.r_[mtheta - 2 * np.pi, mtheta, mtheta + 2 * np.pi]
-            root = np.stack([np.interp(t, ext, np.r_[mpos[:, k], mpos[:, k], mpos[:, k]]) for k in range(3)], axis=1)
+            # the margin vertices either side of each root, and how far from the first
+            ring = np.r_[mtheta, mtheta[0] + 2 * np.pi]
+            tt = np.where(t < mtheta[0], t + 2 * np.pi, t)
+            k = np.clip(np.searchsorted(ring, tt) - 1, 0, len(mtheta) - 1)
+            share = np.clip((tt - ring[k]) / np.maximum(ring[k + 1] - ring[k], 1e-9), 0.0, 1.0)
+            i, j = margin[k], margin[(k + 1) % len(margin)]
+            root = pos[i] * (1 - share[:, None]) + pos[j] * share[:, None]
+            firsts.append(i)
+            seconds.append(j)
+            shares.append(share)
             radial = np.stack([np.cos(t), np.sin(t), np.zeros_like(t)], axis=1)
             forward = np.tile([0.0, 0.0, 1.0], (count, 1))
             out_local = _unit(0.4 * radial + 0.9 * forward + rng.normal(scale=0.08, size=(count, 3)))
@@ -191,12 +232,9 @@ def lash_strands(head: Head, rng: np.random.Generator) -> tuple[np.ndarray, np.n
             middle = np.sin(np.clip((t - lo) / (hi - lo), 0, 1) * np.pi)
             lengths = length * (0.45 + 0.55 * middle) * (0.8 + 0.2 * rng.random(count))
             curves.append(_curve(root, out_local @ frame, bend_local @ frame, lengths))
-        lid = np.zeros(len(pos), dtype=bool)
-        lid[np.flatnonzero(near)] = True
-        allowed |= lid[tri].all(axis=1) & skin[tri].all(axis=1)
-    if not curves or not allowed.any():
+    if not curves:
         return None
-    return np.concatenate(curves), allowed
+    return np.concatenate(curves), np.concatenate(firsts), np.concatenate(seconds), np.concatenate(shares)
 
 
 def head_strands(head: Head, seed: int = 1) -> Strands | None:
@@ -209,7 +247,7 @@ def head_strands(head: Head, seed: int = 1) -> Strands | None:
         parts.append((*_attach(head, brows[0], brows[1]), float(settings["brow_width"]), BROW))
     lashes = lash_strands(head, rng)
     if lashes is not None:
-        parts.append((*_attach(head, lashes[0], lashes[1]), float(settings["lash_width"]), LASH))
+        parts.append((*_attach_to_edges(head, *lashes), float(settings["lash_width"]), LASH))
     if not parts:
         return None
     return Strands(
@@ -229,11 +267,28 @@ def ribbon_indices(strands: int) -> np.ndarray:
     return (base + quad[None, :]).astype(np.int32).reshape(-1)
 
 
-def ribbon_vertices(points: np.ndarray) -> np.ndarray:
-    """(S * P * 2, 6) float32: each point twice, with its tangent along the strand."""
+def along(points: np.ndarray) -> np.ndarray:
+    """(S, P, 3) direction of each strand at each point (central differences)."""
     tangent = np.empty_like(points)
     tangent[:, 1:-1] = points[:, 2:] - points[:, :-2]
     tangent[:, 0] = points[:, 1] - points[:, 0]
     tangent[:, -1] = points[:, -1] - points[:, -2]
-    data = np.concatenate([points, tangent], axis=2)          # (S, P, 6)
-    return np.repeat(data, 2, axis=1).reshape(-1, 6).astype(np.float32)
+    return tangent
+
+
+def ribbon_vertices(strands: Strands) -> np.ndarray:
+    """(S * P * 2, 16) float32 per ribbon vertex, for the shader to pose the strands:
+    the triangle's corners (as float bits of int32), the root's coordinates in it, the
+    point's offset and the strand's tangent in the triangle's frame, then side, along,
+    width and kind. Each point comes twice, the left and right edge of the ribbon."""
+    s = strands.count
+    data = np.zeros((s, POINTS, 2, 16), dtype=np.float32)
+    data[..., 0:3] = strands.triangles.astype(np.int32).view(np.float32)[:, None, None, :]
+    data[..., 3:6] = strands.bary[:, None, None, :]
+    data[..., 6:9] = strands.offsets[:, :, None, :]
+    data[..., 9:12] = along(strands.offsets)[:, :, None, :]
+    data[..., 12] = np.array([-1.0, 1.0])[None, None, :]
+    data[..., 13] = np.linspace(0.0, 1.0, POINTS)[None, :, None]
+    data[..., 14] = strands.width[:, None, None]
+    data[..., 15] = strands.kind[:, None, None]
+    return data.reshape(-1, 16)

@@ -20,17 +20,26 @@ from typing import TYPE_CHECKING
 
 import moderngl
 import numpy as np
-from scipy.spatial import cKDTree
 
 from faces_core.render.ao import head_occlusion
 from faces_core.render.eye_surface import eye_surface
-from faces_core.render.hair import POINTS, head_strands, ribbon_indices, ribbon_vertices
+from faces_core.render.hair import head_strands, ribbon_indices, ribbon_vertices
 from faces_core.render.lighting import look_settings, studio_light
 from faces_core.render.palette import Palette
 from faces_core.render.regions import eye_vertices, lid_margins, skin_regions
 
 if TYPE_CHECKING:
     from faces_core.render.renderer import Renderer
+
+
+LID_POINTS = 96     # lid margin points the eye shader reads (natural.vert)
+
+
+def _at_most(index: np.ndarray, count: int) -> np.ndarray:
+    """`index`, thinned evenly to at most `count` entries."""
+    if len(index) <= count:
+        return index
+    return index[np.linspace(0, len(index) - 1, count).round().astype(int)]
 
 
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:
@@ -71,7 +80,8 @@ class NaturalLook:
                                                fragment_shader=without_creases(shader_source("skin_vertex.frag")))
         self.vertex_fold_program = ctx.program(vertex_shader=shader_source("skin_vertex.vert"),
                                                fragment_shader=shader_source("skin_vertex.frag"))
-        self.eye_program = ctx.program(vertex_shader=without_creases(vert),
+        eye_vert = without_creases(vert).replace("#define CREASES 0", "#define CREASES 0\n#define LID_SHADOW 1", 1)
+        self.eye_program = ctx.program(vertex_shader=eye_vert,
                                        fragment_shader=shader_source("eye.frag"))
         self.hair_program = ctx.program(vertex_shader=shader_source("hair.vert"),
                                         fragment_shader=shader_source("hair.frag"))
@@ -88,11 +98,9 @@ class NaturalLook:
         eye = np.zeros((n, 4), dtype=np.float32)
         eye[:, :3] = self.eyes.directions
         eye[:, 3] = eye_vertices(head)
-        self.eye_buffer = ctx.buffer(eye.tobytes(), dynamic=True)
-        self._eye_data = eye
-        self._eye_index = np.flatnonzero(eye[:, 3] > 0)
+        self.eye_buffer = ctx.buffer(eye.tobytes())
         upper, lower = lid_margins(head, reach=0.008)
-        self._upper_lid, self._lower_lid = np.flatnonzero(upper > 0), np.flatnonzero(lower > 0)
+        self._upper_lid, self._lower_lid = (_at_most(np.flatnonzero(m > 0), LID_POINTS) for m in (upper, lower))
         attributes = [(renderer.position_buffer, "3f", "in_position"), (renderer.normal_buffer, "3f", "in_normal"),
                       (self.albedo_buffer, "3f", "in_albedo"), (self.skin_buffer, "4f", "in_skin"),
                       (renderer.surface_buffer, "3f", "in_surface"), (self.eye_buffer, "4f", "in_eye"),
@@ -111,20 +119,21 @@ class NaturalLook:
         self.strands = head_strands(head)
         self.hair_objects: tuple = ()
         if self.strands is not None:
-            s = self.strands.count
-            per_vertex = np.zeros((s, POINTS, 2, 4), dtype=np.float32)
-            per_vertex[..., 0] = np.array([-1.0, 1.0])[None, None, :]
-            per_vertex[..., 1] = np.linspace(0.0, 1.0, POINTS)[None, :, None]
-            per_vertex[..., 2] = self.strands.width[:, None, None]
-            per_vertex[..., 3] = self.strands.kind[:, None, None]
-            self.hair_buffer = ctx.buffer(reserve=s * POINTS * 2 * 24, dynamic=True)
-            self.strand_buffer = ctx.buffer(per_vertex.tobytes())
-            self.hair_index_buffer = ctx.buffer(ribbon_indices(s).tobytes())
+            # this frame's positions as a texture, one texel per vertex, for hair.vert
+            width = min(n, 2048)
+            rows = -(-n // width)
+            self._positions = np.zeros((rows * width, 3), dtype=np.float32)
+            self.positions_texture = ctx.texture((width, rows), 3, dtype="f4")
+            self.positions_texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            self.hair_buffer = ctx.buffer(ribbon_vertices(self.strands).tobytes())
+            self.hair_index_buffer = ctx.buffer(ribbon_indices(self.strands.count).tobytes())
             self.hair_vao = ctx.vertex_array(
-                self.hair_program, [(self.hair_buffer, "3f 3f", "in_position", "in_tangent"),
-                                    (self.strand_buffer, "4f", "in_strand")],
+                self.hair_program, [(self.hair_buffer, "3i 3f 3f 3f 4f", "in_triangle", "in_bary", "in_offset",
+                                     "in_local_tangent", "in_strand")],
                 index_buffer=self.hair_index_buffer, index_element_size=4)
-            self.hair_objects = (self.hair_vao, self.hair_buffer, self.strand_buffer, self.hair_index_buffer)
+            self.hair_program["u_positions"].value = 1
+            self.hair_program["u_positions_width"].value = width
+            self.hair_objects = (self.hair_vao, self.hair_buffer, self.hair_index_buffer, self.positions_texture)
         # The anti-aliasing pass reads a single-sample colour texture.
         size = renderer.size
         self.color_texture = ctx.texture(size, 4)
@@ -241,26 +250,20 @@ class NaturalLook:
 
     # -- per frame ------------------------------------------------------------
     def shade_eyes(self, positions: np.ndarray) -> None:
-        """The lids' shadow on the eyeballs this frame: darker near the lid margins as they
-        are now (so it follows a blink), most under the upper lid, which the light comes over."""
-        eye = self._eye_index
-        if not len(eye) or not len(self._upper_lid):
-            return
-        p = positions[eye]
-
-        def nearest(lid: np.ndarray) -> np.ndarray:
-            if not len(lid):
-                return np.full(len(eye), np.inf)
-            return cKDTree(positions[lid]).query(p)[0]
-
-        shade = (1.0 - 0.6 * np.exp(-(nearest(self._upper_lid) / 0.012) ** 2)
-                 - 0.3 * np.exp(-(nearest(self._lower_lid) / 0.006) ** 2))
-        self._eye_data[eye, 3] = np.clip(shade, 0.15, 1.0)
-        self.eye_buffer.write(self._eye_data.tobytes())
+        """The lid margins as they are this frame, for the lids' shadow on the eyeballs
+        (natural.vert's LID_SHADOW)."""
+        program = self.eye_program
+        for name, lid in (("upper", self._upper_lid), ("lower", self._lower_lid)):
+            program[f"u_{name}_count"].value = len(lid)
+            if len(lid):
+                points = np.zeros((LID_POINTS, 3), dtype=np.float32)
+                points[:len(lid)] = positions[lid]
+                program[f"u_{name}_lid"].write(points.tobytes())
 
     def pose_strands(self, positions: np.ndarray) -> None:
         if self.strands is not None:
-            self.hair_buffer.write(ribbon_vertices(self.strands.points(positions)).tobytes())
+            self._positions[:len(positions)] = positions
+            self.positions_texture.write(self._positions.tobytes())
 
     def draw(self, framebuffer: moderngl.Framebuffer) -> None:
         """The surfaces and strands into `framebuffer` (already cleared and bound)."""
@@ -277,6 +280,7 @@ class NaturalLook:
             ctx.enable(moderngl.BLEND)
             ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ZERO, moderngl.ONE)
             ctx.depth_mask = False
+            self.positions_texture.use(1)
             self.hair_vao.render(moderngl.TRIANGLES)
             ctx.depth_mask = True
             ctx.disable(moderngl.BLEND)

@@ -1,5 +1,8 @@
 #version 330
-// Brow and lash strands as ribbons facing the viewer: each strand point comes twice
+// Brow and lash strands as ribbons facing the viewer. Each strand point is posed here
+// from the skin triangle it rides on (hair.py): the triangle's corners are read from
+// this frame's positions (u_positions, one texel per vertex), its frame built, and the
+// point's stored offset and tangent taken into it. Each point comes twice
 // (in_side -1, +1) and is pushed sideways, across the strand and the view, by half its
 // width, or by half a pixel at least, with the coverage it lost kept for the alpha.
 // Lit here, per strand point: Kajiya-Kay diffuse and two shifted specular lobes
@@ -15,8 +18,13 @@ uniform float u_min_pixels;
 uniform vec3 u_hair_color;    // linear
 uniform vec3 u_lash_color;
 
-in vec3 in_position;
-in vec3 in_tangent;
+uniform sampler2D u_positions;  // this frame's vertex positions, row by row
+uniform int u_positions_width;
+
+in ivec3 in_triangle;         // the skin triangle's corners
+in vec3 in_bary;              // the root in it
+in vec3 in_offset;            // the point in the triangle's frame (edge, in-plane normal, normal)
+in vec3 in_local_tangent;     // the strand's direction there, in the same frame
 in vec4 in_strand;            // side (-1, +1), along (0 root .. 1 tip), width, kind (0 brow, 1 lash)
 
 out vec4 v_color;
@@ -40,9 +48,20 @@ vec3 strand_light(vec3 t, vec3 v, vec3 base) {
     return color + base * sh_irradiance(normalize(cross(t, cross(v, t)) + 1e-4) * mat3(u_view)) * (0.8 / PI);
 }
 
+vec3 vertex_position(int i) {
+    return texelFetch(u_positions, ivec2(i % u_positions_width, i / u_positions_width), 0).xyz;
+}
+
 void main() {
-    vec4 eye = u_view * vec4(in_position, 1.0);
-    vec3 t = normalize(mat3(u_view) * in_tangent);
+    vec3 a = vertex_position(in_triangle.x);
+    vec3 b = vertex_position(in_triangle.y);
+    vec3 c = vertex_position(in_triangle.z);
+    vec3 e1 = normalize(b - a);
+    vec3 nrm = normalize(cross(b - a, c - a));
+    mat3 frame = mat3(e1, cross(nrm, e1), nrm);
+    vec3 position = in_bary.x * a + in_bary.y * b + in_bary.z * c + frame * in_offset;
+    vec4 eye = u_view * vec4(position, 1.0);
+    vec3 t = normalize(mat3(u_view) * (frame * in_local_tangent));
     vec3 view = u_perspective == 1 ? normalize(-eye.xyz) : vec3(0.0, 0.0, 1.0);
     vec3 across = cross(t, view);
     float len = length(across);
@@ -51,7 +70,7 @@ void main() {
     float width = in_strand.z * mix(1.0, 0.35, in_strand.y);
     float drawn = max(width, u_min_pixels * pixel);
     eye.xyz += across * (0.5 * drawn * in_strand.x);
-    eye.xyz += view * 0.0008;   // just in front of the skin it grows from
+    eye.xyz += view * mix(0.0008, 0.004, in_strand.w);   // in front of the skin it grows from (lashes: of the lid's bulge)
     vec3 base = mix(u_hair_color, u_lash_color, in_strand.w) * mix(0.55, 1.0, in_strand.y);
     float alpha = clamp(width / drawn * mix(1.0, 0.4, in_strand.y * in_strand.y), 0.0, 1.0);
     v_color = vec4(tone_map(strand_light(t, view, base)), alpha);

@@ -18,6 +18,26 @@ in vec4 in_eye;               // direction on the eye (eye frame), 1 on an eye
 in vec3 in_crease;
 in vec3 in_rest;
 
+#ifdef LID_SHADOW
+// The eye program: the lids' shadow on the eyeball, from where the lid margins are this
+// frame (so it follows a blink), most under the upper lid, which the light comes over.
+#define LID_POINTS 96
+uniform vec3 u_upper_lid[LID_POINTS];
+uniform vec3 u_lower_lid[LID_POINTS];
+uniform int u_upper_count;
+uniform int u_lower_count;
+
+float nearest(vec3 p, int lower) {
+    float d2 = 1e9;
+    int count = lower == 1 ? u_lower_count : u_upper_count;
+    for (int i = 0; i < count; i++) {
+        vec3 d = p - (lower == 1 ? u_lower_lid[i] : u_upper_lid[i]);
+        d2 = min(d2, dot(d, d));
+    }
+    return sqrt(d2);
+}
+#endif
+
 out vec3 v_eye_pos;
 out vec3 v_normal;
 out vec3 v_albedo;
@@ -34,6 +54,11 @@ void main() {
     v_normal = mat3(u_view) * in_normal;
     v_skin = in_skin;
     v_eye = in_eye;
+#ifdef LID_SHADOW
+    float upper = nearest(in_position, 0) / 0.012;
+    float lower = nearest(in_position, 1) / 0.006;
+    v_eye.w = clamp(1.0 - 0.6 * exp(-upper * upper) - 0.3 * exp(-lower * lower), 0.15, 1.0);
+#endif
     v_rest = in_rest;
     v_crease = crease_weights(in_crease);
     v_along = crease_along(in_rest);
