@@ -27,6 +27,7 @@ from faces_core.render.lighting import look_settings
 from faces_core.render.regions import eye_vertices
 
 POINTS = 5                     # points along a strand, root first
+RIBBON_INDICES = 6 * (POINTS - 1)   # triangle corners of one strand's ribbon
 BROW, LASH = 0.0, 1.0
 
 
@@ -43,6 +44,11 @@ class Strands:
     @property
     def count(self) -> int:
         return len(self.triangles)
+
+    def subset(self, index: np.ndarray) -> Strands:
+        """These strands, reordered or chosen by `index`."""
+        return Strands(self.triangles[index], self.bary[index], self.offsets[index], self.width[index],
+                       self.kind[index])
 
     def points(self, positions: np.ndarray) -> np.ndarray:
         """(S, P, 3) float32 strand points on a posed head."""

@@ -23,10 +23,10 @@ import numpy as np
 
 from faces_core.render.ao import head_occlusion
 from faces_core.render.eye_surface import eye_surface
-from faces_core.render.hair import head_strands, ribbon_indices, ribbon_vertices
+from faces_core.render.hair import RIBBON_INDICES, head_strands, ribbon_indices, ribbon_vertices
 from faces_core.render.lighting import look_settings, studio_light
 from faces_core.render.palette import Palette
-from faces_core.render.regions import eye_vertices, lid_margins, skin_regions
+from faces_core.render.regions import BLENDED_MATERIALS, eye_vertices, lid_margins, skin_regions
 
 if TYPE_CHECKING:
     from faces_core.render.renderer import Renderer
@@ -125,6 +125,11 @@ class NaturalLook:
             self._positions = np.zeros((rows * width, 3), dtype=np.float32)
             self.positions_texture = ctx.texture((width, rows), 3, dtype="f4")
             self.positions_texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            # every other strand first: the live tier draws that half, twice as wide, which
+            # keeps the brows' and lashes' coverage at half the cost
+            order = np.r_[np.arange(0, self.strands.count, 2), np.arange(1, self.strands.count, 2)]
+            self.strands = self.strands.subset(order)
+            self._live_strands = (self.strands.count + 1) // 2
             self.hair_buffer = ctx.buffer(ribbon_vertices(self.strands).tobytes())
             self.hair_index_buffer = ctx.buffer(ribbon_indices(self.strands.count).tobytes())
             self.hair_vao = ctx.vertex_array(
@@ -281,7 +286,12 @@ class NaturalLook:
             ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ZERO, moderngl.ONE)
             ctx.depth_mask = False
             self.positions_texture.use(1)
-            self.hair_vao.render(moderngl.TRIANGLES)
+            if self.per_pixel:
+                self.hair_program["u_width_scale"].value = 1.0
+                self.hair_vao.render(moderngl.TRIANGLES)
+            else:
+                self.hair_program["u_width_scale"].value = 2.0
+                self.hair_vao.render(moderngl.TRIANGLES, vertices=self._live_strands * RIBBON_INDICES)
             ctx.depth_mask = True
             ctx.disable(moderngl.BLEND)
 
@@ -299,7 +309,7 @@ class NaturalLook:
 
     def antialias(self) -> None:
         """Copy this look's image into the renderer's resolve target, then anti-alias the
-        pixels along the outline: its edges drawn as lines 2.5 pixels wide, depth-tested
+        pixels along the outline: its edges drawn as lines 2 pixels wide, depth-tested
         against the face so hidden edges cost nothing."""
         ctx = self.r.ctx
         ctx.copy_framebuffer(self.r.resolve_framebuffer, self.framebuffer)
@@ -309,7 +319,7 @@ class NaturalLook:
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.depth_func = "<="
         ctx.depth_mask = False
-        ctx.line_width = 2.5
+        ctx.line_width = 2.0
         self.color_texture.use(0)
         self.fxaa_vao.render(moderngl.LINES, vertices=2 * self._outline_count)
         ctx.line_width = 1.0
@@ -327,7 +337,9 @@ class NaturalLook:
 class Outline:
     """The edges along which the image has hard steps: open edges (the neck's cut, the
     lids' margins, the mouth), edges between two materials, and each frame's silhouette
-    (an edge between a facet turned to the viewer and one turned away)."""
+    (an edge between a facet turned to the viewer and one turned away). Not the eyeballs'
+    own edges (the eye shader draws its circles per pixel) nor the borders between skin,
+    lips and brows (blended smooth)."""
 
     def __init__(self, head):
         tri = np.asarray(head.triangles, dtype=np.int64).reshape(-1, 3)
@@ -341,7 +353,13 @@ class Outline:
         self.faces = np.stack([faces[order][first], faces[order][np.minimum(first + 1, len(order) - 1)]], axis=1)
         material = (np.zeros(head.vertex_count, dtype=np.int64) if head.vertex_material is None
                     else np.asarray(head.vertex_material))
-        self.fixed = (counts == 1) | (material[unique[:, 0]] != material[unique[:, 1]])
+        names = np.asarray(list(head.material_names) or ["skin"], dtype=object)
+        blended = np.isin(names, BLENDED_MATERIALS)[material]
+        eye = eye_vertices(head)
+        a, b = unique[:, 0], unique[:, 1]
+        smooth_border = blended[a] & blended[b]
+        self.fixed = (((counts == 1) & ~(eye[a] & eye[b]))
+                      | ((material[a] != material[b]) & ~smooth_border))
         self.pairs = counts >= 2
         self.unique = unique.astype(np.int32)
         self.triangles = tri

@@ -15,6 +15,7 @@ uniform mat4 u_proj;
 uniform int u_perspective;
 uniform float u_pixel;        // eye-space size of a pixel at unit depth (or everywhere, ortho)
 uniform float u_min_pixels;
+uniform float u_width_scale;  // 2 when only every other strand is drawn (the live tier)
 uniform vec3 u_hair_color;    // linear
 uniform vec3 u_lash_color;
 
@@ -67,7 +68,7 @@ void main() {
     float len = length(across);
     across = len > 1e-5 ? across / len : vec3(1.0, 0.0, 0.0);
     float pixel = u_pixel * (u_perspective == 1 ? -eye.z : 1.0);
-    float width = in_strand.z * mix(1.0, 0.35, in_strand.y);
+    float width = in_strand.z * u_width_scale * mix(1.0, 0.35, in_strand.y);
     float drawn = max(width, u_min_pixels * pixel);
     eye.xyz += across * (0.5 * drawn * in_strand.x);
     eye.xyz += view * mix(0.0008, 0.004, in_strand.w);   // in front of the skin it grows from (lashes: of the lid's bulge)
