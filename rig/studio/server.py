@@ -148,7 +148,8 @@ class StudioServer:
             if self._renderer is None or self._renderer.head is not studio.conformer.head:
                 if self._renderer is not None:
                     self._renderer.release()
-                self._renderer = Renderer(studio.conformer.head, size=(size, size), colors=self.palette)
+                self._renderer = Renderer(studio.conformer.head, size=(size, size), colors=self.palette,
+                                          look="faces")   # as the page's viewport draws
             image = self._renderer.render(studio.engine.evaluate({name: 1.0}))
             out = io.BytesIO()
             Image.fromarray(image).save(out, format="PNG")

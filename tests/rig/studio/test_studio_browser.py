@@ -85,7 +85,7 @@ def renderer_image(server, mode):
 
     studio = server.server.studio
     frame, tint = server.call(studio.frame)
-    with Renderer(studio.conformer.head, size=(512, 512), mode=mode, samples=4) as renderer:
+    with Renderer(studio.conformer.head, size=(512, 512), mode=mode, samples=4, look="faces") as renderer:
         return renderer.render(frame, tint=tint)
 
 
@@ -131,7 +131,7 @@ def test_viewport_draws_creased_facets_only_where_the_skin_is_compressed(page):
     assert page.js("studio.viewport.creasedIndexCount") == 0          # the rest face: all plain
     page.slide("#slider-AU4", 1.0)
     frame, tint = page.server.call(studio.frame)
-    with Renderer(studio.conformer.head, size=(512, 512), samples=4) as renderer:
+    with Renderer(studio.conformer.head, size=(512, 512), samples=4, look="faces") as renderer:
         rendered = renderer.render(frame, tint=tint).astype(float)
         creased = renderer._creased_index_count
     skin = page.js("studio.viewport.mesh.info.skin_indices")
