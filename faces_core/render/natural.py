@@ -60,6 +60,68 @@ def mottle(rest: np.ndarray) -> np.ndarray:
     return np.clip(out, -1.0, 1.0)
 
 
+def vertex_data(head, palette: Palette, regions, occlusion: np.ndarray,
+                beard: float) -> tuple[np.ndarray, np.ndarray]:
+    """(albedo (N, 3) linear, skin (N, 4): occlusion, roughness, wet margin, skin share)
+    of a head under a palette, float32 (see the module docstring)."""
+    reg, s = regions, look_settings()["skin"]
+    names = list(head.material_names)
+    n = head.vertex_count
+
+    def share(name: str, default: float = 0.0) -> np.ndarray:
+        return reg.weights[:, names.index(name)] if name in names else np.full(n, default)
+
+    table = srgb_to_linear(np.array([palette.color(name) for name in names]))
+    albedo = reg.weights.astype(np.float64) @ table
+    skin_w, hair_w, lip_w = share("skin", 1.0), share("hair"), share("lip")
+    if "hair" in names:      # the brow: skin darkened towards the hair colour (strands do the rest)
+        skin_lin, hair_lin = srgb_to_linear(palette.color("skin")), srgb_to_linear(palette.color("hair"))
+        brow_skin = skin_lin + (hair_lin - skin_lin) * float(s["brow_skin"])
+        albedo += hair_w[:, None] * (brow_skin - table[names.index("hair")])
+    red = srgb_to_linear(s["redness"])
+    albedo += (reg.redness * float(s["redness_strength"]))[:, None] * (red - albedo) * skin_w[:, None]
+    albedo += (reg.beard * beard * 0.35)[:, None] * (albedo * srgb_to_linear(s["beard_color"]) - albedo)
+    noise = mottle(np.asarray(head.positions, dtype=np.float64))
+    albedo *= ((1.0 + float(s["mottle"]) * noise * (skin_w + lip_w))[:, None]
+               * np.array([1.0, 0.97, 0.97]) ** noise[:, None])
+    roughness = float(s["roughness"]) + (float(s["tzone_roughness"]) - float(s["roughness"])) * reg.tzone
+    roughness += (float(s["lip_roughness"]) - roughness) * lip_w
+    roughness += (float(s["wet_roughness"]) - roughness) * reg.wet
+    skin = np.stack([occlusion, roughness, reg.wet, skin_w], axis=1)
+    return np.clip(albedo, 0.0, 1.0).astype(np.float32), skin.astype(np.float32)
+
+
+def look_uniforms(palette: Palette, light, eyes) -> dict:
+    """The natural look's uniforms that do not change per frame or view (the light's
+    directions and the SH coefficients are set apart)."""
+    settings = look_settings()
+    s, img, fold, eye, hair = (settings[k] for k in ("skin", "image", "fold", "eye", "hair"))
+
+    def rgb(c) -> tuple[float, float, float]:
+        return tuple(float(v) for v in c)
+
+    return {
+        "u_key_color": rgb(light.key_color), "u_fill_color": rgb(light.fill_color),
+        "u_rim_color": rgb(light.rim_color),
+        "u_exposure": float(img["exposure"]), "u_occlusion": float(img["occlusion"]),
+        "u_wrap": rgb(s["wrap"]), "u_f0": float(s["specular"]),
+        "u_pores": float(s["pores"]), "u_pore_size": float(s["pore_size"]),
+        "u_fold_depth": float(fold["depth"]) * palette.crease_depth / 0.6,
+        "u_fold_width": float(fold["width"]), "u_crease_spacing": float(palette.crease_spacing),
+        "u_iris_cos": float(eyes.iris_cos), "u_pupil_cos": float(eyes.pupil_cos),
+        "u_iris_color": rgb(srgb_to_linear(palette.color("iris"))),
+        "u_sclera_color": rgb(srgb_to_linear(palette.color("sclera")) * 0.92),
+        "u_limbus": float(eye["limbus"]), "u_fibres": float(eye["fibres"]),
+        "u_cornea_roughness": float(eye["cornea_roughness"]), "u_sclera_roughness": float(eye["sclera_roughness"]),
+        "u_catch_size": float(eye["catch_size"]), "u_catch_strength": float(eye["catch_strength"]),
+        "u_hair_color": rgb(srgb_to_linear(palette.color("hair"))),
+        "u_lash_color": rgb(srgb_to_linear(palette.color("hair")) * 0.35),
+        "u_min_pixels": float(hair["min_pixels"]),
+        "u_blush_color": rgb(palette.blush_color), "u_blush_strength": float(palette.blush_strength),
+        "u_pallor_desaturate": float(palette.pallor_desaturate), "u_pallor_lighten": float(palette.pallor_lighten),
+    }
+
+
 class NaturalLook:
     """GPU resources of the natural look for one Renderer (see the module docstring)."""
 
@@ -159,66 +221,15 @@ class NaturalLook:
 
     # -- per head and palette -------------------------------------------------
     def set_palette(self, palette: Palette) -> None:
-        head, reg, s = self.r.head, self.regions, self.settings["skin"]
-        names = list(head.material_names)
-        table = srgb_to_linear(np.array([palette.color(name) for name in names]))
-        albedo = reg.weights.astype(np.float64) @ table
-        skin_w = reg.weights[:, names.index("skin")] if "skin" in names else np.ones(head.vertex_count)
-        hair_w = reg.weights[:, names.index("hair")] if "hair" in names else np.zeros(head.vertex_count)
-        # the brow: skin, darkened towards the hair colour (the strands do the rest)
-        skin_lin = srgb_to_linear(palette.color("skin"))
-        hair_lin = srgb_to_linear(palette.color("hair"))
-        brow_skin = skin_lin + (hair_lin - skin_lin) * float(s["brow_skin"])
-        albedo += hair_w[:, None] * (brow_skin - table[names.index("hair")] if "hair" in names else 0.0)
-        red = srgb_to_linear(s["redness"])
-        albedo += (reg.redness * float(s["redness_strength"]))[:, None] * (red - albedo) * skin_w[:, None]
-        beard = srgb_to_linear(s["beard_color"])
-        albedo += (reg.beard * self.beard * 0.35)[:, None] * (albedo * beard - albedo)
-        noise = mottle(np.asarray(head.positions, dtype=np.float64))
-        skinny = (skin_w + reg.weights[:, names.index("lip")] if "lip" in names else skin_w)
-        albedo *= (1.0 + float(s["mottle"]) * noise * skinny)[:, None] * np.array([1.0, 0.97, 0.97]) ** noise[:, None]
-        self.albedo_buffer.write(np.clip(albedo, 0.0, 1.0).astype(np.float32).tobytes())
-        lip_w = reg.weights[:, names.index("lip")] if "lip" in names else np.zeros(head.vertex_count)
-        roughness = float(s["roughness"]) + (float(s["tzone_roughness"]) - float(s["roughness"])) * reg.tzone
-        roughness += (float(s["lip_roughness"]) - roughness) * lip_w
-        roughness += (float(s["wet_roughness"]) - roughness) * reg.wet
-        skin = np.stack([self.occlusion, roughness, reg.wet, skin_w], axis=1).astype(np.float32)
+        head = self.r.head
+        albedo, skin = vertex_data(head, palette, self.regions, self.occlusion, self.beard)
+        self.albedo_buffer.write(albedo.tobytes())
         self.skin_buffer.write(skin.tobytes())
         light = studio_light(palette)
         self._light = light
-        self._set("u_key_color", tuple(light.key_color))
-        self._set("u_fill_color", tuple(light.fill_color))
-        self._set("u_rim_color", tuple(light.rim_color))
         self.light_sh = light.sh
         self.set_sh(light.sh)
-        img, fold, eye, hair = (self.settings[k] for k in ("image", "fold", "eye", "hair"))
-        self._set("u_exposure", float(img["exposure"]))
-        self._set("u_occlusion", float(img["occlusion"]))
-        self._set("u_wrap", tuple(float(c) for c in s["wrap"]))
-        self._set("u_f0", float(s["specular"]))
-        self._set("u_pores", float(s["pores"]))
-        self._set("u_pore_size", float(s["pore_size"]))
-        self._set("u_fold_depth", float(fold["depth"]) * palette.crease_depth / 0.6)
-        self._set("u_fold_width", float(fold["width"]))
-        self._set("u_crease_spacing", float(palette.crease_spacing))
-        self._set("u_iris_cos", self.eyes.iris_cos)
-        self._set("u_pupil_cos", self.eyes.pupil_cos)
-        self._set("u_iris_color", tuple(srgb_to_linear(palette.color("iris"))))
-        self._set("u_sclera_color", tuple(srgb_to_linear(palette.color("sclera")) * 0.92))
-        self._set("u_limbus", float(eye["limbus"]))
-        self._set("u_fibres", float(eye["fibres"]))
-        self._set("u_cornea_roughness", float(eye["cornea_roughness"]))
-        self._set("u_sclera_roughness", float(eye["sclera_roughness"]))
-        self._set("u_catch_size", float(eye["catch_size"]))
-        self._set("u_catch_strength", float(eye["catch_strength"]))
-        self._set("u_hair_color", tuple(srgb_to_linear(palette.color("hair"))))
-        self._set("u_lash_color", tuple(srgb_to_linear(palette.color("hair")) * 0.35))
-        self._set("u_min_pixels", float(hair["min_pixels"]))
-        for name in ("u_blush_color", "u_blush_strength", "u_pallor_desaturate", "u_pallor_lighten"):
-            value = {"u_blush_color": tuple(float(c) for c in palette.blush_color),
-                     "u_blush_strength": float(palette.blush_strength),
-                     "u_pallor_desaturate": float(palette.pallor_desaturate),
-                     "u_pallor_lighten": float(palette.pallor_lighten)}[name]
+        for name, value in look_uniforms(palette, light, self.eyes).items():
             self._set(name, value)
 
     def set_sh(self, sh: np.ndarray, *, sheen: bool = True) -> None:
