@@ -19,12 +19,41 @@ import numpy as np
 from faces_core.head.head import Head
 from faces_core.render.palette import Palette
 from faces_core.render.renderer import PLAIN_BELOW
+from faces_core.render.regions import eye_vertices
 from faces_core.render.surface import cornea_vertices, surface_flags, unique_edges, vertex_colors
 
 FRAME_MAGIC = 0x46524D31          # "FRM1"
 FRAME_HEADER = struct.Struct("<IIIIffIII")  # magic, seq, head_version, vertex count, blush, pallor,
                                              # 1 when the skin's compression (creases) follows,
                                              # vertices sent (all: no index list), compressed vertices
+
+
+def natural_look(head: Head, palette: Palette) -> tuple[dict[str, Any], list[bytes]]:
+    """The natural look's per-head data for the page (faces_core/render/natural.py): its
+    uniforms, the light's directions (head coordinates) and SH, the lid margins, and the
+    arrays albedo (rgb), skin (occlusion, roughness, wet, skin) and eye (direction, 1)."""
+    from faces_core.render.ao import head_occlusion
+    from faces_core.render.eye_surface import eye_surface
+    from faces_core.render.lighting import look_settings, studio_light
+    from faces_core.render.natural import LID_POINTS, _at_most, look_uniforms, vertex_data
+    from faces_core.render.regions import lid_margins, skin_regions
+
+    eyes = eye_surface(head)
+    light = studio_light(palette)
+    albedo, skin = vertex_data(head, palette, skin_regions(head), head_occlusion(head),
+                               float(look_settings()["skin"]["beard"]))
+    eye = np.zeros((head.vertex_count, 4), dtype=np.float32)
+    eye[:, :3] = eyes.directions
+    eye[:, 3] = eye_vertices(head)
+    upper, lower = lid_margins(head, reach=0.008)
+    info = {
+        "uniforms": {k: list(v) if isinstance(v, tuple) else v for k, v in look_uniforms(palette, light, eyes).items()},
+        "key": light.key.tolist(), "fill": light.fill.tolist(), "rim": light.rim.tolist(),
+        "sh": light.sh.astype(np.float32).reshape(-1).tolist(),
+        "upper_lid": _at_most(np.flatnonzero(upper > 0), LID_POINTS).tolist(),
+        "lower_lid": _at_most(np.flatnonzero(lower > 0), LID_POINTS).tolist(),
+    }
+    return info, [albedo.tobytes(), skin.tobytes(), eye.tobytes()]
 
 
 def mesh_arrays(head: Head, palette: Palette) -> tuple[dict[str, Any], bytes]:
@@ -37,18 +66,24 @@ def mesh_arrays(head: Head, palette: Palette) -> tuple[dict[str, Any], bytes]:
     depth = np.asarray(head.positions, dtype=np.float64)[triangles][:, :, 2].mean(axis=1)
     front_first = np.argsort(-depth, kind="stable")
     by_depth, cornea = triangles[front_first], cornea[front_first]
-    ordered = np.concatenate([by_depth[~cornea], by_depth[cornea]]).astype(np.uint32)
+    # The sclera's facets end the skin part, so the natural look can draw them, with the
+    # cornea's, by its eye shader (the faces look draws them with the skin).
+    sclera = eye_vertices(head)[by_depth].any(axis=1) & ~cornea
+    ordered = np.concatenate([by_depth[~cornea & ~sclera], by_depth[sclera], by_depth[cornea]]).astype(np.uint32)
     edges = unique_edges(triangles).astype(np.uint32)
     colors = vertex_colors(head, palette).astype(np.float32)
     flags = surface_flags(head, palette).astype(np.float32)
     rest = np.ascontiguousarray(head.positions, dtype=np.float32)     # where creases are laid out
-    parts = [ordered.tobytes(), edges.tobytes(), colors.tobytes(), flags.tobytes(), rest.tobytes()]
+    natural, natural_parts = natural_look(head, palette)
+    parts = [ordered.tobytes(), edges.tobytes(), colors.tobytes(), flags.tobytes(), rest.tobytes(), *natural_parts]
     light = palette.light
     bg = np.asarray(palette.background)
     info = {
         "vertices": int(head.vertex_count),
         "skin_indices": int((~cornea).sum()) * 3, "cornea_indices": int(cornea.sum()) * 3,
         "edge_indices": int(len(edges)) * 2,
+        "sclera_indices": int(sclera.sum()) * 3,
+        "natural": natural,
         "plain_below": PLAIN_BELOW,    # compression below which a corner is drawn without creases
         "lengths": [len(p) for p in parts],
         "uniforms": {

@@ -36,7 +36,8 @@ log = logging.getLogger(__name__)
 
 STATIC = Path(str(resources.files("rig.studio").joinpath("static")))
 STATIC_TYPES = {".html": "text/html", ".js": "text/javascript", ".css": "text/css", ".png": "image/png"}
-SHADERS = ("face.vert", "gouraud.frag", "flat.frag", "cornea.frag", "wire.vert", "wire.frag")
+SHADERS = ("face.vert", "gouraud.frag", "flat.frag", "cornea.frag", "wire.vert", "wire.frag",
+           "natural.vert", "skin.frag", "eye.frag")
 COOKIE = "studio_token"
 LOOPBACK_NAMES = {"127.0.0.1", "localhost", "[::1]"}
 WIRE_LIMIT = 4 * MAX_MESSAGE     # aiohttp closes on larger; below it, the protocol replies an error
@@ -148,8 +149,7 @@ class StudioServer:
             if self._renderer is None or self._renderer.head is not studio.conformer.head:
                 if self._renderer is not None:
                     self._renderer.release()
-                self._renderer = Renderer(studio.conformer.head, size=(size, size), colors=self.palette,
-                                          look="faces")   # as the page's viewport draws
+                self._renderer = Renderer(studio.conformer.head, size=(size, size), colors=self.palette)
             image = self._renderer.render(studio.engine.evaluate({name: 1.0}))
             out = io.BytesIO()
             Image.fromarray(image).save(out, format="PNG")

@@ -4,9 +4,15 @@
 // As the renderer does, the skin facets none of whose corners is compressed are drawn with
 // "plain" programs (compiled with CREASES 0: a cheaper fragment shader, the same image),
 // the creased facets first with the normal ones.
+// In "shaded" mode the page draws the natural look (faces_core/render/natural.py) with its
+// shaders: skin per pixel with folds, the eyes by their own shader with the lids' shadow;
+// brows and lashes as strands are left to `faces render`. "faces" draws the thesis look.
 
 const HALF_EXTENT = 0.5, DEPTH_RANGE = 2.0, PERSPECTIVE_DISTANCE = 3.0;
-const ATTRIBUTES = ["in_position", "in_normal", "in_color", "in_surface", "in_crease", "in_rest"];
+const ATTRIBUTES = ["in_position", "in_normal", "in_color", "in_surface", "in_crease", "in_rest",
+                    "in_albedo", "in_skin", "in_eye"];
+const SIZES = [3, 3, 3, 3, 3, 3, 3, 4, 4];
+const LID_POINTS = 96;      // as natural.py
 const HEADER_BYTES = 36;
 
 // Camera, as camera.py: row-major 4x4 arrays.
@@ -52,6 +58,7 @@ export class Viewport {
     this.msaa = null;
     this.refined = false;      // the canvas shows the current face and view, multisampled
     this.mode = "shaded";
+    this.look = "natural";     // or "faces"
     this.orbit = 0;
     this.projection = "ortho";
     this.tint = {blush: 0, pallor: 0};
@@ -68,7 +75,8 @@ export class Viewport {
       if (!r.ok) throw new Error(`shader ${name}: ${r.status}`);
       return r.text();
     };
-    const names = ["face.vert", "gouraud.frag", "flat.frag", "cornea.frag", "wire.vert", "wire.frag"];
+    const names = ["face.vert", "gouraud.frag", "flat.frag", "cornea.frag", "wire.vert", "wire.frag",
+                   "natural.vert", "skin.frag", "eye.frag"];
     const src = Object.fromEntries(await Promise.all(names.map(async (n) => [n, await load(n)])));
     this.programs = {
       face: this.program(src["face.vert"], src["gouraud.frag"]),
@@ -77,6 +85,10 @@ export class Viewport {
       wire: this.program(src["wire.vert"], src["wire.frag"]),
       plainFace: this.program(withoutCreases(src["face.vert"]), withoutCreases(src["gouraud.frag"])),
       plainFlat: this.program(withoutCreases(src["face.vert"]), withoutCreases(src["flat.frag"])),
+      skin: this.program(src["natural.vert"], src["skin.frag"]),
+      plainSkin: this.program(withoutCreases(src["natural.vert"]), withoutCreases(src["skin.frag"])),
+      eye: this.program(withoutCreases(src["natural.vert"]).replace("#define CREASES 0", "#define CREASES 0\n#define LID_SHADOW 1"),
+                        src["eye.frag"]),
     };
   }
 
@@ -119,6 +131,7 @@ export class Viewport {
     };
     let triangles = part(0, Uint32Array), edges = part(1, Uint32Array);
     const colors = part(2, Float32Array), flags = part(3, Float32Array), rest = part(4, Float32Array);
+    const albedo = part(5, Float32Array), skinData = part(6, Float32Array), eyeData = part(7, Float32Array);
     if (this.mesh) this.release();
     const buf = (target, data, usage) => {
       const b = gl.createBuffer();
@@ -140,16 +153,19 @@ export class Viewport {
     m.surface = buf(gl.ARRAY_BUFFER, flags, gl.STATIC_DRAW);
     m.crease = buf(gl.ARRAY_BUFFER, new Float32Array(n * 3), gl.DYNAMIC_DRAW);   // zero: no creases
     m.rest = buf(gl.ARRAY_BUFFER, rest, gl.STATIC_DRAW);
+    m.albedo = buf(gl.ARRAY_BUFFER, albedo, gl.STATIC_DRAW);
+    m.skin = buf(gl.ARRAY_BUFFER, skinData, gl.STATIC_DRAW);
+    m.eye = buf(gl.ARRAY_BUFFER, eyeData, gl.STATIC_DRAW);
     m.creased = false;
     m.positions = new Float32Array(n * 3);   // the face as the frames so far left it
     m.normals = new Float32Array(n * 3);
     const vao = (indices) => {
       const v = gl.createVertexArray();
       gl.bindVertexArray(v);
-      [m.position, m.normal, m.color, m.surface, m.crease, m.rest].forEach((b, i) => {
+      [m.position, m.normal, m.color, m.surface, m.crease, m.rest, m.albedo, m.skin, m.eye].forEach((b, i) => {
         gl.bindBuffer(gl.ARRAY_BUFFER, b);
         gl.enableVertexAttribArray(i);
-        gl.vertexAttribPointer(i, 3, gl.FLOAT, false, 0, 0);
+        gl.vertexAttribPointer(i, SIZES[i], gl.FLOAT, false, 0, 0);
       });
       const b = buf(gl.ELEMENT_ARRAY_BUFFER, indices, gl.DYNAMIC_DRAW);
       gl.bindVertexArray(null);
@@ -167,7 +183,8 @@ export class Viewport {
 
   release() {
     const gl = this.gl, m = this.mesh;
-    [m.position, m.normal, m.color, m.surface, m.crease, m.rest, m.triangleBuffer, m.edgeBuffer]
+    [m.position, m.normal, m.color, m.surface, m.crease, m.rest, m.albedo, m.skin, m.eye, m.triangleBuffer,
+     m.edgeBuffer]
       .forEach((b) => gl.deleteBuffer(b));
     gl.deleteVertexArray(m.faceVao);
     gl.deleteVertexArray(m.wireVao);
@@ -262,7 +279,17 @@ export class Viewport {
     const proj = projectionMatrix(this.canvas.width / this.canvas.height, this.projection);
     const t = info.towards_light;
     const toLight = [0, 1, 2].map((r) => view[r * 4] * t[0] + view[r * 4 + 1] * t[1] + view[r * 4 + 2] * t[2]);
-    const values = Object.assign({}, info.uniforms, {
+    const rotate = (t) => [0, 1, 2].map((r) => view[r * 4] * t[0] + view[r * 4 + 1] * t[1] + view[r * 4 + 2] * t[2]);
+    const nat = info.natural;
+    const lids = {};
+    for (const [name, index] of [["u_upper_lid[0]", nat.upper_lid], ["u_lower_lid[0]", nat.lower_lid]]) {
+      const points = new Float32Array(LID_POINTS * 3);
+      index.forEach((v, k) => points.set(m.positions.subarray(3 * v, 3 * v + 3), 3 * k));
+      lids[name] = points;
+    }
+    const values = Object.assign({}, info.uniforms, nat.uniforms, lids, {
+      u_key_dir: rotate(nat.key), u_fill_dir: rotate(nat.fill), u_rim_dir: rotate(nat.rim),
+      "u_sh[0]": nat.sh, u_sheen: 1.0, u_upper_count: nat.upper_lid.length, u_lower_count: nat.lower_lid.length,
       u_view: transpose(view), u_proj: transpose(proj), u_to_light: toLight,
       u_perspective: this.projection === "perspective" ? 1 : 0,
       u_blush: Math.min(Math.max(this.tint.blush, 0), 1), u_pallor: Math.min(Math.max(this.tint.pallor, 0), 1),
@@ -356,6 +383,25 @@ export class Viewport {
       this.setUniforms(this.programs.wire);
       gl.bindVertexArray(m.wireVao);
       gl.drawElements(gl.LINES, m.info.edge_indices, m.indexType, 0);
+    } else if (this.mode === "shaded" && this.look === "natural") {
+      // As natural.py: creased skin per pixel with folds, the plain skin, then the eyes
+      // (the sclera's facets end the skin part, the cornea's follow) with the eye shader.
+      const creased = this.creasedIndexCount, sclera = m.info.sclera_indices;
+      gl.colorMask(true, true, true, false);    // the shaders put luma in alpha; the canvas keeps 1
+      gl.bindVertexArray(m.faceVao);
+      if (creased) {
+        this.setUniforms(this.programs.skin);
+        gl.drawElements(gl.TRIANGLES, creased, m.indexType, 0);
+      }
+      if (skin - sclera > creased) {
+        this.setUniforms(this.programs.plainSkin);
+        gl.drawElements(gl.TRIANGLES, skin - sclera - creased, m.indexType, creased * m.indexSize);
+      }
+      if (sclera + cornea) {
+        this.setUniforms(this.programs.eye);
+        gl.drawElements(gl.TRIANGLES, sclera + cornea, m.indexType, (skin - sclera) * m.indexSize);
+      }
+      gl.colorMask(true, true, true, true);
     } else {
       // Creased facets first with the normal programs, then the rest with the plain ones.
       const flat = this.mode === "flat", creased = this.creasedIndexCount;

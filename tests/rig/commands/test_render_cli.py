@@ -181,7 +181,8 @@ def face_width(image: np.ndarray) -> int:
 
 def test_render_plays_a_facial_and_a_conformation_script_together(script, wide_head_scripts, tmp_path):
     morph, wide = wide_head_scripts
-    args = ["--frames", "23", "--size", "96x96", "--samples", "0"]
+    # the faces look: the natural one bakes its occlusion and strands on the head it starts from
+    args = ["--frames", "23", "--size", "96x96", "--samples", "0", "--look", "faces"]
     assert main(["render", str(script), str(morph), "--out", str(tmp_path / "both"), *args]) == 0
     assert main(["render", str(script), "--out", str(tmp_path / "facial"), "--head", str(wide), *args]) == 0
     assert main(["render", str(script), "--out", str(tmp_path / "plain"), *args]) == 0

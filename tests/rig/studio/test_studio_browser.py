@@ -30,7 +30,10 @@ class Page:
         self.page.on("console", lambda m: self.console_errors.append(m.text) if m.type == "error" else None)
         self.page.on("pageerror", lambda e: self.console_errors.append(str(e)))
         self.page.goto(server.url)
-        self.page.wait_for_function("window.studio && window.studio.readyDone", timeout=30_000)
+        try:
+            self.page.wait_for_function("window.studio && window.studio.readyDone", timeout=30_000)
+        except Exception:
+            raise AssertionError(f"page not ready: {self.console_errors}") from None
 
     def js(self, code, arg=None):
         return self.page.evaluate(code, arg)
@@ -80,12 +83,14 @@ def corner_pixels(server, image):
     return out
 
 
-def renderer_image(server, mode):
+def renderer_image(server, mode, look="faces"):
     from faces_core.render.renderer import Renderer
 
     studio = server.server.studio
     frame, tint = server.call(studio.frame)
-    with Renderer(studio.conformer.head, size=(512, 512), mode=mode, samples=4, look="faces") as renderer:
+    with Renderer(studio.conformer.head, size=(512, 512), mode=mode, samples=4, look=look) as renderer:
+        if renderer.natural is not None:
+            renderer.natural.strands = None     # the page draws no strands
         return renderer.render(frame, tint=tint)
 
 
@@ -108,8 +113,10 @@ def test_au12_slider_moves_the_mouth_corners_and_the_server_state(page):
     assert page.console_errors == []
 
 
-@pytest.mark.parametrize("mode", ["shaded", "flat", "wire"])
-def test_viewport_matches_faces_render(page, mode):
+@pytest.mark.parametrize("mode, look", [("shaded", "natural"), ("shaded", "faces"), ("flat", "faces"),
+                                        ("wire", "faces")])
+def test_viewport_matches_faces_render(page, mode, look):
+    page.js(f"studio.viewport.look = '{look}'")
     page.slide("#slider-AU12", 0.8)
     page.slide("#slider-AU26", 0.5)
     page.slide("#blush", 0.6)
@@ -118,7 +125,8 @@ def test_viewport_matches_faces_render(page, mode):
     page.page.wait_for_function(f"studio.viewport.mode === '{mode}'")
     page.js("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
     shown = page.canvas().astype(float)
-    rendered = renderer_image(page.server, mode).astype(float)
+    rendered = renderer_image(page.server, mode, look).astype(float)
+    page.js("studio.viewport.look = 'natural'")
     difference = np.abs(shown - rendered).mean()
     assert difference < {"shaded": 2.0, "flat": 2.0, "wire": 3.0}[mode], difference
     assert np.abs(shown - rendered.mean()).mean() > 5 * difference   # not a blank match
@@ -131,7 +139,8 @@ def test_viewport_draws_creased_facets_only_where_the_skin_is_compressed(page):
     assert page.js("studio.viewport.creasedIndexCount") == 0          # the rest face: all plain
     page.slide("#slider-AU4", 1.0)
     frame, tint = page.server.call(studio.frame)
-    with Renderer(studio.conformer.head, size=(512, 512), samples=4, look="faces") as renderer:
+    with Renderer(studio.conformer.head, size=(512, 512), samples=4) as renderer:
+        renderer.natural.strands = None
         rendered = renderer.render(frame, tint=tint).astype(float)
         creased = renderer._creased_index_count
     skin = page.js("studio.viewport.mesh.info.skin_indices")
@@ -336,3 +345,4 @@ def test_the_rig_panel_records_a_take_that_opens_in_the_timeline(page):
                                 timeout=20_000)
     assert any(a["name"] == "AU12" for a in page.js("studio.state.script.actions"))
     assert page.console_errors == []
+
