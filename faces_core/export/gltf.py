@@ -1,6 +1,7 @@
 """glTF 2.0 (.glb, .gltf) of a baked animation, for three.js, Blender and other viewers.
 
-The head is one mesh: one vertex array in the engine's vertex order (so a frame read back
+The head is one mesh (and its brows and lashes a second one, flat ribbons that follow
+it through the same morph targets): one vertex array in the engine's vertex order (so a frame read back
 is the engine's frame), one primitive per material sharing it, coloured from the palette and double-sided (the
 renderer draws both sides of every triangle too: lids and lash lines are seen from behind).
 The animation is baked: one morph target per frame (POSITION and NORMAL deltas from the
@@ -151,7 +152,8 @@ def build_gltf(baked: BakedFrames, colors: dict | None = None) -> tuple[gl.GLTF2
     gltf.meshes.append(gl.Mesh(name=head.name or "head", primitives=primitives, weights=weights,
                                extras={"targetNames": names}))
     gltf.nodes.append(gl.Node(name=head.name or "head", mesh=0, scale=[METRES_PER_UNIT] * 3))
-    gltf.scenes.append(gl.Scene(nodes=[0]))
+    strands = _add_strands(gltf, blob, baked, names, colors)
+    gltf.scenes.append(gl.Scene(nodes=[0] + ([1] if strands else [])))
     gltf.scene = 0
 
     times = baked.times.astype("<f4")
@@ -172,10 +174,42 @@ def build_gltf(baked: BakedFrames, colors: dict | None = None) -> tuple[gl.GLTF2
     gltf.animations.append(gl.Animation(
         name="performance", samplers=[gl.AnimationSampler(input=time_acc, output=out_acc,
                                                           interpolation=gl.ANIM_STEP)],
-        channels=[gl.AnimationChannel(sampler=0, target=gl.AnimationChannelTarget(node=0, path=gl.WEIGHTS))]))
+        channels=[gl.AnimationChannel(sampler=0, target=gl.AnimationChannelTarget(node=node, path=gl.WEIGHTS))
+                  for node in ([0, 1] if strands else [0])]))
     data = blob.bytes()
     gltf.buffers.append(gl.Buffer(byteLength=len(data)))
     return gltf, data
+
+
+def _add_strands(gltf: gl.GLTF2, blob: _Blob, baked: BakedFrames, names: list[str], colors: dict | None) -> bool:
+    """The natural look's brows and lashes (faces_core/render/hair.py) as a second mesh of
+    flat ribbons in the hair colour, with one morph target per frame as the head has, so
+    they ride on the skin in the viewer too. False when the head grows none."""
+    from faces_core.render.hair import flat_ribbons, head_strands, ribbon_indices
+
+    head = baked.head
+    strands = head_strands(head)
+    if strands is None:
+        return False
+    rest = flat_ribbons(strands, head.positions)
+    position = blob.vec3(rest, "strand rest positions")
+    targets = [{gl.POSITION: blob.delta(flat_ribbons(strands, baked.positions[i]) - rest, f"{name} strands")}
+               for i, name in enumerate(names)]
+    index = ribbon_indices(strands.count).astype("<u4")
+    indices = blob.accessor(gl.Accessor(bufferView=blob.view(index, gl.ELEMENT_ARRAY_BUFFER),
+                                        componentType=gl.UNSIGNED_INT, count=len(index), type=gl.SCALAR,
+                                        min=[int(index.min())], max=[int(index.max())], name="strand triangles"))
+    hair = material_colors(head, colors).get("hair", (0.22, 0.13, 0.08))
+    r, g, b = (srgb_to_linear(float(c)) for c in hair)
+    gltf.materials.append(gl.Material(name="strands", doubleSided=True, pbrMetallicRoughness=gl.PbrMetallicRoughness(
+        baseColorFactor=[r, g, b, 1.0], metallicFactor=0.0, roughnessFactor=0.5)))
+    weights = [0.0] * len(names)
+    weights[0] = 1.0
+    gltf.meshes.append(gl.Mesh(name="brows and lashes", weights=weights, extras={"targetNames": names},
+                               primitives=[gl.Primitive(attributes=gl.Attributes(POSITION=position), indices=indices,
+                                                        material=len(gltf.materials) - 1, targets=targets)]))
+    gltf.nodes.append(gl.Node(name="brows and lashes", mesh=1, scale=[METRES_PER_UNIT] * 3))
+    return True
 
 
 def write_gltf(baked: BakedFrames, path: str | Path, colors: dict | None = None) -> None:

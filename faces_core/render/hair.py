@@ -298,3 +298,17 @@ def ribbon_vertices(strands: Strands) -> np.ndarray:
     data[..., 14] = strands.width[:, None, None]
     data[..., 15] = strands.kind[:, None, None]
     return data.reshape(-1, 16)
+
+
+def flat_ribbons(strands: Strands, positions: np.ndarray, widen: float = 3.0) -> np.ndarray:
+    """(S * P * 2, 3) float32 corners of every strand as a ribbon lying across the skin's
+    normal (for exports, which have no viewer to face): `widen` times the strand's width,
+    tapering to the tip. Triangles: `ribbon_indices`."""
+    points = strands.points(positions).astype(np.float64)
+    p = np.asarray(positions, dtype=np.float64)
+    a, b, c = (p[strands.triangles[:, k]] for k in range(3))
+    normal = _unit(np.cross(b - a, c - a))
+    across = _unit(np.cross(along(points), normal[:, None, :]))
+    half = 0.5 * widen * strands.width[:, None, None] * np.linspace(1.0, 0.35, POINTS)[None, :, None]
+    corners = np.stack([points - across * half, points + across * half], axis=2)
+    return corners.reshape(-1, 3).astype(np.float32)

@@ -179,3 +179,38 @@ def test_lip_border_is_smooth_in_the_glb(tmp_path):
     weights = material_weights(head)
     assert ((weights > 0.01) & (weights < 0.99)).any(axis=1)[edges[border].ravel()].all()   # ...on both sides
     assert np.allclose(blended_colors(head, {"skin": (1, 1, 1)})[material == 0], 1.0)
+
+
+def test_the_glb_carries_brows_and_lashes_that_follow_a_blink(tmp_path):
+    import pygltflib
+
+    from faces_core.animate.animation import load_animation
+    from faces_core.export import bake, write_baked
+
+    script = tmp_path / "blink.txt"
+    script.write_text("AU 45 Blink\nSTART_FRAME 0\nEND_FRAME 2\nSTART_TENSION 0.0\nEND_TENSION 1.0\n"
+                      "SIDE both\nLAW linear\n")
+    path = tmp_path / "blink.glb"
+    write_baked(bake(load_animation(script)), path)
+    gltf = pygltflib.GLTF2().load(str(path))
+    blob = gltf.binary_blob()
+    strands = next(m for m in gltf.meshes if m.name == "brows and lashes")
+    prim = strands.primitives[0]
+    assert len(prim.targets) == 3 and strands.extras["targetNames"] == ["frame_0", "frame_1", "frame_2"]
+    assert {c.target.node for c in gltf.animations[0].channels} == {0, 1}
+
+    def delta(index):
+        acc = gltf.accessors[index]
+        out = np.zeros((acc.count, 3), dtype=np.float32)
+        if acc.sparse is None:
+            view = gltf.bufferViews[acc.bufferView]
+            return np.frombuffer(blob, "<f4", acc.count * 3, view.byteOffset).reshape(-1, 3)
+        iv, vv = gltf.bufferViews[acc.sparse.indices.bufferView], gltf.bufferViews[acc.sparse.values.bufferView]
+        kind = {5123: "<u2", 5125: "<u4"}[acc.sparse.indices.componentType]
+        idx = np.frombuffer(blob, kind, acc.sparse.count, iv.byteOffset)
+        out[idx] = np.frombuffer(blob, "<f4", acc.sparse.count * 3, vv.byteOffset).reshape(-1, 3)
+        return out
+
+    shut = delta(prim.targets[2]["POSITION"])
+    assert (shut[:, 1] < -0.005).sum() > 100        # the lashes come down with the lids
+    assert np.abs(delta(prim.targets[0]["POSITION"])).max() < 1e-3   # at rest they are where they grew
