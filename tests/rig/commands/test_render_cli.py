@@ -60,10 +60,37 @@ def test_render_colours_and_defaults_file(script, tmp_path):
     (["--size", "big"], "WIDTHxHEIGHT"),
     (["--skin-color", "1,2"], "R,G,B"),
     (["--mode", "wire", "--skin-color", "1.5,0,0"], "[0, 1]"),
+    (["--beard", "2"], "--beard must be between 0 and 1"),
 ])
 def test_bad_options_are_one_line_errors(args, message, script, tmp_path, capsys):
     assert main(["render", str(script), "--out", str(tmp_path / "f"), "--size", "32x32", *args]) == 2
     assert message in one_line_error(capsys)
+
+
+def test_look_and_beard_options(script, tmp_path):
+    """--look faces draws the thesis look, the default the natural one; --beard darkens the
+    chin in the natural look only."""
+    from faces_core import load_head
+    from faces_core.animate.animation import load_animation
+    from faces_core.render import Renderer
+    from faces_core.render.frames import frame_tint
+
+    args = ["--frames", "12", "--size", "128x128"]
+    for name, extra in (("natural", []), ("faces", ["--look", "faces"]), ("beard", ["--beard", "1"])):
+        assert main(["render", str(script), "--out", str(tmp_path / name), *args, *extra]) == 0
+    natural, faces, beard = (iio.imread(tmp_path / d / "frame_0012.png").astype(int)
+                             for d in ("natural", "faces", "beard"))
+    assert np.abs(natural - faces).mean() > 3
+    head = load_head()
+    with Renderer(head, (128, 128), look="faces") as r:
+        frame, state = load_animation(script, head=head).frame(12)
+        assert np.array_equal(r.render(frame, tint=frame_tint(state)), faces)
+    chin = head.positions[head.landmarks["chin"]]
+    with Renderer(head, (128, 128)) as r:
+        x, y = r.camera.project(chin[None, :] + [0.0, 0.03, 0.0], (128, 128)).round().astype(int)[0]
+    darker = (natural[y - 2:y + 3, x - 2:x + 3] - beard[y - 2:y + 3, x - 2:x + 3]).mean()
+    assert darker > 3
+    assert np.array_equal(natural[:20], beard[:20])     # the brow and above are untouched
 
 
 def test_script_errors_name_file_and_line(tmp_path, capsys):
