@@ -10,6 +10,11 @@ it stops) and, when creases come or go, the skin's triangle order: facets touchi
 compressed skin are drawn creased, the rest with the cheaper programs. Then the image
 is drawn, resolved and read back as an (h, w, 3) uint8 array, top row first.
 
+That is the `faces` look (the thesis's). The default `natural` look (natural.py) shares
+these buffers and the triangle order (its eye shader takes the whole eyeball) and adds its
+own per-head data, programs and passes; it draws the shaded mode, flat and wire are the
+same in both looks.
+
     from faces_core.render import Renderer
     with Renderer(head, size=(512, 512), mode="shaded") as renderer:
         image = renderer.render(frame)           # a Frame, or an (N, 3) array of positions

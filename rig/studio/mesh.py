@@ -3,7 +3,8 @@
 The mesh (once per head): triangles in the renderer's order (skin facets, then the cornea
 facets its highlight program draws; the page reorders the skin per creased frame as the
 renderer does), the wireframe's edges, per-vertex colours and surface
-flags, and the palette's light and tint numbers. Per frame: positions and normals (only
+flags, and the palette's light and tint numbers; for the natural look its per-vertex
+albedo, skin and eye data, its uniforms and the lid margins (`natural_look`). Per frame: positions and normals (only
 the vertices that changed since the page's last frame, when that is smaller) and the
 skin's compression (only its non-zero vertices), as one binary WebSocket message
 (`frame_message`).
