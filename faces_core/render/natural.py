@@ -306,14 +306,14 @@ class NaturalLook:
             ctx.depth_mask = True
             ctx.disable(moderngl.BLEND)
 
-    def find_outline(self, positions: np.ndarray) -> None:
+    def find_outline(self, positions: np.ndarray, normals: np.ndarray) -> None:
         """This frame's outline edges (see Outline) into the anti-aliasing pass's indices."""
         view = self.r.camera.view_matrix()
         if self.r.camera.projection == "perspective":
             eye = -view[:3, :3].T @ view[:3, 3]
         else:
             eye = None
-        edges = self.outline.edges(positions, view[:3, :3].T @ np.array([0.0, 0.0, 1.0]), eye)
+        edges = self.outline.edges(positions, normals, view[:3, :3].T @ np.array([0.0, 0.0, 1.0]), eye)
         self._outline_count = len(edges)
         if len(edges):
             self.outline_buffer.write(edges.tobytes())
@@ -348,20 +348,15 @@ class NaturalLook:
 class Outline:
     """The edges along which the image has hard steps: open edges (the neck's cut, the
     lids' margins, the mouth), edges between two materials, and each frame's silhouette
-    (an edge between a facet turned to the viewer and one turned away). Not the eyeballs'
+    (an edge whose ends' normals turn to and away from the viewer). Not the eyeballs'
     own edges (the eye shader draws its circles per pixel) nor the borders between skin,
     lips and brows (blended smooth)."""
 
     def __init__(self, head):
         tri = np.asarray(head.triangles, dtype=np.int64).reshape(-1, 3)
         edges = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
-        faces = np.tile(np.arange(len(tri)), 3)
         edges.sort(axis=1)
-        unique, inverse, counts = np.unique(edges, axis=0, return_inverse=True, return_counts=True)
-        inverse = inverse.ravel()
-        order = np.argsort(inverse, kind="stable")
-        first = np.searchsorted(inverse[order], np.arange(len(unique)))
-        self.faces = np.stack([faces[order][first], faces[order][np.minimum(first + 1, len(order) - 1)]], axis=1)
+        unique, counts = np.unique(edges, axis=0, return_counts=True)
         material = (np.zeros(head.vertex_count, dtype=np.int64) if head.vertex_material is None
                     else np.asarray(head.vertex_material))
         names = np.asarray(list(head.material_names) or ["skin"], dtype=object)
@@ -373,18 +368,15 @@ class Outline:
                       | ((material[a] != material[b]) & ~smooth_border))
         self.pairs = counts >= 2
         self.unique = unique.astype(np.int32)
-        self.triangles = tri
         self.edge_count = len(unique)
 
-    def edges(self, positions: np.ndarray, towards_viewer: np.ndarray, eye: np.ndarray | None) -> np.ndarray:
+    def edges(self, positions: np.ndarray, normals: np.ndarray, towards_viewer: np.ndarray,
+              eye: np.ndarray | None) -> np.ndarray:
         """(K, 2) int32 outline edges of a posed head; `eye` is the camera's position in
         head coordinates (perspective), else the viewer lies along `towards_viewer`."""
-        p = positions
-        a, b, c = p[self.triangles[:, 0]], p[self.triangles[:, 1]], p[self.triangles[:, 2]]
-        normal = np.cross(b - a, c - a)
         if eye is None:
-            facing = normal @ towards_viewer.astype(np.float32) > 0
+            facing = normals @ towards_viewer.astype(np.float32) > 0
         else:
-            facing = np.einsum("ij,ij->i", normal, eye.astype(np.float32) - a) > 0
-        silhouette = self.pairs & (facing[self.faces[:, 0]] != facing[self.faces[:, 1]])
+            facing = np.einsum("ij,ij->i", normals, eye.astype(np.float32) - positions) > 0
+        silhouette = self.pairs & (facing[self.unique[:, 0]] != facing[self.unique[:, 1]])
         return np.ascontiguousarray(self.unique[silhouette | self.fixed])

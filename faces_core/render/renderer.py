@@ -286,7 +286,7 @@ class Renderer:
         self._set("u_blush", _unit(tint.get("blush", 0.0)))
         self._set("u_pallor", _unit(tint.get("pallor", 0.0)))
         if self.natural is not None and self._mode == "shaded":
-            self._render_natural(target, positions, tint)
+            self._render_natural(target, positions, normals, tint)
             return
         self.draw(self.msaa_framebuffer)
         # Resolve into our own single-sample target first: a multisample buffer may only
@@ -295,7 +295,7 @@ class Renderer:
         if target is not self.resolve_framebuffer:
             self.ctx.copy_framebuffer(target, self.resolve_framebuffer)
 
-    def _render_natural(self, target: moderngl.Framebuffer, positions: np.ndarray,
+    def _render_natural(self, target: moderngl.Framebuffer, positions: np.ndarray, normals: np.ndarray,
                         tint: Mapping[str, float]) -> None:
         """The natural look: multisampled and resolved, or drawn single-sample and
         anti-aliased by the post-process pass."""
@@ -304,7 +304,7 @@ class Renderer:
         natural.pose_strands(positions)
         natural.shade_eyes(positions)
         if not self.samples:
-            natural.find_outline(positions)
+            natural.find_outline(positions, normals)
         framebuffer = self.msaa_framebuffer if self.samples else natural.framebuffer
         framebuffer.use()
         r, g, b = self.palette.background
