@@ -31,6 +31,14 @@ def test_demo_writes_expressions_animation_and_storyboard(tmp_path, capsys):
     front = page[GAP:GAP + 64, GAP + cell_w:GAP + cell_w + 64].astype(int)          # happiness 1.0
     three_quarter = page[GAP + 2 * cell_h:GAP + 2 * cell_h + 64, GAP + cell_w:GAP + cell_w + 64].astype(int)
     assert np.abs(front - three_quarter).max() > 30
+    # the before/after sheet: six rows (the expressions), eight columns (1.0 and 0.5, front
+    # and three-quarter, faces look then natural look); the two looks differ
+    sheet = iio.imread(out / "look_before_after.png")
+    assert str(out / "look_before_after.png") in printed
+    assert sheet.shape[:2] == (GAP + 6 * cell_h, GAP + 8 * cell_w)
+    faces = sheet[GAP:GAP + 64, GAP:GAP + 64].astype(int)
+    natural = sheet[GAP:GAP + 64, GAP + cell_w:GAP + cell_w + 64].astype(int)
+    assert np.abs(faces - natural).mean() > 3
 
     from faces_core.animate.animation import load_animation
 
