@@ -33,6 +33,7 @@ if TYPE_CHECKING:
 
 
 LID_POINTS = 96     # lid margin points the eye shader reads (natural.vert)
+LIVE_STRANDS = 3    # the live tier draws one strand in this many, this many times as wide
 
 
 def _at_most(index: np.ndarray, count: int) -> np.ndarray:
@@ -187,11 +188,11 @@ class NaturalLook:
             self._positions = np.zeros((rows * width, 3), dtype=np.float32)
             self.positions_texture = ctx.texture((width, rows), 3, dtype="f4")
             self.positions_texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
-            # every other strand first: the live tier draws that half, twice as wide, which
-            # keeps the brows' and lashes' coverage at half the cost
-            order = np.r_[np.arange(0, self.strands.count, 2), np.arange(1, self.strands.count, 2)]
+            # every third strand first: the live tier draws that third, three times as wide,
+            # which keeps the brows' and lashes' coverage at a third of the cost
+            order = np.r_[tuple(np.arange(k, self.strands.count, LIVE_STRANDS) for k in range(LIVE_STRANDS))]
             self.strands = self.strands.subset(order)
-            self._live_strands = (self.strands.count + 1) // 2
+            self._live_strands = len(np.arange(0, self.strands.count, LIVE_STRANDS))
             self.hair_buffer = ctx.buffer(ribbon_vertices(self.strands).tobytes())
             self.hair_index_buffer = ctx.buffer(ribbon_indices(self.strands.count).tobytes())
             self.hair_vao = ctx.vertex_array(
@@ -301,7 +302,7 @@ class NaturalLook:
                 self.hair_program["u_width_scale"].value = 1.0
                 self.hair_vao.render(moderngl.TRIANGLES)
             else:
-                self.hair_program["u_width_scale"].value = 2.0
+                self.hair_program["u_width_scale"].value = float(LIVE_STRANDS)
                 self.hair_vao.render(moderngl.TRIANGLES, vertices=self._live_strands * RIBBON_INDICES)
             ctx.depth_mask = True
             ctx.disable(moderngl.BLEND)
