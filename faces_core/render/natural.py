@@ -1,0 +1,383 @@
+"""The natural look: skin, eyes, brows and lashes under a studio light.
+
+`NaturalLook` draws for a Renderer, sharing its position, normal, compression and rest
+buffers and its triangle order (creased skin facets first, then plain, then the eyes).
+It adds what it needs per head, computed once from the head's geometry and materials:
+
+- albedo per vertex, linear: material colours blended across the lip and brow borders,
+  redder cheeks, nose and ears, the brow's skin a little darker, an optional beard
+  shadow and a large-scale mottle of solid noise (regions.py);
+- baked ambient occlusion (ao.py), roughness by region (T-zone, lips, the wet margin of
+  the lower lid), and where each eye vertex lies on its eye (eye_surface.py);
+- brow and lash strands (hair.py), posed each frame from the skin they grow on.
+
+Shaders: natural.vert with skin.frag and eye.frag, hair.vert/hair.frag, and fxaa.frag for
+the post-process anti-aliasing a frame gets when it is drawn without multisampling.
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import moderngl
+import numpy as np
+
+from faces_core.render.ao import head_occlusion
+from faces_core.render.eye_surface import eye_surface
+from faces_core.render.hair import RIBBON_INDICES, head_strands, ribbon_indices, ribbon_vertices
+from faces_core.render.lighting import look_settings, studio_light
+from faces_core.render.palette import Palette
+from faces_core.render.regions import BLENDED_MATERIALS, eye_vertices, lid_margins, skin_regions
+
+if TYPE_CHECKING:
+    from faces_core.render.renderer import Renderer
+
+
+LID_POINTS = 96     # lid margin points the eye shader reads (natural.vert)
+LIVE_STRANDS = 3    # the live tier draws one strand in this many, this many times as wide
+
+
+def _at_most(index: np.ndarray, count: int) -> np.ndarray:
+    """`index`, thinned evenly to at most `count` entries."""
+    if len(index) <= count:
+        return index
+    return index[np.linspace(0, len(index) - 1, count).round().astype(int)]
+
+
+def srgb_to_linear(c: np.ndarray) -> np.ndarray:
+    c = np.asarray(c, dtype=np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def mottle(rest: np.ndarray) -> np.ndarray:
+    """(N,) solid noise in [-1, 1] on the rest shape: a few octaves of random waves, about
+    1-3 cm across (head units are 25 cm)."""
+    rng = np.random.default_rng(11)
+    out = np.zeros(len(rest))
+    for scale, amp in ((0.12, 0.5), (0.06, 0.3), (0.03, 0.2)):
+        k = rng.normal(size=(6, 3))
+        k *= (2 * np.pi / scale) / np.linalg.norm(k, axis=1, keepdims=True)
+        phase = rng.uniform(0, 2 * np.pi, 6)
+        out += amp * np.sin(rest @ k.T + phase).mean(axis=1) * np.sqrt(2.0)
+    return np.clip(out, -1.0, 1.0)
+
+
+def vertex_data(head, palette: Palette, regions, occlusion: np.ndarray,
+                beard: float) -> tuple[np.ndarray, np.ndarray]:
+    """(albedo (N, 3) linear, skin (N, 4): occlusion, roughness, wet margin, skin share)
+    of a head under a palette, float32 (see the module docstring)."""
+    reg, s = regions, look_settings()["skin"]
+    names = list(head.material_names)
+    n = head.vertex_count
+
+    def share(name: str, default: float = 0.0) -> np.ndarray:
+        return reg.weights[:, names.index(name)] if name in names else np.full(n, default)
+
+    table = srgb_to_linear(np.array([palette.color(name) for name in names]))
+    albedo = reg.weights.astype(np.float64) @ table
+    skin_w, hair_w, lip_w = share("skin", 1.0), share("hair"), share("lip")
+    if "hair" in names:      # the brow: skin darkened towards the hair colour (strands do the rest)
+        skin_lin, hair_lin = srgb_to_linear(palette.color("skin")), srgb_to_linear(palette.color("hair"))
+        brow_skin = skin_lin + (hair_lin - skin_lin) * float(s["brow_skin"])
+        albedo += hair_w[:, None] * (brow_skin - table[names.index("hair")])
+    red = srgb_to_linear(s["redness"])
+    albedo += (reg.redness * float(s["redness_strength"]))[:, None] * (red - albedo) * skin_w[:, None]
+    albedo += (reg.beard * beard * 0.35)[:, None] * (albedo * srgb_to_linear(s["beard_color"]) - albedo)
+    noise = mottle(np.asarray(head.positions, dtype=np.float64))
+    albedo *= ((1.0 + float(s["mottle"]) * noise * (skin_w + lip_w))[:, None]
+               * np.array([1.0, 0.97, 0.97]) ** noise[:, None])
+    roughness = float(s["roughness"]) + (float(s["tzone_roughness"]) - float(s["roughness"])) * reg.tzone
+    roughness += (float(s["lip_roughness"]) - roughness) * lip_w
+    roughness += (float(s["wet_roughness"]) - roughness) * reg.wet
+    skin = np.stack([occlusion, roughness, reg.wet, skin_w], axis=1)
+    return np.clip(albedo, 0.0, 1.0).astype(np.float32), skin.astype(np.float32)
+
+
+def look_uniforms(palette: Palette, light, eyes) -> dict:
+    """The natural look's uniforms that do not change per frame or view (the light's
+    directions and the SH coefficients are set apart)."""
+    settings = look_settings()
+    s, img, fold, eye, hair = (settings[k] for k in ("skin", "image", "fold", "eye", "hair"))
+
+    def rgb(c) -> tuple[float, float, float]:
+        return tuple(float(v) for v in c)
+
+    return {
+        "u_key_color": rgb(light.key_color), "u_fill_color": rgb(light.fill_color),
+        "u_rim_color": rgb(light.rim_color),
+        "u_exposure": float(img["exposure"]), "u_occlusion": float(img["occlusion"]),
+        "u_wrap": rgb(s["wrap"]), "u_f0": float(s["specular"]),
+        "u_pores": float(s["pores"]), "u_pore_size": float(s["pore_size"]),
+        "u_fold_depth": float(fold["depth"]) * palette.crease_depth / 0.6,
+        "u_fold_width": float(fold["width"]), "u_crease_spacing": float(palette.crease_spacing),
+        "u_iris_cos": float(eyes.iris_cos), "u_pupil_cos": float(eyes.pupil_cos),
+        "u_iris_color": rgb(srgb_to_linear(palette.color("iris"))),
+        "u_sclera_color": rgb(srgb_to_linear(palette.color("sclera")) * 0.92),
+        "u_limbus": float(eye["limbus"]), "u_fibres": float(eye["fibres"]),
+        "u_cornea_roughness": float(eye["cornea_roughness"]), "u_sclera_roughness": float(eye["sclera_roughness"]),
+        "u_catch_size": float(eye["catch_size"]), "u_catch_strength": float(eye["catch_strength"]),
+        "u_hair_color": rgb(srgb_to_linear(palette.color("hair"))),
+        "u_lash_color": rgb(srgb_to_linear(palette.color("hair")) * 0.35),
+        "u_min_pixels": float(hair["min_pixels"]),
+        "u_blush_color": rgb(palette.blush_color), "u_blush_strength": float(palette.blush_strength),
+        "u_pallor_desaturate": float(palette.pallor_desaturate), "u_pallor_lighten": float(palette.pallor_lighten),
+    }
+
+
+class NaturalLook:
+    """GPU resources of the natural look for one Renderer (see the module docstring)."""
+
+    def __init__(self, renderer: Renderer, beard: float | None = None, per_pixel: bool = True):
+        from faces_core.render.renderer import shader_source, without_creases
+
+        self.r = renderer
+        ctx, head = renderer.ctx, renderer.head
+        self.settings = look_settings()
+        self.beard = float(self.settings["skin"]["beard"] if beard is None else beard)
+        vert = shader_source("natural.vert")
+        self.skin_program = ctx.program(vertex_shader=vert, fragment_shader=shader_source("skin.frag"))
+        self.plain_skin_program = ctx.program(vertex_shader=without_creases(vert),
+                                              fragment_shader=without_creases(shader_source("skin.frag")))
+        # the live tier lights the skin per vertex (the creased facets keep the pixels)
+        self.per_pixel = per_pixel
+        self.vertex_skin_program = ctx.program(vertex_shader=without_creases(shader_source("skin_vertex.vert")),
+                                               fragment_shader=without_creases(shader_source("skin_vertex.frag")))
+        self.vertex_fold_program = ctx.program(vertex_shader=shader_source("skin_vertex.vert"),
+                                               fragment_shader=shader_source("skin_vertex.frag"))
+        eye_vert = without_creases(vert).replace("#define CREASES 0", "#define CREASES 0\n#define LID_SHADOW 1", 1)
+        self.eye_program = ctx.program(vertex_shader=eye_vert,
+                                       fragment_shader=shader_source("eye.frag"))
+        self.hair_program = ctx.program(vertex_shader=shader_source("hair.vert"),
+                                        fragment_shader=shader_source("hair.frag"))
+        self.fxaa_program = ctx.program(vertex_shader=shader_source("edge_aa.vert"),
+                                        fragment_shader=shader_source("fxaa.frag"))
+        self.programs = (self.skin_program, self.plain_skin_program, self.vertex_skin_program,
+                         self.vertex_fold_program, self.eye_program, self.hair_program)
+        n = head.vertex_count
+        self.regions = skin_regions(head)
+        self.eyes = eye_surface(head)
+        self.occlusion = head_occlusion(head)
+        self.albedo_buffer = ctx.buffer(reserve=n * 12)
+        self.skin_buffer = ctx.buffer(reserve=n * 16)
+        eye = np.zeros((n, 4), dtype=np.float32)
+        eye[:, :3] = self.eyes.directions
+        eye[:, 3] = eye_vertices(head)
+        self.eye_buffer = ctx.buffer(eye.tobytes())
+        upper, lower = lid_margins(head, reach=0.008)
+        self._upper_lid, self._lower_lid = (_at_most(np.flatnonzero(m > 0), LID_POINTS) for m in (upper, lower))
+        attributes = [(renderer.position_buffer, "3f", "in_position"), (renderer.normal_buffer, "3f", "in_normal"),
+                      (self.albedo_buffer, "3f", "in_albedo"), (self.skin_buffer, "4f", "in_skin"),
+                      (renderer.surface_buffer, "3f", "in_surface"), (self.eye_buffer, "4f", "in_eye"),
+                      (renderer.crease_buffer, "3f", "in_crease"), (renderer.rest_buffer, "3f", "in_rest")]
+
+        def vao(program: moderngl.Program) -> moderngl.VertexArray:
+            used = [a for a in attributes if a[2] in program]
+            return ctx.vertex_array(program, used, index_buffer=renderer.triangle_buffer, index_element_size=4)
+
+        self.skin_vao = vao(self.skin_program)
+        self.plain_skin_vao = vao(self.plain_skin_program)
+        self.eye_vao = vao(self.eye_program)
+        self.vertex_skin_vao = vao(self.vertex_skin_program)
+        self.vertex_fold_vao = vao(self.vertex_fold_program)
+        # Strands
+        self.strands = head_strands(head)
+        self.hair_objects: tuple = ()
+        if self.strands is not None:
+            # this frame's positions as a texture, one texel per vertex, for hair.vert
+            width = min(n, 2048)
+            rows = -(-n // width)
+            self._positions = np.zeros((rows * width, 3), dtype=np.float32)
+            self.positions_texture = ctx.texture((width, rows), 3, dtype="f4")
+            self.positions_texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            # every third strand first: the live tier draws that third, three times as wide,
+            # which keeps the brows' and lashes' coverage at a third of the cost
+            order = np.r_[tuple(np.arange(k, self.strands.count, LIVE_STRANDS) for k in range(LIVE_STRANDS))]
+            self.strands = self.strands.subset(order)
+            self._live_strands = len(np.arange(0, self.strands.count, LIVE_STRANDS))
+            self.hair_buffer = ctx.buffer(ribbon_vertices(self.strands).tobytes())
+            self.hair_index_buffer = ctx.buffer(ribbon_indices(self.strands.count).tobytes())
+            self.hair_vao = ctx.vertex_array(
+                self.hair_program, [(self.hair_buffer, "3i 3f 3f 3f 4f", "in_triangle", "in_bary", "in_offset",
+                                     "in_local_tangent", "in_strand")],
+                index_buffer=self.hair_index_buffer, index_element_size=4)
+            self.hair_program["u_positions"].value = 1
+            self.hair_program["u_positions_width"].value = width
+            self.hair_objects = (self.hair_vao, self.hair_buffer, self.hair_index_buffer, self.positions_texture)
+        # The anti-aliasing pass reads a single-sample colour texture.
+        size = renderer.size
+        self.color_texture = ctx.texture(size, 4)
+        self.color_texture.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        self.color_texture.repeat_x = self.color_texture.repeat_y = False
+        self.depth = ctx.depth_renderbuffer(size)
+        self.framebuffer = ctx.framebuffer(color_attachments=[self.color_texture], depth_attachment=self.depth)
+        # the resolve target's colour with this look's depth, for the outline pass
+        self.aa_framebuffer = ctx.framebuffer(color_attachments=[renderer._renderbuffers[2]],
+                                              depth_attachment=self.depth)
+        self.outline = Outline(head)
+        self.outline_buffer = ctx.buffer(reserve=max(self.outline.edge_count, 1) * 8, dynamic=True)
+        self.fxaa_vao = ctx.vertex_array(self.fxaa_program, [(renderer.position_buffer, "3f", "in_position")],
+                                         index_buffer=self.outline_buffer, index_element_size=4)
+        self._outline_count = 0
+        self.fxaa_program["u_texel"].value = (1.0 / size[0], 1.0 / size[1])
+        self.fxaa_program["u_image"].value = 0
+
+    # -- per head and palette -------------------------------------------------
+    def set_palette(self, palette: Palette) -> None:
+        head = self.r.head
+        albedo, skin = vertex_data(head, palette, self.regions, self.occlusion, self.beard)
+        self.albedo_buffer.write(albedo.tobytes())
+        self.skin_buffer.write(skin.tobytes())
+        light = studio_light(palette)
+        self._light = light
+        self.light_sh = light.sh
+        self.set_sh(light.sh)
+        for name, value in look_uniforms(palette, light, self.eyes).items():
+            self._set(name, value)
+
+    def set_sh(self, sh: np.ndarray, *, sheen: bool = True) -> None:
+        """The environment's (9, 3) SH coefficients; `sheen` False drops the skin's
+        reflection of it (what is left of the environment then ignores the normal)."""
+        for program in self.programs:
+            if "u_sh" in program:
+                program["u_sh"].write(np.asarray(sh, dtype="f4").tobytes())
+        self._set("u_sheen", 1.0 if sheen else 0.0)
+
+    def _set(self, name: str, value) -> None:
+        for program in self.programs:
+            if name in program:
+                program[name].value = value
+
+    def update_camera(self, view: np.ndarray, proj: np.ndarray, perspective: bool) -> None:
+        for program in (*self.programs, self.fxaa_program):
+            program["u_view"].write(view.T.astype("f4").tobytes())
+            if "u_proj" in program:
+                program["u_proj"].write(proj.T.astype("f4").tobytes())
+        self._set("u_perspective", int(perspective))
+        light = getattr(self, "_light", None)
+        if light is not None:
+            rot = view[:3, :3]
+            self._set("u_key_dir", tuple(float(c) for c in rot @ light.key))
+            self._set("u_fill_dir", tuple(float(c) for c in rot @ light.fill))
+            self._set("u_rim_dir", tuple(float(c) for c in rot @ light.rim))
+        # eye-space size of one pixel (at unit depth, in perspective)
+        self._set("u_pixel", 2.0 / (float(proj[1, 1]) * self.r.size[1]))
+
+    def set_tint(self, blush: float, pallor: float) -> None:
+        self._set("u_blush", blush)
+        self._set("u_pallor", pallor)
+
+    # -- per frame ------------------------------------------------------------
+    def shade_eyes(self, positions: np.ndarray) -> None:
+        """The lid margins as they are this frame, for the lids' shadow on the eyeballs
+        (natural.vert's LID_SHADOW)."""
+        program = self.eye_program
+        for name, lid in (("upper", self._upper_lid), ("lower", self._lower_lid)):
+            program[f"u_{name}_count"].value = len(lid)
+            if len(lid):
+                points = np.zeros((LID_POINTS, 3), dtype=np.float32)
+                points[:len(lid)] = positions[lid]
+                program[f"u_{name}_lid"].write(points.tobytes())
+
+    def pose_strands(self, positions: np.ndarray) -> None:
+        if self.strands is not None:
+            self._positions[:len(positions)] = positions
+            self.positions_texture.write(self._positions.tobytes())
+
+    def draw(self, framebuffer: moderngl.Framebuffer) -> None:
+        """The surfaces and strands into `framebuffer` (already cleared and bound)."""
+        r, ctx = self.r, self.r.ctx
+        skin, eyes, creased = r._skin_index_count, r._cornea_index_count, r._creased_index_count
+        if creased:
+            (self.skin_vao if self.per_pixel else self.vertex_fold_vao).render(moderngl.TRIANGLES, vertices=creased)
+        if skin - creased:
+            plain = self.plain_skin_vao if self.per_pixel else self.vertex_skin_vao
+            plain.render(moderngl.TRIANGLES, vertices=skin - creased, first=creased)
+        if eyes:
+            self.eye_vao.render(moderngl.TRIANGLES, vertices=eyes, first=skin)
+        if self.strands is not None:
+            ctx.enable(moderngl.BLEND)
+            ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ZERO, moderngl.ONE)
+            ctx.depth_mask = False
+            self.positions_texture.use(1)
+            if self.per_pixel:
+                self.hair_program["u_width_scale"].value = 1.0
+                self.hair_vao.render(moderngl.TRIANGLES)
+            else:
+                self.hair_program["u_width_scale"].value = float(LIVE_STRANDS)
+                self.hair_vao.render(moderngl.TRIANGLES, vertices=self._live_strands * RIBBON_INDICES)
+            ctx.depth_mask = True
+            ctx.disable(moderngl.BLEND)
+
+    def find_outline(self, positions: np.ndarray, normals: np.ndarray) -> None:
+        """This frame's outline edges (see Outline) into the anti-aliasing pass's indices."""
+        view = self.r.camera.view_matrix()
+        if self.r.camera.projection == "perspective":
+            eye = -view[:3, :3].T @ view[:3, 3]
+        else:
+            eye = None
+        edges = self.outline.edges(positions, normals, view[:3, :3].T @ np.array([0.0, 0.0, 1.0]), eye)
+        self._outline_count = len(edges)
+        if len(edges):
+            self.outline_buffer.write(edges.tobytes())
+
+    def antialias(self) -> None:
+        """Copy this look's image into the renderer's resolve target, then anti-alias the
+        pixels along the outline: its edges drawn as lines 2 pixels wide, depth-tested
+        against the face so hidden edges cost nothing."""
+        ctx = self.r.ctx
+        ctx.copy_framebuffer(self.r.resolve_framebuffer, self.framebuffer)
+        if not self._outline_count:
+            return
+        self.aa_framebuffer.use()
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.depth_func = "<="
+        ctx.depth_mask = False
+        ctx.line_width = 2.0
+        self.color_texture.use(0)
+        self.fxaa_vao.render(moderngl.LINES, vertices=2 * self._outline_count)
+        ctx.line_width = 1.0
+        ctx.depth_mask = True
+        ctx.depth_func = "<"
+
+    def release(self) -> None:
+        for obj in (self.skin_vao, self.plain_skin_vao, self.vertex_skin_vao, self.vertex_fold_vao, self.eye_vao,
+                    self.fxaa_vao, self.outline_buffer, self.aa_framebuffer, *self.hair_objects,
+                    self.albedo_buffer, self.skin_buffer, self.eye_buffer, self.framebuffer,
+                    self.color_texture, self.depth, *self.programs, self.fxaa_program):
+            obj.release()
+
+
+class Outline:
+    """The edges along which the image has hard steps: open edges (the neck's cut, the
+    lids' margins, the mouth), edges between two materials, and each frame's silhouette
+    (an edge whose ends' normals turn to and away from the viewer). Not the eyeballs'
+    own edges (the eye shader draws its circles per pixel) nor the borders between skin,
+    lips and brows (blended smooth)."""
+
+    def __init__(self, head):
+        tri = np.asarray(head.triangles, dtype=np.int64).reshape(-1, 3)
+        edges = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+        edges.sort(axis=1)
+        unique, counts = np.unique(edges, axis=0, return_counts=True)
+        material = (np.zeros(head.vertex_count, dtype=np.int64) if head.vertex_material is None
+                    else np.asarray(head.vertex_material))
+        names = np.asarray(list(head.material_names) or ["skin"], dtype=object)
+        blended = np.isin(names, BLENDED_MATERIALS)[material]
+        eye = eye_vertices(head)
+        a, b = unique[:, 0], unique[:, 1]
+        smooth_border = blended[a] & blended[b]
+        self.fixed = (((counts == 1) & ~(eye[a] & eye[b]))
+                      | ((material[a] != material[b]) & ~smooth_border))
+        self.pairs = counts >= 2
+        self.unique = unique.astype(np.int32)
+        self.edge_count = len(unique)
+
+    def edges(self, positions: np.ndarray, normals: np.ndarray, towards_viewer: np.ndarray,
+              eye: np.ndarray | None) -> np.ndarray:
+        """(K, 2) int32 outline edges of a posed head; `eye` is the camera's position in
+        head coordinates (perspective), else the viewer lies along `towards_viewer`."""
+        if eye is None:
+            facing = normals @ towards_viewer.astype(np.float32) > 0
+        else:
+            facing = np.einsum("ij,ij->i", normals, eye.astype(np.float32) - positions) > 0
+        silhouette = self.pairs & (facing[self.unique[:, 0]] != facing[self.unique[:, 1]])
+        return np.ascontiguousarray(self.unique[silhouette | self.fixed])
