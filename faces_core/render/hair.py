@@ -109,11 +109,20 @@ def _attach_to_edges(head: Head, curves: np.ndarray, first: np.ndarray, second: 
             i, j = int(tri[f, k]), int(tri[f, (k + 1) % 3])
             by_edge.setdefault((min(i, j), max(i, j)), f)
             by_vertex.setdefault(i, f)
+    for f in range(len(tri)):            # a root on no skin triangle (a lid of its own material)
+        for k in range(3):
+            by_vertex.setdefault(int(tri[f, k]), f)
     tris = np.zeros((len(curves), 3), dtype=np.int64)
     bary = np.zeros((len(curves), 3))
+    loose = [i for i in set(first.tolist()) if i not in by_vertex]
+    if loose:                            # a root on no triangle at all: the nearest vertex that has one
+        known = np.array(sorted(by_vertex))
+        _, near = cKDTree(pos[known]).query(pos[loose])
+        stand_in = dict(zip(loose, known[near].tolist()))
     for n, (i, j, u) in enumerate(zip(first.tolist(), second.tolist(), share.tolist())):
         f = by_edge.get((min(i, j), max(i, j)))
         if f is None:
+            i = stand_in[i] if i in loose else i
             f, j, u = by_vertex[i], i, 0.0
         tris[n] = tri[f]
         corners = tri[f].tolist()

@@ -214,3 +214,15 @@ def test_the_glb_carries_brows_and_lashes_that_follow_a_blink(tmp_path):
     shut = delta(prim.targets[2]["POSITION"])
     assert (shut[:, 1] < -0.005).sum() > 100        # the lashes come down with the lids
     assert np.abs(delta(prim.targets[0]["POSITION"])).max() < 1e-3   # at rest they are where they grew
+
+
+def test_the_realistic_heads_lashes_root_on_its_own_lids_and_it_renders(gl_context):
+    """The realistic head's lid margins include vertices on no skin triangle (its lids and
+    lashes are parts of their own): every strand still finds a root, and the face renders."""
+    head = load_head("realistic")
+    strands = head_strands(head)
+    assert (strands.kind == LASH).sum() > 50
+    engine = Engine(head)
+    with Renderer(head, size=(128, 128), ctx=gl_context) as renderer:
+        image = renderer.render(engine.evaluate({"AU45": 1.0}))
+    assert image.std() > 10                      # a face, not a blank frame
