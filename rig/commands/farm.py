@@ -70,6 +70,8 @@ def run_render(args: argparse.Namespace) -> int:
         check_video_path(video)
     if args.workers is not None and args.workers <= 0:
         raise UserError(f"--workers must be at least 1, got {args.workers}")
+    if args.chunk <= 0:
+        raise UserError(f"--chunk must be a positive number of frames, got {args.chunk}")
     job = RenderJob.from_args(args)
     job.load()                                   # bad inputs fail before Ray starts
     with ray_session(args.address, workers=args.workers):

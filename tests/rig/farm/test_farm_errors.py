@@ -1,0 +1,39 @@
+"""Bad input to the farm gets a one-line error before any work, and leaves no file."""
+from __future__ import annotations
+
+import pytest
+
+from rig.cli import main
+
+
+@pytest.fixture(autouse=True)
+def no_ray_address(monkeypatch):
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+
+
+def one_line_error(capsys, *words):
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert "Traceback" not in err
+    for word in words:
+        assert word in err
+    return err
+
+
+@pytest.mark.parametrize("extra, words", [
+    (["--size", "0x64"], ["size"]),
+    (["--chunk", "0"], ["--chunk"]),
+    (["--workers", "0"], ["--workers"]),
+    (["--address", "127.0.0.1:1"], ["cannot reach the Ray cluster at 127.0.0.1:1"]),
+    (["--head", "missing.head"], ["missing.head"]),
+])
+def test_farm_render_bad_input(script_file, tmp_path, capsys, extra, words):
+    out = tmp_path / "out"
+    assert main(["farm", "render", str(script_file), "--out", str(out), "--frames", "10:11", *extra]) == 2
+    one_line_error(capsys, *words)
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_farm_render_unknown_script(tmp_path, capsys):
+    assert main(["farm", "render", str(tmp_path / "nope.txt"), "--out", str(tmp_path / "o")]) == 2
+    one_line_error(capsys, "nope.txt")
