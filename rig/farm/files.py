@@ -18,6 +18,7 @@ def write_atomic(path: Path, data: bytes) -> Path:
     except OSError as exc:
         raise UserError(f"cannot write {path}: {exc.strerror or exc}") from None
     try:
+        os.fchmod(fd, 0o644)            # readable like any other output file
         with os.fdopen(fd, "wb") as out:
             out.write(data)
         os.replace(tmp, path)

@@ -31,4 +31,18 @@ def vertex_parts(head: Head) -> np.ndarray:
     table = np.array([ids[material_part(name)] for name in head.material_names], dtype=np.uint8)
     if head.vertex_material is None:
         return np.full(head.vertex_count, ids["skin"], dtype=np.uint8)
-    return table[np.asarray(head.vertex_material, dtype=np.int64)]
+    parts = table[np.asarray(head.vertex_material, dtype=np.int64)]
+    for part, rule in _table().get("refine", {}).items():
+        if rule["material"] not in head.material_names:
+            continue
+        chosen = np.zeros(head.vertex_count, dtype=bool)
+        for group in rule["groups"]:
+            if group in head.groups:
+                chosen[head.groups[group]] = True
+        parts[chosen & head.material_mask(rule["material"])] = ids[part]
+    return parts
+
+
+def part_names() -> dict[int, str]:
+    """Mask value -> part name."""
+    return {value: name for name, value in part_ids().items()}

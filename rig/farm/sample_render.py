@@ -22,7 +22,7 @@ from faces_core.render.images import PNG_COMPRESS_LEVEL
 from faces_core.render.renderer import Renderer
 from rig.farm.camera_labels import extrinsics, intrinsics, linear_depth, to_camera
 from rig.farm.id_pass import IdPass
-from rig.farm.parts import material_part, part_ids
+from rig.farm.parts import part_ids, part_names, vertex_parts
 from rig.farm.sampler import Sampler, SampleSpec, facial_aus
 
 FACS_SCALE = 5.0            # engine 0-1 -> FACS intensity 0-5 (A..E)
@@ -86,10 +86,8 @@ class HeadRig:
         self.palette = self.renderer.palette
         self.landmark_names = sorted(self.head.landmarks)
         self.landmark_vertices = np.array([self.head.landmarks[n] for n in self.landmark_names], dtype=np.int64)
-        materials = np.asarray(self.head.vertex_material if self.head.vertex_material is not None
-                               else np.zeros(self.head.vertex_count, dtype=np.int64))
-        self.landmark_parts = [material_part(self.head.material_names[int(materials[v])])
-                               for v in self.landmark_vertices]
+        names = part_names()
+        self.landmark_parts = [names[int(p)] for p in vertex_parts(self.head)[self.landmark_vertices]]
         self.eye_centres = [self._group_centre(f"eyeball_{side}") for side in "lr"]
 
     def _group_centre(self, name: str) -> np.ndarray | None:
@@ -111,6 +109,10 @@ class SampleRenderer:
 
     def render_shard(self, indices: list[int]) -> list[dict[str, bytes]]:
         return [self.render_sample(self.spec.sampler.sample(k)) for k in indices]
+
+    def render_shard_of(self, item: tuple[int, list[int]]) -> list[dict[str, bytes]]:
+        """A (shard number, sample indices) work item."""
+        return self.render_shard(item[1])
 
     def _rig(self, head: int) -> HeadRig:
         if head not in self.rigs:
@@ -178,7 +180,8 @@ class SampleRenderer:
             "index": sample.index, "seed": self.spec.sampler.seed,
             "head": self.spec.head_names[sample.head],
             "expression": sample.expression, "expression_strength": round(sample.expression_strength, DECIMALS),
-            "aus": aus, "au_engine": engine_levels, "actions": {k: round(v, DECIMALS) for k, v in sample.actions.items()},
+            "aus": aus, "au_engine": engine_levels,
+            "actions": {k: round(v, DECIMALS) for k, v in sample.actions.items()},
             "landmarks": {"names": rig.landmark_names, "parts": rig.landmark_parts,
                           "points_2d": _round(pixels), "points_3d": _round(cam_points), "visible": visible},
             "head_pose": {"yaw_pitch_roll_deg": _round(sample.rotation_deg),
