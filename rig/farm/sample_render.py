@@ -22,12 +22,12 @@ from faces_core.render.images import PNG_COMPRESS_LEVEL
 from faces_core.render.renderer import Renderer
 from rig.farm.camera_labels import extrinsics, intrinsics, linear_depth, to_camera
 from rig.farm.id_pass import IdPass
-from rig.farm.parts import part_ids, part_names, vertex_parts
+from rig.farm.landmarks import surface_landmarks
+from rig.farm.parts import part_ids
 from rig.farm.sampler import Sampler, SampleSpec, facial_aus
 
 FACS_SCALE = 5.0            # engine 0-1 -> FACS intensity 0-5 (A..E)
 PRESENT_AT = 2.0            # presence (AUxx_c) at FACS intensity >= 2, as DISFA is scored
-VISIBLE_DEPTH_TOLERANCE = 0.01   # head units: a landmark this far behind the surface is hidden
 DECIMALS = 6
 
 
@@ -84,10 +84,7 @@ class HeadRig:
         self.renderer = Renderer(self.head, size=(size, size), mode="shaded", projection="perspective")
         self.id_pass = IdPass(self.renderer)
         self.palette = self.renderer.palette
-        self.landmark_names = sorted(self.head.landmarks)
-        self.landmark_vertices = np.array([self.head.landmarks[n] for n in self.landmark_names], dtype=np.int64)
-        names = part_names()
-        self.landmark_parts = [names[int(p)] for p in vertex_parts(self.head)[self.landmark_vertices]]
+        self.landmarks = surface_landmarks(self.head)
         self.eye_centres = [self._group_centre(f"eyeball_{side}") for side in "lr"]
 
     def _group_centre(self, name: str) -> np.ndarray | None:
@@ -135,18 +132,19 @@ class SampleRenderer:
         if palette != renderer.palette:
             renderer.set_palette(palette)
         image = renderer.render(posed)
-        mask, eye_normals, depth_buffer = rig.id_pass.draw()
+        mask, eye_normals, depth_buffer, shown = rig.id_pass.draw()
         camera = renderer.camera
         depth = linear_depth(camera, depth_buffer)
         cv_normals = eye_normals * np.array([1.0, -1.0, -1.0], dtype=np.float32)
         normals_png = np.where(mask[..., None] > 0, np.clip((cv_normals + 1.0) * 127.5, 0, 255), 0).astype(np.uint8)
-        labels = self.labels(sample, rig, positions, turn, shift, depth, camera, size)
+        labels = self.labels(sample, rig, positions, turn, shift, mask, shown, camera, size)
         return {"png": png_bytes(image), "mask.png": png_bytes(mask), "depth.npy": npy_bytes(depth),
                 "normals.png": png_bytes(normals_png),
                 "json": json.dumps(labels, sort_keys=True, separators=(",", ":")).encode("utf-8")}
 
     def labels(self, sample: SampleSpec, rig: HeadRig, positions: np.ndarray, turn: np.ndarray,
-               shift: np.ndarray, depth: np.ndarray, camera, size: tuple[int, int]) -> dict:
+               shift: np.ndarray, mask: np.ndarray, shown: np.ndarray, camera,
+               size: tuple[int, int]) -> dict:
         level = rig.engine.intensities(sample.actions)          # (2, actions): left, right
         codes = list(rig.engine.codes)
         aus: dict[str, float | int] = {}
@@ -158,15 +156,15 @@ class SampleRenderer:
             aus[f"{column}_r"] = round(facs, 4)
             aus[f"{column}_c"] = int(facs >= PRESENT_AT)
             engine_levels[code] = [round(left, DECIMALS), round(right, DECIMALS)]
-        points = positions[rig.landmark_vertices]
+        points = rig.landmarks.points(positions)
         cam_points = to_camera(camera, points)
         pixels = camera.project(points, size)
         w, h = size
         visible = []
-        for (px, py), z in zip(pixels, cam_points[:, 2]):
+        for (px, py), around in zip(pixels, rig.landmarks.around):
             col, row = int(math.floor(px)), int(math.floor(py))
             inside = 0 <= col < w and 0 <= row < h
-            visible.append(bool(inside and depth[row, col] > 0 and z <= depth[row, col] + VISIBLE_DEPTH_TOLERANCE))
+            visible.append(bool(inside and mask[row, col] > 0 and int(shown[row, col]) in around))
         gaze = {}
         for side, centre in zip("lr", rig.eye_centres):
             if centre is None:
@@ -182,7 +180,7 @@ class SampleRenderer:
             "expression": sample.expression, "expression_strength": round(sample.expression_strength, DECIMALS),
             "aus": aus, "au_engine": engine_levels,
             "actions": {k: round(v, DECIMALS) for k, v in sample.actions.items()},
-            "landmarks": {"names": rig.landmark_names, "parts": rig.landmark_parts,
+            "landmarks": {"names": rig.landmarks.names, "parts": rig.landmarks.parts,
                           "points_2d": _round(pixels), "points_3d": _round(cam_points), "visible": visible},
             "head_pose": {"yaw_pitch_roll_deg": _round(sample.rotation_deg),
                           "rotation_vector": _round(rotation_vector(head_in_camera[:3, :3])),

@@ -1,0 +1,64 @@
+"""Where a head's landmarks sit on its surface, as barycentric points of its triangles.
+
+Each named landmark vertex of the head (head.landmarks: eye corners, lid and lip
+midpoints, brow ends, pupils, ...) is carried to a point inside one of its own part's
+triangles next to it: half way from the vertex towards the middle of the largest such
+triangle. A landmark vertex on the border of two parts (a lip corner, a brow's end) then
+projects onto its own part's pixels, where the mask puts it, instead of onto the border.
+The points move with the mesh, since they are fixed weights of three vertices. A
+landmark is visible in an image when the pixel it projects to shows its own triangle or
+one touching it (the ID pass says which triangle each pixel shows).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from faces_core.head.head import Head
+from rig.farm.parts import part_names, vertex_parts
+
+TOWARDS_VERTEX = 1.0 / 3.0    # weight of the landmark vertex: the triangle's centre, furthest from other parts
+
+
+@dataclass(frozen=True)
+class SurfaceLandmarks:
+    names: list[str]
+    parts: list[str]
+    triangles: np.ndarray       # (n, 3) vertex indices
+    weights: np.ndarray         # (n, 3) barycentric weights
+    around: list[frozenset[int]]  # the triangles touching each landmark's triangle
+
+    def points(self, positions: np.ndarray) -> np.ndarray:
+        """(n, 3) landmark positions on a frame's vertex positions."""
+        pos = np.asarray(positions, dtype=np.float64)
+        return np.einsum("nk,nkd->nd", self.weights, pos[self.triangles])
+
+
+def surface_landmarks(head: Head) -> SurfaceLandmarks:
+    parts = vertex_parts(head)
+    names_of = part_names()
+    triangles = np.asarray(head.triangles, dtype=np.int64).reshape(-1, 3)
+    rest = np.asarray(head.positions, dtype=np.float64)
+    names = sorted(head.landmarks)
+    chosen_tris, chosen_weights, chosen_parts = [], [], []
+    for name in names:
+        v = int(head.landmarks[name])
+        part = parts[v]
+        around = triangles[(triangles == v).any(axis=1)]
+        own = around[(parts[around] == part).all(axis=1)] if len(around) else around
+        if len(own) == 0:
+            chosen_tris.append([v, v, v])
+            chosen_weights.append([1.0, 0.0, 0.0])
+        else:
+            a, b, c = rest[own[:, 0]], rest[own[:, 1]], rest[own[:, 2]]
+            area = np.abs(np.cross(b - a, c - a)[:, 2])     # as seen from the front
+            tri = own[int(np.argmax(area))]
+            others = (1.0 - TOWARDS_VERTEX) / 3.0
+            weights = [TOWARDS_VERTEX + others if t == v else others for t in tri]
+            chosen_tris.append(list(tri))
+            chosen_weights.append(weights)
+        chosen_parts.append(names_of[int(part)])
+    around = [frozenset(np.flatnonzero(np.isin(triangles, tri).any(axis=1)).tolist()) for tri in chosen_tris]
+    return SurfaceLandmarks(names, chosen_parts, np.array(chosen_tris, dtype=np.int64),
+                            np.array(chosen_weights, dtype=np.float64), around)
