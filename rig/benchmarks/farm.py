@@ -1,0 +1,134 @@
+"""Farm: dataset samples/s over Ray with 1 and 2 workers at 256 and 512 px, the Ray path's overhead, farm render fps.
+
+Figures:
+  dataset.<size>.workers_<n>  samples per second with n Ray actors, counted once every
+                    actor has finished its first sample (so actor start-up, head building
+                    and the GL context are not in it), and seconds for the whole run
+  dataset.<size>.plain        samples per second of a plain loop in one process over the
+                    same samples (the baseline: no Ray, no shards written)
+  dataset.<size>.ray_overhead  1 - (1-worker Ray rate / plain rate): the cost of the
+                    actor, the object store and the driver's writes (goal <= 0.10)
+  dataset.<size>.scaling_efficiency  2-worker rate / (2 x 1-worker rate)
+  render.farm_fps / render.faces_render_fps  frames per second of `faces farm render`
+                    (steady state, 2 workers) beside the in-process loop `faces render` runs
+  cpus              the cores Ray saw; on a 2-core machine shared with other work the
+                    2-worker figures cannot exceed what is free
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from rig.benchmarks.render import stretched_script
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--count", type=int, default=6, help="samples per measurement (default 6)")
+    parser.add_argument("--sizes", default="256,512", help="image sides to measure (default 256,512)")
+    parser.add_argument("--frames", type=int, default=24, help="frames of the farm render (default 24)")
+
+
+def _steady_rate(stamps: list[float], workers: int) -> float:
+    """Items per second after every worker's first item."""
+    if len(stamps) <= workers:
+        return float("nan")
+    span = stamps[-1] - stamps[workers - 1]
+    return (len(stamps) - workers) / span if span > 0 else float("nan")
+
+
+def _dataset_run(size: int, count: int, workers: int, out: Path) -> tuple[float, float]:
+    from rig.farm.dataset import DatasetJob, make_dataset
+    from rig.farm.sample_render import DatasetSpec
+    from rig.farm.sampler import Sampler
+
+    job = DatasetJob(DatasetSpec((None,), ("default",), size, Sampler(1)), count, shard_size=1)
+    stamps: list[float] = []
+    start = time.perf_counter()
+    make_dataset(job, out, workers=workers, progress=False,
+                 on_shard=lambda actors, done: stamps.append(time.perf_counter()))
+    return _steady_rate(stamps, workers), time.perf_counter() - start
+
+
+def _farm_render(script: Path, frames: int, workers: int, out: Path) -> float:
+    from rig.commands.farm import register as register_farm
+    from rig.farm.render_farm import render_on_farm
+    from rig.farm.render_job import RenderJob
+
+    parser = argparse.ArgumentParser()
+    register_farm(parser.add_subparsers())
+    args = parser.parse_args(["farm", "render", str(script), "--out", str(out), "--size", "256x256",
+                              "--frames", f"0:{frames - 1}"])
+    stamps: list[float] = []
+    counted: list[int] = []
+
+    def stamp(actors, done):
+        stamps.append(time.perf_counter())
+        counted.append(done)
+
+    render_on_farm(RenderJob.from_args(args), out, chunk=2, workers=workers, progress=False, on_chunk=stamp)
+    return 2 * _steady_rate(stamps, workers)
+
+
+def _plain_dataset(size: int, count: int) -> float:
+    from rig.farm.sample_render import DatasetSpec, SampleRenderer
+    from rig.farm.sampler import Sampler
+
+    spec = DatasetSpec((None,), ("default",), size, Sampler(1))
+    worker = SampleRenderer(spec)
+    worker.render_sample(spec.sampler.sample(0))           # head, engine, GL context
+    start = time.perf_counter()
+    for k in range(count):
+        worker.render_sample(spec.sampler.sample(k))
+    return count / (time.perf_counter() - start)
+
+
+def _plain_render(script: Path, frames: int, out: Path) -> float:
+    from faces_core.animate.animation import load_animation
+    from faces_core.head.load import load_head
+    from faces_core.render import Renderer
+    from faces_core.render.frames import render_frames
+    from faces_core.render.images import PngSequenceWriter
+
+    head = load_head()
+    source = load_animation([script], head=head)
+    with Renderer(head, size=(256, 256)) as renderer, PngSequenceWriter(out) as writer:
+        start = time.perf_counter()
+        for t, image in render_frames(source, renderer, range(frames), progress=False):
+            writer.write(t, image)
+    return frames / (time.perf_counter() - start)
+
+
+def run(args: argparse.Namespace) -> dict:
+    from rig.farm.cluster import cluster_cpus, ray_session
+
+    sizes = [int(s) for s in args.sizes.split(",") if s.strip()]
+    figures: dict = {"count": args.count}
+    with tempfile.TemporaryDirectory(prefix="farm-bench") as tmp:
+        folder = Path(tmp)
+        script = folder / "script.txt"
+        script.write_text(stretched_script(args.frames))
+        os.environ.pop("RAY_ADDRESS", None)
+        with ray_session(None, workers=2):
+            figures["cpus"] = cluster_cpus()
+            for size in sizes:
+                entry: dict = {}
+                for workers in (1, 2):
+                    rate, seconds = _dataset_run(size, args.count, workers, folder / f"ds{size}_{workers}")
+                    entry[f"workers_{workers}"] = {"samples_per_s": round(rate, 3), "seconds": round(seconds, 2)}
+                figures[f"dataset_{size}"] = entry
+            figures["render"] = {"farm_fps": round(_farm_render(script, args.frames, 2, folder / "farm"), 3)}
+        # The plain loops run after Ray has gone: their GL contexts never share a process with it.
+        for size in sizes:
+            entry = figures[f"dataset_{size}"]
+            plain = _plain_dataset(size, args.count)
+            one, two = entry["workers_1"]["samples_per_s"], entry["workers_2"]["samples_per_s"]
+            entry["plain"] = {"samples_per_s": round(plain, 3)}
+            entry["ray_overhead"] = round(1.0 - one / plain, 3)
+            entry["scaling_efficiency"] = round(two / (2.0 * one), 3)
+        figures["render"]["faces_render_fps"] = round(_plain_render(script, args.frames, folder / "plain"), 3)
+        figures["render"]["farm_over_faces_render"] = round(figures["render"]["farm_fps"]
+                                                             / figures["render"]["faces_render_fps"], 3)
+    return figures
