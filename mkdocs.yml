@@ -72,6 +72,7 @@ nav:
   - The studio:
       - The studio: studio.md
   - Export: export.md
+  - Render farm and datasets: farm.md
   - Benchmarks: benchmarks.md
   - Devices and simulators:
       - Controllers by URL: controllers.md

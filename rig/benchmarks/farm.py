@@ -5,7 +5,8 @@ Figures:
                     actor has finished its first sample (so actor start-up, head building
                     and the GL context are not in it), and seconds for the whole run
   dataset.<size>.plain        samples per second of a plain loop in one process over the
-                    same samples (the baseline: no Ray, no shards written)
+                    same samples (the baseline: no Ray, no shards written), run in a
+                    process of its own while Ray is up, so both see the same machine
   dataset.<size>.ray_overhead  1 - (1-worker Ray rate / plain rate): the cost of the
                     actor, the object store and the driver's writes (goal <= 0.10)
   dataset.<size>.scaling_efficiency  2-worker rate / (2 x 1-worker rate)
@@ -24,9 +25,11 @@ from pathlib import Path
 
 from rig.benchmarks.render import stretched_script
 
+SHARD = 2      # samples per shard in the measurements
+
 
 def register(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--count", type=int, default=6, help="samples per measurement (default 6)")
+    parser.add_argument("--count", type=int, default=16, help="samples per measurement (default 16)")
     parser.add_argument("--sizes", default="256,512", help="image sides to measure (default 256,512)")
     parser.add_argument("--frames", type=int, default=24, help="frames of the farm render (default 24)")
 
@@ -44,32 +47,39 @@ def _dataset_run(size: int, count: int, workers: int, out: Path) -> tuple[float,
     from rig.farm.sample_render import DatasetSpec
     from rig.farm.sampler import Sampler
 
-    job = DatasetJob(DatasetSpec((None,), ("default",), size, Sampler(1)), count, shard_size=1)
+    job = DatasetJob(DatasetSpec((None,), ("default",), size, Sampler(1)), count, shard_size=SHARD)
     stamps: list[float] = []
     start = time.perf_counter()
     make_dataset(job, out, workers=workers, progress=False,
                  on_shard=lambda actors, done: stamps.append(time.perf_counter()))
-    return _steady_rate(stamps, workers), time.perf_counter() - start
+    return SHARD * _steady_rate(stamps, workers), time.perf_counter() - start
 
 
-def _farm_render(script: Path, frames: int, workers: int, out: Path) -> float:
+def _farm_render(script: Path, workers: int, out: Path) -> float:
     from rig.commands.farm import register as register_farm
     from rig.farm.render_farm import render_on_farm
     from rig.farm.render_job import RenderJob
 
     parser = argparse.ArgumentParser()
     register_farm(parser.add_subparsers())
-    args = parser.parse_args(["farm", "render", str(script), "--out", str(out), "--size", "256x256",
-                              "--frames", f"0:{frames - 1}"])
+    args = parser.parse_args(["farm", "render", str(script), "--out", str(out), "--size", "256x256"])
     stamps: list[float] = []
-    counted: list[int] = []
 
     def stamp(actors, done):
         stamps.append(time.perf_counter())
-        counted.append(done)
 
     render_on_farm(RenderJob.from_args(args), out, chunk=2, workers=workers, progress=False, on_chunk=stamp)
     return 2 * _steady_rate(stamps, workers)
+
+
+def _plain_in_subprocess(size: int, count: int) -> float:
+    """_plain_dataset in a fresh Python process (its GL context never in this one)."""
+    import subprocess
+    import sys
+
+    code = f"from rig.benchmarks.farm import _plain_dataset; print(_plain_dataset({size}, {count}))"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return float(done.stdout.strip().splitlines()[-1])
 
 
 def _plain_dataset(size: int, count: int) -> float:
@@ -85,7 +95,7 @@ def _plain_dataset(size: int, count: int) -> float:
     return count / (time.perf_counter() - start)
 
 
-def _plain_render(script: Path, frames: int, out: Path) -> float:
+def _plain_render(script: Path, out: Path) -> float:
     from faces_core.animate.animation import load_animation
     from faces_core.head.load import load_head
     from faces_core.render import Renderer
@@ -94,11 +104,12 @@ def _plain_render(script: Path, frames: int, out: Path) -> float:
 
     head = load_head()
     source = load_animation([script], head=head)
+    frames = range(int(source.first_frame), int(source.last_frame) + 1)
     with Renderer(head, size=(256, 256)) as renderer, PngSequenceWriter(out) as writer:
         start = time.perf_counter()
-        for t, image in render_frames(source, renderer, range(frames), progress=False):
+        for t, image in render_frames(source, renderer, frames, progress=False):
             writer.write(t, image)
-    return frames / (time.perf_counter() - start)
+    return len(frames) / (time.perf_counter() - start)
 
 
 def run(args: argparse.Namespace) -> dict:
@@ -118,17 +129,14 @@ def run(args: argparse.Namespace) -> dict:
                 for workers in (1, 2):
                     rate, seconds = _dataset_run(size, args.count, workers, folder / f"ds{size}_{workers}")
                     entry[f"workers_{workers}"] = {"samples_per_s": round(rate, 3), "seconds": round(seconds, 2)}
+                plain = _plain_in_subprocess(size, args.count)
+                one, two = entry["workers_1"]["samples_per_s"], entry["workers_2"]["samples_per_s"]
+                entry["plain"] = {"samples_per_s": round(plain, 3)}
+                entry["ray_overhead"] = round(1.0 - one / plain, 3)
+                entry["scaling_efficiency"] = round(two / (2.0 * one), 3)
                 figures[f"dataset_{size}"] = entry
-            figures["render"] = {"farm_fps": round(_farm_render(script, args.frames, 2, folder / "farm"), 3)}
-        # The plain loops run after Ray has gone: their GL contexts never share a process with it.
-        for size in sizes:
-            entry = figures[f"dataset_{size}"]
-            plain = _plain_dataset(size, args.count)
-            one, two = entry["workers_1"]["samples_per_s"], entry["workers_2"]["samples_per_s"]
-            entry["plain"] = {"samples_per_s": round(plain, 3)}
-            entry["ray_overhead"] = round(1.0 - one / plain, 3)
-            entry["scaling_efficiency"] = round(two / (2.0 * one), 3)
-        figures["render"]["faces_render_fps"] = round(_plain_render(script, args.frames, folder / "plain"), 3)
+            figures["render"] = {"farm_fps": round(_farm_render(script, 2, folder / "farm"), 3)}
+        figures["render"]["faces_render_fps"] = round(_plain_render(script, folder / "plain"), 3)
         figures["render"]["farm_over_faces_render"] = round(figures["render"]["farm_fps"]
                                                              / figures["render"]["faces_render_fps"], 3)
     return figures
