@@ -55,12 +55,13 @@ def ray_session(address: str | None = None, *, workers: int | None = None) -> It
     started it; a Ray already initialised in this process (a test's cluster) is used as it is."""
     import ray
 
-    if ray.is_initialized():
-        yield ray
-        return
     target = chosen_address(address)
     if target is not None:
         check_reachable(target)
+    if ray.is_initialized():
+        yield ray
+        return
+    if target is not None:
         kwargs: dict = {"address": target}
     else:
         # Embedded: this machine's cores; an address in the environment must not be picked up.
