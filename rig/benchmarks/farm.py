@@ -10,8 +10,9 @@ Figures:
   dataset.<size>.ray_overhead  1 - (1-worker Ray rate / plain rate): the cost of the
                     actor, the object store and the driver's writes (goal <= 0.10)
   dataset.<size>.scaling_efficiency  2-worker rate / (2 x 1-worker rate)
-  render.farm_fps / render.faces_render_fps  frames per second of `faces farm render`
-                    (steady state, 2 workers) beside the in-process loop `faces render` runs
+  render.farm_fps / render.faces_render_fps  frames per second at 256x256 of `faces farm
+                    render` (steady state, 2 workers) beside the in-process loop `faces
+                    render` runs (after its first frame, which builds the engine)
   cpus              the cores Ray saw; on a 2-core machine shared with other work the
                     2-worker figures cannot exceed what is free
 """
@@ -29,7 +30,7 @@ SHARD = 2      # samples per shard in the measurements
 
 
 def register(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--count", type=int, default=16, help="samples per measurement (default 16)")
+    parser.add_argument("--count", type=int, default=24, help="samples per measurement (default 24)")
     parser.add_argument("--sizes", default="256,512", help="image sides to measure (default 256,512)")
     parser.add_argument("--frames", type=int, default=24, help="frames of the farm render (default 24)")
 
@@ -106,6 +107,7 @@ def _plain_render(script: Path, out: Path) -> float:
     source = load_animation([script], head=head)
     frames = range(int(source.first_frame), int(source.last_frame) + 1)
     with Renderer(head, size=(256, 256)) as renderer, PngSequenceWriter(out) as writer:
+        render_frames(source, renderer, frames[:1], progress=False).__next__()   # the engine's set-up
         start = time.perf_counter()
         for t, image in render_frames(source, renderer, frames, progress=False):
             writer.write(t, image)
