@@ -43,8 +43,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--lights", choices=("fixed", "jitter"), default="fixed",
                         help="jitter the light's direction and strength per sample")
     parser.add_argument("--size", type=int, default=256, metavar="PX", help="square image side (default 256)")
-    parser.add_argument("--format", default="webdataset", choices=("webdataset", "imagefolder"),
-                        help="tar shards for webdataset, or a Hugging Face imagefolder (default webdataset)")
+    parser.add_argument("--format", default="webdataset", choices=("webdataset", "parquet", "imagefolder"),
+                        help="tar shards for webdataset, Parquet shards, or a Hugging Face imagefolder "
+                             "(default webdataset)")
     parser.add_argument("--shard-size", type=int, default=100, metavar="N",
                         help="samples per shard, the unit of work and of resuming (default 100)")
     parser.add_argument("--resume", action="store_true", help="finish an interrupted dataset in DIR")

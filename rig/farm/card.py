@@ -64,6 +64,9 @@ def dataset_card(settings: dict, stats: dict) -> str:
     if settings["format"] == "webdataset":
         loading = ["import webdataset as wds",
                    f'dataset = wds.WebDataset("train/shard-{{000000..{last:06d}}}.tar").decode("pil")']
+    elif settings["format"] == "parquet":
+        loading = ["from datasets import load_dataset",
+                   'dataset = load_dataset("parquet", data_dir="train")']
     else:
         loading = ["from datasets import load_dataset",
                    'dataset = load_dataset("imagefolder", data_dir="train")']

@@ -4,6 +4,10 @@ shard i are always k = i*S .. i*S+S-1, and files carry no clock or owner.
 - webdataset: DIR/train/shard-000000.tar, members `KEY.png`, `KEY.mask.png`,
   `KEY.depth.npy`, `KEY.normals.png`, `KEY.json` (the webdataset library and Hugging Face
   `load_dataset("webdataset", ...)` read them as they are).
+- parquet: DIR/train/shard-000000.parquet, one row per sample: `image`, `mask` and
+  `normals` as Hugging Face Image structs ({bytes, path}), `depth` (the .npy bytes), the
+  `AUxx_r` / `AUxx_c` columns, `expression`, `head` and `labels` (the JSON), with the
+  Hugging Face features in the schema's metadata.
 - imagefolder: DIR/train/KEY.png with DIR/train/metadata.jsonl (a `file_name` column,
   the labels, and the paths of the maps in DIR/maps/) for `load_dataset("imagefolder")`.
 """
@@ -16,7 +20,7 @@ from pathlib import Path
 
 from rig.farm.files import sha256_bytes, write_atomic
 
-FORMATS = ("webdataset", "imagefolder")
+FORMATS = ("webdataset", "parquet", "imagefolder")
 MAPS = ("mask.png", "depth.npy", "normals.png")
 
 
@@ -67,6 +71,9 @@ def write_shard(out: Path, fmt: str, shard: int, indices: list[int], records: li
             members += [(f"{key}.{suffix}", record[suffix]) for suffix in sorted(record)]
         put(f"train/{shard_name(shard)}.tar", tar_bytes(members))
         return written
+    if fmt == "parquet":
+        put(f"train/{shard_name(shard)}.parquet", parquet_bytes(indices, records))
+        return written
     rows = []
     for k, record in zip(indices, records):
         key = sample_key(k)
@@ -83,3 +90,37 @@ def finish_imagefolder(out: Path, shards: int) -> None:
     """train/metadata.jsonl: every shard's rows in sample order."""
     data = b"".join((out / "parts" / f"{shard_name(i)}.jsonl").read_bytes() for i in range(shards))
     write_atomic(out / "train" / "metadata.jsonl", data)
+
+
+def parquet_bytes(indices: list[int], records: list[dict[str, bytes]]) -> bytes:
+    """One shard as a Parquet file Hugging Face `datasets` reads with its image columns."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    labels = [json.loads(r["json"]) for r in records]
+    keys = [sample_key(k) for k in indices]
+    columns: dict[str, list] = {"key": keys}
+    for column, suffix in (("image", "png"), ("mask", "mask.png"), ("normals", "normals.png")):
+        columns[column] = [{"bytes": r[suffix], "path": f"{key}.{suffix}"} for key, r in zip(keys, records)]
+    columns["depth"] = [r["depth.npy"] for r in records]
+    au_columns = list(labels[0]["aus"]) if labels else []
+    for column in au_columns:
+        columns[column] = [label["aus"][column] for label in labels]
+    columns["expression"] = [label["expression"] for label in labels]
+    columns["head"] = [label["head"] for label in labels]
+    columns["labels"] = [r["json"].decode("utf-8") for r in records]
+    image = {"_type": "Image"}
+    features = {"key": {"dtype": "string", "_type": "Value"}, "image": image, "mask": image, "normals": image,
+                "depth": {"dtype": "binary", "_type": "Value"}}
+    for column in au_columns:
+        features[column] = {"dtype": "int64" if column.endswith("_c") else "float64", "_type": "Value"}
+    for column in ("expression", "head", "labels"):
+        features[column] = {"dtype": "string", "_type": "Value"}
+    image_type = pa.struct([("bytes", pa.binary()), ("path", pa.string())])
+    types = {"image": image_type, "mask": image_type, "normals": image_type, "depth": pa.binary(),
+             **{c: (pa.int64() if c.endswith("_c") else pa.float64()) for c in au_columns}}
+    table = pa.table({name: pa.array(values, type=types.get(name, pa.string())) for name, values in columns.items()})
+    table = table.replace_schema_metadata({"huggingface": json.dumps({"info": {"features": features}})})
+    buffer = io.BytesIO()
+    pq.write_table(table, buffer, compression="zstd")
+    return buffer.getvalue()

@@ -160,3 +160,18 @@ def test_imagefolder_has_metadata_for_every_image(ray_cluster, tmp_path):
         return
     loaded = datasets.load_dataset("imagefolder", data_dir=str(out / "train"), split="train")
     assert len(loaded) == 3
+
+
+def test_parquet_shards_hold_the_same_samples(one_worker, tmp_path):
+    pq = pytest.importorskip("pyarrow.parquet")
+    out = tmp_path / "pq"
+    assert main(["dataset", "--out", str(out), "--workers", "2", "--format", "parquet", *SMALL]) == 0
+    table = pq.read_table(sorted((out / "train").glob("*.parquet")))
+    assert table.column("key").to_pylist() == [f"{k:08d}" for k in range(4)]
+    members = read_shards(one_worker)
+    for row in table.to_pylist():
+        assert row["image"]["bytes"] == members[row["key"], "png"]
+        assert row["mask"]["bytes"] == members[row["key"], "mask.png"]
+        assert row["labels"].encode() == members[row["key"], "json"]
+        assert row["AU12_c"] == int(row["AU12_r"] >= 2.0)
+    assert "huggingface" in {k.decode() for k in table.schema.metadata}
