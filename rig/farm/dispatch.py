@@ -55,6 +55,10 @@ def run_on_actors(actor_class: type, init_args: tuple, method: str, items: Itera
             except ray.exceptions.RayError as exc:
                 raise UserError(f"a worker was lost for good: {str(exc).splitlines()[0]}") from None
             feed(actor)
+            if not any(a is actor for a, _ in pending.values()):
+                # Idle for good: free its CPU now, so an actor restarted after a node died
+                # finds room and the items it holds run again.
+                ray.kill(actor)
             on_result(item, result)
             finished += 1
             if on_progress is not None:

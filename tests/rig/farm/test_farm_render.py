@@ -100,3 +100,29 @@ def test_a_killed_worker_loses_and_duplicates_no_frame(ray_cluster, script_file,
     same_frames(tmp_path, reference)
     manifest = json.loads((tmp_path / "farm.json").read_text())
     assert sorted(int(t) for t in manifest["frames"]) == list(range(10, 16))
+
+
+def test_a_node_that_dies_loses_no_frame(ray_cluster, script_file, reference, tmp_path):
+    import argparse
+
+    from rig.commands.farm import register
+    from rig.farm.render_farm import render_on_farm
+    from rig.farm.render_job import RenderJob
+
+    node = ray_cluster.add_node(num_cpus=1)
+    ray_cluster.wait_for_nodes()
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers())
+    args = parser.parse_args(["farm", "render", str(script_file), "--out", str(tmp_path), "--frames", FRAMES,
+                              "--size", SIZE])
+    removed = []
+
+    def remove_node(actors, done):
+        if done == 1:
+            ray_cluster.remove_node(node, allow_graceful=False)
+            removed.append(node)
+
+    result = render_on_farm(RenderJob.from_args(args), tmp_path, chunk=1, workers=3, progress=False,
+                            on_chunk=remove_node)
+    assert removed and result.rendered == 6
+    same_frames(tmp_path, reference)
