@@ -1,9 +1,11 @@
 """Running work items over a set of Ray actors, results handled as they finish.
 
-Actors are restarted when their worker process or node dies, and the items they held
-are run again on the restarted actor (max_restarts / max_task_retries): results reach the
-driver once per item, and only the driver writes files, so a death loses and duplicates
-nothing. Each actor holds up to two items, so it never waits for the driver.
+When an actor's worker process or node dies, Ray fails the calls it held (RayActorError,
+ActorUnavailableError); each of those items is queued again and the actor is replaced by
+a new one, which Ray places wherever there is a free CPU. Results reach the driver once
+per item, and only the driver writes files, so a death loses and duplicates nothing.
+Each actor holds up to two items, so it never waits for the driver; an actor with nothing
+left to do is released at once, freeing its CPU for a replacement.
 """
 from __future__ import annotations
 
@@ -12,8 +14,7 @@ from typing import Any
 
 from faces_base.errors import UserError
 
-ACTOR_RESTARTS = 4      # a worker or node dying this many times fails the run
-ITEM_RETRIES = 4
+ITEM_RETRIES = 4        # an item whose actor dies this many times fails the run
 IN_FLIGHT_PER_ACTOR = 2
 
 
@@ -24,18 +25,24 @@ def run_on_actors(actor_class: type, init_args: tuple, method: str, items: Itera
     `on_result(item, result)` in the driver as each one finishes (in finishing order).
     `on_progress(actors, finished)` follows each result (a test kills an actor there)."""
     import ray
+    from ray.exceptions import ActorUnavailableError, RayActorError, RayError, RayTaskError
 
-    queue = list(items)
+    queue = list(enumerate(items))
     if not queue:
         return
-    remote = ray.remote(num_cpus=1, max_restarts=ACTOR_RESTARTS, max_task_retries=ITEM_RETRIES)(actor_class)
+    remote = ray.remote(num_cpus=1, max_restarts=0, max_task_retries=0)(actor_class)
     actors = [remote.remote(*init_args) for _ in range(max(1, min(workers, len(queue))))]
-    pending: dict = {}
+    pending: dict = {}                 # object ref -> (actor, item number, item)
+    failures: dict[int, int] = {}
+    replaced: list = []               # dead actors already replaced (kept, so `is` stays exact)
 
     def feed(actor) -> None:
         if queue:
-            item = queue.pop(0)
-            pending[getattr(actor, method).remote(item)] = (actor, item)
+            number, item = queue.pop(0)
+            pending[getattr(actor, method).remote(item)] = (actor, number, item)
+
+    def busy(actor) -> bool:
+        return any(a is actor for a, _, _ in pending.values())
 
     try:
         for _ in range(IN_FLIGHT_PER_ACTOR):
@@ -44,21 +51,34 @@ def run_on_actors(actor_class: type, init_args: tuple, method: str, items: Itera
         finished = 0
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
-            actor, item = pending.pop(ready[0])
+            actor, number, item = pending.pop(ready[0])
             try:
                 result = ray.get(ready[0])
-            except ray.exceptions.RayTaskError as exc:
+            except RayTaskError as exc:           # the item itself failed: no use retrying
                 cause = exc.as_instanceof_cause()
                 if isinstance(cause, UserError):
                     raise UserError(str(cause).splitlines()[0]) from None
                 raise UserError(f"a worker failed: {str(exc).splitlines()[-1]}") from None
-            except ray.exceptions.RayError as exc:
-                raise UserError(f"a worker was lost for good: {str(exc).splitlines()[0]}") from None
+            except (RayActorError, ActorUnavailableError) as exc:
+                failures[number] = failures.get(number, 0) + 1
+                if failures[number] > ITEM_RETRIES:
+                    raise UserError(f"work lost {ITEM_RETRIES} times, giving up: "
+                                    f"{str(exc).splitlines()[0]}") from None
+                queue.insert(0, (number, item))
+                if not any(a is actor for a in replaced):
+                    replaced.append(actor)
+                    ray.kill(actor)
+                    actors[actors.index(actor)] = new = remote.remote(*init_args)
+                    for _ in range(IN_FLIGHT_PER_ACTOR):
+                        feed(new)
+                elif not any(busy(a) for a in actors):
+                    feed(actors[0])
+                continue
+            except RayError as exc:
+                raise UserError(f"Ray failed: {str(exc).splitlines()[0]}") from None
             feed(actor)
-            if not any(a is actor for a, _ in pending.values()):
-                # Idle for good: free its CPU now, so an actor restarted after a node died
-                # finds room and the items it holds run again.
-                ray.kill(actor)
+            if not busy(actor):
+                ray.kill(actor)                  # done for good: free its CPU
             on_result(item, result)
             finished += 1
             if on_progress is not None:
