@@ -175,3 +175,15 @@ def test_parquet_shards_hold_the_same_samples(one_worker, tmp_path):
         assert row["labels"].encode() == members[row["key"], "json"]
         assert row["AU12_c"] == int(row["AU12_r"] >= 2.0)
     assert "huggingface" in {k.decode() for k in table.schema.metadata}
+
+
+def test_samples_spread_over_several_heads(ray_cluster, tmp_path):
+    head = tmp_path / "rigged.head"
+    assert main(["head", "default", str(head), "--rigged"]) == 0
+    out = tmp_path / "ds"
+    assert main(["dataset", "--out", str(out), "--count", "4", "--seed", "3", "--size", "48", "--shard-size", "2",
+                 "--workers", "2", "--heads", f"default,{head}"]) == 0
+    heads = [json.loads(data)["head"] for (key, suffix), data in sorted(read_shards(out).items()) if suffix == "json"]
+    assert len(heads) == 4 and set(heads) == {"default", "rigged"}
+    card = (out / "README.md").read_text()
+    assert f"| rigged | {heads.count('rigged')} |" in card and "| heads | `default,rigged` |" in card
