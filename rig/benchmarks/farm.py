@@ -1,5 +1,8 @@
 """Farm: dataset samples/s over Ray with 1 and 2 workers at 256 and 512 px, the Ray path's overhead, farm render fps.
 
+A busy machine moves these figures by tens of per cent from run to run: each dataset
+measurement is run --repeat times and the best kept.
+
 Figures:
   dataset.<size>.workers_<n>  samples per second with n Ray actors, counted once every
                     actor has finished its first sample (so actor start-up, head building
@@ -33,6 +36,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--count", type=int, default=24, help="samples per measurement (default 24)")
     parser.add_argument("--sizes", default="256,512", help="image sides to measure (default 256,512)")
     parser.add_argument("--frames", type=int, default=24, help="frames of the farm render (default 24)")
+    parser.add_argument("--repeat", type=int, default=2,
+                        help="runs of each dataset measurement; the best is kept (default 2)")
 
 
 def _steady_rate(stamps: list[float], workers: int) -> float:
@@ -129,9 +134,11 @@ def run(args: argparse.Namespace) -> dict:
             for size in sizes:
                 entry: dict = {}
                 for workers in (1, 2):
-                    rate, seconds = _dataset_run(size, args.count, workers, folder / f"ds{size}_{workers}")
+                    runs = [_dataset_run(size, args.count, workers, folder / f"ds{size}_{workers}_{r}")
+                            for r in range(max(1, args.repeat))]
+                    rate, seconds = max(runs)
                     entry[f"workers_{workers}"] = {"samples_per_s": round(rate, 3), "seconds": round(seconds, 2)}
-                plain = _plain_in_subprocess(size, args.count)
+                plain = max(_plain_in_subprocess(size, args.count) for _ in range(max(1, args.repeat)))
                 one, two = entry["workers_1"]["samples_per_s"], entry["workers_2"]["samples_per_s"]
                 entry["plain"] = {"samples_per_s": round(plain, 3)}
                 entry["ray_overhead"] = round(1.0 - one / plain, 3)

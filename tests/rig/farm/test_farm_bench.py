@@ -10,7 +10,7 @@ from rig.benchmarks import farm
 def test_farm_benchmark_reports_every_figure(ray_cluster):
     parser = argparse.ArgumentParser()
     farm.register(parser)
-    figures = farm.run(parser.parse_args(["--count", "5", "--sizes", "32", "--frames", "12"]))
+    figures = farm.run(parser.parse_args(["--count", "5", "--sizes", "32", "--frames", "12", "--repeat", "1"]))
     entry = figures["dataset_32"]
     for workers in (1, 2):
         assert entry[f"workers_{workers}"]["samples_per_s"] > 0
