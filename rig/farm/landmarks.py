@@ -1,7 +1,10 @@
 """Where a head's landmarks sit on its surface, as barycentric points of its triangles.
 
-Each named landmark vertex of the head (head.landmarks: eye corners, lid and lip
-midpoints, brow ends, pupils, ...) is carried to a point inside one of its own part's
+The landmarks are the iBUG 68 and the two pupils (rig/farm/ibug70.toml, placed on the
+built-in head by rig.farm.ibug_layout) on every head with the built-in head's vertices
+(the built-in head, its rigged and conformed copies); on another head, its own named
+landmarks (head.landmarks: eye corners, lid and lip midpoints, brow ends, pupils, ...).
+Each landmark vertex is carried to a point inside one of its own part's
 triangles next to it: half way from the vertex towards the middle of the largest such
 triangle. A landmark vertex on the border of two parts (a lip corner, a brow's end) then
 projects onto its own part's pixels, where the mask puts it, instead of onto the border.
@@ -11,7 +14,10 @@ one touching it (the ID pass says which triangle each pixel shows).
 """
 from __future__ import annotations
 
+import tomllib
 from dataclasses import dataclass
+from functools import cache
+from importlib import resources
 
 import numpy as np
 
@@ -21,8 +27,28 @@ from rig.farm.parts import part_names, vertex_parts
 TOWARDS_VERTEX = 1.0 / 3.0    # weight of the landmark vertex: the triangle's centre, furthest from other parts
 
 
+IBUG_FILE = "ibug70.toml"
+
+
+@cache
+def _ibug() -> tuple[int, tuple[int, ...]]:
+    data = tomllib.loads(resources.files("rig.farm").joinpath(IBUG_FILE).read_text("utf-8"))
+    return int(data["vertex_count"]), tuple(int(v) for v in data["vertices"])
+
+
+def landmark_vertices(head: Head) -> tuple[str, list[str], list[int]]:
+    """(scheme, names, vertex indices): 'ibug70' on the built-in head's mesh, else 'named'."""
+    count, vertices = _ibug()
+    if head.vertex_count == count:
+        names = [f"ibug_{i:02d}" for i in range(68)] + ["pupil_r", "pupil_l"]
+        return "ibug70", names, list(vertices)
+    names = sorted(head.landmarks)
+    return "named", names, [int(head.landmarks[n]) for n in names]
+
+
 @dataclass(frozen=True)
 class SurfaceLandmarks:
+    scheme: str
     names: list[str]
     parts: list[str]
     triangles: np.ndarray       # (n, 3) vertex indices
@@ -40,10 +66,9 @@ def surface_landmarks(head: Head) -> SurfaceLandmarks:
     names_of = part_names()
     triangles = np.asarray(head.triangles, dtype=np.int64).reshape(-1, 3)
     rest = np.asarray(head.positions, dtype=np.float64)
-    names = sorted(head.landmarks)
+    scheme, names, vertices = landmark_vertices(head)
     chosen_tris, chosen_weights, chosen_parts = [], [], []
-    for name in names:
-        v = int(head.landmarks[name])
+    for v in vertices:
         part = parts[v]
         around = triangles[(triangles == v).any(axis=1)]
         own = around[(parts[around] == part).all(axis=1)] if len(around) else around
@@ -60,5 +85,5 @@ def surface_landmarks(head: Head) -> SurfaceLandmarks:
             chosen_weights.append(weights)
         chosen_parts.append(names_of[int(part)])
     around = [frozenset(np.flatnonzero(np.isin(triangles, tri).any(axis=1)).tolist()) for tri in chosen_tris]
-    return SurfaceLandmarks(names, chosen_parts, np.array(chosen_tris, dtype=np.int64),
+    return SurfaceLandmarks(scheme, names, chosen_parts, np.array(chosen_tris, dtype=np.int64),
                             np.array(chosen_weights, dtype=np.float64), around)

@@ -180,7 +180,7 @@ class SampleRenderer:
             "expression": sample.expression, "expression_strength": round(sample.expression_strength, DECIMALS),
             "aus": aus, "au_engine": engine_levels,
             "actions": {k: round(v, DECIMALS) for k, v in sample.actions.items()},
-            "landmarks": {"names": rig.landmarks.names, "parts": rig.landmarks.parts,
+            "landmarks": {"scheme": rig.landmarks.scheme, "names": rig.landmarks.names, "parts": rig.landmarks.parts,
                           "points_2d": _round(pixels), "points_3d": _round(cam_points), "visible": visible},
             "head_pose": {"yaw_pitch_roll_deg": _round(sample.rotation_deg),
                           "rotation_vector": _round(rotation_vector(head_in_camera[:3, :3])),

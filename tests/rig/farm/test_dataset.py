@@ -88,13 +88,15 @@ def test_labels_agree_with_the_pixels(ray_cluster, tmp_path):
         depth = np.load(io.BytesIO(members[key, "depth.npy"]))
         names = {v: n for n, v in labels["parts"].items()}
         marks = labels["landmarks"]
+        assert marks["scheme"] == "ibug70" and len(marks["names"]) == 70
+        assert marks["parts"][68:] == ["pupil", "pupil"]
         for name, part, (x, y), seen in zip(marks["names"], marks["parts"], marks["points_2d"], marks["visible"]):
             if not seen:
                 continue
             allowed = {part, "iris"} if part == "pupil" else {part}
             total += 1
             on_part += names[int(mask[int(y), int(x)])] in allowed
-            if name.startswith("mouth_corner"):
+            if name in ("ibug_48", "ibug_54"):       # the lip corners
                 assert part == "lips"
         # The silhouette: pixels unlike the background are the mask's face, up to the
         # anti-aliased rim.
