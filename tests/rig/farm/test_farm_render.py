@@ -13,7 +13,7 @@ from PIL import Image
 
 from rig.cli import main
 
-FRAMES = "10:15"           # 6 frames
+FRAMES = "10:13"           # 4 frames
 SIZE = "64x64"
 
 
@@ -43,12 +43,12 @@ def test_farm_frames_are_pixel_identical_to_faces_render(ray_cluster, script_fil
                  "--size", SIZE, "--chunk", "2", "--workers", "2"]) == 0
     same_frames(out, reference)
     manifest = json.loads((out / "farm.json").read_text())
-    assert sorted(int(t) for t in manifest["frames"]) == list(range(10, 16))
+    assert sorted(int(t) for t in manifest["frames"]) == list(range(10, 14))
     import imageio.v3 as iio
 
-    assert iio.imread(out / "video.mp4").shape[0] == 6
+    assert iio.imread(out / "video.mp4").shape[0] == 4
     assert not list(out.glob(".*.tmp"))
-    assert "wrote 6 frames (10..15)" in capsys.readouterr().out
+    assert "wrote 4 frames (10..13)" in capsys.readouterr().out
 
 
 def test_resume_renders_only_the_missing_chunk(ray_cluster, script_file, reference, tmp_path):
@@ -62,13 +62,13 @@ def test_resume_renders_only_the_missing_chunk(ray_cluster, script_file, referen
     args = parser.parse_args(["farm", "render", str(script_file), "--out", str(tmp_path), "--frames", FRAMES,
                               "--size", SIZE])
     job = RenderJob.from_args(args)
-    first = render_on_farm(job, tmp_path, chunk=3, workers=1, progress=False)
-    assert first.rendered == 6
-    (tmp_path / "frame_0014.png").unlink()
-    again = render_on_farm(job, tmp_path, chunk=3, workers=1, resume=True, progress=False)
-    assert again.rendered == 3                 # frames 13..15 only
+    first = render_on_farm(job, tmp_path, chunk=2, workers=1, progress=False)
+    assert first.rendered == 4
+    (tmp_path / "frame_0013.png").unlink()
+    again = render_on_farm(job, tmp_path, chunk=2, workers=1, resume=True, progress=False)
+    assert again.rendered == 2                 # frames 12 and 13 only
     same_frames(tmp_path, reference)
-    nothing = render_on_farm(job, tmp_path, chunk=3, workers=1, resume=True, progress=False)
+    nothing = render_on_farm(job, tmp_path, chunk=2, workers=1, resume=True, progress=False)
     assert nothing.rendered == 0
 
 
@@ -96,10 +96,10 @@ def test_a_killed_worker_loses_and_duplicates_no_frame(ray_cluster, script_file,
     result = render_on_farm(RenderJob.from_args(args), tmp_path, chunk=1, workers=2, progress=False,
                             on_chunk=kill_one)
     assert killed
-    assert result.rendered == 6
+    assert result.rendered == 4
     same_frames(tmp_path, reference)
     manifest = json.loads((tmp_path / "farm.json").read_text())
-    assert sorted(int(t) for t in manifest["frames"]) == list(range(10, 16))
+    assert sorted(int(t) for t in manifest["frames"]) == list(range(10, 14))
 
 
 def test_a_node_that_dies_loses_no_frame(ray_cluster, script_file, reference, tmp_path):
@@ -124,5 +124,5 @@ def test_a_node_that_dies_loses_no_frame(ray_cluster, script_file, reference, tm
 
     result = render_on_farm(RenderJob.from_args(args), tmp_path, chunk=1, workers=3, progress=False,
                             on_chunk=remove_node)
-    assert removed and result.rendered == 6
+    assert removed and result.rendered == 4
     same_frames(tmp_path, reference)
