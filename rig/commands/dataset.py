@@ -32,7 +32,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="folder for the dataset")
     parser.add_argument("--seed", type=int, required=True, metavar="S", help="seed of the sampler")
     parser.add_argument("--heads", default="default", metavar="LIST",
-                        help="comma-separated heads: default and head files (default: default)")
+                        help="comma-separated heads: built-in ones by name (default, ...) and head files "
+                             "(default: default)")
     parser.add_argument("--sampler", default="expressions", choices=("expressions", "random", "combinations"),
                         help="how action units are drawn (default expressions)")
     parser.add_argument("--aus", default=None, metavar="LIST",

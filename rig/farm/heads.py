@@ -1,12 +1,18 @@
-"""The heads a dataset is rendered on: `default` (the built-in head) or head files, each
-checked in the driver so a head that cannot be read fails before any work."""
+"""The heads a dataset is rendered on: built-in heads by name (`default`, and the others
+faces_core.head.load knows) or head files, each checked in the driver so a head that
+cannot be read fails before any work."""
 from __future__ import annotations
 
 from pathlib import Path
 
 from faces_base.errors import FileFormatError, UserError
 
-BUILT_IN = {"default": None}     # name -> head file (None: the built-in head)
+try:                             # the built-in heads load_head knows by name
+    from faces_core.head.load import BUILT_IN_HEADS
+except ImportError:
+    BUILT_IN_HEADS = ("default",)
+# name -> what the workers pass to load_head (None: the default head)
+BUILT_IN = {name: (None if name == "default" else name) for name in BUILT_IN_HEADS}
 
 
 def parse_heads(text: str | None) -> tuple[tuple[str | None, ...], tuple[str, ...]]:
@@ -36,7 +42,7 @@ def check_heads(paths: tuple[str | None, ...]) -> None:
     from faces_core.head.load import load_head
 
     for path in paths:
-        if path is None:
+        if path is None or path in BUILT_IN:
             continue
         try:
             load_head(path)

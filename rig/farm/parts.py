@@ -32,14 +32,17 @@ def vertex_parts(head: Head) -> np.ndarray:
     if head.vertex_material is None:
         return np.full(head.vertex_count, ids["skin"], dtype=np.uint8)
     parts = table[np.asarray(head.vertex_material, dtype=np.int64)]
-    for part, rule in _table().get("refine", {}).items():
-        if rule["material"] not in head.material_names:
+    for rule in _table().get("refine", []):
+        material = rule.get("material")
+        if material is not None and material not in head.material_names:
             continue
         chosen = np.zeros(head.vertex_count, dtype=bool)
         for group in rule["groups"]:
             if group in head.groups:
                 chosen[head.groups[group]] = True
-        parts[chosen & head.material_mask(rule["material"])] = ids[part]
+        if material is not None:
+            chosen &= head.material_mask(material)
+        parts[chosen] = ids[rule["part"]]
     return parts
 
 
