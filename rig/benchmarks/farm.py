@@ -62,19 +62,16 @@ def _dataset_run(size: int, count: int, workers: int, out: Path) -> tuple[float,
 
 
 def _farm_render(script: Path, workers: int, out: Path) -> float:
-    from rig.commands.farm import register as register_farm
     from rig.farm.render_farm import render_on_farm
-    from rig.farm.render_job import RenderJob
+    from rig.farm.render_job import render_job
 
-    parser = argparse.ArgumentParser()
-    register_farm(parser.add_subparsers())
-    args = parser.parse_args(["farm", "render", str(script), "--out", str(out), "--size", "256x256"])
+    job = render_job([str(script), "--size", "256x256"])
     stamps: list[float] = []
 
     def stamp(actors, done):
         stamps.append(time.perf_counter())
 
-    render_on_farm(RenderJob.from_args(args), out, chunk=2, workers=workers, progress=False, on_chunk=stamp)
+    render_on_farm(job, out, chunk=2, workers=workers, progress=False, on_chunk=stamp)
     return 2 * _steady_rate(stamps, workers)
 
 

@@ -16,7 +16,8 @@ from typing import Any
 
 from faces_base.errors import UserError
 from faces_core.render.frames import FrameSource, parse_frame_range
-from faces_core.render.options import image_size, load_head_for, load_inputs
+from faces_core.render.options import (add_head_options, add_view_options, image_size, load_head_for,
+                                        load_inputs)
 
 TAKE_MANIFEST = "take.toml"   # a take folder's manifest (rig.takes.take), beside its frames.tsv
 TAKE_SCRIPT = "take.scr"      # a take's fitted script, used when the folder has no frames
@@ -86,3 +87,13 @@ def _input_bytes(path: Path) -> bytes:
         return path.read_bytes()
     except OSError:
         return b""
+
+
+def render_job(argv: list[str]) -> RenderJob:
+    """A job from `faces render`-style arguments (SCRIPT... and the head and view options),
+    for Python callers such as the benchmark."""
+    parser = argparse.ArgumentParser(prog="render job")
+    parser.add_argument("scripts", type=Path, nargs="+")
+    add_head_options(parser)
+    add_view_options(parser)
+    return RenderJob.from_args(parser.parse_args(argv))

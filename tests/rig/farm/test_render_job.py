@@ -54,3 +54,10 @@ def test_a_manifest_of_other_inputs_is_refused_on_resume(tmp_path):
     with pytest.raises(UserError, match="other inputs"):
         RenderManifest.load(tmp_path, "two")
     assert not RenderManifest.load(tmp_path, "one").finished(tmp_path, [3])   # the frame file is missing
+
+
+def test_a_job_from_render_arguments_is_the_commands_job(script_file, tmp_path):
+    from rig.farm.render_job import render_job
+
+    assert render_job([str(script_file), "--size", "64x64"]).options == \
+        job_for(script_file, "--out", tmp_path / "o", "--size", "64x64").options
