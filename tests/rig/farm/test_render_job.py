@@ -61,3 +61,15 @@ def test_a_job_from_render_arguments_is_the_commands_job(script_file, tmp_path):
 
     assert render_job([str(script_file), "--size", "64x64"]).options == \
         job_for(script_file, "--out", tmp_path / "o", "--size", "64x64").options
+
+
+def test_a_recorded_take_plays_its_frames(tmp_path):
+    from rig.takes.take import TakeRecorder
+
+    take = tmp_path / "take_002"
+    with TakeRecorder.create(take, {"fps": 25.0, "head": "default"}, ["AU12", "AU26"], ["tablet"]) as rec:
+        for frame in range(3, 7):
+            rec.write_frame(frame, frame / 25.0, {"AU12": frame / 10.0, "AU26": 0.2}, {"tablet": frame})
+    _, source, frames = job_for(take, "--out", tmp_path / "o").load()
+    assert list(frames) == [3, 4, 5, 6] and source.fps == 25.0
+    assert source.state(5).intensities["AU12"] == 0.5
