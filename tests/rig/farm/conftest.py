@@ -1,8 +1,9 @@
 """One local two-node Ray cluster (ray.cluster_utils.Cluster) for the farm's tests, with
-its temporary files under a temporary folder; RAY_ADDRESS from the environment is
+its temporary files and its authentication token under a temporary folder; RAY_ADDRESS from the environment is
 ignored, and Ray is shut down after the tests."""
 from __future__ import annotations
 
+import secrets
 import shutil
 import tempfile
 
@@ -37,6 +38,7 @@ def ray_cluster():
     # A short path: Ray's socket names must fit in 107 bytes.
     temp = tempfile.mkdtemp(prefix="rayt")
     mp.setenv("RAY_TMPDIR", temp)             # Ray's session files and its ray_current_cluster
+    mp.setenv("RAY_AUTH_TOKEN", secrets.token_hex(32))   # Ray would otherwise write ~/.ray/auth_token
     cluster = Cluster(initialize_head=True, head_node_args={
         "num_cpus": 1, "include_dashboard": False})
     cluster.add_node(num_cpus=1)
