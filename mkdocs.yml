@@ -77,6 +77,7 @@ nav:
       - The studio: studio.md
       - What the studio refuses: studio-security.md
   - Export: export.md
+  - Render farm and datasets: farm.md
   - Benchmarks: benchmarks.md
   - Devices and simulators:
       - The device interface: devices.md
