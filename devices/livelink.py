@@ -99,7 +99,8 @@ def decode_packet(data: bytes) -> LiveLinkFrame:
 
 
 def encode_packet(frame: LiveLinkFrame, *, version: int = VERSION) -> bytes:
-    """The packet Live Link Face sends for `frame` (the simulator's encoder, and tests')."""
+    """The packet Live Link Face sends for `frame`: `decode_packet` read backwards (the simulated
+    phone and the rig's Live Link output send it)."""
     ident, subject = frame.device_id.encode("utf-8"), frame.subject.encode("utf-8")
     return (struct.pack(">BI", version, len(ident)) + ident + struct.pack(">I", len(subject)) + subject
             + struct.pack(">ifiiB", frame.frame, frame.subframe, frame.fps[0], frame.fps[1], len(frame.values))

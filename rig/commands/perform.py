@@ -19,6 +19,7 @@ examples:
   faces perform configs/livelink.toml --calibrate 6   # neutral face, then full range: written into the mapping
   faces perform configs/livelink.toml --host 0.0.0.0  # hear a phone on the network (not only this machine)
   faces perform configs/openface.toml --send "osc://127.0.0.1:39540?profile=vmc"   # VSeeFace follows the face
+  faces perform configs/midi_faders.toml --send "livelink://127.0.0.1:11111?subject=MetaHuman"   # so does Unreal
 
 Without a display (or with --headless) the frames go to a video as they are made
 (--video; else take.mp4 in the take, or ./faces-perform-N.mp4) and a one-line status
@@ -59,8 +60,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         help="network trackers (livelink://, osc://) listen on HOST instead of 127.0.0.1: "
                              "anyone who can reach it can drive the face")
     parser.add_argument("--send", metavar="URL",
-                        help="send each frame over OSC: osc://HOST:PORT?profile=vmc (ARKit blendshapes, then "
-                             "Apply) or profile=faces (/faces/AU12L f)")
+                        help="send each frame: osc://HOST:PORT?profile=vmc (ARKit blendshapes over OSC, then "
+                             "Apply) or profile=faces (/faces/AU12L f); livelink://HOST:PORT?subject=NAME "
+                             "(Live Link Face packets for Unreal: blendshapes, head and eyes)")
     parser.set_defaults(func=run)
 
 

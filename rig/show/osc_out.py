@@ -29,7 +29,9 @@ from pythonosc.osc_message_builder import OscMessageBuilder
 
 from devices.url import parse_url
 from faces_base.errors import UserError
+from rig.show.arkit_out import blendshape_values
 from rig.show.listener import ShowListener
+from rig.show.senders import send_address
 
 if TYPE_CHECKING:
     from rig.show.loop import FrameReport, PerformanceLoop
@@ -46,23 +48,6 @@ def _message(address: str, *args: object):
     return builder.build()
 
 
-def _unsided(target: str) -> str:
-    return target[:-1] if target.startswith("AU") and target[-1] in "LR" else target
-
-
-def blendshape_values(values: Mapping[str, float], inverse: Mapping[str, list[str]]) -> dict[str, float]:
-    """Each mapped blendshape's value from the frame's targets (see the module docstring)."""
-    out: dict[str, float] = {}
-    for target, shapes in inverse.items():
-        base = _unsided(target)
-        v = max(values.get(target, 0.0), values.get(base, 0.0))
-        if base == target:          # an unsided shape (browInnerUp <- AU1) follows either side too
-            v = max(v, values.get(base + "L", 0.0), values.get(base + "R", 0.0))
-        for shape in shapes:
-            out[shape] = float(v)
-    return out
-
-
 class OscSender(ShowListener):
     """Sends each frame's values to one OSC receiver; see the module docstring."""
 
@@ -73,15 +58,7 @@ class OscSender(ShowListener):
         parsed.check_options(["profile", "case"])
         self.profile = parsed.get_choice("profile", PROFILES, "vmc") or "vmc"
         pascal = (parsed.get_choice("case", ("arkit", "pascal"), "arkit") or "arkit") == "pascal"
-        host, _, port_text = parsed.target.strip("/").rpartition(":")
-        try:
-            port = int(port_text)
-        except ValueError:
-            raise UserError(f"--send {url!r}: expected osc://HOST:PORT, e.g. osc://127.0.0.1:39539?profile=vmc") \
-                from None
-        if not 0 < port < 65536:
-            raise UserError(f"--send {url!r}: port {port} is not in 1..65535")
-        self.address = (host.strip("[]") or "127.0.0.1", port)
+        self.address = send_address(url, parsed, "osc://127.0.0.1:39539?profile=vmc")
         self.url = url
         self.sent = 0
         self.errors = 0

@@ -10,8 +10,8 @@
 Opening loads the mapping, makes the head's engine and renderer and warms them up (so the
 first frames are not the slow ones), creates the take when recording (each device writes
 its raw log into it), opens the mapping's devices and the outputs (window or video and
-status line, OSC out), and joins them in a `PerformanceLoop` whose listeners are, in
-order: the take, the HUD and outputs, OSC out, the storyboard, then the caller's
+status line, OSC or Live Link out), and joins them in a `PerformanceLoop` whose listeners are, in
+order: the take, the HUD and outputs, the sender (--send), the storyboard, then the caller's
 (`listeners=`, or `show.listen(...)` before `run`). `run` runs the loop, closes the
 devices and makes one last frame of what they delivered before closing. Leaving the block
 tells every listener the show stopped (the video is finished, the take closed) and closes
@@ -37,6 +37,7 @@ if TYPE_CHECKING:
     from faces_core.engine.engine import Engine
     from faces_core.render.renderer import Renderer
     from rig.mapping.state import Mapping, MappingState
+    from rig.show.livelink_out import LiveLinkSender
     from rig.show.osc_out import OscSender
     from rig.show.output import Storyboard
     from rig.show.recording import TakeRecording
@@ -62,7 +63,7 @@ class Show:
     take_dir: Path | None
     devices: dict[str, Device]
     outputs: list[ShowListener]
-    sender: OscSender | None
+    sender: OscSender | LiveLinkSender | None
     storyboard: Storyboard | None
     loop: PerformanceLoop
 
@@ -78,7 +79,7 @@ class Show:
 
         `fps` None: the mapping's, else 60. `record`: the take folder to make (a new one).
         `headless`, `video`, `status`: the outputs, when `render` (rig.show.output.choose_outputs).
-        `send`: an osc:// URL each frame's values are sent to. `storyboard`: keep frame images."""
+        `send`: an osc:// or livelink:// URL each frame is sent to (rig.show.senders). `storyboard`: keep frame images."""
         show = cls()
         with ExitStack() as undo:
             show._build(undo, mapping, head=head, fps=fps, size=size, render=render, samples=samples, host=host,
@@ -113,9 +114,9 @@ class Show:
         self.urls = dict(urls)
         self.sender = None
         if send:
-            from rig.show.osc_out import OscSender
+            from rig.show.senders import open_sender
 
-            self.sender = OscSender(send)
+            self.sender = open_sender(send)  # type: ignore[assignment]
             undo.callback(self.sender.close)
         self.state = MappingState(self.mapping)
         from faces_core.head.load import SHOW_HEAD

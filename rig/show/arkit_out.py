@@ -1,0 +1,75 @@
+"""A frame's target values as ARKit channels: the ARKit -> FACS table read backwards.
+
+What the rig sends to ARKit-speaking receivers (VMC avatars over OSC, Unreal over Live
+Link) is worked out here once:
+
+- a blendshape takes its AU's intensity (the inverse of the table: mouthSmileLeft <-
+  AU12L, or AU12 when the mapping drives both sides at once; mouthPressLeft and
+  mouthPressRight both <- AU24); blendshapes the table leaves unmapped are 0;
+- an angle the table routes to a pair of AUs (headYaw: negative AU52, positive AU51) is
+  the positive AU's intensity less the negative one's, in the table's -1..1;
+- the eyes' yaw and pitch, when the frame has gaze targets, are the angles (radians) at
+  which each eye looks at its gaze point, positive towards the subject's left (+x) and
+  up, as ``leftEyeYaw`` positive drives AU61L (eyes turn left) in the table.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+from devices.arkit import ANGLES, BLENDSHAPES, CHANNELS
+from rig.mapping.face_table import FaceTable
+
+
+def _unsided(target: str) -> str:
+    return target[:-1] if target.startswith("AU") and target[-1] in "LR" else target
+
+
+def _value(values: Mapping[str, float], target: str) -> float:
+    """A target's value, also when the mapping drives its sided or unsided form."""
+    base = _unsided(target)
+    v = max(values.get(target, 0.0), values.get(base, 0.0))
+    if base == target:          # an unsided shape (browInnerUp <- AU1) follows either side too
+        v = max(v, values.get(base + "L", 0.0), values.get(base + "R", 0.0))
+    return float(v)
+
+
+def blendshape_values(values: Mapping[str, float], inverse: Mapping[str, list[str]]) -> dict[str, float]:
+    """Each mapped blendshape's value from the frame's targets (see the module docstring)."""
+    out: dict[str, float] = {}
+    for target, shapes in inverse.items():
+        v = _value(values, target)
+        for shape in shapes:
+            out[shape] = v
+    return out
+
+
+def gaze_angles(values: Mapping[str, float]) -> dict[str, float] | None:
+    """Each eye's yaw and pitch (radians) towards its gaze point; None when the frame has no gaze."""
+    if not any(name.startswith("gaze") for name in values):
+        return None
+    from rig.mapping.targets import AXES, GAZE_REST
+
+    out: dict[str, float] = {}
+    for eye, group in (("leftEye", "gaze_l"), ("rightEye", "gaze_r")):
+        x, y, z = (values.get(f"gaze.{a}", GAZE_REST[a]) + values.get(f"{group}.{a}", 0.0) for a in AXES)
+        z = max(z, 1e-3)
+        out[eye + "Yaw"] = math.atan2(x, z)
+        out[eye + "Pitch"] = math.atan2(y, math.hypot(x, z))
+    return out
+
+
+def channel_values(values: Mapping[str, float], table: FaceTable) -> tuple[float, ...]:
+    """All 61 channels (devices.arkit.CHANNELS order) of one frame, as Live Link Face sends them."""
+    shapes = blendshape_values(values, table.inverse())
+    angles: dict[str, float] = {}
+    routes = table.routes()
+    for name in ANGLES:
+        route = routes[name]
+        if route.bipolar:
+            negative, positive = route.targets
+            angles[name] = _value(values, positive) - _value(values, negative)
+    angles.update(gaze_angles(values) or {})
+    out = [shapes.get(name, 0.0) for name in BLENDSHAPES] + [angles.get(name, 0.0) for name in ANGLES]
+    assert len(out) == len(CHANNELS)
+    return tuple(out)
