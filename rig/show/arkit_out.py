@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-from devices.arkit import ANGLES, BLENDSHAPES, CHANNELS
+from devices.arkit import ANGLES, BLENDSHAPES
 from rig.mapping.face_table import FaceTable
 
 
@@ -70,6 +70,4 @@ def channel_values(values: Mapping[str, float], table: FaceTable) -> tuple[float
             negative, positive = route.targets
             angles[name] = _value(values, positive) - _value(values, negative)
     angles.update(gaze_angles(values) or {})
-    out = [shapes.get(name, 0.0) for name in BLENDSHAPES] + [angles.get(name, 0.0) for name in ANGLES]
-    assert len(out) == len(CHANNELS)
-    return tuple(out)
+    return tuple(shapes.get(name, 0.0) for name in BLENDSHAPES) + tuple(angles.get(name, 0.0) for name in ANGLES)

@@ -79,7 +79,8 @@ class Show:
 
         `fps` None: the mapping's, else 60. `record`: the take folder to make (a new one).
         `headless`, `video`, `status`: the outputs, when `render` (rig.show.output.choose_outputs).
-        `send`: an osc:// or livelink:// URL each frame is sent to (rig.show.senders). `storyboard`: keep frame images."""
+        `send`: an osc:// or livelink:// URL each frame is sent to (rig.show.senders).
+        `storyboard`: keep frame images."""
         show = cls()
         with ExitStack() as undo:
             show._build(undo, mapping, head=head, fps=fps, size=size, render=render, samples=samples, host=host,

@@ -91,7 +91,8 @@ def test_a_failed_send_is_counted_not_raised():
 
 
 def test_frame_rate_as_a_fraction():
-    assert frame_rate(60.0) == (60, 1) and frame_rate(29.97) == (2997, 100) and frame_rate(30000 / 1001) == (30000, 1001)
+    assert frame_rate(60.0) == (60, 1) and frame_rate(29.97) == (2997, 100)
+    assert frame_rate(30000 / 1001) == (30000, 1001)
 
 
 @pytest.mark.parametrize("url, expected", [
