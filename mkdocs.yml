@@ -63,6 +63,7 @@ nav:
   - Perform live:
       - The live rig (faces perform): perform.md
       - Face trackers: face-trackers.md
+      - "Live Link out (Unreal, MetaHumans)": livelink-out.md
       - How a show is built: show.md
   - Record and edit takes:
       - Takes: takes.md

@@ -63,6 +63,8 @@ def test_channels_come_from_the_table_read_backwards():
                                                  "gaze_r.x": -2.0}, table)))
     assert looking["leftEyeYaw"] == pytest.approx(math.pi / 4)  # towards +x, the subject's left
     assert looking["rightEyeYaw"] == 0.0 and looking["leftEyePitch"] == 0.0
+    by_aus = dict(zip(CHANNELS, channel_values({"AU61L": 0.5, "AU64R": 0.25}, table)))   # no gaze: the eye AUs
+    assert by_aus["leftEyeYaw"] == 0.5 and by_aus["rightEyePitch"] == -0.25
     up = dict(zip(CHANNELS, channel_values({"gaze.y": 2.0}, table)))
     assert up["leftEyePitch"] == up["rightEyePitch"] == pytest.approx(math.pi / 4)
 
