@@ -1,1 +1,1 @@
-"""The show: the performance loop, its outputs (window, video, HUD, OSC) and setting a show up."""
+"""The show: the performance loop, its outputs (window, video, HUD, OSC, Live Link) and setting a show up."""

@@ -59,15 +59,24 @@ def gaze_angles(values: Mapping[str, float]) -> dict[str, float] | None:
     return out
 
 
+class ArkitChannels:
+    """The 61 channels (devices.arkit.CHANNELS order) of a frame, as Live Link Face sends
+    them; the table is read backwards once, each frame only looks values up."""
+
+    def __init__(self, table: FaceTable):
+        self.inverse = table.inverse()
+        routes = table.routes()
+        #: angle -> (negative, positive) target, for the angles the table routes to AUs
+        self.angle_targets = {name: routes[name].targets for name in ANGLES if routes[name].bipolar}
+
+    def of(self, values: Mapping[str, float]) -> tuple[float, ...]:
+        shapes = blendshape_values(values, self.inverse)
+        angles = {name: _value(values, positive) - _value(values, negative)
+                  for name, (negative, positive) in self.angle_targets.items()}
+        angles.update(gaze_angles(values) or {})
+        return tuple(shapes.get(name, 0.0) for name in BLENDSHAPES) + tuple(angles.get(name, 0.0) for name in ANGLES)
+
+
 def channel_values(values: Mapping[str, float], table: FaceTable) -> tuple[float, ...]:
-    """All 61 channels (devices.arkit.CHANNELS order) of one frame, as Live Link Face sends them."""
-    shapes = blendshape_values(values, table.inverse())
-    angles: dict[str, float] = {}
-    routes = table.routes()
-    for name in ANGLES:
-        route = routes[name]
-        if route.bipolar:
-            negative, positive = route.targets
-            angles[name] = _value(values, positive) - _value(values, negative)
-    angles.update(gaze_angles(values) or {})
-    return tuple(shapes.get(name, 0.0) for name in BLENDSHAPES) + tuple(angles.get(name, 0.0) for name in ANGLES)
+    """All 61 channels of one frame (see `ArkitChannels`)."""
+    return ArkitChannels(table).of(values)

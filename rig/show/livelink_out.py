@@ -26,7 +26,7 @@ import numpy as np
 from devices.livelink import DEFAULT_PORT, LiveLinkFrame, encode_packet
 from devices.url import parse_url
 from faces_base.errors import UserError
-from rig.show.arkit_out import channel_values
+from rig.show.arkit_out import ArkitChannels
 from rig.show.listener import ShowListener
 from rig.show.senders import send_address
 
@@ -59,7 +59,7 @@ class LiveLinkSender(ShowListener):
             raise UserError(f"--send {url!r}: the subject name is longer than {MAX_SUBJECT} bytes")
         self.address = send_address(url, parsed, f"livelink://127.0.0.1:{DEFAULT_PORT}?subject=MetaHuman")
         self.device_id = str(uuid.uuid5(uuid.NAMESPACE_URL, f"faces-rig:livelink:{self.subject}")).upper()
-        self.table = load_face_table(table_path)
+        self.channels = ArkitChannels(load_face_table(table_path))
         self.url = url
         self.sent = 0
         self.errors = 0
@@ -68,7 +68,7 @@ class LiveLinkSender(ShowListener):
     def packet(self, values: Mapping[str, float], frame: int, fps: float) -> bytes:
         """The Live Link Face packet of one frame."""
         return encode_packet(LiveLinkFrame(self.device_id, self.subject, frame, 0.0, frame_rate(fps),
-                                           channel_values(values, self.table)))
+                                           self.channels.of(values)))
 
     def send(self, values: Mapping[str, float], frame: int, fps: float) -> None:
         try:

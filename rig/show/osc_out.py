@@ -7,7 +7,8 @@ target values in one OSC bundle (python-osc builds it) over UDP:
   ``/VMC/Ext/Blend/Val (s name)(f value)``, then ``/VMC/Ext/Blend/Apply`` (the VMC
   protocol's marionette messages). A blendshape takes its AU's intensity (the inverse of
   the table: mouthSmileLeft <- AU12L, or AU12 when the mapping drives both sides at
-  once; mouthPressLeft and mouthPressRight both <- AU24). Names are Apple's
+  once; mouthPressLeft and mouthPressRight both <- AU24; rig.show.arkit_out, shared with
+  Live Link out). Names are Apple's
   (``mouthSmileLeft``); ``case=pascal`` writes PerfectSync's ``MouthSmileLeft``.
 - ``faces``: ``/faces/AU12L f`` for every action-unit target, what ``osc://?profile=faces``
   reads back.
