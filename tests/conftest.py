@@ -93,18 +93,11 @@ def nod_animation():
     return NodAnimation
 
 
-def start_studio(workspace: Path, token: str | None = None):
-    """A studio server on a thread, on 127.0.0.1 and a free port (close() it when done)."""
-    from rig.studio.server import ServerThread, StudioServer
-    from rig.studio.state import Studio
-    from rig.studio.workspace import Workspace
-
-    return ServerThread(StudioServer(Studio(Workspace(workspace)), token=token))
-
-
 @pytest.fixture(scope="module")
 def studio_server(tmp_path_factory):
     """One studio server for a test module, its workspace a fresh folder."""
+    from studio_support import start_studio
+
     server = start_studio(tmp_path_factory.mktemp("studio"))
     yield server
     server.close()

@@ -79,7 +79,9 @@ def four_device_take(tmp_path_factory):
     folder = tmp_path_factory.mktemp("rig")
     mapping = write_rig(folder)
     take_dir = folder / "take"
-    result = perform(mapping, PerformOptions(headless=True, record=take_dir, size=(96, 96), status=False))
+    # the generated head: this exercises the devices and the take, not the face
+    result = perform(mapping, PerformOptions(headless=True, record=take_dir, size=(96, 96), status=False,
+                                             head="default"))
     return result, take_dir
 
 

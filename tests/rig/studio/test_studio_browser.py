@@ -350,7 +350,7 @@ def test_the_rig_panel_records_a_take_that_opens_in_the_timeline(page):
 
 
 def test_a_fresh_workspace_starts_the_rig_from_the_pages_sliders_or_a_shipped_mapping(browser, tmp_path):
-    from conftest import start_studio
+    from studio_support import start_studio
 
     (tmp_path / "fresh").mkdir()
     server = start_studio(tmp_path / "fresh")

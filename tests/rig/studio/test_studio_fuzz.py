@@ -13,7 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import start_studio
+from studio_support import start_studio
 from test_studio_server import page, reply
 
 from faces_base.errors import UserError

@@ -15,7 +15,7 @@ import time
 
 import pytest
 
-from conftest import start_studio
+from studio_support import start_studio
 from test_studio_server import get, page, reply
 
 from rig.benchmarks.studio import stalled_page

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import start_studio
+from studio_support import start_studio
 from test_studio_server import page, reply
 
 _opened: list[str] = []

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from websockets.sync.client import connect
 
-from conftest import start_studio
+from studio_support import start_studio
 from faces_base.errors import UserError
 from repo import ROOT
 

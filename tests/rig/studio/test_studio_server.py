@@ -10,7 +10,7 @@ import pytest
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
-from conftest import start_studio
+from studio_support import start_studio
 from rig.studio.protocol import MAX_MESSAGE
 
 
