@@ -1,0 +1,247 @@
+"""A whole rigged head fitted to digitised points [SPEC 11, thesis 3.3.3].
+
+Digitising photographs (faces_core.head.photographs) gives the points of the mesh drawn on
+the subject; they are numbered as `digitising_points` in faces_core/data/head_fit.toml
+names them, so each is a landmark every head carries. Fitting a head to them:
+
+1. a similarity (scale, rotation, translation; Procrustes) takes the head's landmarks onto
+   the points, so the head as a whole has the subject's size and place;
+2. a thin-plate spline (scipy's RBFInterpolator, smoothed for click noise) carries the
+   rest of the way, from each aligned landmark to its point; its displacement fades out
+   with the distance from the nearest point, so away from the face (the crown, the back
+   of the head, the neck) the head keeps its skull's proportions under the similarity;
+3. every part moves with that warp: skin, lids, brows, teeth, tongue, the skull mesh, the
+   jaw and neck pivots and the muscles' ends. The eyeballs move as rigid spheres: each is
+   scaled and turned by the similarity and placed so its pupil lands where the warp puts
+   it. Muscle lengths scale with the similarity; vertex groups (the muscles' zones),
+   weights and landmarks are by vertex and stay as they are.
+
+    from faces_core.head.fit import fit_head, read_digitised_points
+    points = read_digitised_points("subject.pts")
+    fitted = fit_head(load_head("realistic"), points)
+"""
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.interpolate import RBFInterpolator
+
+from faces_base.errors import FileFormatError, UserError
+from faces_base.textfile import read_toml_file
+from faces_core.data import DATA_DIR
+from faces_core.head.files import read_head
+from faces_core.head.head import Head, Muscle
+from faces_core.head.rigging import check_rigable, smoothstep
+
+SETTINGS_FILE = DATA_DIR / "head_fit.toml"
+#: muscle parameters that are lengths (scaled with the head) and directions (turned with it)
+LENGTHS = ("rs", "rf", "width", "depth", "lx", "ly")
+DIRECTIONS = ("lateral",)
+
+
+@cache
+def fit_settings() -> dict[str, Any]:
+    """faces_core/data/head_fit.toml, read once."""
+    return read_toml_file(SETTINGS_FILE, "head fit settings")[1]
+
+
+def digitising_points() -> list[str]:
+    """The landmark names of the drawn mesh's points, in their numbering order (the half face)."""
+    return list(fit_settings()["digitising_points"])
+
+
+def _mirror(name: str) -> str:
+    return name[:-2] + "_r" if name.endswith("_l") else name
+
+
+def point_names() -> list[str]:
+    """Every landmark the fit matches: the digitised half face, then the right side's mirrors."""
+    half = digitising_points()
+    return half + [_mirror(n) for n in half if n.endswith("_l")]
+
+
+def read_digitised_points(path: str | Path) -> dict[str, np.ndarray]:
+    """Landmark name -> digitised point, from a head file of digitised points (the .pts
+    `faces digitise merge` writes: the half face in number order first)."""
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"digitised points file not found: {path}")
+    positions = read_head(path).positions.astype(np.float64)
+    half = digitising_points()
+    if len(positions) < len(half):
+        raise FileFormatError(path, None, f"expected at least {len(half)} digitised points "
+                              f"({', '.join(half)}), found {len(positions)}")
+    points = {name: positions[k] for k, name in enumerate(half)}
+    for name in half:
+        if name.endswith("_l"):
+            points[_mirror(name)] = positions[half.index(name)] * np.array([-1.0, 1.0, 1.0])
+    return points
+
+
+def head_points(head: Head) -> dict[str, np.ndarray]:
+    """The head's own places of the digitising points (its landmarks)."""
+    missing = [n for n in point_names() if n not in head.landmarks]
+    if missing:
+        raise UserError(f"head {head.name!r} lacks the landmarks the fit matches: {', '.join(missing)}")
+    p = np.asarray(head.positions, dtype=np.float64)
+    return {n: p[head.landmarks[n]] for n in point_names()}
+
+
+@dataclass
+class Similarity:
+    """x -> scale * rotation @ x + translation."""
+
+    scale: float
+    rotation: np.ndarray
+    translation: np.ndarray
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return self.scale * np.asarray(x, dtype=np.float64) @ self.rotation.T + self.translation
+
+
+def procrustes(source: np.ndarray, target: np.ndarray) -> Similarity:
+    """The similarity taking `source` points nearest `target` in least squares (Umeyama)."""
+    mu_s, mu_t = source.mean(axis=0), target.mean(axis=0)
+    a, b = source - mu_s, target - mu_t
+    u, sigma, vt = np.linalg.svd(b.T @ a / len(a))
+    d = np.ones(3)
+    if np.linalg.det(u) * np.linalg.det(vt) < 0:
+        d[2] = -1.0  # a rotation, never a reflection
+    rotation = u @ np.diag(d) @ vt
+    variance = float((a ** 2).sum() / len(a))
+    scale = float((sigma * d).sum() / variance)
+    return Similarity(scale, rotation, mu_t - scale * rotation @ mu_s)
+
+
+class Warp:
+    """The similarity plus a thin-plate spline that fades out away from the points."""
+
+    def __init__(self, source: np.ndarray, target: np.ndarray, *, smoothing: float,
+                 inner: float, outer: float):
+        self.similarity = procrustes(source, target)
+        self.anchors = self.similarity(source)
+        self.spline = RBFInterpolator(self.anchors, target - self.anchors,
+                                      kernel="thin_plate_spline", smoothing=smoothing)
+        self.inner, self.outer = inner, outer
+
+    def fade(self, aligned: np.ndarray) -> np.ndarray:
+        """1 near the points, 0 beyond `outer` from the nearest, smooth between."""
+        d = np.min(np.linalg.norm(aligned[:, None, :] - self.anchors[None, :, :], axis=2), axis=1)
+        return 1.0 - smoothstep(np.clip((d - self.inner) / (self.outer - self.inner), 0.0, 1.0))
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        x = np.atleast_2d(np.asarray(x, dtype=np.float64))
+        if len(x) == 0:
+            return x.copy()
+        aligned = self.similarity(x)
+        return aligned + self.fade(aligned)[:, None] * self.spline(aligned)
+
+
+@dataclass
+class FitReport:
+    """How closely the fitted head's points land on the digitised ones, in head units."""
+
+    #: landmark -> distance in 3D from the digitised point
+    residuals: dict[str, float]
+    #: the largest miss seen from the front (x, y) and from the side (z, y)
+    front: float
+    side: float
+    scale: float
+
+    def lines(self, mm_per_unit: float = 250.0) -> list[str]:
+        worst = max(self.residuals, key=self.residuals.get)
+        return [f"similarity scale {self.scale:.3f}",
+                f"largest miss: front view {self.front * mm_per_unit:.2f} mm, side view "
+                f"{self.side * mm_per_unit:.2f} mm (in 3D {self.residuals[worst] * mm_per_unit:.2f} mm "
+                f"at {worst})"]
+
+
+def _rigid_eyes(head: Head, out: Head, warp: Warp) -> None:
+    """Each eyeball scaled and turned by the similarity, its pupil where the warp puts it."""
+    s, rotation = warp.similarity.scale, warp.similarity.rotation
+    p = np.asarray(head.positions, dtype=np.float64)
+    for side in ("l", "r"):
+        ball = head.groups.get(f"eyeball_{side}")
+        if ball is None or len(ball) == 0:
+            continue
+        pupil = p[head.landmarks[f"pupil_{side}"]] if f"pupil_{side}" in head.landmarks else p[ball].mean(axis=0)
+        moved = warp(pupil)[0]
+        out.positions[ball] = (moved + s * (p[ball] - pupil) @ rotation.T).astype(np.float32)
+        centre = head.anchors.get(f"eye_center_{side}")
+        if centre is not None:
+            out.anchors[f"eye_center_{side}"] = moved + s * rotation @ (np.asarray(centre) - pupil)
+
+
+def _muscle(m: Muscle, warp: Warp) -> Muscle:
+    s, rotation = warp.similarity.scale, warp.similarity.rotation
+    origin = warp(m.origin)[0]
+    if m.kind == "sphincter":  # the insertion marks the plane's normal: origin + unit normal
+        insertion = origin + rotation @ (np.asarray(m.insertion) - np.asarray(m.origin))
+    else:
+        insertion = warp(m.insertion)[0]
+    params: dict[str, Any] = dict(m.params)
+    for key in LENGTHS:
+        if key in params:
+            params[key] = float(params[key]) * s
+    for key in DIRECTIONS:
+        if key in params:
+            params[key] = tuple(float(v) for v in rotation @ np.asarray(params[key], dtype=np.float64))
+    if "axis" in params:
+        params["axis"] = tuple(float(v) for v in s * rotation @ np.asarray(params["axis"], dtype=np.float64))
+    return Muscle(m.name, m.kind, origin, insertion, params, m.group, m.side)
+
+
+def fit_head(head: Head, points: dict[str, np.ndarray], *, name: str | None = None,
+             settings: dict[str, Any] | None = None) -> Head:
+    """A copy of `head` warped onto the digitised points (see the module docstring)."""
+    return fit_head_with_report(head, points, name=name, settings=settings)[0]
+
+
+def fit_head_with_report(head: Head, points: dict[str, np.ndarray], *, name: str | None = None,
+                         settings: dict[str, Any] | None = None) -> tuple[Head, FitReport]:
+    """The fitted head and how closely its landmarks land on the points."""
+    cfg = (settings or fit_settings())["warp"]
+    point_anchors = (settings or fit_settings())["point_anchors"]
+    own = head_points(head)
+    names = [n for n in point_names() if n in points]
+    if len(names) < 4:
+        raise UserError(f"fitting a head needs at least 4 digitised points, found {len(names)}")
+    source = np.array([own[n] for n in names])
+    target = np.array([points[n] for n in names], dtype=np.float64)
+    if not np.all(np.isfinite(target)):
+        raise UserError("a digitised point is not a finite number")
+    span = float(np.linalg.norm(own["pupil_l"] - own["pupil_r"]))
+    if span < 1e-9:
+        raise UserError(f"head {head.name!r}: its pupils coincide; cannot measure its face")
+    try:
+        warp = Warp(source, target, smoothing=float(cfg["smoothing"]),
+                    inner=float(cfg["inner"]) * span, outer=float(cfg["outer"]) * span)
+    except np.linalg.LinAlgError:
+        raise UserError("the digitised points lie on a line or a plane; they cannot shape a head") from None
+    out = copy.deepcopy(head)
+    out.name = name or head.name
+    out.positions = warp(head.positions).astype(np.float32)
+    if head.skull_positions is not None:
+        out.skull_positions = warp(head.skull_positions).astype(np.float32)
+    _rigid_eyes(head, out, warp)
+    for key in point_anchors:
+        if key in head.anchors:
+            out.anchors[key] = warp(head.anchors[key])[0]
+    out.muscles = [_muscle(m, warp) for m in head.muscles]
+    check_rigable(out, out.name)
+    return out, fit_report(out, points, warp.similarity.scale)
+
+
+def fit_report(head: Head, points: dict[str, np.ndarray], scale: float = 1.0) -> FitReport:
+    """Distances between a head's landmarks and the digitised points, in 3D and per view."""
+    own = head_points(head)
+    names = [n for n in point_names() if n in points]
+    miss = np.array([own[n] - np.asarray(points[n], dtype=np.float64) for n in names])
+    return FitReport(residuals={n: float(np.linalg.norm(d)) for n, d in zip(names, miss)},
+                     front=float(np.max(np.linalg.norm(miss[:, [0, 1]], axis=1))),
+                     side=float(np.max(np.linalg.norm(miss[:, [2, 1]], axis=1))), scale=scale)
