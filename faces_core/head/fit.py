@@ -42,6 +42,8 @@ SETTINGS_FILE = DATA_DIR / "head_fit.toml"
 #: muscle parameters that are lengths (scaled with the head) and directions (turned with it)
 LENGTHS = ("rs", "rf", "width", "depth", "lx", "ly")
 DIRECTIONS = ("lateral",)
+#: head units within which a point is on the midline (as faces_core.head.photographs places them)
+MIDLINE = 1e-3
 
 
 @cache
@@ -76,6 +78,13 @@ def read_digitised_points(path: str | Path) -> dict[str, np.ndarray]:
     if len(positions) < len(half):
         raise FileFormatError(path, None, f"expected at least {len(half)} digitised points "
                               f"({', '.join(half)}), found {len(positions)}")
+    off = [k for k in range(len(half)) if abs(positions[k, 0]) > MIDLINE]
+    tail = positions[len(half):]
+    if len(tail) and (len(tail) != len(off)
+                      or not np.allclose(tail, positions[off] * [-1.0, 1.0, 1.0], atol=MIDLINE)):
+        raise FileFormatError(path, None, f"expected the half face's {len(half)} points, then nothing or "
+                              f"the mirror images of those off the midline (as 'faces digitise merge' "
+                              f"writes them); found {len(positions)} points that are not")
     points = {name: positions[k] for k, name in enumerate(half)}
     for name in half:
         if name.endswith("_l"):

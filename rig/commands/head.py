@@ -16,6 +16,7 @@ EPILOG = """examples:
   faces head convert mask.pts mask.head           # the thesis data file to the project's format
   faces head convert mask.head mask.obj --subdivide 2
   faces head conform default man.head --recipe man.toml   (see: faces head conform --help)
+  faces head fit subject.pts --to realistic --out me.head   # a whole head on digitised points (docs/head-fit.md)
 
 formats (by suffix): .head (the project's own, lossless), .pts (the thesis head data
 file: points then facets), .obj (Wavefront; geometry only)"""
@@ -87,6 +88,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     conform.add_argument("out", help="the file to write (.head keeps muscles and groups)")
     conform.add_argument("--recipe", required=True, help="a TOML file of [[step]] tables, applied in order")
     conform.set_defaults(func=_conform)
+
+    fit = what.add_parser("fit", help="warp a whole rigged head onto digitised points (faces digitise merge)",
+                          epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    fit.add_argument("points", help="the digitised points (.pts, .head or .obj: the half face in number order first)")
+    fit.add_argument("--to", default="realistic", metavar="HEAD",
+                     help="the head to fit: 'realistic' (default), 'default' or a head file")
+    fit.add_argument("--out", required=True, help="the head file to write (.head keeps the rig)")
+    fit.set_defaults(func=_fit)
     parser.set_defaults(func=lambda args: parser.print_help() or 0)
 
 
@@ -170,6 +179,26 @@ def _conform(args: argparse.Namespace) -> int:
     apply_recipe(conformer, steps, args.recipe)
     write_head(conformer.head, args.out)
     print(f"wrote {args.out}: {count(len(steps), 'change')} applied; {_summary(conformer.head)}")
+    return 0
+
+
+def _fit(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from faces_base.errors import UserError
+    from faces_core.head.files import write_head
+    from faces_core.head.fit import fit_head_with_report, read_digitised_points
+    from faces_core.head.load import BUILT_IN_HEADS, is_built_in_head, load_head
+
+    _check_suffix(args.out)
+    if not is_built_in_head(args.to) and not Path(args.to).is_file():
+        raise UserError(f"--to {args.to}: unknown head; expected {' or '.join(BUILT_IN_HEADS)} or a head file")
+    points = read_digitised_points(args.points)
+    head, report = fit_head_with_report(load_head(args.to), points, name=Path(args.out).stem)
+    write_head(head, args.out)
+    print(f"wrote {args.out}: {_summary(head)}")
+    for line in report.lines():
+        print(f"  {line}")
     return 0
 
 

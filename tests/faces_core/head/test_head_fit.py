@@ -1,0 +1,157 @@
+"""A whole rigged head fitted to digitised points: `faces head fit` [SPEC 11, thesis 3.3.3]."""
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+from au_measures import FLOORS, measures
+from faces_base.errors import FileFormatError, UserError
+from faces_core import Engine, load_head
+from faces_core.head.files import read_head, write_head
+from faces_core.head.fit import (digitising_points, fit_head_with_report, head_points, point_names,
+                                 procrustes, read_digitised_points)
+from faces_core.head.photographs import HalfFace, build_head
+from rig.cli import main
+
+FLOOR_IDS = [f"{au}-{name}" for au, name in FLOORS]
+
+
+def subject(p: np.ndarray) -> np.ndarray:
+    """A known face: 1.1 times as wide, with a smooth bulge on the left cheek (mirrored)."""
+    p = np.asarray(p, dtype=np.float64)
+    out = p * np.array([1.1, 1.0, 1.0])
+    out[..., 2] += 0.02 * np.exp(-((np.abs(p[..., 0]) - 0.1) ** 2 + (p[..., 1] + 0.05) ** 2) / 0.01)
+    return out
+
+
+def write_digitised(path, head, count: int | None = None) -> None:
+    """The .pts `faces digitise merge` writes for the subject: the half face, then its mirror."""
+    own = head_points(head)
+    names = digitising_points()[:count]
+    half = HalfFace({k + 1: subject(own[n]) for k, n in enumerate(names)})
+    facets = [[k, k + 1, k + 2] for k in range(1, len(names) - 1)]
+    write_head(build_head("subject", half, facets), path)
+
+
+@functools.cache
+def fitted_default():
+    head = load_head()
+    points = {n: subject(p) for n, p in head_points(head).items()}
+    fitted, report = fit_head_with_report(head, points)
+    return head, points, fitted, report
+
+
+def test_the_digitised_points_are_matched():
+    head, points, fitted, report = fitted_default()
+    own = head_points(fitted)
+    for name in point_names():
+        assert np.linalg.norm(own[name] - points[name]) < 2e-4, name  # 0.05 mm
+    assert max(report.front, report.side) < 2e-4
+    assert 1.0 < report.scale < 1.1
+
+
+def test_eyes_stay_spheres_and_their_centres_move_with_the_face():
+    head, points, fitted, _ = fitted_default()
+    for side in ("l", "r"):
+        ball = fitted.groups[f"eyeball_{side}"]
+        before = np.linalg.norm(head.positions[ball] - head.anchors[f"eye_center_{side}"], axis=1)
+        after = np.linalg.norm(fitted.positions[ball] - fitted.anchors[f"eye_center_{side}"], axis=1)
+        assert after.max() - after.min() < 1e-5
+        assert after.mean() == pytest.approx(before.mean() * fitted_default()[3].scale, rel=1e-4)
+        # the pupil sits where the subject's is
+        assert np.linalg.norm(fitted.positions[fitted.landmarks[f"pupil_{side}"]] - points[f"pupil_{side}"]) < 2e-4
+
+
+def test_away_from_the_points_the_head_keeps_its_proportions():
+    head, points, fitted, report = fitted_default()
+    names = point_names()
+    similarity = procrustes(np.array([head_points(head)[n] for n in names]), np.array([points[n] for n in names]))
+    p = head.positions.astype(np.float64)
+    back = head.groups["skin"][np.argsort(p[head.groups["skin"], 2])[:50]]  # the back of the head
+    assert np.abs(fitted.positions[back] - similarity(p[back])).max() < 1e-5
+    # while the face itself took the subject's shape, not just the similarity's
+    nose = head.landmarks["cheek_l"]
+    assert np.linalg.norm(fitted.positions[nose] - similarity(p[nose])[0]) > 2e-3
+
+
+def test_teeth_skull_muscles_and_pivots_come_along():
+    head, _, fitted, _ = fitted_default()
+    for group in ("teeth_upper", "teeth_lower", "lid_upper_l", "brow_l"):
+        moved = np.linalg.norm(fitted.positions[head.groups[group]] - head.positions[head.groups[group]], axis=1)
+        assert moved.min() > 1e-4, group
+    assert fitted.skull_positions.shape == head.skull_positions.shape
+    assert not np.allclose(fitted.skull_positions, head.skull_positions)
+    assert [m.name for m in fitted.muscles] == [m.name for m in head.muscles]
+    zygomaticus = next(m for m in fitted.muscles if m.name.startswith("zygomaticus_major_l"))
+    assert zygomaticus.origin[0] > next(m for m in head.muscles if m.name == zygomaticus.name).origin[0]
+    assert not np.allclose(fitted.anchors["jaw_pivot_l"], head.anchors["jaw_pivot_l"])
+    assert np.array_equal(fitted.anchors["lid_close_l"], head.anchors["lid_close_l"])  # a setting, not a place
+
+
+@pytest.mark.parametrize("au,name", list(FLOORS), ids=FLOOR_IDS)
+def test_the_fitted_head_passes_the_action_unit_floors(au, name):
+    value = fitted_measures()[au][name]
+    assert value >= FLOORS[(au, name)], f"{au} {name}: {value:.1f} mm < {FLOORS[(au, name)]} mm"
+
+
+@functools.cache
+def fitted_measures():
+    return measures(Engine(fitted_default()[2]))
+
+
+def test_faces_head_fit_writes_a_head_that_loads_and_animates(tmp_path, capsys):
+    pts = tmp_path / "subject.pts"
+    write_digitised(pts, load_head())
+    out = tmp_path / "me.head"
+    assert main(["head", "fit", str(pts), "--to", "realistic", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "wrote" in printed and "largest miss: front view" in printed
+    head = load_head(out)
+    assert head.name == "me" and len(head.muscles) == len(load_head("realistic").muscles)
+    points = read_digitised_points(pts)
+    own = head_points(head)
+    assert max(np.linalg.norm(own[n] - points[n]) for n in point_names()) < 1e-3  # 0.25 mm
+    frame = Engine(head).evaluate({"AU12": 1.0})
+    corner = head.landmarks["mouth_corner_l"]
+    assert np.linalg.norm(np.asarray(frame.positions)[corner] - head.positions[corner]) * 250.0 > 5.0
+
+
+def test_reading_digitised_points_mirrors_the_half_face(tmp_path):
+    pts = tmp_path / "subject.pts"
+    write_digitised(pts, load_head())
+    points = read_digitised_points(pts)
+    assert set(points) == set(point_names())
+    assert points["mouth_corner_r"] == pytest.approx(points["mouth_corner_l"] * np.array([-1, 1, 1]))
+    assert read_head(pts).vertex_count == len(point_names())  # merge's mirror, read past
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["few.pts", "--to", "default"], "few.pts: expected at least 18 digitised points"),
+    (["missing.pts", "--to", "default"], "digitised points file not found: "),
+    (["subject.pts", "--to", "nowhere"], "--to nowhere: unknown head; expected default or realistic"),
+    (["subject.pts", "--to", "default", "--out-suffix", ".txt"], "unknown head file type '.txt'"),
+])
+def test_bad_input_gives_one_line_and_no_file(tmp_path, capsys, monkeypatch, argv, message):
+    monkeypatch.chdir(tmp_path)
+    write_digitised(tmp_path / "subject.pts", load_head())
+    write_digitised(tmp_path / "few.pts", load_head(), count=5)
+    out = "x.txt" if "--out-suffix" in argv else "x.head"
+    argv = [a for a in argv if a not in ("--out-suffix", ".txt")]
+    assert main(["head", "fit", *argv, "--out", out]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+    assert not (tmp_path / out).exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["few.pts", "subject.pts"]
+
+
+def test_too_few_points_in_python_name_the_file(tmp_path):
+    write_digitised(tmp_path / "few.pts", load_head(), count=5)
+    with pytest.raises(FileFormatError, match="found 8"):  # 5 and the mirrors of 3
+        read_digitised_points(tmp_path / "few.pts")
+    write_digitised(tmp_path / "twelve.pts", load_head(), count=12)  # 12 + 7 mirrored: 19 points
+    with pytest.raises(FileFormatError, match="found 19 points that are not"):
+        read_digitised_points(tmp_path / "twelve.pts")
+    with pytest.raises(UserError, match="at least 4"):
+        fit_head_with_report(load_head(), {"nose_tip": np.zeros(3)})
