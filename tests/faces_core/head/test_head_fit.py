@@ -150,8 +150,8 @@ def test_too_few_points_in_python_name_the_file(tmp_path):
     write_digitised(tmp_path / "few.pts", load_head(), count=5)
     with pytest.raises(FileFormatError, match="found 8"):  # 5 and the mirrors of 3
         read_digitised_points(tmp_path / "few.pts")
-    write_digitised(tmp_path / "twelve.pts", load_head(), count=12)  # 12 + 7 mirrored: 19 points
-    with pytest.raises(FileFormatError, match="found 19 points that are not"):
+    write_digitised(tmp_path / "twelve.pts", load_head(), count=12)  # 12 + 8 mirrored: 20 points
+    with pytest.raises(FileFormatError, match="found 20 points that are not"):
         read_digitised_points(tmp_path / "twelve.pts")
     with pytest.raises(UserError, match="at least 4"):
         fit_head_with_report(load_head(), {"nose_tip": np.zeros(3)})
