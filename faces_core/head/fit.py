@@ -23,6 +23,7 @@ names them, so each is a landmark every head carries. Fitting a head to them:
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -36,6 +37,7 @@ from faces_base.textfile import read_toml_file
 from faces_core.data import DATA_DIR
 from faces_core.head.files import read_head
 from faces_core.head.head import Head, Muscle
+from faces_core.head.photographs import View
 from faces_core.head.rigging import check_rigable, smoothstep
 
 SETTINGS_FILE = DATA_DIR / "head_fit.toml"
@@ -131,10 +133,14 @@ class Warp:
     """The similarity plus a thin-plate spline that fades out away from the points."""
 
     def __init__(self, source: np.ndarray, target: np.ndarray, *, smoothing: float,
-                 inner: float, outer: float):
+                 inner: float, outer: float, held: np.ndarray | None = None):
         self.similarity = procrustes(source, target)
         self.anchors = self.similarity(source)
-        self.spline = RBFInterpolator(self.anchors, target - self.anchors,
+        # places on the skull far from every point (the crown, the back, the neck) that
+        # the spline must leave where the similarity puts them
+        fixed = self.similarity(held) if held is not None and len(held) else np.zeros((0, 3))
+        self.spline = RBFInterpolator(np.r_[self.anchors, fixed],
+                                      np.r_[target - self.anchors, np.zeros_like(fixed)],
                                       kernel="thin_plate_spline", smoothing=smoothing)
         self.inner, self.outer = inner, outer
 
@@ -205,6 +211,18 @@ def _muscle(m: Muscle, warp: Warp) -> Muscle:
     return Muscle(m.name, m.kind, origin, insertion, params, m.group, m.side)
 
 
+def held_places(head: Head, points: np.ndarray, beyond: float, spacing: float) -> np.ndarray:
+    """Skin vertices farther than `beyond` from every point, one per cube of side `spacing`:
+    where the skull's proportions hold the warp."""
+    p = np.asarray(head.positions, dtype=np.float64)[head.groups.get("skin", np.arange(head.vertex_count))]
+    if len(p) == 0:
+        return np.zeros((0, 3))
+    far = np.min(np.linalg.norm(p[:, None, :] - points[None, :, :], axis=2), axis=1) > beyond
+    p = p[far]
+    _, first = np.unique(np.floor(p / spacing).astype(np.int64), axis=0, return_index=True)
+    return p[np.sort(first)]
+
+
 def fit_head(head: Head, points: dict[str, np.ndarray], *, name: str | None = None,
              settings: dict[str, Any] | None = None) -> Head:
     """A copy of `head` warped onto the digitised points (see the module docstring)."""
@@ -227,8 +245,9 @@ def fit_head_with_report(head: Head, points: dict[str, np.ndarray], *, name: str
     span = float(np.linalg.norm(own["pupil_l"] - own["pupil_r"]))
     if span < 1e-9:
         raise UserError(f"head {head.name!r}: its pupils coincide; cannot measure its face")
+    held = held_places(head, source, float(cfg["held"]) * span, float(cfg["held_spacing"]) * span)
     try:
-        warp = Warp(source, target, smoothing=float(cfg["smoothing"]),
+        warp = Warp(source, target, smoothing=float(cfg["smoothing"]), held=held,
                     inner=float(cfg["inner"]) * span, outer=float(cfg["outer"]) * span)
     except np.linalg.LinAlgError:
         raise UserError("the digitised points lie on a line or a plane; they cannot shape a head") from None
@@ -254,3 +273,30 @@ def fit_report(head: Head, points: dict[str, np.ndarray], scale: float = 1.0) ->
     return FitReport(residuals={n: float(np.linalg.norm(d)) for n, d in zip(names, miss)},
                      front=float(np.max(np.linalg.norm(miss[:, [0, 1]], axis=1))),
                      side=float(np.max(np.linalg.norm(miss[:, [2, 1]], axis=1))), scale=scale)
+
+
+def model_to_photo(h: float, y: float, view: View) -> tuple[float, float]:
+    """Model (the view's horizontal coordinate, y) -> photograph (tablet counts): the inverse
+    of faces_core.head.photographs.photo_to_model."""
+    if view.frame is None:
+        raise UserError(f"view {view.name}: no frame, so nothing to reproject into")
+    (ax, ay), (bx, by) = view.frame
+    h0, h1 = view.h_range  # type: ignore[misc]
+    v0, v1 = view.v_range
+    return ax + (h - h0) / (h1 - h0) * (bx - ax), ay + (y - v0) / (v1 - v0) * (by - ay)
+
+
+def view_misses(head: Head, view: View) -> dict[int, float]:
+    """Point number -> how far (tablet counts) the fitted head's point, reprojected into
+    this photograph (orthographically), lands from the click; hidden points are left out."""
+    half = digitising_points()
+    own = head_points(head)
+    c, s = math.cos(math.radians(view.angle)), math.sin(math.radians(view.angle))
+    misses = {}
+    for number, click in sorted(view.points.items()):
+        if click is None or not 1 <= number <= len(half):
+            continue
+        p = own[half[number - 1]]
+        x, y = model_to_photo(float(p[0] * c + p[2] * s), float(p[1]), view)
+        misses[number] = math.hypot(x - click[0], y - click[1])
+    return misses

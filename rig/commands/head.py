@@ -95,6 +95,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     fit.add_argument("--to", default="realistic", metavar="HEAD",
                      help="the head to fit: 'realistic' (default), 'default' or a head file")
     fit.add_argument("--out", required=True, help="the head file to write (.head keeps the rig)")
+    fit.add_argument("--views", nargs="+", metavar="VIEW",
+                     help="the view files the points were merged from: report how far the fitted points, "
+                          "reprojected into each photograph, land from the clicks (tablet counts)")
+    fit.add_argument("--overlay", metavar="PNG",
+                     help="also render the fitted head front and side with the digitised points over it")
     fit.set_defaults(func=_fit)
     parser.set_defaults(func=lambda args: parser.print_help() or 0)
 
@@ -187,18 +192,38 @@ def _fit(args: argparse.Namespace) -> int:
 
     from faces_base.errors import UserError
     from faces_core.head.files import write_head
-    from faces_core.head.fit import fit_head_with_report, read_digitised_points
+    from faces_core.head.fit import fit_head_with_report, read_digitised_points, view_misses
     from faces_core.head.load import BUILT_IN_HEADS, is_built_in_head, load_head
+    from faces_core.head.photographs import read_view
 
     _check_suffix(args.out)
+    if args.overlay and Path(args.overlay).suffix.lower() != ".png":
+        raise UserError(f"--overlay {args.overlay}: expected a .png file")
     if not is_built_in_head(args.to) and not Path(args.to).is_file():
         raise UserError(f"--to {args.to}: unknown head; expected {' or '.join(BUILT_IN_HEADS)} or a head file")
+    views = [read_view(v) for v in args.views or ()]
     points = read_digitised_points(args.points)
     head, report = fit_head_with_report(load_head(args.to), points, name=Path(args.out).stem)
+    overlay = None
+    if args.overlay:
+        from faces_core.render.points_overlay import points_overlay
+
+        overlay = points_overlay(head, points)
     write_head(head, args.out)
     print(f"wrote {args.out}: {_summary(head)}")
     for line in report.lines():
         print(f"  {line}")
+    for view in views:
+        misses = view_misses(head, view)
+        if misses:
+            worst = max(misses, key=misses.get)
+            print(f"  view {view.name}: reprojected points land within {misses[worst]:.2f} tablet counts "
+                  f"of the clicks (point {worst} the farthest)")
+    if overlay is not None:
+        from faces_core.render.images import write_png
+
+        write_png(args.overlay, overlay)
+        print(f"wrote {args.overlay}")
     return 0
 
 

@@ -5,14 +5,15 @@ import functools
 
 import numpy as np
 import pytest
+from PIL import Image
 
 from au_measures import FLOORS, measures
 from faces_base.errors import FileFormatError, UserError
 from faces_core import Engine, load_head
 from faces_core.head.files import read_head, write_head
 from faces_core.head.fit import (digitising_points, fit_head_with_report, head_points, point_names,
-                                 procrustes, read_digitised_points)
-from faces_core.head.photographs import HalfFace, build_head
+                                 model_to_photo, procrustes, read_digitised_points, view_misses)
+from faces_core.head.photographs import HalfFace, View, build_head, photo_to_model, write_view
 from rig.cli import main
 
 FLOOR_IDS = [f"{au}-{name}" for au, name in FLOORS]
@@ -155,3 +156,50 @@ def test_too_few_points_in_python_name_the_file(tmp_path):
         read_digitised_points(tmp_path / "twelve.pts")
     with pytest.raises(UserError, match="at least 4"):
         fit_head_with_report(load_head(), {"nose_tip": np.zeros(3)})
+
+
+def clicked_views(head) -> list[View]:
+    """The subject's front and side photographs as clicked: the half face's points at whole
+    tablet counts (the click resolution: 1 count is 0.125 mm across the front one)."""
+    own = head_points(head)
+    views = []
+    for name, angle, frame in (("front", 0.0, ((1000.0, 1000.0), (5000.0, 9000.0))),
+                               ("side", 90.0, ((1000.0, 1000.0), (9000.0, 9000.0)))):
+        view = View(name, angle, frame=frame)
+        for k, n in enumerate(digitising_points(), start=1):
+            x, y, z = subject(own[n])
+            view.points[k] = tuple(round(c) for c in model_to_photo(x if angle == 0.0 else z, y, view))
+        views.append(view)
+    return views
+
+
+def test_from_clicks_to_a_fitted_head_that_lands_on_the_clicks(tmp_path, capsys):
+    """Clicked photographs -> merge -> fit the realistic head -> reprojected into each
+    photograph, its points land within the click resolution of the clicks."""
+    front, side = clicked_views(load_head())
+    for view in (front, side):
+        write_view(view, tmp_path / f"{view.name}.view")
+    facets = tmp_path / "mask.facets"
+    facets.write_text("".join(f"3 {k} {k + 1} {k + 2}\n" for k in range(1, len(digitising_points()) - 1)))
+    pts, out, png = tmp_path / "subject.pts", tmp_path / "me.head", tmp_path / "overlay.png"
+    assert main(["digitise", "merge", str(tmp_path / "front.view"), str(tmp_path / "side.view"),
+                 "--facets", str(facets), "--out", str(pts)]) == 0
+    assert main(["head", "fit", str(pts), "--to", "realistic", "--out", str(out), "--overlay", str(png),
+                 "--views", str(tmp_path / "front.view"), str(tmp_path / "side.view")]) == 0
+    printed = capsys.readouterr().out
+    assert "view front: reprojected points land within" in printed and f"wrote {png}" in printed
+    head = read_head(out)
+    for view in (front, side):
+        misses = view_misses(head, view)
+        assert len(misses) == len(digitising_points())
+        assert max(misses.values()) <= 1.0, view.name  # one tablet count
+    image = np.asarray(Image.open(png))
+    assert image.shape[1] == 2 * image.shape[0]
+    red = (image[..., 0] > 180) & (image[..., 1] < 80) & (image[..., 2] < 80)
+    assert red[:, : image.shape[1] // 2].sum() > 50 and red[:, image.shape[1] // 2:].sum() > 50  # crosses in both views
+
+
+def test_reprojection_is_the_inverse_of_the_photograph_mapping():
+    view = View("side", 90.0, frame=((100.0, 200.0), (900.0, 1000.0)))
+    h, y = photo_to_model((345.0, 678.0), view.frame, view.h_range, view.v_range)
+    assert model_to_photo(h, y, view) == pytest.approx((345.0, 678.0))
