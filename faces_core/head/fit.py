@@ -10,11 +10,17 @@ names them, so each is a landmark every head carries. Fitting a head to them:
    rest of the way, from each aligned landmark to its point; its displacement fades out
    with the distance from the nearest point, so away from the face (the crown, the back
    of the head, the neck) the head keeps its skull's proportions under the similarity;
-3. every part moves with that warp: skin, lids, brows, teeth, tongue, the skull mesh, the
-   jaw and neck pivots and the muscles' ends. The eyeballs move as rigid spheres: each is
-   scaled and turned by the similarity and placed so its pupil lands where the warp puts
-   it. Muscle lengths scale with the similarity; vertex groups (the muscles' zones),
-   weights and landmarks are by vertex and stay as they are.
+3. every part moves with that warp: skin, lids, brows, teeth, tongue, the skull mesh and
+   the jaw and neck pivots. The eyeballs move as rigid spheres: each is scaled and turned
+   by the similarity and placed so its pupil lands where the warp puts it. Vertex groups,
+   weights and landmarks are by vertex and stay as they are;
+4. the rig is made again for the new shape: the muscles placed from the fitted landmarks
+   (faces_core.head.rigging, with their zones and the jaw and neck weights), or with
+   muscles="carry" the head's own muscles moved by the warp (ends warped, lengths scaled
+   by the similarity); then their strengths calibrated to the project's action-unit
+   magnitudes (faces_core.head.magnitudes), so every action unit moves as far as it should.
+   Placing is the default: a face much unlike the head's own leaves carried muscles'
+   reaches out of proportion with the features they pull.
 
     from faces_core.head.fit import fit_head, read_digitised_points
     points = read_digitised_points("subject.pts")
@@ -38,7 +44,8 @@ from faces_core.data import DATA_DIR
 from faces_core.head.files import read_head
 from faces_core.head.head import Head, Muscle
 from faces_core.head.photographs import View
-from faces_core.head.rigging import check_rigable, smoothstep
+from faces_core.head.magnitudes import calibrate_magnitudes
+from faces_core.head.rigging import check_rigable, rig_head, smoothstep
 
 SETTINGS_FILE = DATA_DIR / "head_fit.toml"
 #: muscle parameters that are lengths (scaled with the head) and directions (turned with it)
@@ -46,6 +53,8 @@ LENGTHS = ("rs", "rf", "width", "depth", "lx", "ly")
 DIRECTIONS = ("lateral",)
 #: head units within which a point is on the midline (as faces_core.head.photographs places them)
 MIDLINE = 1e-3
+#: how the fitted head gets its muscles (see the module docstring)
+MUSCLE_MODES = ("place", "carry")
 
 
 @cache
@@ -224,14 +233,17 @@ def held_places(head: Head, points: np.ndarray, beyond: float, spacing: float) -
 
 
 def fit_head(head: Head, points: dict[str, np.ndarray], *, name: str | None = None,
-             settings: dict[str, Any] | None = None) -> Head:
+             muscles: str = "place", settings: dict[str, Any] | None = None) -> Head:
     """A copy of `head` warped onto the digitised points (see the module docstring)."""
-    return fit_head_with_report(head, points, name=name, settings=settings)[0]
+    return fit_head_with_report(head, points, name=name, muscles=muscles, settings=settings)[0]
 
 
 def fit_head_with_report(head: Head, points: dict[str, np.ndarray], *, name: str | None = None,
-                         settings: dict[str, Any] | None = None) -> tuple[Head, FitReport]:
+                         muscles: str = "place", settings: dict[str, Any] | None = None
+                         ) -> tuple[Head, FitReport]:
     """The fitted head and how closely its landmarks land on the points."""
+    if muscles not in MUSCLE_MODES:
+        raise UserError(f"unknown muscles {muscles!r}; expected {' or '.join(MUSCLE_MODES)}")
     cfg = (settings or fit_settings())["warp"]
     point_anchors = (settings or fit_settings())["point_anchors"]
     own = head_points(head)
@@ -260,8 +272,12 @@ def fit_head_with_report(head: Head, points: dict[str, np.ndarray], *, name: str
     for key in point_anchors:
         if key in head.anchors:
             out.anchors[key] = warp(head.anchors[key])[0]
-    out.muscles = [_muscle(m, warp) for m in head.muscles]
     check_rigable(out, out.name)
+    if muscles == "carry" and head.muscles:
+        out.muscles = [_muscle(m, warp) for m in head.muscles]
+    else:
+        out = rig_head(out)
+    out = calibrate_magnitudes(out)
     return out, fit_report(out, points, warp.similarity.scale)
 
 

@@ -95,6 +95,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     fit.add_argument("--to", default="realistic", metavar="HEAD",
                      help="the head to fit: 'realistic' (default), 'default' or a head file")
     fit.add_argument("--out", required=True, help="the head file to write (.head keeps the rig)")
+    fit.add_argument("--muscles", choices=("place", "carry"), default="place",
+                     help="place: muscles placed afresh on the fitted face (default); carry: the head's own "
+                          "muscles moved by the warp. Either way calibrated to the action-unit magnitudes")
     fit.add_argument("--views", nargs="+", metavar="VIEW",
                      help="the view files the points were merged from: report how far the fitted points, "
                           "reprojected into each photograph, land from the clicks (tablet counts)")
@@ -203,7 +206,8 @@ def _fit(args: argparse.Namespace) -> int:
         raise UserError(f"--to {args.to}: unknown head; expected {' or '.join(BUILT_IN_HEADS)} or a head file")
     views = [read_view(v) for v in args.views or ()]
     points = read_digitised_points(args.points)
-    head, report = fit_head_with_report(load_head(args.to), points, name=Path(args.out).stem)
+    head, report = fit_head_with_report(load_head(args.to), points, name=Path(args.out).stem,
+                                        muscles=args.muscles)
     overlay = None
     if args.overlay:
         from faces_core.render.points_overlay import points_overlay

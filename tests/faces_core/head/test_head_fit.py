@@ -84,22 +84,47 @@ def test_teeth_skull_muscles_and_pivots_come_along():
         assert moved.min() > 1e-4, group
     assert fitted.skull_positions.shape == head.skull_positions.shape
     assert not np.allclose(fitted.skull_positions, head.skull_positions)
-    assert [m.name for m in fitted.muscles] == [m.name for m in head.muscles]
+    assert [m.name for m in fitted.muscles] == [m.name for m in head.muscles]  # placed afresh
     zygomaticus = next(m for m in fitted.muscles if m.name.startswith("zygomaticus_major_l"))
     assert zygomaticus.origin[0] > next(m for m in head.muscles if m.name == zygomaticus.name).origin[0]
     assert not np.allclose(fitted.anchors["jaw_pivot_l"], head.anchors["jaw_pivot_l"])
     assert np.array_equal(fitted.anchors["lid_close_l"], head.anchors["lid_close_l"])  # a setting, not a place
 
 
-@pytest.mark.parametrize("au,name", list(FLOORS), ids=FLOOR_IDS)
-def test_the_fitted_head_passes_the_action_unit_floors(au, name):
-    value = fitted_measures()[au][name]
-    assert value >= FLOORS[(au, name)], f"{au} {name}: {value:.1f} mm < {FLOORS[(au, name)]} mm"
+@functools.cache
+def fitted(which: str, muscles: str):
+    """`which` head fitted to the subject made from the default head's points: for the
+    realistic head, a face of quite other proportions (a shorter face, the jaw set back)."""
+    points = {n: subject(p) for n, p in head_points(load_head()).items()}
+    return fit_head_with_report(load_head(which), points, muscles=muscles)[0]
 
 
 @functools.cache
-def fitted_measures():
-    return measures(Engine(fitted_default()[2]))
+def fitted_measures(which: str, muscles: str):
+    return measures(Engine(fitted(which, muscles)))
+
+
+@pytest.mark.parametrize("which,muscles", [("default", "place"), ("default", "carry"), ("realistic", "place")])
+@pytest.mark.parametrize("au,name", list(FLOORS), ids=FLOOR_IDS)
+def test_the_fitted_head_passes_the_action_unit_floors(au, name, which, muscles):
+    value = fitted_measures(which, muscles)[au][name]
+    assert value >= FLOORS[(au, name)], f"{au} {name}: {value:.1f} mm < {FLOORS[(au, name)]} mm"
+
+
+def test_carried_muscles_move_with_the_warp():
+    head = load_head()
+    carried = fitted("default", "carry")
+    placed = fitted("default", "place")
+    assert [m.name for m in carried.muscles] == [m.name for m in head.muscles] == [m.name for m in placed.muscles]
+    names = point_names()
+    similarity = procrustes(np.array([head_points(head)[n] for n in names]),
+                            np.array([subject(head_points(head)[n]) for n in names]))
+    for before, after in zip(head.muscles, carried.muscles):
+        if before.kind == "linear":
+            assert after.params["rs"] == pytest.approx(before.params["rs"] * similarity.scale)
+    # the forehead's muscles, between the brow points, moved with the face
+    frontalis = next(i for i, m in enumerate(head.muscles) if m.name == "frontalis_medialis_l")
+    assert np.linalg.norm(carried.muscles[frontalis].origin - head.muscles[frontalis].origin) > 1e-3
 
 
 def test_faces_head_fit_writes_a_head_that_loads_and_animates(tmp_path, capsys):
