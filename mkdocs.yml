@@ -72,6 +72,7 @@ nav:
       - Heads: heads.md
       - The realistic head: realistic-head.md
       - Digitising photographs: digitising.md
+      - Fitting a head to the points: head-fit.md
       - Importing a face: import-face.md
       - Construct and Modify: conformation.md
   - The studio:
