@@ -55,6 +55,8 @@ DIRECTIONS = ("lateral",)
 MIDLINE = 1e-3
 #: how the fitted head gets its muscles (see the module docstring)
 MUSCLE_MODES = ("place", "carry")
+#: lid vertices within this many eyeball radii of the eye's centre are kept clear of it
+LID_REACH = 1.5
 
 
 @cache
@@ -197,8 +199,30 @@ def _rigid_eyes(head: Head, out: Head, warp: Warp) -> None:
         moved = warp(pupil)[0]
         out.positions[ball] = (moved + s * (p[ball] - pupil) @ rotation.T).astype(np.float32)
         centre = head.anchors.get(f"eye_center_{side}")
-        if centre is not None:
-            out.anchors[f"eye_center_{side}"] = moved + s * rotation @ (np.asarray(centre) - pupil)
+        if centre is None:
+            continue
+        out.anchors[f"eye_center_{side}"] = moved + s * rotation @ (np.asarray(centre) - pupil)
+        _lids_clear(head, out, side, np.asarray(centre, dtype=np.float64), s)
+
+
+def _lids_clear(head: Head, out: Head, side: str, centre: np.ndarray, scale: float) -> None:
+    """Lid vertices no nearer the (rigid) eyeball's centre than they were, scaled: the warp
+    bends the lids a little and must not push them into the eye (the landmarks, digitised,
+    stay put)."""
+    lids = np.concatenate([head.groups.get(f"{g}_{side}", np.zeros(0, np.int64)) for g in ("lid_upper", "lid_lower")])
+    if len(lids) == 0:
+        return
+    ball = head.groups[f"eyeball_{side}"]
+    radius = float(np.linalg.norm(head.positions[ball] - centre, axis=1).max())
+    before = np.linalg.norm(head.positions[lids] - centre, axis=1)
+    # the digitised lid points stay where they were fitted
+    near = (before < LID_REACH * radius) & ~np.isin(lids, list(head.landmarks.values()))
+    lids, before = lids[near], before[near]
+    new_centre = out.anchors[f"eye_center_{side}"]
+    offset = out.positions[lids].astype(np.float64) - new_centre
+    after = np.linalg.norm(offset, axis=1)
+    wanted = np.maximum(after, scale * before)
+    out.positions[lids] = (new_centre + offset * (wanted / np.maximum(after, 1e-12))[:, None]).astype(np.float32)
 
 
 def _muscle(m: Muscle, warp: Warp) -> Muscle:

@@ -65,6 +65,25 @@ def test_eyes_stay_spheres_and_their_centres_move_with_the_face():
         assert np.linalg.norm(fitted.positions[fitted.landmarks[f"pupil_{side}"]] - points[f"pupil_{side}"]) < 2e-4
 
 
+def lid_clearance(head, side: str) -> float:
+    """How far (head units) the lids stay outside the eyeball, at the closest."""
+    centre = head.anchors[f"eye_center_{side}"]
+    radius = np.linalg.norm(head.positions[head.groups[f"eyeball_{side}"]] - centre, axis=1).max()
+    lids = np.r_[head.groups[f"lid_upper_{side}"], head.groups[f"lid_lower_{side}"]]
+    return float(np.linalg.norm(head.positions[lids] - centre, axis=1).min() - radius)
+
+
+@pytest.mark.parametrize("which", ["default", "realistic"])
+def test_the_lids_stay_clear_of_the_eyes(which):
+    head, fitted_head = load_head(which), fitted(which, "place")
+    for side in ("l", "r"):
+        assert lid_clearance(head, side) > 0
+        assert lid_clearance(fitted_head, side) > 0.5 * lid_clearance(head, side)
+        ball = fitted_head.groups[f"eyeball_{side}"]
+        radii = np.linalg.norm(fitted_head.positions[ball] - fitted_head.anchors[f"eye_center_{side}"], axis=1)
+        assert radii.max() - radii.min() < 1e-5  # a sphere still
+
+
 def test_away_from_the_points_the_head_keeps_its_proportions():
     head, points, fitted, report = fitted_default()
     names = point_names()
