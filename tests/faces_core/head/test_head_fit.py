@@ -202,9 +202,11 @@ def test_too_few_points_in_python_name_the_file(tmp_path):
         fit_head_with_report(load_head(), {"nose_tip": np.zeros(3)})
 
 
-def clicked_views(head) -> list[View]:
+def clicked_views(head, jitter: float = 0.0) -> list[View]:
     """The subject's front and side photographs as clicked: the half face's points at whole
-    tablet counts (the click resolution: 1 count is 0.125 mm across the front one)."""
+    tablet counts (the click resolution: 1 count is 0.03 mm), each click off by up to
+    `jitter` counts as a hand would be."""
+    rng = np.random.default_rng(7)
     own = head_points(head)
     views = []
     for name, angle, frame in (("front", 0.0, ((1000.0, 1000.0), (5000.0, 9000.0))),
@@ -212,7 +214,8 @@ def clicked_views(head) -> list[View]:
         view = View(name, angle, frame=frame)
         for k, n in enumerate(digitising_points(), start=1):
             x, y, z = subject(own[n])
-            view.points[k] = tuple(round(c) for c in model_to_photo(x if angle == 0.0 else z, y, view))
+            at = model_to_photo(x if angle == 0.0 else z, y, view)
+            view.points[k] = tuple(round(c + rng.uniform(-jitter, jitter)) for c in at)
         views.append(view)
     return views
 
@@ -241,6 +244,23 @@ def test_from_clicks_to_a_fitted_head_that_lands_on_the_clicks(tmp_path, capsys)
     assert image.shape[1] == 2 * image.shape[0]
     red = (image[..., 0] > 180) & (image[..., 1] < 80) & (image[..., 2] < 80)
     assert red[:, : image.shape[1] // 2].sum() > 50 and red[:, image.shape[1] // 2:].sum() > 50  # crosses in both views
+
+
+def test_shaky_clicks_still_land_within_the_click_resolution():
+    """Clicks off by up to 3 counts each: the two views disagree on the heights, merge
+    averages them, and the fitted head lands on what was clicked within the disagreement."""
+    from faces_core.head.photographs import merge_views
+
+    front, side = clicked_views(load_head(), jitter=3.0)
+    half = merge_views(front, side)
+    points = {n: half.points[k] for k, n in enumerate(digitising_points(), start=1)}
+    points.update({n[:-2] + "_r": points[n] * np.array([-1.0, 1.0, 1.0])
+                   for n in digitising_points() if n.endswith("_l")})
+    head = fit_head_with_report(load_head("realistic"), points)[0]
+    for view in (front, side):
+        misses = view_misses(head, view)
+        heights = {k: abs(front.points[k][1] - side.points[k][1]) / 2 for k in misses}  # half the disagreement
+        assert all(misses[k] <= heights[k] + 1.0 for k in misses), view.name
 
 
 def test_reprojection_is_the_inverse_of_the_photograph_mapping():
