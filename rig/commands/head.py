@@ -53,7 +53,7 @@ def _add_subdivide(parser: argparse.ArgumentParser) -> None:
 
 def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser(
-        "head", help="write the default head, describe a head file, convert head formats",
+        "head", help="write the default head, describe a head file, convert head formats, fit a head to points",
         description="Heads: the default head, head files (.head, .pts, .obj) and subdivision.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     what = parser.add_subparsers(dest="head_command", metavar="ACTION")
