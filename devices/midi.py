@@ -30,6 +30,8 @@ MessageCallback = Callable[[mido.Message], None]
 PortOpener = Callable[[MessageCallback], mido.ports.BaseInput]
 #: True while the port is still there (a MIDI port gives no notice when unplugged)
 PortPresence = Callable[[], bool]
+#: opens the mido output port of the same surface (motorised faders, LEDs)
+OutputOpener = Callable[[], mido.ports.BaseOutput]
 
 
 class MidiDevice(PushDevice):
@@ -45,12 +47,16 @@ class MidiDevice(PushDevice):
     presence_interval = 1.0  # seconds between checks that the port still exists
 
     def __init__(self, url: str, open_port: PortOpener, is_present: PortPresence, *,
-                 profile: MidiProfile | None = None, raw_log: str | None = None):
+                 profile: MidiProfile | None = None, raw_log: str | None = None,
+                 open_output: OutputOpener | None = None):
         super().__init__(url, raw_log=raw_log)
         self.decoder = MidiDecoder(self.name, profile)
         self._open_port = open_port
         self._is_present = is_present
         self._port: mido.ports.BaseInput | None = None
+        self._open_output = open_output
+        self._output: mido.ports.BaseOutput | None = None
+        self._output_failed = False
         self._next_check = 0.0
 
     def describe(self) -> str:
@@ -77,9 +83,27 @@ class MidiDevice(PushDevice):
         self._stop.wait(timeout)
         return []
 
+    def send(self, messages: list[bytes]) -> bool:
+        """Send whole MIDI messages to the surface (fader positions, LEDs); False when it cannot
+        take them (no output port, the device closed, the port gone: said once in the log)."""
+        if self.closed or self._open_output is None or self._output_failed:
+            return False
+        try:
+            if self._output is None:
+                self._output = self._open_output()
+            for message in messages:
+                self._output.send(mido.Message.from_bytes(list(message)))
+        except (UserError, *midi_system_errors()) as exc:
+            self._output_failed = True
+            log.warning("%s: cannot send to the surface (%s): its faders and LEDs no longer follow", self.name, exc)
+            return False
+        return True
+
     def _close(self) -> None:
         port, self._port = self._port, None
         close_quietly(port)
+        output, self._output = self._output, None
+        close_quietly(output)
 
 
 @contextlib.contextmanager
@@ -182,4 +206,14 @@ def open_url(url: DeviceURL) -> MidiDevice:
             log.warning("%s: cannot list the MIDI ports (%s): taking the port as gone", url.text, exc)
             return False
 
-    return MidiDevice(url.text, open_port, is_present, profile=profile, raw_log=url.get_str("log"))
+    def open_output() -> mido.ports.BaseOutput:
+        with _quiet_native_stderr():
+            names = list(mido.get_output_names())
+        port = find_port(wanted, names)
+        if port is None:
+            raise UserError(f"{url.text}: no MIDI output port matches {wanted!r} (ports here: "
+                            f"{', '.join(names) or 'none'})")
+        return mido.open_output(port)
+
+    return MidiDevice(url.text, open_port, is_present, profile=profile, raw_log=url.get_str("log"),
+                      open_output=open_output)

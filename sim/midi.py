@@ -11,7 +11,10 @@ surface first sends the state of all its controls, as surfaces do when they come
 
 `SimulatedMidiInput` is a mido input port (``mido.ports.BaseInput``) whose messages
 come from parsing those bytes with mido's parser, so everything after the wire is the
-real decoding path. ``sim+midi://?scenario=FILE&profile=cc14&rate=100`` opens the
+real decoding path. `SimulatedMidiOutput` is the surface's output port: the messages
+the rig sends it (motorised fader positions, LEDs) are kept, as raw bytes, in the
+surface's `received`.
+``sim+midi://?scenario=FILE&profile=cc14&rate=100`` opens the
 MIDI driver on such a port; ``din=1`` paces the bytes at 31250 baud as a DIN cable does
 (a 3-byte message takes 0.96 ms), instead of USB MIDI's unpaced delivery.
 """
@@ -104,6 +107,16 @@ class SimulatedSurface:
         self.sent: deque[tuple[float, bytes]] = deque(maxlen=100_000)
         #: set once the whole scenario has been played
         self.finished = threading.Event()
+        #: (time.monotonic() received, the message's bytes) for each message the rig sent the surface
+        self.received: deque[tuple[float, bytes]] = deque(maxlen=100_000)
+
+    def receive(self, message: bytes) -> None:
+        """The rig sent the surface a message (a fader to move, an LED to light)."""
+        self.received.append((_time.monotonic(), bytes(message)))
+
+    def received_bytes(self) -> list[bytes]:
+        """The messages the rig sent, in order, as raw bytes."""
+        return [data for _, data in list(self.received)]
 
     @property
     def playable(self) -> set[str]:
@@ -222,6 +235,17 @@ class SimulatedMidiInput(mido.ports.BaseInput):
             self._pump.join()
 
 
+class SimulatedMidiOutput(mido.ports.BaseOutput):
+    """The simulated surface's output port: what the rig sends is kept as raw bytes."""
+
+    def __init__(self, surface: SimulatedSurface):
+        self._surface = surface
+        super().__init__("faces simulated MIDI surface")
+
+    def _send(self, message: mido.Message) -> None:
+        self._surface.receive(bytes(message.bytes()))
+
+
 def open_url(url: DeviceURL) -> MidiDevice:
     """``sim+midi://?scenario=FILE&profile=generic&rate=100&din=0&log=FILE``."""
     url.check_options(["scenario", "profile", "rate", "din", "log"])
@@ -239,7 +263,13 @@ def open_url(url: DeviceURL) -> MidiDevice:
     def is_present() -> bool:
         return bool(ports) and not ports[0].gone and surface.plugged_in()
 
-    device = MidiDevice(url.text, open_port, is_present, profile=profile, raw_log=url.get_str("log"))
+    def open_output() -> SimulatedMidiOutput:
+        if not surface.plugged_in():
+            raise OSError("simulated MIDI surface is unplugged")
+        return SimulatedMidiOutput(surface)
+
+    device = MidiDevice(url.text, open_port, is_present, profile=profile, raw_log=url.get_str("log"),
+                        open_output=open_output)
     device.presence_interval = 0.0  # the simulated cable is checked on every read
     attach_simulator(device, surface)
     return device

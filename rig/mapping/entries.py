@@ -43,6 +43,9 @@ class ControlEntry:
     line: int | None = None
     #: subtracted from every value first: a calibrated tracker's neutral, for a centred control
     offset: float = 0.0
+    #: on a surface the face is sent back to (`feedback = true`): a motorised fader the rig
+    #: moves itself, so it never waits to pick a value up (no soft takeover)
+    motorised: bool = False
 
     @property
     def centred(self) -> bool:
@@ -119,6 +122,8 @@ class Mapping:
     calibration: dict[str, dict[str, tuple[float, float]]] = field(default_factory=dict)
     #: device -> the line of its entry in [devices], for errors about opening it
     device_lines: dict[str, int | None] = field(default_factory=dict)
+    #: the devices the face is sent back to (`feedback = true`): motorised faders, LEDs
+    feedback: frozenset[str] = frozenset()
 
     @property
     def targets(self) -> list[str]:

@@ -172,12 +172,7 @@ def parse_mapping(path: Path, text: str, data: dict) -> Mapping:
     if not isinstance(devices, dict) or not devices:
         raise r.fail("devices", 0, "devices", "missing or empty; expected a table [devices] of "
                      "NAME = \"DEVICE URL\"")
-    for dname, url in devices.items():
-        if not _DEVICE_NAME.fullmatch(dname):
-            raise r.fail("devices", 0, dname, "a device name is a word (letters, digits, _ and -)")
-        if not isinstance(url, str) or "://" not in url:
-            raise r.fail("devices", 0, dname, f"expected a device URL like \"midi://NAME?profile=generic\", "
-                         f"got {shown(url)}")
+    devices, feedback = _devices(r, devices)
     protocols = {dname: _protocol(url) for dname, url in devices.items()}
 
     rows = {}
@@ -199,8 +194,44 @@ def parse_mapping(path: Path, text: str, data: dict) -> Mapping:
                               f"trackers' channels; a mapping holds at most {sc.MAX_ENTRIES}")
     calibration = _calibration(r, data.get("calibration", {}), devices)
     controls = [_calibrated(c, calibration) for c in controls]
+    controls = [dataclasses.replace(c, motorised=True) if c.device in feedback else c for c in controls]
     return Mapping(path, name, fps, rest, dict(devices), controls, buttons, text, frozenset(combined),
-                   calibration, device_lines={d: r.lines.line("devices", 0, d) for d in devices})
+                   calibration, device_lines={d: _device_line(r, d) for d in devices}, feedback=feedback)
+
+
+def _device_line(r: _Reader, name: str) -> int | None:
+    table = f"devices.{name}"
+    return r.lines.line(table, 0) if table in r.lines.headers else r.lines.line("devices", 0, name)
+
+
+def _devices(r: _Reader, devices: dict) -> tuple[dict[str, str], frozenset[str]]:
+    """[devices]: NAME = URL, or NAME = { url = URL, feedback = true } ([devices.NAME])."""
+    urls: dict[str, str] = {}
+    feedback: set[str] = set()
+    table = "devices.NAME"
+    for dname, value in devices.items():
+        if not _DEVICE_NAME.fullmatch(dname):
+            raise r.fail("devices", 0, dname, "a device name is a word (letters, digits, _ and -)")
+        where = f"devices.{dname}" if f"devices.{dname}" in r.lines.headers else "devices"
+        url = value
+        if isinstance(value, dict):
+            for key in value:
+                if key not in sc.TABLES[table]:
+                    raise r.fail(where, 0, key if where != "devices" else dname,
+                                 unknown_key(key, sc.keys_of(table), f"device {dname!r}"))
+            url = value.get("url")
+            try:
+                on = sc.TABLES[table]["feedback"].check(value.get("feedback", False))
+            except FieldError as exc:
+                raise r.fail(where, 0, "feedback" if where != "devices" else dname,
+                             f"feedback: {exc}") from None
+            if on:
+                feedback.add(dname)
+        if not isinstance(url, str) or "://" not in url:
+            raise r.fail(where, 0, "url" if where != "devices" else dname,
+                         f"expected a device URL like \"midi://NAME?profile=generic\", got {shown(url)}")
+        urls[dname] = url
+    return urls, frozenset(feedback)
 
 
 def _entry_table(r: _Reader, table: str, i: int, row: object) -> dict:

@@ -119,6 +119,12 @@ TABLES: dict[str, dict[str, Key]] = {
         "NAME": Key(None, REQUIRED, "a device by URL; NAME is a word (letters, digits, _ and -)",
                     kind='a device URL like "midi://nanoKONTROL2?profile=generic"'),
     },
+    "devices.NAME": {
+        "url": Key(None, REQUIRED, "the device by URL, as `NAME = URL` gives it",
+                   kind='a device URL like "midi://X-Touch?profile=mackie"'),
+        "feedback": Key(Flag(), False, "send the face back to the surface: its motorised faders move and its "
+                        "LEDs light with the targets they drive (MIDI surfaces; docs/motor-faders.md)"),
+    },
     "control": {
         "input": Key(None, REQUIRED, "the control: a device of [devices], then the control as its events name it",
                      kind='"DEVICE/CONTROL"'),
@@ -234,7 +240,8 @@ def check_midi_control(control: str) -> None:
 
 
 # ------------------------------------------------------------------ the reference page
-TABLE_TITLES = {"mapping": "[mapping]", "devices": "[devices]", "control": "[[control]]", "button": "[[button]]",
+TABLE_TITLES = {"mapping": "[mapping]", "devices": "[devices]", "devices.NAME": "[devices.NAME]",
+                "control": "[[control]]", "button": "[[button]]",
                 "tracker": "[[tracker]]", "calibration.DEVICE": "[calibration.DEVICE]"}
 
 

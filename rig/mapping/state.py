@@ -200,7 +200,7 @@ class MappingState:
         lo, hi = e.output
         tol = PICKUP_TOLERANCE * (hi - lo)
         current = self._base(tgt, t)
-        if e.takeover == "jump":
+        if e.takeover == "jump" or e.motorised:   # a motorised fader was moved to the value
             c.engaged[tgt] = True
             return
         if e.takeover == "scale":
@@ -289,9 +289,9 @@ class MappingState:
                     y = c.out_prev.get(name)
                     lo, hi = c.entry.output
                     near = y is not None and abs(y - v) <= PICKUP_TOLERANCE * (hi - lo)
-                    c.engaged[name] = near
+                    c.engaged[name] = near or c.entry.motorised   # its motor takes the fader there
                     c.diff_prev[name] = None
-                    if near and c.last_event is not None:
+                    if near and c.last_event is not None and not c.entry.motorised:
                         self._source[name] = c
 
     def last_moved(self, target: str) -> float | None:

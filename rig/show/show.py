@@ -37,6 +37,7 @@ if TYPE_CHECKING:
     from faces_core.engine.engine import Engine
     from faces_core.render.renderer import Renderer
     from rig.mapping.state import Mapping, MappingState
+    from rig.show.feedback import FaderFeedback
     from rig.show.osc_out import OscSender
     from rig.show.output import Storyboard
     from rig.show.recording import TakeRecording
@@ -64,6 +65,7 @@ class Show:
     outputs: list[ShowListener]
     sender: OscSender | None
     storyboard: Storyboard | None
+    feedback: FaderFeedback | None
     loop: PerformanceLoop
 
     @classmethod
@@ -148,11 +150,15 @@ class Show:
             from rig.show.output import Storyboard
 
             self.storyboard = Storyboard(self.fps)
+        from rig.show.feedback import feedback_for
+        #: the surfaces the face is sent back to (`feedback = true` on a device), or None
+        self.feedback = feedback_for(self.mapping, self.devices, self.state, warn=warn)
         own: list[ShowListener] = [x for x in (self.take, *self.outputs, self.sender, self.storyboard)
                                    if x is not None]
         ordered = {name: self.devices[name] for name in self.urls if name in self.devices}
+        followers = [self.feedback] if self.feedback is not None else []
         self.loop = PerformanceLoop(self.mapping, ordered, engine=self.engine, renderer=self.renderer,
-                                    fps=self.fps, state=self.state, listeners=[*own, *listeners],
+                                    fps=self.fps, state=self.state, listeners=[*own, *listeners, *followers],
                                     t0=t0 if record is not None else None)   # else: the first frame's time
 
     def _create_take(self, undo: ExitStack, take_dir: Path, t0: float) -> dict[str, Path]:
