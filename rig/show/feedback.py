@@ -102,13 +102,15 @@ class FaderPosition:
         return _shown_by(self.entry, shown)
 
     def position(self, target_value: float) -> int:
-        """The position whose mapped value is nearest `target_value` (the last one sent when
-        it is as near: no jitter between equal positions)."""
+        """The position whose mapped value is nearest `target_value`."""
         error = np.abs(self.shows - target_value)
-        best = int(np.argmin(error))
-        if self.sent is not None and error[self.sent] <= error[best]:
-            return self.sent
-        return best
+        nearest = np.flatnonzero(error <= error.min() + 1e-12)
+        if len(nearest) == 1:
+            return int(nearest[0])
+        # as near (a dead zone, the travel beyond the range): the one nearest the last sent,
+        # else nearest the middle of the travel (the edge of the range, not the end stop)
+        towards = self.sent if self.sent is not None else self.steps / 2
+        return int(nearest[np.argmin(np.abs(nearest - towards))])
 
     def step(self, position: int) -> float:
         """The target values one position apart, about `position` (the feedback's resolution)."""

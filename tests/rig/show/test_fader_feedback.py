@@ -1,0 +1,235 @@
+"""Motorised faders follow the face: the bytes a simulated surface receives, the inverse mapping."""
+from __future__ import annotations
+
+import mido
+import pytest
+
+from devices import open_device
+from devices.events import ControlEvent
+from devices.midi_messages import MidiDecoder, encode
+from devices.midi_profiles import load_midi_profile
+from faces_base.errors import FileFormatError
+from faces_core.animate.script import write_script
+from faces_core.animate.sequence import FacialSequence
+from rig.mapping.curves import ResponseCurve
+from rig.mapping.entries import ControlEntry
+from rig.mapping.state import MappingState, load_mapping
+from rig.show.feedback import FaderFeedback, FaderPosition, feedback_for, midi_control
+from rig.show.listener import ShowListener
+from rig.show.overdub_pass import overdub
+from sim.simulator import simulator_of
+
+FRAMES = 30   # the script: one second at 30 fps
+
+MOTORISED = """\
+[mapping]
+name = "motor faders"
+
+[devices]
+surface = {{ url = "sim+midi://?scenario={dir}/still.scn&profile=mackie", feedback = true }}
+plain = "sim+midi://?scenario={dir}/still.scn&profile=generic"
+
+[[control]]
+input = "surface/fader:1"
+touch = "fader:1:touch"
+target = "AU12"
+filter = "none"
+
+[[control]]
+input = "surface/fader:2"
+target = "AU1"
+output = [0.0, 0.8]
+curve = "ease-in"
+filter = "none"
+
+[[control]]
+input = "plain/cc:1:1"
+target = "AU4"
+filter = "none"
+"""
+
+
+class Surfaces(ShowListener):
+    """Keeps the show's devices, to read what their simulators received."""
+
+    def started(self, loop) -> None:
+        self.devices = dict(loop.devices)
+
+    def received(self, name: str) -> list[mido.Message]:
+        return [mido.Message.from_bytes(list(b)) for b in simulator_of(self.devices[name]).received_bytes()]
+
+
+@pytest.fixture(scope="module")
+def overdubbed(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("feedback")
+    (folder / "still.scn").write_text("duration 1.5\n")   # nobody moves a fader: they follow the script
+    mapping = folder / "rig.toml"
+    mapping.write_text(MOTORISED.format(dir=folder))
+    seq = FacialSequence(fps=30)
+    seq.add_au(12, 0, FRAMES - 1, 0.0, 0.8, "linear")
+    seq.add_au(1, 0, FRAMES - 1, 0.2, 0.6, "linear")
+    seq.add_au(4, 0, FRAMES - 1, 0.0, 0.5, "linear")
+    script = folder / "base.scr"
+    write_script(seq, script)
+    surfaces = Surfaces()
+    result = overdub(script, mapping, ["AU12"], out=folder / "out.scr", render=False, listeners=[surfaces])
+    return load_mapping(mapping), result, surfaces
+
+
+def test_an_overdub_moves_the_mackie_faders_with_the_script_in_14_bit_pitch_bend(overdubbed):
+    mapping, result, surfaces = overdubbed
+    messages = surfaces.received("surface")
+    assert messages and all(m.type == "pitchwheel" for m in messages), messages[:5]
+    fader1 = [m.pitch + 8192 for m in messages if m.channel == 0]
+    fader2 = [m.pitch + 8192 for m in messages if m.channel == 1]
+    # one message a frame at most, and only when the fader moves: never the same position twice running
+    assert 0 < len(fader1) <= result.frames_played and 0 < len(fader2) <= result.frames_played
+    assert all(a != b for a, b in zip(fader1, fader1[1:]))
+    # AU12 is linear over the whole travel: the position is the script's value in 14 bits, exactly
+    script = [result.sequence.state(k).intensities.get("AU12", 0.0) for k in range(FRAMES)]
+    base = [0.8 * k / (FRAMES - 1) for k in range(FRAMES)]
+    assert set(fader1) <= {round(v * 16383) for v in base}
+    assert fader1[0] == 0 and fader1[-1] == round(0.8 * 16383)
+    assert script[-1] == pytest.approx(0.8, abs=1e-3)   # the untouched fader recorded the script back
+    # AU1 through an ease-in curve onto [0, 0.8]: the fader sits where the mapping gives the script's value
+    entry = next(c for c in mapping.controls if c.control == "fader:2")
+    decoder = MidiDecoder("surface", "mackie")
+    last = decoder.feed(bytes(messages[[m.channel for m in messages].index(1)].bytes()))[0]
+    assert entry.outputs(entry.normalise(last.value))["AU1"] == pytest.approx(0.2, abs=1e-3)
+    final = [m for m in messages if m.channel == 1][-1]
+    value = decoder.feed(bytes(final.bytes()))[0].value
+    assert entry.outputs(entry.normalise(value))["AU1"] == pytest.approx(0.6, abs=1e-3)
+
+
+def test_nothing_is_sent_to_a_device_without_feedback(overdubbed):
+    mapping, _, surfaces = overdubbed
+    assert mapping.feedback == frozenset({"surface"})
+    assert surfaces.received("plain") == []
+    assert [c.motorised for c in mapping.controls] == [True, True, False]
+
+
+def write(folder, text: str):
+    path = folder / "rig.toml"
+    path.write_text(text)
+    return path
+
+
+def generic_rig(folder, profile: str = "generic", feedback: str = "true"):
+    (folder / "still.scn").write_text("duration 1\n")
+    return load_mapping(write(folder, f"""\
+[devices.faders]
+url = "sim+midi://?scenario={folder}/still.scn&profile={profile}"
+feedback = {feedback}
+
+[[control]]
+input = "faders/cc:1:1"
+target = "AU12"
+
+[[control]]
+input = "faders/cc:1:2"
+target = "AU26"
+range = [0.2, 0.9]
+invert = true
+
+[[button]]
+input = "faders/note:1:36"
+action = "toggle"
+target = "AU45"
+"""))
+
+
+def follow(mapping, frames):
+    device = open_device(mapping.devices["faders"])
+    try:
+        feedback = FaderFeedback(mapping, {"faders": device})
+        for shown in frames:
+            feedback.follow(shown)
+        return simulator_of(device).received_bytes()
+    finally:
+        device.close()
+
+
+def test_cc_faders_get_7_bit_values_and_buttons_their_leds(tmp_path):
+    mapping = generic_rig(tmp_path)
+    sent = follow(mapping, [{"AU12": 0.25, "AU26": 0.0, "AU45": 0.0},
+                            {"AU12": 0.25, "AU26": 0.0, "AU45": 0.0},     # the same: nothing sent
+                            {"AU12": 0.252, "AU26": 0.0, "AU45": 0.0},    # less than a step (1/127): nothing
+                            {"AU12": 1.0, "AU26": 1.0, "AU45": 1.0}])
+    # AU26 at 0 is the inverted range's top (0.9: 115 is the first position at or above it),
+    # at 1 its bottom (0.2: 25 the last at or below it); the toggle's LED off, then on
+    assert sent == [bytes([0xB0, 1, 32]), bytes([0xB0, 2, 115]), bytes([0x90, 36, 0]),
+                    bytes([0xB0, 1, 127]), bytes([0xB0, 2, 25]), bytes([0x90, 36, 127])]
+
+
+def test_14_bit_cc_faders_get_msb_then_lsb(tmp_path):
+    mapping = generic_rig(tmp_path, profile="cc14")
+    sent = follow(mapping, [{"AU12": 0.25, "AU26": 0.0, "AU45": 0.0}])
+    raw = round(0.25 * 16383)
+    assert sent[:2] == [bytes([0xB0, 1, raw >> 7]), bytes([0xB0, 33, raw & 0x7F])]
+
+
+def test_no_feedback_listener_without_feedback_true(tmp_path):
+    mapping = generic_rig(tmp_path, feedback="false")
+    assert mapping.feedback == frozenset() and not any(c.motorised for c in mapping.controls)
+    assert feedback_for(mapping, {}) is None
+
+
+def entry(**options) -> ControlEntry:
+    return ControlEntry(input="s/fader:1", device="s", control="fader:1", targets=("AU12",), **options)
+
+
+@pytest.mark.parametrize("options", [
+    {}, {"invert": True}, {"range": (0.2, 0.9), "output": (0.1, 0.7)}, {"dead_zone": 0.1},
+    {"curve": ResponseCurve("gamma", 2.2)}, {"curve": ResponseCurve("ease-out")}, {"curve": ResponseCurve("s-curve")},
+    {"curve": ResponseCurve("table", points=((0.0, 0.0), (0.5, 0.8), (1.0, 1.0)))},
+    {"range": (-1.0, 1.0), "curve": ResponseCurve("ease-in-out")},
+])
+@pytest.mark.parametrize("control", ["fader:1", "cc:1:7", "pitchbend:1"])
+def test_the_inverse_mapping_round_trips_within_one_step(options, control):
+    e = ControlEntry(input=f"s/{control}", device="s", control=control, targets=("AU12",), **options)
+    profile = load_midi_profile("mackie" if control.startswith("fader") else "generic")
+    fader = FaderPosition.of(e, *midi_control(control, profile))
+    decoder = MidiDecoder("s", profile)
+    lo, hi = min(fader.shows), max(fader.shows)
+    for k in range(41):
+        wanted = lo + (hi - lo) * k / 40
+        position = fader.position(wanted)
+        (event,) = decoder.feed(b"".join(encode(profile, fader.control, float(fader.values[position]))))
+        got = e.outputs(e.normalise(event.value))["AU12"]
+        assert abs(got - wanted) <= fader.step(position) / 2 + 1e-12, (wanted, got, position)
+        if not options and control == "fader:1":
+            assert abs(position - wanted * 16383) <= 0.5   # a linear range: the exact position
+
+
+def test_a_bipolar_split_is_sent_as_one_centred_fader():
+    e = ControlEntry(input="s/pitchbend:1", device="s", control="pitchbend:1", targets=("AU51", "AU52"),
+                     bipolar=True, range=(-1.0, 1.0))
+    fader = FaderPosition.of(e, *midi_control("pitchbend:1", load_midi_profile("generic")))
+    assert fader.position(fader.wanted({"AU51": 0.0, "AU52": 0.0})) == 8192
+    assert fader.position(fader.wanted({"AU51": 1.0, "AU52": 0.0})) == 0
+    assert fader.position(fader.wanted({"AU51": 0.0, "AU52": 1.0})) == 16383
+
+
+def test_a_motorised_fader_skips_the_soft_takeover(tmp_path):
+    mapping = generic_rig(tmp_path)
+    plain = generic_rig(tmp_path, feedback="false")
+    for m, takes_over in ((mapping, True), (plain, False)):
+        state = MappingState(m)
+        state.feed(ControlEvent("faders", "cc:1:1", 0, 0.0, 1.0))
+        state.set_values({"AU12": 0.8})                       # a script puts AU12 at 0.8
+        state.feed(ControlEvent("faders", "cc:1:1", 25, 25 / 127, 2.0))   # the fader moves, far below it
+        assert state.engaged("AU12") is takes_over
+        assert state.values(2.0)["AU12"] == pytest.approx(25 / 127 if takes_over else 0.8)
+
+
+def test_device_tables_are_checked_with_their_line(tmp_path):
+    head = "[[control]]\ninput = \"s/cc:1:1\"\ntarget = \"AU12\"\n"
+    cases = {
+        '[devices]\ns = { url = "sim+midi://?profile=generic", feedbak = true }\n': (2, "did you mean 'feedback'"),
+        '[devices.s]\nurl = "sim+midi://?profile=generic"\nfeedback = "yes"\n': (3, "feedback"),
+        '[devices.s]\nfeedback = true\n': (1, "expected a device URL"),
+    }
+    for text, (line, words) in cases.items():
+        with pytest.raises(FileFormatError) as err:
+            load_mapping(write(tmp_path, text + head))
+        assert f":{line}:" in str(err.value) and words in str(err.value), str(err.value)
