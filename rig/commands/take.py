@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from collections import Counter
 from pathlib import Path
 
@@ -120,9 +121,11 @@ def _gaps(take) -> dict[str, list[tuple[float, float | None]]]:
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from rig.takes.replay import replay_take
+    from rig.takes.replay import replay_to_surfaces
 
-    result = replay_take(args.take)
+    result, feedback = replay_to_surfaces(args.take, warn=lambda m: print(f"warning: {m}", file=sys.stderr))
+    for device, messages in (feedback.sent if feedback is not None else {}).items():
+        print(f"{args.take}: {device} followed the replay ({count(messages, 'message')} sent)")
     n = len(result.frames)
     if result.exact:
         print(f"{args.take}: replay reproduces frames.tsv exactly "

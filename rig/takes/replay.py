@@ -5,20 +5,33 @@ consumed.tsv says how many of them each frame had taken, and frames.tsv the fram
 since t0. Feeding the same events in the same order (devices in the take's order) to a
 fresh MappingState and asking it for ``values(t0 + time)`` gives the same numbers bit
 for bit, so `replay_take` checks frames.tsv exactly.
+
+When the take's mapping has `feedback = true` on a device, `replay_to_surfaces` plays the
+replay at the take's own pace to that surface too: its motorised faders and LEDs go
+through the take again (rig.show.feedback).
 """
 from __future__ import annotations
 
 import dataclasses
 import tempfile
+import time as _time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from faces_base.errors import UserError
 from faces_base.wording import count
 
+if TYPE_CHECKING:
+    from rig.show.feedback import FaderFeedback
+
 MAX_MISMATCHES = 10
+
+#: told of each replayed frame: its time since t0 and the targets' values
+FrameFollower = Callable[[float, dict[str, float]], None]
 
 
 @dataclass(frozen=True)
@@ -70,8 +83,9 @@ def device_events(take, device: str) -> list:
     return [e if e.device == device else dataclasses.replace(e, device=device) for e in events]
 
 
-def replay_take(take_dir: str | Path) -> ReplayResult:
-    """Replay a take's raw logs through its mapping and compare with frames.tsv."""
+def replay_take(take_dir: str | Path, follow: FrameFollower | None = None) -> ReplayResult:
+    """Replay a take's raw logs through its mapping and compare with frames.tsv; `follow`
+    is told of each frame's values as it is made."""
     from rig.mapping.state import MappingState
     from rig.takes.take import read_take
 
@@ -96,6 +110,8 @@ def replay_take(take_dir: str | Path) -> ReplayResult:
             used[d] = upto
         values = state.values(t0 + float(take.times[row]))
         out[row] = [values[t] for t in take.targets]
+        if follow is not None:
+            follow(float(take.times[row]), values)
     result = ReplayResult(take.dir, list(take.targets), take.frames.copy(), out, events=used)
     differ = out != take.values
     result.mismatch_count = int(differ.sum())
@@ -105,6 +121,38 @@ def replay_take(take_dir: str | Path) -> ReplayResult:
         result.mismatches.append(Mismatch(int(take.frames[row]), take.targets[col], float(take.values[row, col]),
                                           float(out[row, col])))
     return result
+
+
+def replay_to_surfaces(take_dir: str | Path, *, realtime: bool = True,
+                       warn: Callable[[str], None] | None = None) -> tuple[ReplayResult, FaderFeedback | None]:
+    """`replay_take`, its frames sent to the mapping's feedback devices (`feedback = true`)
+    at the take's pace (`realtime`); also the feedback (its `sent` counts the messages of
+    each device), None when the mapping asks for none: the replay is then as fast as it goes."""
+    from rig.show.feedback import feedback_for
+    from rig.show.loop import open_mapping_devices
+    from rig.takes.take import read_take
+    take = read_take(Path(take_dir))
+    mapping = take_mapping(take)
+    if not mapping.feedback:
+        return replay_take(take_dir), None
+    recorded = take.manifest.get("devices")
+    urls = recorded if isinstance(recorded, dict) else mapping.devices
+    chosen = {name: str(urls.get(name, mapping.devices[name])) for name in sorted(mapping.feedback)}
+    devices = open_mapping_devices(chosen, keep_going=True, warn=warn, mapping=mapping)
+    try:
+        feedback = feedback_for(mapping, devices, warn=warn)
+        start = _time.monotonic()
+
+        def follow(t: float, values: dict[str, float]) -> None:
+            if realtime:   # the motors move at the take's pace
+                _time.sleep(max(0.0, start + t - _time.monotonic()))
+            feedback.follow(values)
+
+        result = replay_take(take_dir, follow if feedback is not None else None)
+    finally:
+        for device in devices.values():
+            device.close()
+    return result, feedback
 
 
 def describe(result: ReplayResult) -> str:

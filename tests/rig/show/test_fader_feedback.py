@@ -233,3 +233,40 @@ def test_device_tables_are_checked_with_their_line(tmp_path):
         with pytest.raises(FileFormatError) as err:
             load_mapping(write(tmp_path, text + head))
         assert f":{line}:" in str(err.value) and words in str(err.value), str(err.value)
+
+
+REPLAYED = """\
+[mapping]
+name = "a Mackie fader"
+fps = 30
+
+[devices]
+surface = {{ url = "sim+midi://?scenario={dir}/rise.scn&profile=mackie", feedback = true }}
+
+[[control]]
+input = "surface/fader:1"
+target = "AU12"
+filter = "none"
+"""
+
+
+def test_a_take_replay_moves_the_faders_through_the_take_again(tmp_path):
+    from rig.show.show import Show
+    from rig.takes.replay import replay_to_surfaces
+    from rig.takes.take import read_take
+    (tmp_path / "rise.scn").write_text("duration 0.8\ncurve fader:1 linear 0:0 0.6:0.9\n")
+    mapping = write(tmp_path, REPLAYED.format(dir=tmp_path))
+    take_dir = tmp_path / "take"
+    with Show.open(mapping, record=take_dir, render=False) as show:
+        show.run()
+    result, feedback = replay_to_surfaces(take_dir, realtime=False)
+    assert result.exact and feedback is not None
+    (surface,) = feedback.surfaces.values()
+    sent = [mido.Message.from_bytes(list(b)) for b in simulator_of(surface.device).received_bytes()]
+    assert sent and all(m.type == "pitchwheel" and m.channel == 0 for m in sent)
+    # a linear mapping: each position sent is a frame's AU12 in 14 bits, the changes only, in order
+    take = read_take(take_dir)
+    frames = [round(v * 16383) for v in take.values[:, take.targets.index("AU12")]]
+    changes = [v for i, v in enumerate(frames) if i == 0 or v != frames[i - 1]]
+    assert [m.pitch + 8192 for m in sent] == changes
+    assert feedback.sent == {"surface": len(sent)}
