@@ -178,7 +178,8 @@ class FaderFeedback(ShowListener):
             messages: list[bytes] = []
             for fader in surface.faders:
                 if self.state is not None and fader.entry.touch and self.state.touched(fader.entry.targets[0]):
-                    continue   # under the hand: the motor lets go
+                    fader.sent = None   # under the hand: the motor lets go, and is sent again after
+                    continue
                 position = fader.position(fader.wanted(shown))
                 if position != fader.sent:
                     fader.sent = position

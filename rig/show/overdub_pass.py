@@ -5,7 +5,8 @@ frame k) while the mapping's controls are recorded onto the chosen targets. Unti
 control takes over (its soft takeover mode: pickup, scale or jump) its targets follow the
 script: each frame the script's values are handed to the mapping (MappingState.set_values),
 so a pickup fader is caught where the script is. The face shows the script with the
-recorded targets over it (trim: added to it). When the script ends, the recorded tracks
+recorded targets over it (trim: added to it). In touch mode a touch-sensitive fader (a Mackie touch note) that is
+let go hands its target back to the script there and then. When the script ends, the recorded tracks
 are merged into it (rig.takes.overdub: write, touch, latch or trim, only inside the punch
 range when given) and fitted again; every other action of the script is kept as it was.
 
@@ -75,6 +76,8 @@ class OverdubPass(ShowListener):
         self.engaged = {t: np.zeros(self.n, dtype=bool) for t in self.targets}
         self.touched = {t: np.zeros(self.n, dtype=bool) for t in self.targets}
         self.filled = np.zeros(self.n, dtype=bool)
+        #: touch mode: the targets whose touch-sensitive control was held at the last frame
+        self.held: set[str] = set()
         #: the script frame last played
         self.frame = 0
 
@@ -82,6 +85,13 @@ class OverdubPass(ShowListener):
         if self.mode == "trim":
             return  # trim records the control's own value: an offset from rest
         k = min(frame, self.n - 1)
+        if self.mode == "touch":
+            # a touch-sensitive fader let go hands its target back to the script, as a desk's
+            # touch mode does (a motorised fader is then taken back along the script)
+            released = {tgt for tgt in self.held if not self.state.touched(tgt)}
+            self.held = {tgt for tgt in self.targets if self.state.touched(tgt)}
+            if released:
+                self.state.set_values({tgt: self.script_at[k].get(tgt, 0.0) for tgt in released})
         # until a control takes over, its targets are where the script is
         waiting = {tgt: self.script_at[k].get(tgt, 0.0) for tgt in self.state.targets if not self.state.engaged(tgt)}
         if waiting:

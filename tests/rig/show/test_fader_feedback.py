@@ -270,3 +270,38 @@ def test_a_take_replay_moves_the_faders_through_the_take_again(tmp_path):
     changes = [v for i, v in enumerate(frames) if i == 0 or v != frames[i - 1]]
     assert [m.pitch + 8192 for m in sent] == changes
     assert feedback.sent == {"surface": len(sent)}
+
+
+TOUCHED = """\
+[mapping]
+name = "a touch-sensitive motor fader"
+
+[devices]
+surface = {{ url = "sim+midi://?scenario={dir}/touch.scn&profile=mackie", feedback = true }}
+
+[[control]]
+input = "surface/fader:1"
+touch = "fader:1:touch"
+target = "AU12"
+filter = "none"
+"""
+
+
+def test_a_touch_overdub_lets_the_hand_have_the_fader_and_takes_it_back_on_release(tmp_path):
+    # the finger rests on fader 1 from 0.3 s to 0.8 s and pushes it up to 0.9; the script holds AU12 at 0.3
+    (tmp_path / "touch.scn").write_text("duration 1.5\npress touch:1 0.3 0.8\n"
+                                        "curve fader:1 linear 0:0.3 0.35:0.3 0.6:0.9\n")
+    mapping = write(tmp_path, TOUCHED.format(dir=tmp_path))
+    seq = FacialSequence(fps=30)
+    seq.add_au(12, 0, 44, 0.3, 0.3, "linear")
+    script = tmp_path / "base.scr"
+    write_script(seq, script)
+    surfaces = Surfaces()
+    result = overdub(script, mapping, ["AU12"], mode="touch", out=tmp_path / "out.scr", render=False,
+                     listeners=[surfaces])
+    held = round(0.3 * 16383)
+    # the motor sets the fader on the script and lets go while it is touched; on release the
+    # position is the hand's (where the fader is) for that frame, then the motor takes it back
+    assert [m.pitch + 8192 for m in surfaces.received("surface")] == [held, round(0.9 * 16383), held]
+    assert result.recorded["AU12"].max() > 0.8                     # the hand's move was recorded
+    assert result.recorded["AU12"][-1] == pytest.approx(0.3)        # and the face is back on the script
