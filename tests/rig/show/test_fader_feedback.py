@@ -16,6 +16,7 @@ from rig.mapping.entries import ControlEntry
 from rig.mapping.state import MappingState, load_mapping
 from rig.show.feedback import FaderFeedback, FaderPosition, feedback_for, midi_control
 from rig.show.listener import ShowListener
+from rig.cli import main
 from rig.show.overdub_pass import overdub
 from sim.simulator import simulator_of
 
@@ -250,7 +251,7 @@ filter = "none"
 """
 
 
-def test_a_take_replay_moves_the_faders_through_the_take_again(tmp_path):
+def test_a_take_replay_moves_the_faders_through_the_take_again(tmp_path, capsys):
     from rig.show.show import Show
     from rig.takes.replay import replay_to_surfaces
     from rig.takes.take import read_take
@@ -259,6 +260,7 @@ def test_a_take_replay_moves_the_faders_through_the_take_again(tmp_path):
     take_dir = tmp_path / "take"
     with Show.open(mapping, record=take_dir, render=False) as show:
         show.run()
+    assert show.feedback is not None and show.feedback.sent["surface"] > 0   # the show itself followed
     result, feedback = replay_to_surfaces(take_dir, realtime=False)
     assert result.exact and feedback is not None
     (surface,) = feedback.surfaces.values()
@@ -270,6 +272,9 @@ def test_a_take_replay_moves_the_faders_through_the_take_again(tmp_path):
     changes = [v for i, v in enumerate(frames) if i == 0 or v != frames[i - 1]]
     assert [m.pitch + 8192 for m in sent] == changes
     assert feedback.sent == {"surface": len(sent)}
+    assert main(["take", "replay", str(take_dir)]) == 0        # the command paces it at the take's rate
+    out = capsys.readouterr().out
+    assert f"surface followed the replay ({len(sent)} messages sent)" in out and "exactly" in out
 
 
 TOUCHED = """\
