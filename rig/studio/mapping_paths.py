@@ -50,6 +50,8 @@ def studio_mapping(workspace: Workspace, name: str) -> Path:
         for device, url in list(devices.items()):
             if isinstance(url, str):
                 devices[device] = guard.device_url(device, str(url))
+            elif isinstance(url, dict) and isinstance(url.get("url"), str):   # { url = ..., feedback = true }
+                url["url"] = guard.device_url(device, str(url["url"]))
     trackers = doc.get("tracker")
     if isinstance(trackers, list):
         for i, row in enumerate(trackers):

@@ -67,6 +67,8 @@ def hostile_cases(port: int, outside: Path) -> list[tuple[str, str, str]]:
         ("scenario, /etc/passwd", device("sim+midi://?scenario=/etc/passwd"), "'d', option scenario="),
         ("scenario, ..", device("sim+midi://?scenario=../outside/secret.scn"), "'d', option scenario="),
         ("scenario, symlink out", device("sim+midi://?scenario=link.scn"), "'d', option scenario="),
+        ("scenario of a device table", '[devices]\nd = { url = "sim+midi://?scenario=/etc/passwd", '
+         'feedback = true }\n' + control, "'d', option scenario="),
         ("dbc, absolute", device(f"sim+can://?scenario=sim/scenarios/demo_box.scn&dbc={outside}/secret.toml"),
          "'d', option dbc="),
         ("dbc of a real bus, ..", device("can://virtual/vcan0?dbc=../outside/secret.toml"), "'d', option dbc="),
