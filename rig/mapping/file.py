@@ -213,7 +213,7 @@ def _devices(r: _Reader, devices: dict) -> tuple[dict[str, str], frozenset[str]]
         if not _DEVICE_NAME.fullmatch(dname):
             raise r.fail("devices", 0, dname, "a device name is a word (letters, digits, _ and -)")
         where = f"devices.{dname}" if f"devices.{dname}" in r.lines.headers else "devices"
-        url = value
+        url, on = value, False
         if isinstance(value, dict):
             for key in value:
                 if key not in sc.TABLES[table]:
@@ -225,11 +225,14 @@ def _devices(r: _Reader, devices: dict) -> tuple[dict[str, str], frozenset[str]]
             except FieldError as exc:
                 raise r.fail(where, 0, "feedback" if where != "devices" else dname,
                              f"feedback: {exc}") from None
-            if on:
-                feedback.add(dname)
         if not isinstance(url, str) or "://" not in url:
             raise r.fail(where, 0, "url" if where != "devices" else dname,
                          f"expected a device URL like \"midi://NAME?profile=generic\", got {shown(url)}")
+        if on:
+            if _protocol(url) != "midi":
+                raise r.fail(where, 0, "feedback" if where != "devices" else dname,
+                             f"feedback = true is for MIDI surfaces (midi://, sim+midi://), not {url.split('://')[0]}://")
+            feedback.add(dname)
         urls[dname] = url
     return urls, frozenset(feedback)
 

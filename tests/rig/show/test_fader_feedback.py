@@ -229,6 +229,7 @@ def test_device_tables_are_checked_with_their_line(tmp_path):
         '[devices]\ns = { url = "sim+midi://?profile=generic", feedbak = true }\n': (2, "did you mean 'feedback'"),
         '[devices.s]\nurl = "sim+midi://?profile=generic"\nfeedback = "yes"\n': (3, "feedback"),
         '[devices.s]\nfeedback = true\n': (1, "expected a device URL"),
+        '[devices]\ns = { url = "sim+can://?scenario=x.scn", feedback = true }\n': (2, "for MIDI surfaces"),
     }
     for text, (line, words) in cases.items():
         with pytest.raises(FileFormatError) as err:
