@@ -6,7 +6,8 @@
 
 | suffix          | what is written                                                  |
 |-----------------|------------------------------------------------------------------|
-| .glb, .gltf     | glTF 2.0: the head, one baked morph target per frame, STEP weights |
+| .glb, .gltf     | glTF 2.0: the head, one baked morph target per frame, STEP weights;
+|                 | or named targets (ARKit, AUs) and weight curves (faces_core.export.shapes) |
 | .usd, .usda     | USD mesh with time-sampled points, one sample per frame          |
 | .pc2            | Blender point cache, and the rest head as an OBJ beside it       |
 | .csv            | OpenFace-style CSV of the action units, gaze and head pose       |
@@ -18,6 +19,7 @@ from pathlib import Path
 
 from faces_base.errors import UserError
 from faces_core.export.baked import BakedFrames, FrameSource, bake, frame_numbers, frame_positions
+from faces_core.export.shapes import MorphAnimation
 
 SUFFIXES = (".glb", ".gltf", ".usd", ".usda", ".pc2", ".csv")
 
@@ -33,14 +35,17 @@ def export_format(path: str | Path) -> str:
 
 
 def write_baked(baked: BakedFrames, path: str | Path, *, colors: dict | None = None,
-                engine=None, aus: str = "openface") -> list[Path]:
-    """Write baked frames to `path` in the format its suffix names; returns the files written."""
+                engine=None, aus: str = "openface", morphs: MorphAnimation | None = None) -> list[Path]:
+    """Write baked frames to `path` in the format its suffix names; returns the files written.
+    With `morphs` a glTF file carries those named targets and weights instead of the frames."""
     path = Path(path)
     kind = export_format(path)
+    if morphs is not None and kind != "gltf":
+        raise UserError(f"{path}: named shapes are written to .glb or .gltf, not {path.suffix}")
     if kind == "gltf":
         from faces_core.export.gltf import write_gltf
 
-        write_gltf(baked, path, colors)
+        write_gltf(baked, path, colors, morphs)
     elif kind == "usd":
         from faces_core.export.usd import write_usd
 

@@ -24,6 +24,7 @@ from faces_base.errors import UserError
 
 from faces_core.export.baked import (METRES_PER_UNIT, BakedFrames, material_colors, triangle_materials,
                                      write_atomically)
+from faces_core.export.shapes import MorphAnimation, baked_morphs
 
 GENERATOR = "faces-rig"
 
@@ -88,31 +89,38 @@ class _Blob:
         return data + b"\0" * ((-len(data)) % 4)
 
 
-def build_gltf(baked: BakedFrames, colors: dict | None = None) -> tuple[gl.GLTF2, bytes]:
-    """The glTF document and its binary buffer for `baked`."""
+def build_gltf(baked: BakedFrames, colors: dict | None = None,
+               morphs: MorphAnimation | None = None) -> tuple[gl.GLTF2, bytes]:
+    """The glTF document and its binary buffer for `baked`: its frames as baked targets, or
+    `morphs` (named targets and weight curves over the same frames) when given."""
     head = baked.head
-    if baked.positions is None or baked.normals is None:
+    if baked.positions is None or (morphs is None and baked.normals is None):
         raise ValueError("a glTF export needs the frames' positions and normals (bake with both)")
     if any(b <= a for a, b in zip(baked.frames, baked.frames[1:])):
         raise UserError("a glTF animation needs its frames in increasing order (its keyframe times increase)")
+    target_normals = baked.normals if morphs is None else None
+    morphs = morphs if morphs is not None else baked_morphs(baked)
     gltf = gl.GLTF2(asset=gl.Asset(generator=GENERATOR, version="2.0"))
     blob = _Blob(gltf)
     rest = np.asarray(head.positions, dtype=np.float32)
     from faces_core.engine.normals import SurfaceNormals
 
-    rest_normals = SurfaceNormals(head.triangles, head.vertex_count).compute(rest)
+    normals_of = SurfaceNormals(head.triangles, head.vertex_count)
+    rest_normals = normals_of.compute(rest)
     position = blob.vec3(rest, "rest positions")
     normal = blob.vec3(rest_normals, "rest normals")
 
-    names = [f"frame_{t}" for t in baked.frames]
+    names = morphs.names
+    target_positions = morphs.positions
     seen: dict[bytes, tuple[int, int]] = {}
     targets = []
-    for i, t in enumerate(baked.frames):
-        dp = (baked.positions[i].astype(np.float64) - rest).astype(np.float32)
-        dn = (baked.normals[i].astype(np.float64) - rest_normals).astype(np.float32)
+    for i, name in enumerate(names):
+        dp = (target_positions[i].astype(np.float64) - rest).astype(np.float32)
+        shape_normals = target_normals[i] if target_normals is not None else normals_of.compute(target_positions[i])
+        dn = (shape_normals.astype(np.float64) - rest_normals).astype(np.float32)
         key = dp.tobytes() + dn.tobytes()
         if key not in seen:
-            seen[key] = (blob.delta(dp, f"frame {t} positions"), blob.delta(dn, f"frame {t} normals"))
+            seen[key] = (blob.delta(dp, f"{name} positions"), blob.delta(dn, f"{name} normals"))
         p, q = seen[key]
         targets.append({gl.POSITION: p, gl.NORMAL: q})
 
@@ -146,54 +154,58 @@ def build_gltf(baked: BakedFrames, colors: dict | None = None) -> tuple[gl.GLTF2
                                        indices=indices, material=len(gltf.materials) - 1,
                                        targets=[dict(t) for t in targets]))
 
-    f = len(baked.frames)
-    weights = [0.0] * f
-    weights[0] = 1.0   # without the animation a viewer shows the first frame
+    weights = [float(w) for w in morphs.weights[0]]   # without the animation a viewer shows the first frame
     gltf.meshes.append(gl.Mesh(name=head.name or "head", primitives=primitives, weights=weights,
                                extras={"targetNames": names}))
     gltf.nodes.append(gl.Node(name=head.name or "head", mesh=0, scale=[METRES_PER_UNIT] * 3))
-    strands = _add_strands(gltf, blob, baked, names, colors)
-    gltf.scenes.append(gl.Scene(nodes=[0] + ([1] if strands else [])))
+    strands = _add_strands(gltf, blob, head, target_positions, names, weights, colors)
+    meshes = [0, 1] if strands else [0]
+    posed = morphs.rotations is not None and morphs.pivot is not None
+    if posed:   # the head turns about the neck: root (metres) > neck (at the pivot, turning) > meshes
+        pivot = [float(c) for c in morphs.pivot]
+        for n in meshes:
+            gltf.nodes[n].scale = None
+            gltf.nodes[n].translation = [-c for c in pivot]
+        gltf.nodes.append(gl.Node(name="neck", translation=pivot, children=meshes))
+        gltf.nodes.append(gl.Node(name="face", scale=[METRES_PER_UNIT] * 3, children=[len(gltf.nodes) - 1]))
+    gltf.scenes.append(gl.Scene(nodes=[len(gltf.nodes) - 1] if posed else meshes))
     gltf.scene = 0
 
-    times = baked.times.astype("<f4")
-    time_acc = blob.accessor(gl.Accessor(bufferView=blob.view(times), componentType=gl.FLOAT, count=f,
-                                         type=gl.SCALAR, min=[float(times[0])], max=[float(times[-1])],
-                                         name="frame times"))
-    one_hot = np.arange(f, dtype=np.int64) * (f + 1)     # keyframe i turns target i on
-    if f * f * 4 > f * 8:
-        out_acc = blob.accessor(gl.Accessor(
-            byteOffset=None, componentType=gl.FLOAT, count=f * f, type=gl.SCALAR, name="one target per frame",
-            sparse=gl.Sparse(count=f, indices=gl.AccessorSparseIndices(
-                bufferView=blob.view(one_hot.astype("<u4")), componentType=gl.UNSIGNED_INT),
-                values=gl.AccessorSparseValues(bufferView=blob.view(np.ones(f, dtype="<f4"))))))
-    else:
-        out_acc = blob.accessor(gl.Accessor(bufferView=blob.view(np.eye(f, dtype="<f4").reshape(-1)),
-                                            componentType=gl.FLOAT, count=f * f, type=gl.SCALAR,
-                                            name="one target per frame"))
+    time_acc, out_acc = weight_curves(blob, morphs.times, morphs.weights)
+    interpolation = gl.ANIM_STEP if morphs.interpolation == "STEP" else gl.ANIM_LINEAR
     gltf.animations.append(gl.Animation(
         name="performance", samplers=[gl.AnimationSampler(input=time_acc, output=out_acc,
-                                                          interpolation=gl.ANIM_STEP)],
+                                                          interpolation=interpolation)],
         channels=[gl.AnimationChannel(sampler=0, target=gl.AnimationChannelTarget(node=node, path=gl.WEIGHTS))
-                  for node in ([0, 1] if strands else [0])]))
+                  for node in meshes]))
+    if posed:
+        from faces_core.export.avatar import quaternion
+
+        quats = np.array([quaternion(r) for r in morphs.rotations], dtype="<f4")
+        rotation = blob.accessor(gl.Accessor(bufferView=blob.view(quats), componentType=gl.FLOAT,
+                                             count=len(quats), type=gl.VEC4, name="head rotation"))
+        animation = gltf.animations[-1]
+        animation.samplers.append(gl.AnimationSampler(input=time_acc, output=rotation, interpolation=gl.ANIM_LINEAR))
+        animation.channels.append(gl.AnimationChannel(sampler=1, target=gl.AnimationChannelTarget(
+            node=len(gltf.nodes) - 2, path=gl.ROTATION)))
     data = blob.bytes()
     gltf.buffers.append(gl.Buffer(byteLength=len(data)))
     return gltf, data
 
 
-def _add_strands(gltf: gl.GLTF2, blob: _Blob, baked: BakedFrames, names: list[str], colors: dict | None) -> bool:
+def _add_strands(gltf: gl.GLTF2, blob: _Blob, head, target_positions: np.ndarray, names: list[str],
+                 weights: list[float], colors: dict | None) -> bool:
     """The natural look's brows and lashes (faces_core/render/hair.py) as a second mesh of
     flat ribbons in the hair colour, with one morph target per frame as the head has, so
     they ride on the skin in the viewer too. False when the head grows none."""
     from faces_core.render.hair import flat_ribbons, head_strands, ribbon_indices
 
-    head = baked.head
     strands = head_strands(head)
     if strands is None:
         return False
     rest = flat_ribbons(strands, head.positions)
     position = blob.vec3(rest, "strand rest positions")
-    targets = [{gl.POSITION: blob.delta(flat_ribbons(strands, baked.positions[i]) - rest, f"{name} strands")}
+    targets = [{gl.POSITION: blob.delta(flat_ribbons(strands, target_positions[i]) - rest, f"{name} strands")}
                for i, name in enumerate(names)]
     index = ribbon_indices(strands.count).astype("<u4")
     indices = blob.accessor(gl.Accessor(bufferView=blob.view(index, gl.ELEMENT_ARRAY_BUFFER),
@@ -203,19 +215,40 @@ def _add_strands(gltf: gl.GLTF2, blob: _Blob, baked: BakedFrames, names: list[st
     r, g, b = (srgb_to_linear(float(c)) for c in hair)
     gltf.materials.append(gl.Material(name="strands", doubleSided=True, pbrMetallicRoughness=gl.PbrMetallicRoughness(
         baseColorFactor=[r, g, b, 1.0], metallicFactor=0.0, roughnessFactor=0.5)))
-    weights = [0.0] * len(names)
-    weights[0] = 1.0
-    gltf.meshes.append(gl.Mesh(name="brows and lashes", weights=weights, extras={"targetNames": names},
+    gltf.meshes.append(gl.Mesh(name="brows and lashes", weights=list(weights), extras={"targetNames": names},
                                primitives=[gl.Primitive(attributes=gl.Attributes(POSITION=position), indices=indices,
                                                         material=len(gltf.materials) - 1, targets=targets)]))
     gltf.nodes.append(gl.Node(name="brows and lashes", mesh=1, scale=[METRES_PER_UNIT] * 3))
     return True
 
 
-def write_gltf(baked: BakedFrames, path: str | Path, colors: dict | None = None) -> None:
+def weight_curves(blob: _Blob, times: np.ndarray, weights: np.ndarray) -> tuple[int, int]:
+    """The keyframe times and weights accessors of a `weights` channel (F x T values, frame
+    by frame); sparse when most weights are zero (baked frames: one target on per frame)."""
+    times = np.asarray(times, dtype="<f4")
+    f = len(times)
+    time_acc = blob.accessor(gl.Accessor(bufferView=blob.view(times), componentType=gl.FLOAT, count=f,
+                                         type=gl.SCALAR, min=[float(times[0])], max=[float(times[-1])],
+                                         name="frame times"))
+    flat = np.asarray(weights, dtype="<f4").reshape(-1)
+    nonzero = np.flatnonzero(flat)
+    if 0 < len(nonzero) and len(nonzero) * 8 < len(flat) * 4:
+        out_acc = blob.accessor(gl.Accessor(
+            byteOffset=None, componentType=gl.FLOAT, count=len(flat), type=gl.SCALAR, name="target weights",
+            sparse=gl.Sparse(count=len(nonzero), indices=gl.AccessorSparseIndices(
+                bufferView=blob.view(nonzero.astype("<u4")), componentType=gl.UNSIGNED_INT),
+                values=gl.AccessorSparseValues(bufferView=blob.view(flat[nonzero])))))
+    else:
+        out_acc = blob.accessor(gl.Accessor(bufferView=blob.view(flat), componentType=gl.FLOAT, count=len(flat),
+                                            type=gl.SCALAR, name="target weights"))
+    return time_acc, out_acc
+
+
+def write_gltf(baked: BakedFrames, path: str | Path, colors: dict | None = None,
+               morphs: MorphAnimation | None = None) -> None:
     """Write a .glb (one binary file) or .gltf (JSON with the buffer as a data URI)."""
     path = Path(path)
-    gltf, data = build_gltf(baked, colors)
+    gltf, data = build_gltf(baked, colors, morphs)
     if path.suffix.lower() == ".glb":
         gltf.set_binary_blob(data)
         write_atomically(path, lambda tmp: gltf.save_binary(str(tmp)), "glTF file")

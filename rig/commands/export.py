@@ -48,6 +48,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_head_options(parser)
     parser.add_argument("--aus", choices=("openface", "all"), default="openface",
                         help="CSV columns: OpenFace's action units (default) or every one the engine has")
+    shape = parser.add_mutually_exclusive_group()
+    shape.add_argument("--shapes", choices=("arkit", "aus"), default=None,
+                       help="glTF: one morph target per ARKit blendshape (or per action unit) and the "
+                            "take's weights as curves, instead of one target per frame")
+    shape.add_argument("--baked", action="store_true",
+                       help="glTF: one exact morph target per frame, switched on one at a time (the default)")
+    parser.add_argument("--correctives", type=int, default=0, metavar="N",
+                        help="with --shapes: add up to N sparse corrective targets where the linear "
+                             "sum of shapes lands far from the muscle engine")
+    parser.add_argument("--avatar", type=Path, default=None, metavar="AVATAR.glb",
+                        help="write the take's ARKit weights onto this glTF/VRM avatar's "
+                             "ARKit-named morph targets (and its head node) instead of exporting the head")
     parser.add_argument("--defaults", type=Path, default=None, metavar="FILE",
                         help="defaults file whose colours the glTF and USD materials take [SPEC 8]")
     for name, what in COLOR_OPTIONS:
@@ -109,7 +121,108 @@ def run(args: argparse.Namespace) -> int:
         animation = load_animation(scripts, head=head, heads_dir=args.heads_dir)
     frames = parse_frame_range(args.frames, int(animation.first_frame), int(animation.last_frame))
     colors = {name: palette.color(name) for name in head.material_names}
-    written = export_animation(animation, args.out, list(frames), colors=colors, aus=args.aus)
-    names = " and ".join(str(p) for p in written)
-    print(f"wrote {count(len(frames), 'frame')} ({frames[0]}..{frames[-1]}) at {animation.fps:g} fps to {names}")
+    span = f"{count(len(frames), 'frame')} ({frames[0]}..{frames[-1]}) at {animation.fps:g} fps"
+    if args.avatar is not None:
+        return _onto_avatar(animation, list(frames), args)
+    if args.shapes is None:
+        if args.correctives:
+            raise UserError("--correctives goes with --shapes arkit (or aus)")
+        written = export_animation(animation, args.out, list(frames), colors=colors, aus=args.aus)
+        print(f"wrote {span} to {' and '.join(str(p) for p in written)}")
+        return 0
+    return _named_shapes(animation, list(frames), colors, args, span)
+
+
+def _frame_levels(animation, frames: list[int]) -> tuple[object, list[dict[str, float]]]:
+    """The engine and, per frame, the action units its intensities come to."""
+    from faces_core.engine.engine import Engine
+    from faces_core.export.shapes import resolved_levels
+
+    engine = animation.engine_at(frames[0]) if hasattr(animation, "engine_at") else Engine(animation.head)
+    return engine, [resolved_levels(engine, animation.state(t).intensities) for t in frames]
+
+
+def _arkit_weights(levels: list[dict[str, float]]) -> "np.ndarray":
+    """(F, 52) ARKit weights: the ARKit -> FACS table read backwards (rig.show.arkit_out)."""
+    import numpy as np
+
+    from devices.arkit import BLENDSHAPES
+    from rig.mapping.face_table import load_face_table
+    from rig.show.arkit_out import blendshape_values
+
+    inverse = load_face_table().inverse()
+    rows = [blendshape_values(values, inverse) for values in levels]
+    return np.array([[row.get(name, 0.0) for name in BLENDSHAPES] for row in rows], dtype=np.float32)
+
+
+def _named_shapes(animation, frames: list[int], colors: dict, args: argparse.Namespace, span: str) -> int:
+    from devices.arkit import BLENDSHAPES
+    from faces_core.export import export_format, write_baked
+    from faces_core.export.baked import bake
+    from faces_core.export.shapes import add_correctives, approximation_error, named_morphs, shape_targets
+    from rig.mapping.face_table import load_face_table
+
+    if export_format(args.out) != "gltf":
+        raise UserError(f"{args.out}: --shapes writes .glb or .gltf (USD, PC2 and CSV carry the frames)")
+    if args.correctives < 0:
+        raise UserError(f"--correctives must be 0 or more, got {args.correctives}")
+    baked = bake(animation, frames, normals=False)
+    engine, levels = _frame_levels(animation, baked.frames)
+    if args.shapes == "arkit":
+        routes = load_face_table().routes()
+        aus = {}
+        for name in BLENDSHAPES:
+            route = routes.get(name)
+            au = route.targets[0] if route is not None and route.targets and not route.bipolar else None
+            aus[name] = {au: 1.0} if au is not None and au in engine.action_names() else {}
+        names = list(BLENDSHAPES)
+        weights = _arkit_weights(levels)
+    else:
+        names = list(levels[0])
+        aus = {name: {name: 1.0} for name in names}
+        import numpy as np
+
+        weights = np.array([[row[name] for name in names] for row in levels], dtype=np.float32)
+    import numpy as np
+
+    from faces_core.export.shapes import head_rotation
+
+    rotations = np.array([head_rotation(engine, animation.state(t).intensities) for t in baked.frames])
+    morphs = named_morphs(baked, names, shape_targets(engine, aus), weights, rotations, engine.pose.pivot)
+    error = approximation_error(baked, morphs)
+    morphs = add_correctives(baked, morphs, args.correctives)
+    corrected = approximation_error(baked, morphs) if args.correctives else None
+    write_baked(baked, args.out, colors=colors, morphs=morphs)
+    empty = [name for name in names if not aus[name]]
+    print(f"wrote {span} to {args.out} as {count(len(morphs.names), 'morph target')} "
+          f"({args.shapes}{f', {len(morphs.names) - len(names)} corrective' if args.correctives else ''}), "
+          f"{args.out.stat().st_size / 1e6:.2f} MB")
+    print(f"linear approximation: mean {error.mean_mm:.3f} mm, max {error.max_mm:.2f} mm "
+          f"(frame {error.worst_frame}) from the muscle engine")
+    if corrected is not None:
+        print(f"with correctives:     mean {corrected.mean_mm:.3f} mm, max {corrected.max_mm:.2f} mm "
+              f"(frame {corrected.worst_frame})")
+    if empty:
+        print(f"shapes the engine has no action unit for (targets left at rest): {', '.join(empty)}")
+    return 0
+
+
+def _onto_avatar(animation, frames: list[int], args: argparse.Namespace) -> int:
+    from faces_core.export.avatar import animate_avatar
+    from faces_core.export.baked import bake
+    from faces_core.export.shapes import head_rotation
+    from devices.arkit import BLENDSHAPES
+
+    if args.out.suffix.lower() not in (".glb", ".vrm"):
+        raise UserError(f"{args.out}: an animated avatar is written as .glb or .vrm")
+    baked = bake(animation, frames, geometry=False)
+    engine, levels = _frame_levels(animation, baked.frames)
+    weights = _arkit_weights(levels)
+    rotations = [head_rotation(engine, animation.state(t).intensities) for t in baked.frames]
+    report = animate_avatar(args.avatar, args.out, list(BLENDSHAPES), baked.times, weights, rotations)
+    print(f"wrote {count(len(frames), 'frame')} at {animation.fps:g} fps onto {args.avatar} as {args.out}: "
+          f"{count(len(report.matched), 'ARKit shape')} matched"
+          + (", head rotation on node " + repr(report.head_node) if report.head_node else ", no head node"))
+    if report.missing:
+        print(f"missing on the avatar ({len(report.missing)}): {', '.join(report.missing)}")
     return 0
