@@ -27,6 +27,8 @@ from faces_core.export.baked import (METRES_PER_UNIT, BakedFrames, material_colo
 from faces_core.export.shapes import MorphAnimation, baked_morphs
 
 GENERATOR = "faces-rig"
+#: a normal turned by less than this (radians, about 0.06 degrees) is left out of a target
+NORMAL_TOLERANCE = 1e-3
 
 
 def srgb_to_linear(c: float) -> float:
@@ -64,9 +66,12 @@ class _Blob:
             bufferView=self.view(values, gl.ARRAY_BUFFER), componentType=gl.FLOAT, count=len(values),
             type=gl.VEC3, min=values.min(axis=0).tolist(), max=values.max(axis=0).tolist(), name=name))
 
-    def delta(self, values: np.ndarray, name: str) -> int:
-        """A VEC3 delta accessor: sparse when listing the moved vertices is smaller."""
+    def delta(self, values: np.ndarray, name: str, tolerance: float = 0.0) -> int:
+        """A VEC3 delta accessor: sparse when listing the moved vertices is smaller; deltas
+        shorter than `tolerance` count as unmoved."""
         values = np.asarray(values, dtype="<f4")
+        if tolerance:
+            values = np.where(np.linalg.norm(values, axis=1, keepdims=True) < tolerance, 0.0, values).astype("<f4")
         moved = np.flatnonzero(np.any(values != 0.0, axis=1))
         if len(moved) == 0:
             moved = np.array([0])       # a sparse accessor lists at least one element
@@ -120,7 +125,7 @@ def build_gltf(baked: BakedFrames, colors: dict | None = None,
         dn = (shape_normals.astype(np.float64) - rest_normals).astype(np.float32)
         key = dp.tobytes() + dn.tobytes()
         if key not in seen:
-            seen[key] = (blob.delta(dp, f"{name} positions"), blob.delta(dn, f"{name} normals"))
+            seen[key] = (blob.delta(dp, f"{name} positions"), blob.delta(dn, f"{name} normals", NORMAL_TOLERANCE))
         p, q = seen[key]
         targets.append({gl.POSITION: p, gl.NORMAL: q})
 

@@ -69,7 +69,7 @@ def baked(animation):
 def _accessor_array(gltf, blob: bytes, index: int) -> np.ndarray:
     """An accessor's values (float32 or int), sparse ones applied over zeros."""
     acc = gltf.accessors[index]
-    width = {"SCALAR": 1, "VEC3": 3}[acc.type]
+    width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[acc.type]
     kinds = {5126: "<f4", 5125: "<u4", 5123: "<u2"}
 
     def view(i, offset, dtype, count):

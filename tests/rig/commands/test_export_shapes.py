@@ -1,0 +1,177 @@
+"""`faces export TAKE --shapes arkit|aus` (named morph targets with weight curves) and
+`faces export TAKE --avatar AVATAR.glb` (the take's ARKit weights onto a user's avatar)."""
+from __future__ import annotations
+
+import json
+import subprocess
+
+import numpy as np
+import pygltflib as gl
+import pytest
+
+from rig.cli import main
+from rig.takes.take import TakeRecorder
+from test_export import VALIDATE_JS, _accessor_array, _gltf_validator
+
+
+def recorded_take(folder):
+    rec = TakeRecorder.create(folder, {"fps": 30, "t0": 0.0, "head": "default", "devices": {"faders": "sim+midi://a"}},
+                              ["AU12L", "AU26", "AU51"], ["faders"])
+    for i in range(8):
+        rec.write_frame(i, i / 30, {"AU12L": i / 7, "AU26": (7 - i) / 7, "AU51": i / 14}, {"faders": i})
+    rec.close()
+    return folder
+
+
+def validate(path, tmp_path):
+    validator = _gltf_validator()
+    script = tmp_path / "validate.js"
+    script.write_text(VALIDATE_JS)
+    done = subprocess.run(["node", str(script), validator, str(path)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    issues = json.loads(done.stdout)
+    assert issues["numErrors"] == 0, issues["messages"]
+
+
+def test_arkit_shapes_carry_the_takes_weights(tmp_path, capsys):
+    from devices.arkit import BLENDSHAPES
+
+    take = recorded_take(tmp_path / "take")
+    out = tmp_path / "arkit.glb"
+    assert main(["export", str(take), "--out", str(out), "--shapes", "arkit"]) == 0
+    text = capsys.readouterr().out
+    assert "52 morph targets (arkit)" in text and "linear approximation: mean" in text
+    gltf = gl.GLTF2.load(str(out))
+    blob = gltf.binary_blob()
+    assert gltf.meshes[0].extras["targetNames"] == list(BLENDSHAPES)
+    sampler = gltf.animations[0].samplers[0]
+    assert sampler.interpolation == gl.ANIM_LINEAR
+    weights = _accessor_array(gltf, blob, sampler.output).reshape(8, 52)
+    smile, jaw = BLENDSHAPES.index("mouthSmileLeft"), BLENDSHAPES.index("jawOpen")
+    assert np.allclose(weights[:, smile], np.arange(8) / 7, atol=1e-6)
+    assert np.allclose(weights[:, jaw], (7 - np.arange(8)) / 7, atol=1e-6)
+    assert weights[:, BLENDSHAPES.index("mouthSmileRight")].max() == 0.0
+    # the head's turn (AU51) goes onto the neck node as a rotation, not into a target
+    neck = [n for n in gltf.nodes if n.name == "neck"]
+    assert len(neck) == 1
+    rotation = gltf.animations[0].channels[-1]
+    assert rotation.target.path == gl.ROTATION and gltf.nodes[rotation.target.node].name == "neck"
+    quats = _accessor_array(gltf, blob, gltf.animations[0].samplers[rotation.sampler].output).reshape(8, 4)
+    assert np.allclose(quats[0], [0, 0, 0, 1]) and abs(quats[-1][1]) > 0.1
+    validate(out, tmp_path)
+
+
+def test_the_linear_sum_of_one_shape_is_the_engine_exactly(tmp_path):
+    """A take that only ever uses one AU at a time at full intensity is reproduced exactly."""
+    from faces_core.export.baked import bake
+    from faces_core.export.shapes import approximation_error, named_morphs, shape_targets
+    from faces_core.engine.engine import Engine
+    from faces_core.head.load import load_head
+    from rig.takes.frames import TakeAnimation
+
+    class Take:
+        targets = ["AU12L", "AU26"]
+        frames = np.array([0, 1, 2])
+        values = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+        fps = 30.0
+
+    head = load_head()
+    animation = TakeAnimation(Take(), head)
+    baked = bake(animation, normals=False)
+    deltas = shape_targets(Engine(head), {"smile": {"AU12L": 1.0}, "jaw": {"AU26": 1.0}})
+    morphs = named_morphs(baked, ["smile", "jaw"], deltas, Take.values)
+    error = approximation_error(baked, morphs)
+    assert error.max_mm < 1e-3
+    # both at once is not their sum: the engine is not linear, and the error says so
+    both = named_morphs(baked, ["smile", "jaw"], deltas, np.array([[0, 0], [1, 1], [0, 1]], dtype=np.float32))
+    assert approximation_error(baked, both).max_mm > 0.1
+
+
+def test_aus_shapes_and_correctives(tmp_path, capsys):
+    take = recorded_take(tmp_path / "take")
+    out = tmp_path / "aus.glb"
+    assert main(["export", str(take), "--out", str(out), "--shapes", "aus"]) == 0
+    names = gl.GLTF2.load(str(out)).meshes[0].extras["targetNames"]
+    assert {"AU12L", "AU12R", "AU26"} <= set(names)
+    capsys.readouterr()
+    fixed = tmp_path / "fixed.glb"
+    assert main(["export", str(take), "--out", str(fixed), "--shapes", "arkit", "--correctives", "2"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    before = float(lines[1].split("mean ")[1].split(" mm")[0])
+    after = float(lines[2].split("mean ")[1].split(" mm")[0])
+    assert after < before
+    assert gl.GLTF2.load(str(fixed)).meshes[0].extras["targetNames"][-2:] == ["corrective_1", "corrective_2"]
+    validate(fixed, tmp_path)
+
+
+def test_correctives_need_shapes(tmp_path, capsys):
+    take = recorded_take(tmp_path / "take")
+    assert main(["export", str(take), "--out", str(tmp_path / "x.glb"), "--correctives", "2"]) == 2
+    assert "--correctives goes with --shapes" in capsys.readouterr().err
+
+
+def build_avatar(path):
+    """A quad with three ARKit-named targets (PascalCase, camelCase, _L) and a head node."""
+    gltf = gl.GLTF2(asset=gl.Asset(version="2.0"))
+    points = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype="<f4")
+    index = np.array([0, 1, 2, 0, 2, 3], dtype="<u2")
+    delta = np.full((4, 3), 0.1, dtype="<f4")
+    blob = points.tobytes() + index.tobytes() + delta.tobytes() * 3
+    gltf.bufferViews = [gl.BufferView(buffer=0, byteOffset=0, byteLength=48),
+                        gl.BufferView(buffer=0, byteOffset=48, byteLength=12)] + \
+        [gl.BufferView(buffer=0, byteOffset=60 + 48 * k, byteLength=48) for k in range(3)]
+    gltf.accessors = [gl.Accessor(bufferView=0, componentType=gl.FLOAT, count=4, type=gl.VEC3,
+                                  min=[0, 0, 0], max=[1, 1, 0]),
+                      gl.Accessor(bufferView=1, componentType=gl.UNSIGNED_SHORT, count=6, type=gl.SCALAR)] + \
+        [gl.Accessor(bufferView=2 + k, componentType=gl.FLOAT, count=4, type=gl.VEC3,
+                     min=[0.1] * 3, max=[0.1] * 3) for k in range(3)]
+    gltf.meshes = [gl.Mesh(primitives=[gl.Primitive(attributes=gl.Attributes(POSITION=0), indices=1,
+                                                    targets=[{"POSITION": 2 + k} for k in range(3)])],
+                           weights=[0, 0, 0], extras={"targetNames": ["MouthSmileLeft", "jawopen", "eyeBlink_L"]})]
+    gltf.nodes = [gl.Node(name="Hips", children=[1]), gl.Node(name="Head", children=[2]), gl.Node(name="Face", mesh=0)]
+    gltf.scenes = [gl.Scene(nodes=[0])]
+    gltf.scene = 0
+    gltf.buffers = [gl.Buffer(byteLength=len(blob))]
+    gltf.set_binary_blob(blob)
+    gltf.save_binary(str(path))
+    return path
+
+
+def test_a_take_onto_an_avatar(tmp_path, capsys):
+    take = recorded_take(tmp_path / "take")
+    avatar = build_avatar(tmp_path / "avatar.glb")
+    out = tmp_path / "animated.glb"
+    assert main(["export", str(take), "--avatar", str(avatar), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "3 ARKit shapes matched, head rotation on node 'Head'" in text
+    assert "missing on the avatar (49)" in text and "mouthSmileRight" in text
+    gltf = gl.GLTF2.load(str(out))
+    blob = gltf.binary_blob()
+    animation = gltf.animations[0]
+    by_path = {c.target.path: c for c in animation.channels}
+    assert by_path["weights"].target.node == 2 and gltf.nodes[by_path["rotation"].target.node].name == "Head"
+    weights = _accessor_array(gltf, blob, animation.samplers[by_path["weights"].sampler].output).reshape(8, 3)
+    assert np.allclose(weights[:, 0], np.arange(8) / 7, atol=1e-6)         # MouthSmileLeft <- AU12L
+    assert np.allclose(weights[:, 1], (7 - np.arange(8)) / 7, atol=1e-6)   # jawopen <- AU26
+    assert np.allclose(weights[:, 2], 0.0)                                 # eyeBlink_L: no blink
+    validate(out, tmp_path)
+
+
+def test_an_avatar_without_arkit_names_or_head_is_one_line(tmp_path, capsys):
+    take = recorded_take(tmp_path / "take")
+    avatar = build_avatar(tmp_path / "avatar.glb")
+    gltf = gl.GLTF2.load(str(avatar))
+    gltf.meshes[0].extras = {"targetNames": ["a", "b", "c"]}
+    gltf.nodes[1].name = "Spine"
+    gltf.save_binary(str(avatar))
+    out = tmp_path / "animated.glb"
+    assert main(["export", str(take), "--avatar", str(avatar), "--out", str(out)]) == 2
+    assert "no morph target named like an ARKit blendshape" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("name", ["PerfectSync", "eyeBlink_L", "EYEBLINKLEFT"])
+def test_shape_names_match_across_conventions(name):
+    from faces_core.export.avatar import shape_key
+
+    assert shape_key(name if name != "PerfectSync" else "EyeBlinkLeft") == shape_key("eyeBlinkLeft")
