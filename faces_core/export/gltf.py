@@ -29,6 +29,12 @@ from faces_core.export.shapes import MorphAnimation, baked_morphs
 GENERATOR = "faces-rig"
 #: a normal turned by less than this (radians, about 0.06 degrees) is left out of a target
 NORMAL_TOLERANCE = 1e-3
+#: a named shape's vertex moved by less than this (head units: 2.5 micrometres, a hundredth
+#: of the linear approximation's typical error) is left out of its target
+SHAPE_TOLERANCE = 1e-5
+#: a strand vertex moved by less than this (head units: 0.25 micrometres, float noise of the
+#: ribbons rebuilt on the moved skin) counts as unmoved
+STRAND_TOLERANCE = 1e-6
 
 
 def srgb_to_linear(c: float) -> float:
@@ -103,7 +109,8 @@ def build_gltf(baked: BakedFrames, colors: dict | None = None,
         raise ValueError("a glTF export needs the frames' positions and normals (bake with both)")
     if any(b <= a for a, b in zip(baked.frames, baked.frames[1:])):
         raise UserError("a glTF animation needs its frames in increasing order (its keyframe times increase)")
-    target_normals = baked.normals if morphs is None else None
+    exact = morphs is None          # baked frames are the engine's to the bit
+    target_normals = baked.normals if exact else None
     morphs = morphs if morphs is not None else baked_morphs(baked)
     gltf = gl.GLTF2(asset=gl.Asset(generator=GENERATOR, version="2.0"))
     blob = _Blob(gltf)
@@ -125,7 +132,8 @@ def build_gltf(baked: BakedFrames, colors: dict | None = None,
         dn = (shape_normals.astype(np.float64) - rest_normals).astype(np.float32)
         key = dp.tobytes() + dn.tobytes()
         if key not in seen:
-            seen[key] = (blob.delta(dp, f"{name} positions"), blob.delta(dn, f"{name} normals", NORMAL_TOLERANCE))
+            seen[key] = (blob.delta(dp, f"{name} positions", 0.0 if exact else SHAPE_TOLERANCE),
+                         blob.delta(dn, f"{name} normals", NORMAL_TOLERANCE))
         p, q = seen[key]
         targets.append({gl.POSITION: p, gl.NORMAL: q})
 
@@ -163,7 +171,8 @@ def build_gltf(baked: BakedFrames, colors: dict | None = None,
     gltf.meshes.append(gl.Mesh(name=head.name or "head", primitives=primitives, weights=weights,
                                extras={"targetNames": names}))
     gltf.nodes.append(gl.Node(name=head.name or "head", mesh=0, scale=[METRES_PER_UNIT] * 3))
-    strands = _add_strands(gltf, blob, head, target_positions, names, weights, colors)
+    strands = _add_strands(gltf, blob, head, target_positions, names, weights, colors,
+                           STRAND_TOLERANCE if exact else SHAPE_TOLERANCE)
     meshes = [0, 1] if strands else [0]
     posed = morphs.rotations is not None and morphs.pivot is not None
     if posed:   # the head turns about the neck: root (metres) > neck (at the pivot, turning) > meshes
@@ -199,7 +208,7 @@ def build_gltf(baked: BakedFrames, colors: dict | None = None,
 
 
 def _add_strands(gltf: gl.GLTF2, blob: _Blob, head, target_positions: np.ndarray, names: list[str],
-                 weights: list[float], colors: dict | None) -> bool:
+                 weights: list[float], colors: dict | None, tolerance: float = STRAND_TOLERANCE) -> bool:
     """The natural look's brows and lashes (faces_core/render/hair.py) as a second mesh of
     flat ribbons in the hair colour, with one morph target per frame as the head has, so
     they ride on the skin in the viewer too. False when the head grows none."""
@@ -210,7 +219,8 @@ def _add_strands(gltf: gl.GLTF2, blob: _Blob, head, target_positions: np.ndarray
         return False
     rest = flat_ribbons(strands, head.positions)
     position = blob.vec3(rest, "strand rest positions")
-    targets = [{gl.POSITION: blob.delta(flat_ribbons(strands, target_positions[i]) - rest, f"{name} strands")}
+    targets = [{gl.POSITION: blob.delta(flat_ribbons(strands, target_positions[i]) - rest, f"{name} strands",
+                                         tolerance)}
                for i, name in enumerate(names)]
     index = ribbon_indices(strands.count).astype("<u4")
     indices = blob.accessor(gl.Accessor(bufferView=blob.view(index, gl.ELEMENT_ARRAY_BUFFER),
