@@ -68,7 +68,8 @@ class ApproximationError:
 def baked_morphs(baked: BakedFrames) -> MorphAnimation:
     """The exact export: one target per frame, switched on one at a time (STEP)."""
     rest = np.asarray(baked.head.positions, dtype=np.float32)
-    assert baked.positions is not None
+    if baked.positions is None:
+        raise ValueError("baked targets need the frames' positions (bake with geometry)")
     f = len(baked.frames)
     return MorphAnimation(baked.head, [f"frame_{t}" for t in baked.frames], baked.positions - rest[None],
                           np.eye(f, dtype=np.float32), baked.times, list(baked.frames), baked.fps, "STEP")
@@ -118,7 +119,8 @@ def named_morphs(baked: BakedFrames, names: Sequence[str], deltas: np.ndarray,
 
 def residuals(baked: BakedFrames, morphs: MorphAnimation) -> np.ndarray:
     """(F, N, 3) the engine's frames less the weighted sum of the targets (posed)."""
-    assert baked.positions is not None
+    if baked.positions is None:
+        raise ValueError("the approximation error needs the frames' positions (bake with geometry)")
     rest = np.asarray(baked.head.positions, dtype=np.float32)
     summed = np.einsum("ft,tnc->fnc", morphs.weights, morphs.deltas, optimize=True) + rest[None]
     return baked.positions - morphs.posed(summed)

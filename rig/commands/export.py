@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import numpy as np
+
 from faces_base.errors import UserError
 from faces_base.wording import count
 from faces_core.export import SUFFIXES, export_format
@@ -142,10 +144,8 @@ def _frame_levels(animation, frames: list[int]) -> tuple[object, list[dict[str, 
     return engine, [resolved_levels(engine, animation.state(t).intensities) for t in frames]
 
 
-def _arkit_weights(levels: list[dict[str, float]]) -> "np.ndarray":
+def _arkit_weights(levels: list[dict[str, float]]) -> np.ndarray:
     """(F, 52) ARKit weights: the ARKit -> FACS table read backwards (rig.show.arkit_out)."""
-    import numpy as np
-
     from devices.arkit import BLENDSHAPES
     from rig.mapping.face_table import load_face_table
     from rig.show.arkit_out import blendshape_values
@@ -180,11 +180,7 @@ def _named_shapes(animation, frames: list[int], colors: dict, args: argparse.Nam
     else:
         names = list(levels[0])
         aus = {name: {name: 1.0} for name in names}
-        import numpy as np
-
         weights = np.array([[row[name] for name in names] for row in levels], dtype=np.float32)
-    import numpy as np
-
     from faces_core.export.shapes import head_rotation
 
     rotations = np.array([head_rotation(engine, animation.state(t).intensities) for t in baked.frames])
