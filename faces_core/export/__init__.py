@@ -40,8 +40,8 @@ def write_baked(baked: BakedFrames, path: str | Path, *, colors: dict | None = N
     With `morphs` a glTF file carries those named targets and weights instead of the frames."""
     path = Path(path)
     kind = export_format(path)
-    if morphs is not None and kind != "gltf":
-        raise UserError(f"{path}: named shapes are written to .glb or .gltf, not {path.suffix}")
+    if morphs is not None and kind not in ("gltf", "usd"):
+        raise UserError(f"{path}: named shapes are written to .glb, .gltf, .usd or .usda, not {path.suffix}")
     if kind == "gltf":
         from faces_core.export.gltf import write_gltf
 
@@ -49,7 +49,7 @@ def write_baked(baked: BakedFrames, path: str | Path, *, colors: dict | None = N
     elif kind == "usd":
         from faces_core.export.usd import write_usd
 
-        write_usd(baked, path, colors)
+        write_usd(baked, path, colors, morphs)
     elif kind == "pc2":
         from faces_core.export.pc2 import write_pc2
 

@@ -13,6 +13,7 @@ import numpy as np
 
 from faces_core.export.baked import (METRES_PER_UNIT, BakedFrames, material_colors,
                                      write_atomically)
+from faces_core.export.shapes import MorphAnimation
 
 
 def _prim_name(name: str) -> str:
@@ -20,9 +21,11 @@ def _prim_name(name: str) -> str:
     return cleaned if not cleaned[0].isdigit() else "_" + cleaned
 
 
-def write_usd(baked: BakedFrames, path: str | Path, colors: dict | None = None) -> None:
-    """Write the stage; the suffix (.usd or .usda) chooses binary or text."""
-    from pxr import Gf, Sdf, Usd, UsdGeom, Vt
+def write_usd(baked: BakedFrames, path: str | Path, colors: dict | None = None,
+              morphs: MorphAnimation | None = None) -> None:
+    """Write the stage; the suffix (.usd or .usda) chooses binary or text. With `morphs` the
+    mesh carries named UsdSkel blendShapes and a SkelAnimation of their weights instead."""
+    from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
 
     path = Path(path)
     head = baked.head
@@ -41,7 +44,7 @@ def write_usd(baked: BakedFrames, path: str | Path, colors: dict | None = None) 
         stage.SetFramesPerSecond(baked.fps)
         stage.SetStartTimeCode(baked.frames[0])
         stage.SetEndTimeCode(baked.frames[-1])
-        root = UsdGeom.Xform.Define(stage, "/Face")
+        root = UsdSkel.Root.Define(stage, "/Face") if morphs is not None else UsdGeom.Xform.Define(stage, "/Face")
         stage.SetDefaultPrim(root.GetPrim())
         mesh = UsdGeom.Mesh.Define(stage, Sdf.Path("/Face").AppendChild(_prim_name(head.name)))
         triangles = np.asarray(head.triangles, dtype=np.int32)
@@ -51,6 +54,10 @@ def write_usd(baked: BakedFrames, path: str | Path, colors: dict | None = None) 
         mesh.CreateOrientationAttr(UsdGeom.Tokens.rightHanded)
         color = mesh.CreateDisplayColorPrimvar(UsdGeom.Tokens.vertex)
         color.Set(Vt.Vec3fArray.FromNumpy(vertex_rgb))
+        if morphs is not None:
+            _blend_shapes(stage, mesh, morphs)
+            stage.GetRootLayer().Save()
+            return
         points = mesh.CreatePointsAttr()
         extent = mesh.CreateExtentAttr()
         for t, frame in zip(baked.frames, baked.positions):
@@ -61,3 +68,55 @@ def write_usd(baked: BakedFrames, path: str | Path, colors: dict | None = None) 
         stage.GetRootLayer().Save()
 
     write_atomically(path, write, "USD file")
+
+
+def _blend_shapes(stage, mesh, morphs: MorphAnimation) -> None:
+    """UsdSkel: one BlendShape per target (sparse: pointIndices of the moved vertices), a
+    one-joint skeleton at the neck pivot that carries the head's rotation, and a
+    SkelAnimation with the weights time-sampled once per frame."""
+    from pxr import Gf, Sdf, Usd, UsdSkel, Vt
+
+    from faces_core.export.avatar import quaternion
+
+    rest = np.asarray(morphs.head.positions, dtype=np.float32)
+    points = mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(rest))
+    mesh.CreateExtentAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, rest.min(axis=0))),
+                                         Gf.Vec3f(*map(float, rest.max(axis=0)))]))
+    del points
+    tokens = [_prim_name(name) for name in morphs.names]
+    shape_paths = []
+    for token, delta in zip(tokens, morphs.deltas):
+        shape = UsdSkel.BlendShape.Define(stage, mesh.GetPath().AppendChild(token))
+        moved = np.flatnonzero(np.any(delta != 0.0, axis=1))
+        if len(moved) == 0:
+            moved = np.array([0])
+        shape.CreateOffsetsAttr(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(delta[moved])))
+        shape.CreatePointIndicesAttr(Vt.IntArray.FromNumpy(moved.astype(np.int32)))
+        shape_paths.append(shape.GetPath())
+    pivot = np.zeros(3) if morphs.pivot is None else np.asarray(morphs.pivot, dtype=np.float64)
+    bind = Gf.Matrix4d().SetTranslate(Gf.Vec3d(*map(float, pivot)))
+    skeleton = UsdSkel.Skeleton.Define(stage, "/Face/Skeleton")
+    skeleton.CreateJointsAttr(Vt.TokenArray(["neck"]))
+    skeleton.CreateBindTransformsAttr(Vt.Matrix4dArray([bind]))
+    skeleton.CreateRestTransformsAttr(Vt.Matrix4dArray([bind]))
+    binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
+    binding.CreateSkeletonRel().SetTargets([skeleton.GetPath()])
+    binding.CreateBlendShapesAttr(Vt.TokenArray(tokens))
+    binding.CreateBlendShapeTargetsRel().SetTargets(shape_paths)
+    binding.CreateJointIndicesPrimvar(constant=True, elementSize=1).Set(Vt.IntArray([0]))
+    binding.CreateJointWeightsPrimvar(constant=True, elementSize=1).Set(Vt.FloatArray([1.0]))
+    binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0))
+    animation = UsdSkel.Animation.Define(stage, "/Face/Skeleton/Performance")
+    animation.CreateJointsAttr(Vt.TokenArray(["neck"]))
+    animation.CreateBlendShapesAttr(Vt.TokenArray(tokens))
+    animation.CreateTranslationsAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, pivot))]))
+    animation.CreateScalesAttr(Vt.Vec3hArray([Gf.Vec3h(1.0, 1.0, 1.0)]))
+    rotations = animation.CreateRotationsAttr()
+    weights = animation.CreateBlendShapeWeightsAttr()
+    for i, t in enumerate(morphs.frames):
+        code = Usd.TimeCode(float(t))
+        weights.Set(Vt.FloatArray.FromNumpy(np.ascontiguousarray(morphs.weights[i], dtype=np.float32)), code)
+        x, y, z, w = quaternion(morphs.rotations[i]) if morphs.rotations is not None else (0.0, 0.0, 0.0, 1.0)
+        rotations.Set(Vt.QuatfArray([Gf.Quatf(float(w), float(x), float(y), float(z))]), code)
+    UsdSkel.BindingAPI.Apply(skeleton.GetPrim()).CreateAnimationSourceRel().SetTargets(
+        [Sdf.Path(animation.GetPath())])

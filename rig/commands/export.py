@@ -162,8 +162,8 @@ def _named_shapes(animation, frames: list[int], colors: dict, args: argparse.Nam
     from faces_core.export.shapes import add_correctives, approximation_error, named_morphs, shape_targets
     from rig.mapping.face_table import load_face_table
 
-    if export_format(args.out) != "gltf":
-        raise UserError(f"{args.out}: --shapes writes .glb or .gltf (USD, PC2 and CSV carry the frames)")
+    if export_format(args.out) not in ("gltf", "usd"):
+        raise UserError(f"{args.out}: --shapes writes .glb, .gltf, .usd or .usda (PC2 and CSV carry the frames)")
     if args.correctives < 0:
         raise UserError(f"--correctives must be 0 or more, got {args.correctives}")
     baked = bake(animation, frames, normals=False)

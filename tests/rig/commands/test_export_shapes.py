@@ -175,3 +175,40 @@ def test_shape_names_match_across_conventions(name):
     from faces_core.export.avatar import shape_key
 
     assert shape_key(name if name != "PerfectSync" else "EyeBlinkLeft") == shape_key("eyeBlinkLeft")
+
+
+def test_usd_blend_shapes_and_weights(tmp_path, capsys):
+    from pxr import Usd, UsdSkel, UsdValidation
+
+    from devices.arkit import BLENDSHAPES
+
+    take = recorded_take(tmp_path / "take")
+    out = tmp_path / "arkit.usda"
+    assert main(["export", str(take), "--out", str(out), "--shapes", "arkit"]) == 0
+    stage = Usd.Stage.Open(str(out))
+    mesh = next(p for p in stage.Traverse() if p.GetTypeName() == "Mesh")
+    binding = UsdSkel.BindingAPI(mesh)
+    assert list(binding.GetBlendShapesAttr().Get()) == list(BLENDSHAPES)
+    animation = UsdSkel.Animation(stage.GetPrimAtPath("/Face/Skeleton/Performance"))
+    assert list(animation.GetBlendShapesAttr().Get()) == list(BLENDSHAPES)
+    weights = animation.GetBlendShapeWeightsAttr()
+    assert weights.GetTimeSamples() == [float(t) for t in range(8)]
+    smile = BLENDSHAPES.index("mouthSmileLeft")
+    assert [weights.Get(t)[smile] for t in range(8)] == pytest.approx(np.arange(8) / 7, abs=1e-6)
+    # the jaw target holds what the engine makes of AU26 at full intensity, sparse
+    from faces_core.engine.engine import Engine
+    from faces_core.head.load import load_head
+
+    head = load_head()
+    jaw = UsdSkel.BlendShape(stage.GetPrimAtPath(mesh.GetPath().AppendChild("jawOpen")))
+    idx = np.array(jaw.GetPointIndicesAttr().Get())
+    expected = Engine(head).evaluate({"AU26": 1.0}).positions - head.positions
+    assert 0 < len(idx) < head.vertex_count
+    assert np.allclose(np.array(jaw.GetOffsetsAttr().Get()), expected[idx], atol=1e-6)
+    cache = UsdSkel.Cache()
+    root = UsdSkel.Root(stage.GetPrimAtPath("/Face"))
+    cache.Populate(root, Usd.PrimDefaultPredicate)
+    assert [t.HasBlendShapes() for b in cache.ComputeSkelBindings(root, Usd.PrimDefaultPredicate)
+            for t in b.GetSkinningTargets()] == [True]
+    validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+    assert not UsdValidation.ValidationContext(validators).Validate(stage)
