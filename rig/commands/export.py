@@ -24,6 +24,10 @@ examples:
   faces export smile.scr --out smile.csv        # OpenFace-style action unit CSV
   faces export faces-take-3 --out take3.glb     # a recorded take, every frame of it
   faces export smile.scr widen.scr --out morph.usd --frames 0:100
+  faces export faces-take-3 --out take3.glb --shapes arkit         # 52 ARKit shape keys + weights
+  faces export faces-take-3 --out take3.glb --shapes arkit --correctives 8
+  faces export faces-take-3 --out take3.usda --shapes aus          # UsdSkel blend shapes per AU
+  faces export faces-take-3 --avatar avatar.vrm --out animated.glb # onto an ARKit-named avatar
 
 .glb/.gltf: the head with one colour per material and the animation as one morph target
 per frame, switched on one at a time (STEP weights); target names in
@@ -31,6 +35,10 @@ mesh.extras.targetNames. .usd/.usda: mesh points time-sampled once per frame at
 timeCodesPerSecond = fps. .pc2: import the .obj written beside it into Blender with its
 vertex order kept, then add a Mesh Cache modifier. .csv: frame, face_id, timestamp,
 confidence, success, gaze_angle_x/y, pose_Rx/Ry/Rz, AUxx_r (0-5) and AUxx_c columns.
+--shapes arkit|aus (.glb/.gltf/.usd/.usda): one target per ARKit blendshape or action unit
+(the engine's shape at full intensity), LINEAR weight curves read off the ARKit -> FACS
+table, the head's turn on a "neck" node; the linear approximation's error is printed.
+--baked (the default) keeps one exact target per frame.
 A take folder gives its recorded frames (frames.tsv, on the head its manifest names), or
 its script take.scr when it has no frames.
 """
