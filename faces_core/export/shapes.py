@@ -98,6 +98,14 @@ def resolved_levels(engine, intensities: Mapping[str, float]) -> dict[str, float
     return out
 
 
+def moves_the_head(engine, name: str) -> bool:
+    """True for an action unit that turns or shifts the whole head (AU51-AU58): the export
+    carries it as the neck's rotation, not as a shape."""
+    code = name[:-1] if name[-1:] in ("L", "R") and name[:-1] in engine.table.actions else name
+    action = engine.table.actions.get(code)
+    return action is not None and (bool(action.pose_angle) or any(action.translate))
+
+
 def head_rotation(engine, intensities: Mapping[str, float]) -> np.ndarray:
     """The head pose's rotation vector (radians, head axes) the frame's action units ask."""
     level = engine.intensities(intensities)

@@ -167,7 +167,8 @@ def _named_shapes(animation, frames: list[int], colors: dict, args: argparse.Nam
     from devices.arkit import BLENDSHAPES
     from faces_core.export import export_format, write_baked
     from faces_core.export.baked import bake
-    from faces_core.export.shapes import add_correctives, approximation_error, named_morphs, shape_targets
+    from faces_core.export.shapes import (add_correctives, approximation_error, moves_the_head, named_morphs,
+                                          shape_targets)
     from rig.mapping.face_table import load_face_table
 
     if export_format(args.out) not in ("gltf", "usd"):
@@ -186,7 +187,7 @@ def _named_shapes(animation, frames: list[int], colors: dict, args: argparse.Nam
         names = list(BLENDSHAPES)
         weights = _arkit_weights(levels)
     else:
-        names = list(levels[0])
+        names = [name for name in levels[0] if not moves_the_head(engine, name)]
         aus = {name: {name: 1.0} for name in names}
         weights = np.array([[row[name] for name in names] for row in levels], dtype=np.float32)
     from faces_core.export.shapes import head_rotation

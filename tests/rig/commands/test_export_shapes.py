@@ -93,6 +93,7 @@ def test_aus_shapes_and_correctives(tmp_path, capsys):
     assert main(["export", str(take), "--out", str(out), "--shapes", "aus"]) == 0
     names = gl.GLTF2.load(str(out)).meshes[0].extras["targetNames"]
     assert {"AU12L", "AU12R", "AU26"} <= set(names)
+    assert "AU51" not in names          # the head's turn is the neck's rotation, not a shape
     capsys.readouterr()
     fixed = tmp_path / "fixed.glb"
     assert main(["export", str(take), "--out", str(fixed), "--shapes", "arkit", "--correctives", "2"]) == 0
