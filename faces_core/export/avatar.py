@@ -78,7 +78,9 @@ def animate_avatar(avatar: str | Path, out: str | Path, names: Sequence[str], ti
     if not avatar.is_file():
         raise UserError(f"{avatar}: avatar file not found")
     try:
-        gltf = gl.GLTF2.load(str(avatar))
+        with open(avatar, "rb") as f:
+            binary = f.read(4) == b"glTF"      # .glb and .vrm are the binary container
+        gltf = gl.GLTF2.load_binary(str(avatar)) if binary else gl.GLTF2.load_json(str(avatar))
     except Exception as exc:      # pygltflib raises whatever its parser met
         raise UserError(f"{avatar}: not a glTF/VRM file ({exc})") from None
     if gltf is None or not gltf.meshes:

@@ -112,7 +112,13 @@ def run(args: argparse.Namespace) -> int:
     from faces_core.export import export_animation
     from faces_core.head.load import BUILT_IN_HEADS, is_built_in_head, load_head
 
-    export_format(args.out)                      # a wrong suffix fails before any work
+    if args.avatar is not None:                  # a wrong suffix or option fails before any work
+        if args.out.suffix.lower() not in (".glb", ".vrm"):
+            raise UserError(f"{args.out}: an animated avatar is written as .glb or .vrm")
+        if args.shapes or args.baked or args.correctives:
+            raise UserError("--avatar takes the avatar's own shapes: leave out --shapes, --baked and --correctives")
+    else:
+        export_format(args.out)
     inputs = list(args.inputs)
     take = _recorded_take(inputs[0]) if len(inputs) == 1 and inputs[0].is_dir() else None
     scripts = script_paths(inputs) if take is None else []
@@ -218,8 +224,6 @@ def _onto_avatar(animation, frames: list[int], args: argparse.Namespace) -> int:
     from faces_core.export.shapes import head_rotation
     from devices.arkit import BLENDSHAPES
 
-    if args.out.suffix.lower() not in (".glb", ".vrm"):
-        raise UserError(f"{args.out}: an animated avatar is written as .glb or .vrm")
     baked = bake(animation, frames, geometry=False)
     engine, levels = _frame_levels(animation, baked.frames)
     weights = _arkit_weights(levels)

@@ -213,3 +213,26 @@ def test_usd_blend_shapes_and_weights(tmp_path, capsys):
             for t in b.GetSkinningTargets()] == [True]
     validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
     assert not UsdValidation.ValidationContext(validators).Validate(stage)
+
+
+def test_avatar_options_are_checked_before_any_work(tmp_path, capsys):
+    take = recorded_take(tmp_path / "take")
+    avatar = build_avatar(tmp_path / "avatar.glb")
+    assert main(["export", str(take), "--avatar", str(avatar), "--out", str(tmp_path / "a.usd")]) == 2
+    assert "written as .glb or .vrm" in capsys.readouterr().err
+    assert main(["export", str(take), "--avatar", str(avatar), "--out", str(tmp_path / "a.glb"),
+                 "--shapes", "arkit"]) == 2
+    assert "--avatar takes the avatar's own shapes" in capsys.readouterr().err
+    vrm = tmp_path / "avatar.vrm"
+    vrm.write_bytes(avatar.read_bytes())      # a VRM is a .glb by another name
+    assert main(["export", str(take), "--avatar", str(vrm), "--out", str(tmp_path / "a.vrm")]) == 0
+    assert gl.GLTF2.load_binary(str(tmp_path / "a.vrm")).animations[0].name == "performance"
+
+
+def test_baked_stays_the_default_and_can_be_asked_for(tmp_path):
+    take = recorded_take(tmp_path / "take")
+    for extra, name in (([], "default.glb"), (["--baked"], "baked.glb")):
+        assert main(["export", str(take), "--out", str(tmp_path / name), *extra]) == 0
+        gltf = gl.GLTF2.load(str(tmp_path / name))
+        assert gltf.meshes[0].extras["targetNames"] == [f"frame_{t}" for t in range(8)]
+        assert gltf.animations[0].samplers[0].interpolation == gl.ANIM_STEP
