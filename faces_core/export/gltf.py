@@ -175,14 +175,9 @@ def build_gltf(baked: BakedFrames, colors: dict | None = None,
                            STRAND_TOLERANCE if exact else SHAPE_TOLERANCE)
     meshes = [0, 1] if strands else [0]
     posed = morphs.rotations is not None and morphs.pivot is not None
-    if posed:   # the head turns about the neck: root (metres) > neck (at the pivot, turning) > meshes
-        pivot = [float(c) for c in morphs.pivot]
-        for n in meshes:
-            gltf.nodes[n].scale = None
-            gltf.nodes[n].translation = [-c for c in pivot]
-        gltf.nodes.append(gl.Node(name="neck", translation=pivot, children=meshes))
-        gltf.nodes.append(gl.Node(name="face", scale=[METRES_PER_UNIT] * 3, children=[len(gltf.nodes) - 1]))
-    gltf.scenes.append(gl.Scene(nodes=[len(gltf.nodes) - 1] if posed else meshes))
+    if posed:
+        _add_neck(gltf, blob, morphs, meshes)
+    gltf.scenes.append(gl.Scene(nodes=[0] + ([len(gltf.nodes) - 3] if posed else meshes[1:])))
     gltf.scene = 0
 
     time_acc, out_acc = weight_curves(blob, morphs.times, morphs.weights)
@@ -201,10 +196,53 @@ def build_gltf(baked: BakedFrames, colors: dict | None = None,
         animation = gltf.animations[-1]
         animation.samplers.append(gl.AnimationSampler(input=time_acc, output=rotation, interpolation=gl.ANIM_LINEAR))
         animation.channels.append(gl.AnimationChannel(sampler=1, target=gl.AnimationChannelTarget(
-            node=len(gltf.nodes) - 2, path=gl.ROTATION)))
+            node=len(gltf.nodes) - 1, path=gl.ROTATION)))
     data = blob.bytes()
     gltf.buffers.append(gl.Buffer(byteLength=len(data)))
     return gltf, data
+
+
+def _add_neck(gltf: gl.GLTF2, blob: _Blob, morphs: MorphAnimation, meshes: list[int]) -> None:
+    """The head turns about the neck as the engine turns it: a skin of two joints at the
+    neck pivot, `neck base` (still) and `neck` (turning, animated), each vertex weighted by
+    the head's neck weights (0 on the lowest neck row, 1 on the head, between on the neck);
+    the brows and lashes follow the head. Nodes: face (metres) > neck base > neck."""
+    pivot = [float(c) for c in morphs.pivot]
+    inverse_bind = np.eye(4, dtype="<f4")
+    inverse_bind[3, :3] = [-c for c in pivot]       # column-major: translate by -pivot
+    ibm = blob.accessor(gl.Accessor(bufferView=blob.view(np.stack([inverse_bind, inverse_bind])),
+                                    componentType=gl.FLOAT, count=2, type=gl.MAT4, name="neck bind"))
+    weights = np.ones(morphs.head.vertex_count, dtype=np.float32) if morphs.neck_weights is None \
+        else np.asarray(morphs.neck_weights, dtype=np.float32)
+    first = len(gltf.nodes)
+    gltf.nodes.append(gl.Node(name="face", scale=[METRES_PER_UNIT] * 3, children=[first + 1]))
+    gltf.nodes.append(gl.Node(name="neck base", translation=pivot, children=[first + 2]))
+    gltf.nodes.append(gl.Node(name="neck"))
+    gltf.skins.append(gl.Skin(name="neck", joints=[first + 1, first + 2], inverseBindMatrices=ibm,
+                              skeleton=first + 1))
+    n = morphs.head.vertex_count
+    weights = np.rint(weights * 255.0).astype(np.uint8)
+    joints = np.zeros((n, 4), dtype=np.uint8)           # unused slots: joint 0 at weight 0
+    share = np.zeros((n, 4), dtype=np.uint8)
+    head, still = weights == 255, weights == 0
+    bend = ~head & ~still
+    joints[head, 0], share[head, 0] = 1, 255
+    share[still, 0] = 255
+    joints[bend, 1] = 1
+    share[bend, 0], share[bend, 1] = 255 - weights[bend], weights[bend]
+    joint_acc = blob.accessor(gl.Accessor(bufferView=blob.view(joints, gl.ARRAY_BUFFER),
+                                          componentType=gl.UNSIGNED_BYTE, count=n, type=gl.VEC4, name="neck joints"))
+    share_acc = blob.accessor(gl.Accessor(bufferView=blob.view(share, gl.ARRAY_BUFFER), normalized=True,
+                                          componentType=gl.UNSIGNED_BYTE, count=n, type=gl.VEC4, name="neck weights"))
+    gltf.nodes[meshes[0]].scale = None
+    gltf.nodes[meshes[0]].skin = 0
+    for primitive in gltf.meshes[gltf.nodes[meshes[0]].mesh].primitives:
+        primitive.attributes.JOINTS_0 = joint_acc
+        primitive.attributes.WEIGHTS_0 = share_acc
+    for node in meshes[1:]:             # the brows and lashes turn with the head, rigidly
+        gltf.nodes[node].scale = None
+        gltf.nodes[node].translation = [-c for c in pivot]
+        gltf.nodes[first + 2].children = [*(gltf.nodes[first + 2].children or []), node]
 
 
 def _add_strands(gltf: gl.GLTF2, blob: _Blob, head, target_positions: np.ndarray, names: list[str],

@@ -37,6 +37,7 @@ class MorphAnimation:
     interpolation: str = "LINEAR"   # "STEP" for baked frames (one target on at a time)
     rotations: np.ndarray | None = None   # (F, 3) head rotation vectors about `pivot` (radians)
     pivot: np.ndarray | None = None       # (3,) the neck pivot the head turns about
+    neck_weights: np.ndarray | None = None  # (N,) how much of the turn each vertex takes (None: all)
 
     def posed(self, summed: np.ndarray) -> np.ndarray:
         """(F, N, 3) the weighted sums of targets, turned rigidly by each frame's head rotation."""
@@ -45,9 +46,11 @@ class MorphAnimation:
         from faces_core.engine.pose import HeadPose
 
         out = np.empty_like(summed)
+        w = None if self.neck_weights is None else np.asarray(self.neck_weights, dtype=np.float32)[:, None]
         for i, rv in enumerate(self.rotations):
             r = HeadPose.rotation(rv).astype(np.float32)
-            out[i] = (summed[i] - self.pivot) @ r.T + self.pivot
+            turned = (summed[i] - self.pivot) @ r.T + self.pivot
+            out[i] = turned if w is None else (1.0 - w) * summed[i] + w * turned   # as a skin blends it
         return out
 
     @property
@@ -106,6 +109,15 @@ def moves_the_head(engine, name: str) -> bool:
     return action is not None and (bool(action.pose_angle) or any(action.translate))
 
 
+def neck_weights(engine) -> np.ndarray:
+    """(N,) the share of the head's turn each vertex takes: 0 on the lowest neck row, the
+    engine's bending weights on the neck, 1 elsewhere."""
+    w = np.ones(engine.head.vertex_count, dtype=np.float32)
+    w[engine.pose.fixed] = 0.0
+    w[engine.pose.bending] = engine.pose.bending_weights
+    return w
+
+
 def head_rotation(engine, intensities: Mapping[str, float]) -> np.ndarray:
     """The head pose's rotation vector (radians, head axes) the frame's action units ask."""
     level = engine.intensities(intensities)
@@ -114,7 +126,7 @@ def head_rotation(engine, intensities: Mapping[str, float]) -> np.ndarray:
 
 def named_morphs(baked: BakedFrames, names: Sequence[str], deltas: np.ndarray,
                  weights: np.ndarray, rotations: np.ndarray | None = None,
-                 pivot: np.ndarray | None = None) -> MorphAnimation:
+                 pivot: np.ndarray | None = None, neck: np.ndarray | None = None) -> MorphAnimation:
     """Named targets with LINEAR weight curves over the baked frames' times; the head pose
     (rotation vectors about `pivot`), when given, turns the head's node, not a target."""
     weights = np.asarray(weights, dtype=np.float32)
@@ -122,7 +134,8 @@ def named_morphs(baked: BakedFrames, names: Sequence[str], deltas: np.ndarray,
         raise ValueError("one weight per frame and target, one target per name")
     return MorphAnimation(baked.head, list(names), np.asarray(deltas, dtype=np.float32), weights,
                           baked.times, list(baked.frames), baked.fps, rotations=rotations,
-                          pivot=None if pivot is None else np.asarray(pivot, dtype=np.float32))
+                          pivot=None if pivot is None else np.asarray(pivot, dtype=np.float32),
+                          neck_weights=neck)
 
 
 def residuals(baked: BakedFrames, morphs: MorphAnimation) -> np.ndarray:
@@ -167,4 +180,5 @@ def add_correctives(baked: BakedFrames, morphs: MorphAnimation, count: int,
     names = [f"corrective_{k + 1}" for k in range(keep)]
     return MorphAnimation(morphs.head, morphs.names + names, np.concatenate([morphs.deltas, deltas]),
                           np.concatenate([morphs.weights, weights], axis=1), morphs.times, morphs.frames,
-                          morphs.fps, morphs.interpolation, morphs.rotations, morphs.pivot)
+                          morphs.fps, morphs.interpolation, morphs.rotations, morphs.pivot,
+                          morphs.neck_weights)

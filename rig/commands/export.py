@@ -196,10 +196,11 @@ def _named_shapes(animation, frames: list[int], colors: dict, args: argparse.Nam
         names = [name for name in levels[0] if not moves_the_head(engine, name)]
         aus = {name: {name: 1.0} for name in names}
         weights = np.array([[row[name] for name in names] for row in levels], dtype=np.float32)
-    from faces_core.export.shapes import head_rotation
+    from faces_core.export.shapes import head_rotation, neck_weights
 
     rotations = np.array([head_rotation(engine, animation.state(t).intensities) for t in baked.frames])
-    morphs = named_morphs(baked, names, shape_targets(engine, aus), weights, rotations, engine.pose.pivot)
+    morphs = named_morphs(baked, names, shape_targets(engine, aus), weights, rotations, engine.pose.pivot,
+                          neck_weights(engine))
     error = approximation_error(baked, morphs)
     morphs = add_correctives(baked, morphs, args.correctives)
     corrected = approximation_error(baked, morphs) if args.correctives else None
