@@ -29,9 +29,9 @@ from faces_core.export.shapes import MorphAnimation, baked_morphs
 GENERATOR = "faces-rig"
 #: a normal turned by less than this (radians, about 0.06 degrees) is left out of a target
 NORMAL_TOLERANCE = 1e-3
-#: a named shape's vertex moved by less than this (head units: 2.5 micrometres, a hundredth
-#: of the linear approximation's typical error) is left out of its target
-SHAPE_TOLERANCE = 1e-5
+#: a named shape's vertex moved by less than this (head units: 10 micrometres, a twentieth
+#: of the linear approximation's mean error) is left out of its target
+SHAPE_TOLERANCE = 4e-5
 #: a strand vertex moved by less than this (head units: 0.25 micrometres, float noise of the
 #: ribbons rebuilt on the moved skin) counts as unmoved
 STRAND_TOLERANCE = 1e-6

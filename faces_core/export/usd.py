@@ -72,8 +72,9 @@ def write_usd(baked: BakedFrames, path: str | Path, colors: dict | None = None,
 
 def _blend_shapes(stage, mesh, morphs: MorphAnimation) -> None:
     """UsdSkel: one BlendShape per target (sparse: pointIndices of the moved vertices), a
-    one-joint skeleton at the neck pivot that carries the head's rotation, and a
-    SkelAnimation with the weights time-sampled once per frame."""
+    two-joint skeleton at the neck pivot (a still base, a turning neck; each vertex weighted
+    as the engine bends the neck) that carries the head's rotation, and a SkelAnimation
+    with the weights and the rotation time-sampled once per frame."""
     from pxr import Gf, Sdf, Usd, UsdSkel, Vt
 
     from faces_core.export.avatar import quaternion
@@ -95,28 +96,34 @@ def _blend_shapes(stage, mesh, morphs: MorphAnimation) -> None:
         shape_paths.append(shape.GetPath())
     pivot = np.zeros(3) if morphs.pivot is None else np.asarray(morphs.pivot, dtype=np.float64)
     bind = Gf.Matrix4d().SetTranslate(Gf.Vec3d(*map(float, pivot)))
+    joints = Vt.TokenArray(["neck_base", "neck_base/neck"])   # the neck base stays, the neck turns
     skeleton = UsdSkel.Skeleton.Define(stage, "/Face/Skeleton")
-    skeleton.CreateJointsAttr(Vt.TokenArray(["neck"]))
-    skeleton.CreateBindTransformsAttr(Vt.Matrix4dArray([bind]))
-    skeleton.CreateRestTransformsAttr(Vt.Matrix4dArray([bind]))
+    skeleton.CreateJointsAttr(joints)
+    skeleton.CreateBindTransformsAttr(Vt.Matrix4dArray([bind, bind]))
+    skeleton.CreateRestTransformsAttr(Vt.Matrix4dArray([bind, Gf.Matrix4d(1.0)]))
     binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
     binding.CreateSkeletonRel().SetTargets([skeleton.GetPath()])
     binding.CreateBlendShapesAttr(Vt.TokenArray(tokens))
     binding.CreateBlendShapeTargetsRel().SetTargets(shape_paths)
-    binding.CreateJointIndicesPrimvar(constant=True, elementSize=1).Set(Vt.IntArray([0]))
-    binding.CreateJointWeightsPrimvar(constant=True, elementSize=1).Set(Vt.FloatArray([1.0]))
+    n = morphs.head.vertex_count
+    share = np.ones(n, dtype=np.float32) if morphs.neck_weights is None else \
+        np.asarray(morphs.neck_weights, dtype=np.float32)
+    binding.CreateJointIndicesPrimvar(constant=False, elementSize=2).Set(
+        Vt.IntArray.FromNumpy(np.tile(np.array([0, 1], dtype=np.int32), n)))
+    binding.CreateJointWeightsPrimvar(constant=False, elementSize=2).Set(
+        Vt.FloatArray.FromNumpy(np.ascontiguousarray(np.c_[1.0 - share, share].reshape(-1))))
     binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0))
     animation = UsdSkel.Animation.Define(stage, "/Face/Skeleton/Performance")
-    animation.CreateJointsAttr(Vt.TokenArray(["neck"]))
+    animation.CreateJointsAttr(joints)
     animation.CreateBlendShapesAttr(Vt.TokenArray(tokens))
-    animation.CreateTranslationsAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, pivot))]))
-    animation.CreateScalesAttr(Vt.Vec3hArray([Gf.Vec3h(1.0, 1.0, 1.0)]))
+    animation.CreateTranslationsAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, pivot)), Gf.Vec3f(0.0, 0.0, 0.0)]))
+    animation.CreateScalesAttr(Vt.Vec3hArray([Gf.Vec3h(1.0, 1.0, 1.0)] * 2))
     rotations = animation.CreateRotationsAttr()
     weights = animation.CreateBlendShapeWeightsAttr()
     for i, t in enumerate(morphs.frames):
         code = Usd.TimeCode(float(t))
         weights.Set(Vt.FloatArray.FromNumpy(np.ascontiguousarray(morphs.weights[i], dtype=np.float32)), code)
         x, y, z, w = quaternion(morphs.rotations[i]) if morphs.rotations is not None else (0.0, 0.0, 0.0, 1.0)
-        rotations.Set(Vt.QuatfArray([Gf.Quatf(float(w), float(x), float(y), float(z))]), code)
+        rotations.Set(Vt.QuatfArray([Gf.Quatf(1.0), Gf.Quatf(float(w), float(x), float(y), float(z))]), code)
     UsdSkel.BindingAPI.Apply(skeleton.GetPrim()).CreateAnimationSourceRel().SetTargets(
         [Sdf.Path(animation.GetPath())])

@@ -211,6 +211,22 @@ def test_usd_blend_shapes_and_weights(tmp_path, capsys):
     cache.Populate(root, Usd.PrimDefaultPredicate)
     assert [t.HasBlendShapes() for b in cache.ComputeSkelBindings(root, Usd.PrimDefaultPredicate)
             for t in b.GetSkinningTargets()] == [True]
+    # the skeleton turns the head about the neck pivot as the engine does, the neck blended
+    from pxr import UsdGeom
+
+    from faces_core.engine.pose import HeadPose
+    from faces_core.export.shapes import head_rotation, neck_weights
+
+    engine = Engine(head)
+    binding = cache.ComputeSkelBindings(root, Usd.PrimDefaultPredicate)[0]
+    skeleton = cache.GetSkelQuery(binding.GetSkeleton())
+    points = UsdGeom.Mesh(mesh).GetPointsAttr().Get()
+    assert binding.GetSkinningTargets()[0].ComputeSkinnedPoints(skeleton.ComputeSkinningTransforms(7.0), points, 7.0)
+    rest = np.asarray(head.positions, dtype=np.float64)
+    r = HeadPose.rotation(head_rotation(engine, {"AU51": 0.5}))
+    w = neck_weights(engine)[:, None]
+    turned = (1 - w) * rest + w * ((rest - engine.pose.pivot) @ r.T + engine.pose.pivot)
+    assert np.abs(turned).max() > 0 and np.allclose(np.array(points), turned, atol=1e-5)
     validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
     assert not UsdValidation.ValidationContext(validators).Validate(stage)
 
