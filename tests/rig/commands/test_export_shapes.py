@@ -252,3 +252,18 @@ def test_baked_stays_the_default_and_can_be_asked_for(tmp_path):
         gltf = gl.GLTF2.load(str(tmp_path / name))
         assert gltf.meshes[0].extras["targetNames"] == [f"frame_{t}" for t in range(8)]
         assert gltf.animations[0].samplers[0].interpolation == gl.ANIM_STEP
+
+
+def test_a_script_exports_as_named_shapes(tmp_path, capsys):
+    """A script (not a take) too: its gaze moves, so the eyes are where the sum misses."""
+    from test_export import SCRIPT
+
+    script = tmp_path / "perf.scr"
+    script.write_text(SCRIPT)
+    out = tmp_path / "perf.glb"
+    assert main(["export", str(script), "--out", str(out), "--shapes", "arkit", "--frames", "0:11"]) == 0
+    text = capsys.readouterr().out
+    assert "wrote 12 frames (0..11)" in text and "52 morph targets (arkit)" in text
+    mean = float(text.split("linear approximation: mean ")[1].split(" mm")[0])
+    assert 0.0 < mean < 5.0
+    validate(out, tmp_path)
