@@ -98,6 +98,9 @@ class Engine:
         self._rest = head.positions.astype(np.float64)
         self._rest32 = np.ascontiguousarray(head.positions, dtype=np.float32)
         self._work = self._rest.copy()
+        # ((intensities as bytes, elasticity, muscle set-up), positions after the soft
+        # tissue, compression) of the last frame
+        self._held: tuple[tuple, np.ndarray, np.ndarray] | None = None
         self._normals = SurfaceNormals(head.triangles, head.vertex_count)
         self._rest_normals = self._normals.compute(self._rest32)
         self._resolved: dict[str, list[tuple[int, tuple[int, ...], float]]] = {}
@@ -383,6 +386,42 @@ class Engine:
                 else:
                     pos[idx] += offset
 
+    def _soft_tissue(self, pos: np.ndarray, level: np.ndarray) -> np.ndarray:
+        """Muscles, surface drives, compression and bulges of `level` into pos; returns the
+        compression (a new array).
+
+        They depend on the intensities alone, and a held expression (a performer keeping a
+        smile, a take's plateau) repeats them frame after frame: the last frame's result is
+        kept, and the same intensities again copy it back, the same numbers bit for bit.
+        The jaw, eyes and pose, which also follow the gaze and pupil, always run.
+        """
+        held = self._held
+        key = (level.tobytes(), float(self.head.elasticity), id(self._segments))
+        if held is not None and held[0] == key:
+            np.copyto(pos, held[1])
+            return held[2].copy()
+        np.copyto(pos, self._rest)
+        self._contract_muscles(pos, self.tensions(level))
+        for zone in self._zones:
+            amount = float(level[zone.side, zone.action])
+            if amount:
+                if compiled.AVAILABLE:
+                    compiled.add_scaled_offsets(pos, zone.indices, zone.offsets, amount)
+                else:
+                    pos[zone.indices] += amount * zone.offsets
+        # Skin the muscles compress: its creases' strength and direction, and the tissue
+        # piling up beside them; before the jaw and the pose, which turn parts of the head
+        # rigidly, and the lids, which follow the skin over them.
+        compression = self._compression.apply(pos)
+        if held is None:
+            held = (key, pos.copy(), compression.copy())
+        else:
+            np.copyto(held[1], pos)
+            np.copyto(held[2], compression)
+            held = (key, held[1], held[2])
+        self._held = held
+        return compression
+
     def evaluate(self, intensities: Mapping[str, float], gaze: Gaze = None,
                  pupil: float | None = None) -> Frame:
         """The face for these intensities, gaze target(s) and pupil size (None = rest)."""
@@ -401,23 +440,8 @@ class Engine:
                          np.zeros((self.head.vertex_count, 3), dtype=np.float32))
 
         pos = self._work
-        np.copyto(pos, self._rest)
         either = np.maximum(level[0], level[1])   # drives of the whole head follow the stronger side
-
-        self._contract_muscles(pos, self.tensions(level))
-
-        for zone in self._zones:
-            amount = float(level[zone.side, zone.action])
-            if amount:
-                if compiled.AVAILABLE:
-                    compiled.add_scaled_offsets(pos, zone.indices, zone.offsets, amount)
-                else:
-                    pos[zone.indices] += amount * zone.offsets
-
-        # Skin the muscles compress: its creases' strength and direction, and the tissue
-        # piling up beside them; before the jaw and the pose, which turn parts of the head
-        # rigidly, and the lids, which follow the skin over them.
-        compression = self._compression.apply(pos)
+        compression = self._soft_tissue(pos, level)
 
         whole = self._whole @ either
         self.jaw.apply(pos, float(whole[0]), float(self._thrust @ either),

@@ -13,6 +13,10 @@ ratio_muscle_to_blendshape divides by the first, ratio_muscle_to_blendshape_norm
 second. The per-vertex reference muscles (rig.benchmarks.muscle_reference) are timed for one
 frame at the default head only, and so is inbetween_frame_ms: one frame of a
 conformation sequence's in-between head from scratch (interpolation, Engine, frame).
+held_ms is a frame whose intensities equal the frame before's (a held expression): the
+engine then reuses its muscles, surface drives and compression (faces_core.engine.engine,
+Engine._soft_tissue) and runs only the jaw, eyes, pose and normals; muscle_ms changes the
+intensities every frame, so it never does.
 compression_ms is the part of a frame that measures the skin's compression and pushes out
 its bulges (faces_core.engine.compression; the renderer's creases).
 muscle_path says whether the muscles ran compiled (faces_core.engine.compiled) or, for
@@ -87,11 +91,13 @@ def _figures(head, min_time: float) -> tuple[dict, object]:
     """Muscle engine and both blendshape baselines at one head, with their ratios."""
     ms, engine = _engine_ms(head, min_time)
     base, base_normals = _blendshape_ms(head, min_time)
+    held = _held_ms(engine, min_time)
     return {"vertices": head.vertex_count, "muscle_path": muscle_path(engine), "muscle_ms": ms,
             "compression_ms": _compression_ms(engine, min_time),
             "blendshape_ms": base, "ratio_muscle_to_blendshape": ms / base,
             "blendshape_normals_ms": base_normals,
-            "ratio_muscle_to_blendshape_normals": ms / base_normals}, engine
+            "ratio_muscle_to_blendshape_normals": ms / base_normals,
+            "held_ms": held, "ratio_held_to_blendshape_normals": held / base_normals}, engine
 
 
 def muscle_path(engine) -> str:
@@ -122,9 +128,21 @@ def _engine_ms(head, min_time: float) -> tuple[float, object]:
 
     engine = Engine(head)
     values = every_action(engine)
-    ms = 1e3 * time_per_call(lambda: engine.evaluate(values, gaze=(0.1, 0.05, 1.5), pupil=0.6),
+    # Every frame's intensities differ from the last one's (as in a live performance), so
+    # nothing the engine keeps from a frame with the same intensities is reused here.
+    frames = [{code: 0.6 + 0.001 * (k % 2) for code in values} for k in range(2)]
+    turn = iter(range(1, 10**12))
+    ms = 1e3 * time_per_call(lambda: engine.evaluate(frames[next(turn) % 2], gaze=(0.1, 0.05, 1.5), pupil=0.6),
                              min_time=min_time)
     return ms, engine
+
+
+def _held_ms(engine, min_time: float) -> float:
+    """One frame of the same intensities as the frame before (a held expression; gaze and
+    pupil still applied): the engine copies its soft tissue back instead of recomputing it."""
+    values = every_action(engine)
+    return 1e3 * time_per_call(lambda: engine.evaluate(values, gaze=(0.1, 0.05, 1.5), pupil=0.6),
+                               min_time=min_time)
 
 
 def _inbetween_ms(head, min_time: float) -> float:
