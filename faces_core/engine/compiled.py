@@ -64,16 +64,86 @@ def _fall_off(x: float) -> float:
 
 
 @njit(cache=True)
-def _emit(pos: np.ndarray, out: np.ndarray, i: int, j: int, direct: bool, dx: float, dy: float,
-          dz: float) -> None:
-    if direct:
-        pos[j, 0] += dx
-        pos[j, 1] += dy
-        pos[j, 2] += dz
+def _pull_vertex(kind: int, pos: np.ndarray, j: int, o: np.ndarray, a: np.ndarray, b: np.ndarray,
+                 n: np.ndarray, prm: np.ndarray, frac: float, weight: float) -> tuple:
+    """(inside, dx, dy, dz): the pull on vertex pos[j], scaled by weight; inside is False
+    (and the offset zero) for a vertex outside the zone.
+
+    Most candidates of a zone lie outside it on a given frame, so each kind rejects a
+    vertex with the cheapest test first (squared distance against Rf squared, the cone's
+    cosine before acos, the ellipse's square before sqrt, the axis span before the band)
+    and only vertices inside the zone reach the transcendental functions.
+    """
+    rx = pos[j, 0] - o[0]
+    ry = pos[j, 1] - o[1]
+    rz = pos[j, 2] - o[2]
+    if kind == LINEAR:          # prm: omega (rad), rs, rf, cos(omega)
+        d2 = rx * rx + ry * ry + rz * rz
+        if d2 > prm[2] * prm[2] or d2 <= 1e-24:
+            return False, 0.0, 0.0, 0.0
+        dist = math.sqrt(d2)
+        cosmu = (rx * a[0] + ry * a[1] + rz * a[2]) / dist
+        if cosmu < prm[3] or dist > prm[2]:
+            return False, 0.0, 0.0, 0.0
+        mu = math.acos(min(max(cosmu, -1.0), 1.0))
+        if mu > prm[0]:
+            return False, 0.0, 0.0, 0.0
+        angular = _fall_off(mu / prm[0])
+        if dist <= prm[1]:
+            radial = _cos_half_pi(1.0 - dist / prm[1])
+        else:
+            radial = _fall_off((dist - prm[1]) / (prm[2] - prm[1]))
+        s = -frac * angular * radial * weight
+        return True, s * rx, s * ry, s * rz
+    if kind == SPHINCTER:       # a, b: in-plane axes; n: normal; prm: lx, ly, depth, hole (0 = none)
+        x = rx * a[0] + ry * a[1] + rz * a[2]
+        y = rx * b[0] + ry * b[1] + rz * b[2]
+        lx, ly = prm[0], prm[1]
+        q = ly * ly * x * x + lx * lx * y * y
+        lxly = lx * ly
+        if q >= lxly * lxly:
+            return False, 0.0, 0.0, 0.0
+        rho = math.sqrt(q) / lxly
+        f = 1.0 - rho
+        if f <= 0.0:
+            return False, 0.0, 0.0, 0.0
+        if prm[2] > 0.0:
+            z = abs(rx * n[0] + ry * n[1] + rz * n[2]) / prm[2]
+            if z >= 1.0:
+                return False, 0.0, 0.0, 0.0
+            f *= _cos_half_pi(z)
+        if prm[3] > 0.0:
+            f *= 1.0 - _fall_off(max(rho / prm[3] - 1.0, 0.0))
+        s = -frac * f * weight
+        return True, s * rx, s * ry, s * rz
+    # sheet; a: u, b: lateral, n: u x lateral; prm: rf, width, ext, has_lateral, depth
+    rf, width, ext = prm[0], prm[1], prm[2]
+    along = rx * a[0] + ry * a[1] + rz * a[2]
+    if along <= 0.0 or along > rf + ext:
+        return False, 0.0, 0.0, 0.0
+    if prm[3] > 0.0:
+        side = abs(rx * b[0] + ry * b[1] + rz * b[2])
+        if side > width:
+            return False, 0.0, 0.0, 0.0
     else:
-        out[i, 0] = dx
-        out[i, 1] = dy
-        out[i, 2] = dz
+        px, py, pz = rx - along * a[0], ry - along * a[1], rz - along * a[2]
+        s2 = px * px + py * py + pz * pz
+        if s2 > width * width:
+            return False, 0.0, 0.0, 0.0
+        side = math.sqrt(s2)
+        if side > width:
+            return False, 0.0, 0.0, 0.0
+    if along <= rf:
+        fall = _cos_half_pi(1.0 - along / rf)
+    elif ext > 0.0:
+        fall = _fall_off((along - rf) / ext)
+    else:
+        fall = 0.0
+    band = _fall_off(side / width)
+    if prm[3] > 0.0 and prm[4] > 0.0:
+        band *= _fall_off(abs(rx * n[0] + ry * n[1] + rz * n[2]) / prm[4])
+    s = -frac * fall * band * along * weight
+    return True, s * a[0], s * a[1], s * a[2]
 
 
 @njit(cache=True)
@@ -82,89 +152,19 @@ def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: 
           frac: float, direct: bool) -> None:
     """Offsets of vertices pos[idx] into out (len(idx), 3), scaled by factor; with
     `direct`, added to pos at once instead (for vertices no other pull of the same step
-    reads, which then need neither the offsets buffer nor a second pass).
-
-    Most candidates of a zone lie outside it on a given frame, so each kind rejects a
-    vertex with the cheapest test first (squared distance against Rf squared, the cone's
-    cosine before acos, the ellipse's square before sqrt, the axis span before the band)
-    and only vertices inside the zone reach the transcendental functions.
-    """
+    reads, which then need neither the offsets buffer nor a second pass)."""
     for i in range(idx.shape[0]):
         j = idx[i]
-        if not direct:
-            out[i, 0] = 0.0
-            out[i, 1] = 0.0
-            out[i, 2] = 0.0
-        rx = pos[j, 0] - o[0]
-        ry = pos[j, 1] - o[1]
-        rz = pos[j, 2] - o[2]
-        if kind == LINEAR:          # prm: omega (rad), rs, rf, cos(omega)
-            d2 = rx * rx + ry * ry + rz * rz
-            if d2 > prm[2] * prm[2] or d2 <= 1e-24:
-                continue
-            dist = math.sqrt(d2)
-            cosmu = (rx * a[0] + ry * a[1] + rz * a[2]) / dist
-            if cosmu < prm[3] or dist > prm[2]:
-                continue
-            mu = math.acos(min(max(cosmu, -1.0), 1.0))
-            if mu > prm[0]:
-                continue
-            angular = _fall_off(mu / prm[0])
-            if dist <= prm[1]:
-                radial = _cos_half_pi(1.0 - dist / prm[1])
-            else:
-                radial = _fall_off((dist - prm[1]) / (prm[2] - prm[1]))
-            s = -frac * angular * radial * factor[i]
-            _emit(pos, out, i, j, direct, s * rx, s * ry, s * rz)
-        elif kind == SPHINCTER:     # a, b: in-plane axes; n: normal; prm: lx, ly, depth, hole (0 = none)
-            x = rx * a[0] + ry * a[1] + rz * a[2]
-            y = rx * b[0] + ry * b[1] + rz * b[2]
-            lx, ly = prm[0], prm[1]
-            q = ly * ly * x * x + lx * lx * y * y
-            lxly = lx * ly
-            if q >= lxly * lxly:
-                continue
-            rho = math.sqrt(q) / lxly
-            f = 1.0 - rho
-            if f <= 0.0:
-                continue
-            if prm[2] > 0.0:
-                z = abs(rx * n[0] + ry * n[1] + rz * n[2]) / prm[2]
-                if z >= 1.0:
-                    continue
-                f *= _cos_half_pi(z)
-            if prm[3] > 0.0:
-                f *= 1.0 - _fall_off(max(rho / prm[3] - 1.0, 0.0))
-            s = -frac * f * factor[i]
-            _emit(pos, out, i, j, direct, s * rx, s * ry, s * rz)
-        else:                       # sheet; a: u, b: lateral, n: u x lateral; prm: rf, width, ext, has_lateral, depth
-            rf, width, ext = prm[0], prm[1], prm[2]
-            along = rx * a[0] + ry * a[1] + rz * a[2]
-            if along <= 0.0 or along > rf + ext:
-                continue
-            if prm[3] > 0.0:
-                side = abs(rx * b[0] + ry * b[1] + rz * b[2])
-                if side > width:
-                    continue
-            else:
-                px, py, pz = rx - along * a[0], ry - along * a[1], rz - along * a[2]
-                s2 = px * px + py * py + pz * pz
-                if s2 > width * width:
-                    continue
-                side = math.sqrt(s2)
-                if side > width:
-                    continue
-            if along <= rf:
-                fall = _cos_half_pi(1.0 - along / rf)
-            elif ext > 0.0:
-                fall = _fall_off((along - rf) / ext)
-            else:
-                fall = 0.0
-            band = _fall_off(side / width)
-            if prm[3] > 0.0 and prm[4] > 0.0:
-                band *= _fall_off(abs(rx * n[0] + ry * n[1] + rz * n[2]) / prm[4])
-            s = -frac * fall * band * along * factor[i]
-            _emit(pos, out, i, j, direct, s * a[0], s * a[1], s * a[2])
+        inside, dx, dy, dz = _pull_vertex(kind, pos, j, o, a, b, n, prm, frac, factor[i])
+        if direct:
+            if inside:
+                pos[j, 0] += dx
+                pos[j, 1] += dy
+                pos[j, 2] += dz
+        else:
+            out[i, 0] = dx
+            out[i, 1] = dy
+            out[i, 2] = dz
 
 
 @njit(cache=True)
