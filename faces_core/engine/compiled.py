@@ -24,7 +24,7 @@ from faces_core.head.head import Muscle
 from faces_core.engine.muscles import displacement, sheet_frame, sphincter_frame, tension_factor
 
 try:
-    from numba import njit
+    from numba import get_num_threads, njit, prange
     AVAILABLE = True
 except ImportError:  # the engine then uses the numpy kernels of faces_core.engine.muscles
     AVAILABLE = False
@@ -33,6 +33,11 @@ except ImportError:  # the engine then uses the numpy kernels of faces_core.engi
         def wrap(function):
             return function
         return wrap
+
+    prange = range
+
+    def get_num_threads() -> int:
+        return 1
 
 HALF_PI = math.pi / 2.0
 LINEAR, SPHINCTER, SHEET = 0, 1, 2
@@ -64,86 +69,16 @@ def _fall_off(x: float) -> float:
 
 
 @njit(cache=True)
-def _pull_vertex(kind: int, pos: np.ndarray, j: int, o: np.ndarray, a: np.ndarray, b: np.ndarray,
-                 n: np.ndarray, prm: np.ndarray, frac: float, weight: float) -> tuple:
-    """(inside, dx, dy, dz): the pull on vertex pos[j], scaled by weight; inside is False
-    (and the offset zero) for a vertex outside the zone.
-
-    Most candidates of a zone lie outside it on a given frame, so each kind rejects a
-    vertex with the cheapest test first (squared distance against Rf squared, the cone's
-    cosine before acos, the ellipse's square before sqrt, the axis span before the band)
-    and only vertices inside the zone reach the transcendental functions.
-    """
-    rx = pos[j, 0] - o[0]
-    ry = pos[j, 1] - o[1]
-    rz = pos[j, 2] - o[2]
-    if kind == LINEAR:          # prm: omega (rad), rs, rf, cos(omega)
-        d2 = rx * rx + ry * ry + rz * rz
-        if d2 > prm[2] * prm[2] or d2 <= 1e-24:
-            return False, 0.0, 0.0, 0.0
-        dist = math.sqrt(d2)
-        cosmu = (rx * a[0] + ry * a[1] + rz * a[2]) / dist
-        if cosmu < prm[3] or dist > prm[2]:
-            return False, 0.0, 0.0, 0.0
-        mu = math.acos(min(max(cosmu, -1.0), 1.0))
-        if mu > prm[0]:
-            return False, 0.0, 0.0, 0.0
-        angular = _fall_off(mu / prm[0])
-        if dist <= prm[1]:
-            radial = _cos_half_pi(1.0 - dist / prm[1])
-        else:
-            radial = _fall_off((dist - prm[1]) / (prm[2] - prm[1]))
-        s = -frac * angular * radial * weight
-        return True, s * rx, s * ry, s * rz
-    if kind == SPHINCTER:       # a, b: in-plane axes; n: normal; prm: lx, ly, depth, hole (0 = none)
-        x = rx * a[0] + ry * a[1] + rz * a[2]
-        y = rx * b[0] + ry * b[1] + rz * b[2]
-        lx, ly = prm[0], prm[1]
-        q = ly * ly * x * x + lx * lx * y * y
-        lxly = lx * ly
-        if q >= lxly * lxly:
-            return False, 0.0, 0.0, 0.0
-        rho = math.sqrt(q) / lxly
-        f = 1.0 - rho
-        if f <= 0.0:
-            return False, 0.0, 0.0, 0.0
-        if prm[2] > 0.0:
-            z = abs(rx * n[0] + ry * n[1] + rz * n[2]) / prm[2]
-            if z >= 1.0:
-                return False, 0.0, 0.0, 0.0
-            f *= _cos_half_pi(z)
-        if prm[3] > 0.0:
-            f *= 1.0 - _fall_off(max(rho / prm[3] - 1.0, 0.0))
-        s = -frac * f * weight
-        return True, s * rx, s * ry, s * rz
-    # sheet; a: u, b: lateral, n: u x lateral; prm: rf, width, ext, has_lateral, depth
-    rf, width, ext = prm[0], prm[1], prm[2]
-    along = rx * a[0] + ry * a[1] + rz * a[2]
-    if along <= 0.0 or along > rf + ext:
-        return False, 0.0, 0.0, 0.0
-    if prm[3] > 0.0:
-        side = abs(rx * b[0] + ry * b[1] + rz * b[2])
-        if side > width:
-            return False, 0.0, 0.0, 0.0
+def _emit(pos: np.ndarray, out: np.ndarray, i: int, j: int, direct: bool, dx: float, dy: float,
+          dz: float) -> None:
+    if direct:
+        pos[j, 0] += dx
+        pos[j, 1] += dy
+        pos[j, 2] += dz
     else:
-        px, py, pz = rx - along * a[0], ry - along * a[1], rz - along * a[2]
-        s2 = px * px + py * py + pz * pz
-        if s2 > width * width:
-            return False, 0.0, 0.0, 0.0
-        side = math.sqrt(s2)
-        if side > width:
-            return False, 0.0, 0.0, 0.0
-    if along <= rf:
-        fall = _cos_half_pi(1.0 - along / rf)
-    elif ext > 0.0:
-        fall = _fall_off((along - rf) / ext)
-    else:
-        fall = 0.0
-    band = _fall_off(side / width)
-    if prm[3] > 0.0 and prm[4] > 0.0:
-        band *= _fall_off(abs(rx * n[0] + ry * n[1] + rz * n[2]) / prm[4])
-    s = -frac * fall * band * along * weight
-    return True, s * a[0], s * a[1], s * a[2]
+        out[i, 0] = dx
+        out[i, 1] = dy
+        out[i, 2] = dz
 
 
 @njit(cache=True)
@@ -152,19 +87,89 @@ def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: 
           frac: float, direct: bool) -> None:
     """Offsets of vertices pos[idx] into out (len(idx), 3), scaled by factor; with
     `direct`, added to pos at once instead (for vertices no other pull of the same step
-    reads, which then need neither the offsets buffer nor a second pass)."""
+    reads, which then need neither the offsets buffer nor a second pass).
+
+    Most candidates of a zone lie outside it on a given frame, so each kind rejects a
+    vertex with the cheapest test first (squared distance against Rf squared, the cone's
+    cosine before acos, the ellipse's square before sqrt, the axis span before the band)
+    and only vertices inside the zone reach the transcendental functions.
+    """
     for i in range(idx.shape[0]):
         j = idx[i]
-        inside, dx, dy, dz = _pull_vertex(kind, pos, j, o, a, b, n, prm, frac, factor[i])
-        if direct:
-            if inside:
-                pos[j, 0] += dx
-                pos[j, 1] += dy
-                pos[j, 2] += dz
-        else:
-            out[i, 0] = dx
-            out[i, 1] = dy
-            out[i, 2] = dz
+        if not direct:
+            out[i, 0] = 0.0
+            out[i, 1] = 0.0
+            out[i, 2] = 0.0
+        rx = pos[j, 0] - o[0]
+        ry = pos[j, 1] - o[1]
+        rz = pos[j, 2] - o[2]
+        if kind == LINEAR:          # prm: omega (rad), rs, rf, cos(omega)
+            d2 = rx * rx + ry * ry + rz * rz
+            if d2 > prm[2] * prm[2] or d2 <= 1e-24:
+                continue
+            dist = math.sqrt(d2)
+            cosmu = (rx * a[0] + ry * a[1] + rz * a[2]) / dist
+            if cosmu < prm[3] or dist > prm[2]:
+                continue
+            mu = math.acos(min(max(cosmu, -1.0), 1.0))
+            if mu > prm[0]:
+                continue
+            angular = _fall_off(mu / prm[0])
+            if dist <= prm[1]:
+                radial = _cos_half_pi(1.0 - dist / prm[1])
+            else:
+                radial = _fall_off((dist - prm[1]) / (prm[2] - prm[1]))
+            s = -frac * angular * radial * factor[i]
+            _emit(pos, out, i, j, direct, s * rx, s * ry, s * rz)
+        elif kind == SPHINCTER:     # a, b: in-plane axes; n: normal; prm: lx, ly, depth, hole (0 = none)
+            x = rx * a[0] + ry * a[1] + rz * a[2]
+            y = rx * b[0] + ry * b[1] + rz * b[2]
+            lx, ly = prm[0], prm[1]
+            q = ly * ly * x * x + lx * lx * y * y
+            lxly = lx * ly
+            if q >= lxly * lxly:
+                continue
+            rho = math.sqrt(q) / lxly
+            f = 1.0 - rho
+            if f <= 0.0:
+                continue
+            if prm[2] > 0.0:
+                z = abs(rx * n[0] + ry * n[1] + rz * n[2]) / prm[2]
+                if z >= 1.0:
+                    continue
+                f *= _cos_half_pi(z)
+            if prm[3] > 0.0:
+                f *= 1.0 - _fall_off(max(rho / prm[3] - 1.0, 0.0))
+            s = -frac * f * factor[i]
+            _emit(pos, out, i, j, direct, s * rx, s * ry, s * rz)
+        else:                       # sheet; a: u, b: lateral, n: u x lateral; prm: rf, width, ext, has_lateral, depth
+            rf, width, ext = prm[0], prm[1], prm[2]
+            along = rx * a[0] + ry * a[1] + rz * a[2]
+            if along <= 0.0 or along > rf + ext:
+                continue
+            if prm[3] > 0.0:
+                side = abs(rx * b[0] + ry * b[1] + rz * b[2])
+                if side > width:
+                    continue
+            else:
+                px, py, pz = rx - along * a[0], ry - along * a[1], rz - along * a[2]
+                s2 = px * px + py * py + pz * pz
+                if s2 > width * width:
+                    continue
+                side = math.sqrt(s2)
+                if side > width:
+                    continue
+            if along <= rf:
+                fall = _cos_half_pi(1.0 - along / rf)
+            elif ext > 0.0:
+                fall = _fall_off((along - rf) / ext)
+            else:
+                fall = 0.0
+            band = _fall_off(side / width)
+            if prm[3] > 0.0 and prm[4] > 0.0:
+                band *= _fall_off(abs(rx * n[0] + ry * n[1] + rz * n[2]) / prm[4])
+            s = -frac * fall * band * along * factor[i]
+            _emit(pos, out, i, j, direct, s * a[0], s * a[1], s * a[2])
 
 
 @njit(cache=True)
@@ -206,6 +211,40 @@ def muscle_stage(pos: np.ndarray, kinds: np.ndarray, starts: np.ndarray, shared:
                       n[m], prm[m], fracs[m], True)
                 _pull(kinds[m], pos, idx[mid:hi], factor[mid:hi], scratch[mid:hi], origins[m], a[m], b[m],
                       n[m], prm[m], fracs[m], False)
+        for m in range(steps[s], steps[s + 1]):
+            if fracs[m] > 0.0:
+                mid, hi = shared[m], starts[m + 1]
+                add_offsets(pos, idx[mid:hi], scratch[mid:hi])
+
+
+THREADED_STAGE = 40_000      # candidates in all, from which a stage runs threaded (a head of about 17k vertices)
+THREADED_CANDIDATES = 4096   # a muscle with fewer candidates runs on one thread (a split costs more)
+
+
+@njit(cache=True, parallel=True)
+def muscle_stage_threaded(pos: np.ndarray, kinds: np.ndarray, starts: np.ndarray, shared: np.ndarray,
+                          idx: np.ndarray, factor: np.ndarray, origins: np.ndarray, a: np.ndarray,
+                          b: np.ndarray, n: np.ndarray, prm: np.ndarray, fracs: np.ndarray,
+                          steps: np.ndarray, scratch: np.ndarray, threads: int) -> None:
+    """muscle_stage with each large muscle's candidates split over `threads` threads.
+
+    A muscle's candidates are distinct vertices and each one's pull reads and writes only
+    its own row, so the chunks are independent and the frame is the same, bit for bit;
+    the muscles still run one after another, as each reads what the last one moved."""
+    for s in range(steps.shape[0] - 1):
+        for m in range(steps[s], steps[s + 1]):
+            if fracs[m] <= 0.0:
+                continue
+            lo, mid, hi = starts[m], shared[m], starts[m + 1]
+            chunks = threads if hi - lo >= THREADED_CANDIDATES else 1
+            for c in prange(chunks):
+                for part in range(2):            # its own vertices, then those it shares
+                    first, last = (lo, mid) if part == 0 else (mid, hi)
+                    size = last - first
+                    a0 = first + (size * c) // chunks
+                    a1 = first + (size * (c + 1)) // chunks
+                    _pull(kinds[m], pos, idx[a0:a1], factor[a0:a1], scratch[a0:a1], origins[m], a[m], b[m],
+                          n[m], prm[m], fracs[m], part == 0)
         for m in range(steps[s], steps[s + 1]):
             if fracs[m] > 0.0:
                 mid, hi = shared[m], starts[m + 1]
@@ -495,7 +534,7 @@ class CompiledStage:
     same positions.
     """
 
-    def __init__(self, steps: list[list[tuple[int, CompiledPull, np.ndarray, np.ndarray]]]):
+    def __init__(self, steps: list[list[tuple[int, CompiledPull, np.ndarray, np.ndarray]]], threads: int = 1):
         steps = [_shared_last(step) for step in steps]
         shared_from = [start for step in steps for start in step[1]]
         steps = [step[0] for step in steps]
@@ -517,11 +556,24 @@ class CompiledStage:
         self.c = np.array([pull.c if pull.c is not None else 1.0 for pull in pulls])
         self.steps = np.concatenate([[0], np.cumsum([len(step) for step in steps])]).astype(np.int64)
         self.scratch = np.zeros((len(self.idx), 3))
+        self.threads = 1
+        self.use_threads(threads)
+
+    def use_threads(self, threads: int) -> None:
+        """Split large muscles over up to `threads` threads (the same frame, bit for bit).
+        Only where the muscles are many vertices (a dense head): on the default head a
+        frame's muscles take less time than waking a second thread for each of them."""
+        wanted = max(1, min(int(threads), get_num_threads()))
+        self.threads = wanted if AVAILABLE and len(self.idx) >= THREADED_STAGE else 1
 
     def apply(self, pos: np.ndarray, tensions: np.ndarray, elasticity: float) -> None:
         """Contract every muscle at its tension (tensions in the head's muscle order), in place."""
         k = np.maximum(tensions[self.order], 0.0) * self.k * float(elasticity)
         fracs = np.minimum(k * self.c, 1.0)
+        if self.threads > 1:
+            muscle_stage_threaded(pos, self.kinds, self.starts, self.shared, self.idx, self.factor, self.origins,
+                                  self.a, self.b, self.n, self.prm, fracs, self.steps, self.scratch, self.threads)
+            return
         muscle_stage(pos, self.kinds, self.starts, self.shared, self.idx, self.factor, self.origins, self.a, self.b,
                      self.n, self.prm, fracs, self.steps, self.scratch)
 

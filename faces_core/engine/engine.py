@@ -84,8 +84,12 @@ class Engine:
     """
 
     def __init__(self, head: Head, table: ActionTable | None = None,
-                 expressions: ExpressionLibrary | None = None):
+                 expressions: ExpressionLibrary | None = None, threads: int = 1):
+        """`threads` > 1 splits each large muscle over that many threads on a dense head
+        (faces_core.engine.compiled.CompiledStage.use_threads): the same frames, faster on
+        a machine with idle cores, slower on one whose cores are all busy."""
         self.head = head
+        self.threads = threads
         self.table = table or ActionTable.default()
         self.expressions = expressions or ExpressionLibrary.default()
         if not head.muscles:
@@ -163,11 +167,12 @@ class Engine:
                 continue
             if run:
                 segments.append(CompiledStage([[(m.index, m.compiled, m.indices, m.weights) for m in st]
-                                               for st in run]))
+                                               for st in run], self.threads))
                 run = []
             segments.append(step)
         if run:
-            segments.append(CompiledStage([[(m.index, m.compiled, m.indices, m.weights) for m in st] for st in run]))
+            segments.append(CompiledStage([[(m.index, m.compiled, m.indices, m.weights) for m in st] for st in run],
+                                          self.threads))
         return segments
 
     def _muscle_steps(self) -> list[list[_MuscleOnSide]]:

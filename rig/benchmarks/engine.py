@@ -17,6 +17,9 @@ held_ms is a frame whose intensities equal the frame before's (a held expression
 engine then reuses its muscles, surface drives and compression (faces_core.engine.engine,
 Engine._soft_tissue) and runs only the jaw, eyes, pose and normals; muscle_ms changes the
 intensities every frame, so it never does.
+threaded_ms (heads of 17k vertices and more) is muscle_ms with the engine's muscles split
+over every core numba uses (Engine(head, threads=...)); on a machine whose cores are busy
+with other work it is slower, not faster.
 compression_ms is the part of a frame that measures the skin's compression and pushes out
 its bulges (faces_core.engine.compression; the renderer's creases).
 muscle_path says whether the muscles ran compiled (faces_core.engine.compiled) or, for
@@ -92,12 +95,23 @@ def _figures(head, min_time: float) -> tuple[dict, object]:
     ms, engine = _engine_ms(head, min_time)
     base, base_normals = _blendshape_ms(head, min_time)
     held = _held_ms(engine, min_time)
+    threads = _threads()
+    threaded = _engine_ms(head, min_time, threads)[0] if threads > 1 and head.vertex_count >= 17_000 else None
     return {"vertices": head.vertex_count, "muscle_path": muscle_path(engine), "muscle_ms": ms,
             "compression_ms": _compression_ms(engine, min_time),
             "blendshape_ms": base, "ratio_muscle_to_blendshape": ms / base,
             "blendshape_normals_ms": base_normals,
             "ratio_muscle_to_blendshape_normals": ms / base_normals,
-            "held_ms": held, "ratio_held_to_blendshape_normals": held / base_normals}, engine
+            "held_ms": held, "ratio_held_to_blendshape_normals": held / base_normals,
+            "threaded_ms": threaded if threaded is not None else "skipped (one thread, or under 17k vertices)",
+            "threads": threads,
+            **({"ratio_threaded_to_blendshape_normals": threaded / base_normals} if threaded else {})}, engine
+
+
+def _threads() -> int:
+    from faces_core.engine import compiled
+
+    return compiled.get_num_threads() if compiled.AVAILABLE else 1
 
 
 def muscle_path(engine) -> str:
@@ -123,10 +137,10 @@ def _reference_ms(head, engine) -> float:
     return 1e3 * (time.perf_counter() - start)
 
 
-def _engine_ms(head, min_time: float) -> tuple[float, object]:
+def _engine_ms(head, min_time: float, threads: int = 1) -> tuple[float, object]:
     from faces_core.engine.engine import Engine
 
-    engine = Engine(head)
+    engine = Engine(head, threads=threads)
     values = every_action(engine)
     # Every frame's intensities differ from the last one's (as in a live performance), so
     # nothing the engine keeps from a frame with the same intensities is reused here.

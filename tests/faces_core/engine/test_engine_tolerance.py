@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 from faces_core import load_head
+from faces_core.engine import compiled
+from faces_core.head.subdivide import subdivide_to
 from faces_core.engine.engine import EYE_GROUPS, Engine, _side_fade
 from rig.benchmarks.muscle_reference import REFERENCE
 
@@ -85,3 +87,15 @@ def test_held_intensities_still_follow_a_new_gaze_and_a_changed_intensity(engine
     frame = engine.evaluate(changed, gaze=(0.4, 0.1, 1.2))
     assert np.array_equal(frame.positions, Engine(engine.head).evaluate(changed, gaze=(0.4, 0.1, 1.2)).positions)
     assert not np.array_equal(frame.positions, looked.positions)
+
+
+@pytest.mark.skipif(not compiled.AVAILABLE or compiled.get_num_threads() < 2, reason="needs numba and two threads")
+def test_threaded_muscles_give_the_same_frame_bit_for_bit():
+    head = subdivide_to(load_head(), 17_000)
+    one, two = Engine(head), Engine(head, threads=2)
+    stages = [s for s in two._segments if isinstance(s, compiled.CompiledStage)]
+    assert stages and all(s.threads == 2 for s in stages)
+    values = {"happiness": 0.8, "AU4": 0.6, "AU26": 0.4, "AU20L": 0.7, "AU23": 0.3}
+    a, b = one.evaluate(values, gaze=(0.1, 0.0, 1.5)), two.evaluate(values, gaze=(0.1, 0.0, 1.5))
+    assert np.array_equal(a.positions, b.positions) and np.array_equal(a.compression, b.compression)
+    assert np.abs(a.positions - head.positions).max() > 0.005
