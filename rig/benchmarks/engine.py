@@ -20,6 +20,8 @@ intensities every frame, so it never does.
 threaded_ms (heads of 17k vertices and more) is muscle_ms with the engine's muscles split
 over every core numba uses (Engine(head, threads=...)); on a machine whose cores are busy
 with other work it is slower, not faster.
+parts splits a frame by what it does (frame_parts_ms): muscles per kind, compression and
+bulges, jaw, eyes and their seam, pose, normals.
 compression_ms is the part of a frame that measures the skin's compression and pushes out
 its bulges (faces_core.engine.compression; the renderer's creases).
 muscle_path says whether the muscles ran compiled (faces_core.engine.compiled) or, for
@@ -95,6 +97,7 @@ def _figures(head, min_time: float) -> tuple[dict, object]:
     ms, engine = _engine_ms(head, min_time)
     base, base_normals = _blendshape_ms(head, min_time)
     held = _held_ms(engine, min_time)
+    parts = frame_parts_ms(engine, min_time)
     threads = _threads()
     threaded = _engine_ms(head, min_time, threads)[0] if threads > 1 and head.vertex_count >= 17_000 else None
     return {"vertices": head.vertex_count, "muscle_path": muscle_path(engine), "muscle_ms": ms,
@@ -104,7 +107,7 @@ def _figures(head, min_time: float) -> tuple[dict, object]:
             "ratio_muscle_to_blendshape_normals": ms / base_normals,
             "held_ms": held, "ratio_held_to_blendshape_normals": held / base_normals,
             "threaded_ms": threaded if threaded is not None else "skipped (one thread, or under 17k vertices)",
-            "threads": threads,
+            "threads": threads, "parts": parts,
             **({"ratio_threaded_to_blendshape_normals": threaded / base_normals} if threaded else {})}, engine
 
 
@@ -112,6 +115,53 @@ def _threads() -> int:
     from faces_core.engine import compiled
 
     return compiled.get_num_threads() if compiled.AVAILABLE else 1
+
+
+def frame_parts_ms(engine, min_time: float) -> dict[str, float]:
+    """Where one every-action frame goes, part by part, each timed on its own from the
+    positions it works on in a frame: the muscles by kind (the other kinds at rest), the
+    surface drives, compression and bulges, the jaw, the eyes (and of them the seam round
+    the lids), the head pose and the normals."""
+    from faces_core.engine.compiled import CompiledStage, SHEET, LINEAR, SPHINCTER
+
+    values = every_action(engine)
+    gaze, pupil = (0.1, 0.05, 1.5), 0.6
+    engine.evaluate(values, gaze=gaze, pupil=pupil)
+    level = engine.intensities(values)
+    tension = engine.tensions(level)
+    rest, work = engine._rest, engine._work.copy()
+    stages = [s for s in engine._segments if isinstance(s, CompiledStage)]
+    parts: dict[str, float] = {}
+
+    def timed(fn) -> float:
+        return 1e3 * time_per_call(fn, min_time=min_time)
+
+    copy = timed(lambda: rest.copy())
+    for kind, name in ((LINEAR, "linear"), (SPHINCTER, "sphincter"), (SHEET, "sheet")):
+        only = tension.copy()
+        for stage in stages:
+            only[stage.order[stage.kinds != kind]] = 0.0
+        alone = timed(lambda only=only: engine._contract_muscles(rest.copy(), only))
+        parts[f"muscles_{name}_ms"] = max(alone - copy, 0.0)
+    parts["muscles_all_ms"] = max(timed(lambda: engine._contract_muscles(rest.copy(), tension)) - copy, 0.0)
+    moved = rest.copy()
+    engine._contract_muscles(moved, tension)
+    parts["compression_and_bulge_ms"] = max(timed(lambda: engine._compression.apply(moved.copy())) - copy, 0.0)
+    whole = engine._whole @ np.maximum(level[0], level[1])
+    parts["jaw_ms"] = timed(lambda: engine.jaw.apply(work, float(whole[0])))
+    per_side = (engine._per_side @ level.T).T.tolist()
+
+    def eyes() -> None:
+        for s, eye in enumerate(engine.eyes):
+            upper, lower, yaw, pitch, dilation = per_side[s]
+            eye.apply(work, gaze, yaw=yaw, pitch=pitch, pupil=pupil + dilation, upper=upper, lower=lower)
+
+    parts["eyes_ms"] = timed(eyes)
+    parts["eye_seam_ms"] = timed(lambda: [eye._hold_seam(work) for eye in engine.eyes])
+    parts["pose_ms"] = timed(lambda: engine.pose.apply(work, whole[2:5], whole[5:8]))
+    positions = work.astype(np.float32)
+    parts["normals_ms"] = timed(lambda: engine._normals.compute(positions))
+    return parts
 
 
 def muscle_path(engine) -> str:
