@@ -193,6 +193,22 @@ def add_scaled_offsets(pos: np.ndarray, idx: np.ndarray, offsets: np.ndarray, sc
 
 
 @njit(cache=True)
+def add_zone_offsets(pos: np.ndarray, starts: np.ndarray, idx: np.ndarray, offsets: np.ndarray,
+                     amounts: np.ndarray) -> None:
+    """Every surface drive in order, in one call: pos[idx[z]] += amounts[z] * offsets[z] for
+    the zones z (rows starts[z]:starts[z + 1]) whose amount is not zero, in place."""
+    for z in range(amounts.shape[0]):
+        scale = amounts[z]
+        if scale == 0.0:
+            continue
+        for i in range(starts[z], starts[z + 1]):
+            j = idx[i]
+            pos[j, 0] += scale * offsets[i, 0]
+            pos[j, 1] += scale * offsets[i, 1]
+            pos[j, 2] += scale * offsets[i, 2]
+
+
+@njit(cache=True)
 def muscle_stage(pos: np.ndarray, kinds: np.ndarray, starts: np.ndarray, shared: np.ndarray,
                  idx: np.ndarray, factor: np.ndarray, origins: np.ndarray, a: np.ndarray, b: np.ndarray,
                  n: np.ndarray, prm: np.ndarray, fracs: np.ndarray, steps: np.ndarray,

@@ -124,6 +124,13 @@ class Engine:
         self._thrust = np.array([a.jaw_thrust for a in actions], dtype=np.float64).reshape(n)
         self._sideways = np.array([a.jaw_sideways for a in actions], dtype=np.float64).reshape(n)
         self._zones = self._prepare_zones(actions)
+        # ... laid end to end for one compiled call per frame (the same sums, in the same order)
+        self._zone_action = np.array([z.action for z in self._zones], dtype=np.int64)
+        self._zone_side = np.array([z.side for z in self._zones], dtype=np.int64)
+        self._zone_starts = np.concatenate([[0], np.cumsum([len(z.indices) for z in self._zones])]).astype(np.int64)
+        self._zone_idx = np.concatenate([np.zeros(0, np.int64)] + [z.indices for z in self._zones]).astype(np.int64)
+        self._zone_offsets = np.ascontiguousarray(
+            np.concatenate([np.zeros((0, 3))] + [z.offsets for z in self._zones]), dtype=np.float64)
         # The skin's compression is measured where the muscles and surface drives reach.
         reached = [m.indices for step in self._steps for m in step] + [z.indices for z in self._zones]
         self._compression = SurfaceCompression(head, movable=np.concatenate(reached) if reached else None)
@@ -407,12 +414,13 @@ class Engine:
             return held[2].copy()
         np.copyto(pos, self._rest)
         self._contract_muscles(pos, self.tensions(level))
-        for zone in self._zones:
-            amount = float(level[zone.side, zone.action])
-            if amount:
-                if compiled.AVAILABLE:
-                    compiled.add_scaled_offsets(pos, zone.indices, zone.offsets, amount)
-                else:
+        if compiled.AVAILABLE:
+            compiled.add_zone_offsets(pos, self._zone_starts, self._zone_idx, self._zone_offsets,
+                                      level[self._zone_side, self._zone_action])
+        else:
+            for zone in self._zones:
+                amount = float(level[zone.side, zone.action])
+                if amount:
                     pos[zone.indices] += amount * zone.offsets
         # Skin the muscles compress: its creases' strength and direction, and the tissue
         # piling up beside them; before the jaw and the pose, which turn parts of the head
