@@ -252,7 +252,13 @@ def muscle_stage_threaded(pos: np.ndarray, kinds: np.ndarray, starts: np.ndarray
             if fracs[m] <= 0.0:
                 continue
             lo, mid, hi = starts[m], shared[m], starts[m + 1]
-            chunks = threads if hi - lo >= THREADED_CANDIDATES else 1
+            if hi - lo < THREADED_CANDIDATES:    # no parallel region: waking the threads costs more
+                _pull(kinds[m], pos, idx[lo:mid], factor[lo:mid], scratch[lo:mid], origins[m], a[m], b[m],
+                      n[m], prm[m], fracs[m], True)
+                _pull(kinds[m], pos, idx[mid:hi], factor[mid:hi], scratch[mid:hi], origins[m], a[m], b[m],
+                      n[m], prm[m], fracs[m], False)
+                continue
+            chunks = threads
             for c in prange(chunks):
                 for part in range(2):            # its own vertices, then those it shares
                     first, last = (lo, mid) if part == 0 else (mid, hi)
