@@ -24,7 +24,7 @@ from faces_core.head.head import Muscle
 from faces_core.engine.muscles import displacement, sheet_frame, sphincter_frame, tension_factor
 
 try:
-    from numba import njit
+    from numba import get_num_threads, njit, prange
     AVAILABLE = True
 except ImportError:  # the engine then uses the numpy kernels of faces_core.engine.muscles
     AVAILABLE = False
@@ -33,6 +33,11 @@ except ImportError:  # the engine then uses the numpy kernels of faces_core.engi
         def wrap(function):
             return function
         return wrap
+
+    prange = range
+
+    def get_num_threads() -> int:
+        return 1
 
 HALF_PI = math.pi / 2.0
 LINEAR, SPHINCTER, SHEET = 0, 1, 2
@@ -188,6 +193,22 @@ def add_scaled_offsets(pos: np.ndarray, idx: np.ndarray, offsets: np.ndarray, sc
 
 
 @njit(cache=True)
+def add_zone_offsets(pos: np.ndarray, starts: np.ndarray, idx: np.ndarray, offsets: np.ndarray,
+                     amounts: np.ndarray) -> None:
+    """Every surface drive in order, in one call: pos[idx[z]] += amounts[z] * offsets[z] for
+    the zones z (rows starts[z]:starts[z + 1]) whose amount is not zero, in place."""
+    for z in range(amounts.shape[0]):
+        scale = amounts[z]
+        if scale == 0.0:
+            continue
+        for i in range(starts[z], starts[z + 1]):
+            j = idx[i]
+            pos[j, 0] += scale * offsets[i, 0]
+            pos[j, 1] += scale * offsets[i, 1]
+            pos[j, 2] += scale * offsets[i, 2]
+
+
+@njit(cache=True)
 def muscle_stage(pos: np.ndarray, kinds: np.ndarray, starts: np.ndarray, shared: np.ndarray,
                  idx: np.ndarray, factor: np.ndarray, origins: np.ndarray, a: np.ndarray, b: np.ndarray,
                  n: np.ndarray, prm: np.ndarray, fracs: np.ndarray, steps: np.ndarray,
@@ -206,6 +227,46 @@ def muscle_stage(pos: np.ndarray, kinds: np.ndarray, starts: np.ndarray, shared:
                       n[m], prm[m], fracs[m], True)
                 _pull(kinds[m], pos, idx[mid:hi], factor[mid:hi], scratch[mid:hi], origins[m], a[m], b[m],
                       n[m], prm[m], fracs[m], False)
+        for m in range(steps[s], steps[s + 1]):
+            if fracs[m] > 0.0:
+                mid, hi = shared[m], starts[m + 1]
+                add_offsets(pos, idx[mid:hi], scratch[mid:hi])
+
+
+THREADED_STAGE = 40_000      # candidates in all, from which a stage runs threaded (a head of about 17k vertices)
+THREADED_CANDIDATES = 4096   # a muscle with fewer candidates runs on one thread (a split costs more)
+
+
+@njit(cache=True, parallel=True)
+def muscle_stage_threaded(pos: np.ndarray, kinds: np.ndarray, starts: np.ndarray, shared: np.ndarray,
+                          idx: np.ndarray, factor: np.ndarray, origins: np.ndarray, a: np.ndarray,
+                          b: np.ndarray, n: np.ndarray, prm: np.ndarray, fracs: np.ndarray,
+                          steps: np.ndarray, scratch: np.ndarray, threads: int) -> None:
+    """muscle_stage with each large muscle's candidates split over `threads` threads.
+
+    A muscle's candidates are distinct vertices and each one's pull reads and writes only
+    its own row, so the chunks are independent and the frame is the same, bit for bit;
+    the muscles still run one after another, as each reads what the last one moved."""
+    for s in range(steps.shape[0] - 1):
+        for m in range(steps[s], steps[s + 1]):
+            if fracs[m] <= 0.0:
+                continue
+            lo, mid, hi = starts[m], shared[m], starts[m + 1]
+            if hi - lo < THREADED_CANDIDATES:    # no parallel region: waking the threads costs more
+                _pull(kinds[m], pos, idx[lo:mid], factor[lo:mid], scratch[lo:mid], origins[m], a[m], b[m],
+                      n[m], prm[m], fracs[m], True)
+                _pull(kinds[m], pos, idx[mid:hi], factor[mid:hi], scratch[mid:hi], origins[m], a[m], b[m],
+                      n[m], prm[m], fracs[m], False)
+                continue
+            chunks = threads
+            for c in prange(chunks):
+                for part in range(2):            # its own vertices, then those it shares
+                    first, last = (lo, mid) if part == 0 else (mid, hi)
+                    size = last - first
+                    a0 = first + (size * c) // chunks
+                    a1 = first + (size * (c + 1)) // chunks
+                    _pull(kinds[m], pos, idx[a0:a1], factor[a0:a1], scratch[a0:a1], origins[m], a[m], b[m],
+                          n[m], prm[m], fracs[m], part == 0)
         for m in range(steps[s], steps[s + 1]):
             if fracs[m] > 0.0:
                 mid, hi = shared[m], starts[m + 1]
@@ -495,7 +556,7 @@ class CompiledStage:
     same positions.
     """
 
-    def __init__(self, steps: list[list[tuple[int, CompiledPull, np.ndarray, np.ndarray]]]):
+    def __init__(self, steps: list[list[tuple[int, CompiledPull, np.ndarray, np.ndarray]]], threads: int = 1):
         steps = [_shared_last(step) for step in steps]
         shared_from = [start for step in steps for start in step[1]]
         steps = [step[0] for step in steps]
@@ -517,11 +578,24 @@ class CompiledStage:
         self.c = np.array([pull.c if pull.c is not None else 1.0 for pull in pulls])
         self.steps = np.concatenate([[0], np.cumsum([len(step) for step in steps])]).astype(np.int64)
         self.scratch = np.zeros((len(self.idx), 3))
+        self.threads = 1
+        self.use_threads(threads)
+
+    def use_threads(self, threads: int) -> None:
+        """Split large muscles over up to `threads` threads (the same frame, bit for bit).
+        Only where the muscles are many vertices (a dense head): on the default head a
+        frame's muscles take less time than waking a second thread for each of them."""
+        wanted = max(1, min(int(threads), get_num_threads()))
+        self.threads = wanted if AVAILABLE and len(self.idx) >= THREADED_STAGE else 1
 
     def apply(self, pos: np.ndarray, tensions: np.ndarray, elasticity: float) -> None:
         """Contract every muscle at its tension (tensions in the head's muscle order), in place."""
         k = np.maximum(tensions[self.order], 0.0) * self.k * float(elasticity)
         fracs = np.minimum(k * self.c, 1.0)
+        if self.threads > 1:
+            muscle_stage_threaded(pos, self.kinds, self.starts, self.shared, self.idx, self.factor, self.origins,
+                                  self.a, self.b, self.n, self.prm, fracs, self.steps, self.scratch, self.threads)
+            return
         muscle_stage(pos, self.kinds, self.starts, self.shared, self.idx, self.factor, self.origins, self.a, self.b,
                      self.n, self.prm, fracs, self.steps, self.scratch)
 

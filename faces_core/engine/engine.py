@@ -84,8 +84,12 @@ class Engine:
     """
 
     def __init__(self, head: Head, table: ActionTable | None = None,
-                 expressions: ExpressionLibrary | None = None):
+                 expressions: ExpressionLibrary | None = None, threads: int = 1):
+        """`threads` > 1 splits each large muscle over that many threads on a dense head
+        (faces_core.engine.compiled.CompiledStage.use_threads): the same frames, faster on
+        a machine with idle cores, slower on one whose cores are all busy."""
         self.head = head
+        self.threads = threads
         self.table = table or ActionTable.default()
         self.expressions = expressions or ExpressionLibrary.default()
         if not head.muscles:
@@ -98,6 +102,9 @@ class Engine:
         self._rest = head.positions.astype(np.float64)
         self._rest32 = np.ascontiguousarray(head.positions, dtype=np.float32)
         self._work = self._rest.copy()
+        # ((intensities as bytes, elasticity, muscle set-up), positions after the soft
+        # tissue, compression) of the last frame
+        self._held: tuple[tuple, np.ndarray, np.ndarray] | None = None
         self._normals = SurfaceNormals(head.triangles, head.vertex_count)
         self._rest_normals = self._normals.compute(self._rest32)
         self._resolved: dict[str, list[tuple[int, tuple[int, ...], float]]] = {}
@@ -117,6 +124,13 @@ class Engine:
         self._thrust = np.array([a.jaw_thrust for a in actions], dtype=np.float64).reshape(n)
         self._sideways = np.array([a.jaw_sideways for a in actions], dtype=np.float64).reshape(n)
         self._zones = self._prepare_zones(actions)
+        # ... laid end to end for one compiled call per frame (the same sums, in the same order)
+        self._zone_action = np.array([z.action for z in self._zones], dtype=np.int64)
+        self._zone_side = np.array([z.side for z in self._zones], dtype=np.int64)
+        self._zone_starts = np.concatenate([[0], np.cumsum([len(z.indices) for z in self._zones])]).astype(np.int64)
+        self._zone_idx = np.concatenate([np.zeros(0, np.int64)] + [z.indices for z in self._zones]).astype(np.int64)
+        self._zone_offsets = np.ascontiguousarray(
+            np.concatenate([np.zeros((0, 3))] + [z.offsets for z in self._zones]), dtype=np.float64)
         # The skin's compression is measured where the muscles and surface drives reach.
         reached = [m.indices for step in self._steps for m in step] + [z.indices for z in self._zones]
         self._compression = SurfaceCompression(head, movable=np.concatenate(reached) if reached else None)
@@ -160,11 +174,12 @@ class Engine:
                 continue
             if run:
                 segments.append(CompiledStage([[(m.index, m.compiled, m.indices, m.weights) for m in st]
-                                               for st in run]))
+                                               for st in run], self.threads))
                 run = []
             segments.append(step)
         if run:
-            segments.append(CompiledStage([[(m.index, m.compiled, m.indices, m.weights) for m in st] for st in run]))
+            segments.append(CompiledStage([[(m.index, m.compiled, m.indices, m.weights) for m in st] for st in run],
+                                          self.threads))
         return segments
 
     def _muscle_steps(self) -> list[list[_MuscleOnSide]]:
@@ -383,6 +398,43 @@ class Engine:
                 else:
                     pos[idx] += offset
 
+    def _soft_tissue(self, pos: np.ndarray, level: np.ndarray) -> np.ndarray:
+        """Muscles, surface drives, compression and bulges of `level` into pos; returns the
+        compression (a new array).
+
+        They depend on the intensities alone, and a held expression (a performer keeping a
+        smile, a take's plateau) repeats them frame after frame: the last frame's result is
+        kept, and the same intensities again copy it back, the same numbers bit for bit.
+        The jaw, eyes and pose, which also follow the gaze and pupil, always run.
+        """
+        held = self._held
+        key = (level.tobytes(), float(self.head.elasticity), id(self._segments))
+        if held is not None and held[0] == key:
+            np.copyto(pos, held[1])
+            return held[2].copy()
+        np.copyto(pos, self._rest)
+        self._contract_muscles(pos, self.tensions(level))
+        if compiled.AVAILABLE:
+            compiled.add_zone_offsets(pos, self._zone_starts, self._zone_idx, self._zone_offsets,
+                                      level[self._zone_side, self._zone_action])
+        else:
+            for zone in self._zones:
+                amount = float(level[zone.side, zone.action])
+                if amount:
+                    pos[zone.indices] += amount * zone.offsets
+        # Skin the muscles compress: its creases' strength and direction, and the tissue
+        # piling up beside them; before the jaw and the pose, which turn parts of the head
+        # rigidly, and the lids, which follow the skin over them.
+        compression = self._compression.apply(pos)
+        if held is None:
+            held = (key, pos.copy(), compression.copy())
+        else:
+            np.copyto(held[1], pos)
+            np.copyto(held[2], compression)
+            held = (key, held[1], held[2])
+        self._held = held
+        return compression
+
     def evaluate(self, intensities: Mapping[str, float], gaze: Gaze = None,
                  pupil: float | None = None) -> Frame:
         """The face for these intensities, gaze target(s) and pupil size (None = rest)."""
@@ -401,23 +453,8 @@ class Engine:
                          np.zeros((self.head.vertex_count, 3), dtype=np.float32))
 
         pos = self._work
-        np.copyto(pos, self._rest)
         either = np.maximum(level[0], level[1])   # drives of the whole head follow the stronger side
-
-        self._contract_muscles(pos, self.tensions(level))
-
-        for zone in self._zones:
-            amount = float(level[zone.side, zone.action])
-            if amount:
-                if compiled.AVAILABLE:
-                    compiled.add_scaled_offsets(pos, zone.indices, zone.offsets, amount)
-                else:
-                    pos[zone.indices] += amount * zone.offsets
-
-        # Skin the muscles compress: its creases' strength and direction, and the tissue
-        # piling up beside them; before the jaw and the pose, which turn parts of the head
-        # rigidly, and the lids, which follow the skin over them.
-        compression = self._compression.apply(pos)
+        compression = self._soft_tissue(pos, level)
 
         whole = self._whole @ either
         self.jaw.apply(pos, float(whole[0]), float(self._thrust @ either),

@@ -13,6 +13,15 @@ ratio_muscle_to_blendshape divides by the first, ratio_muscle_to_blendshape_norm
 second. The per-vertex reference muscles (rig.benchmarks.muscle_reference) are timed for one
 frame at the default head only, and so is inbetween_frame_ms: one frame of a
 conformation sequence's in-between head from scratch (interpolation, Engine, frame).
+held_ms is a frame whose intensities equal the frame before's (a held expression): the
+engine then reuses its muscles, surface drives and compression (faces_core.engine.engine,
+Engine._soft_tissue) and runs only the jaw, eyes, pose and normals; muscle_ms changes the
+intensities every frame, so it never does.
+threaded_ms (heads of 17k vertices and more) is muscle_ms with the engine's muscles split
+over every core numba uses (Engine(head, threads=...)); on a machine whose cores are busy
+with other work it is slower, not faster.
+parts splits a frame by what it does (frame_parts_ms): muscles per kind, compression and
+bulges, jaw, eyes and their seam, pose, normals.
 compression_ms is the part of a frame that measures the skin's compression and pushes out
 its bulges (faces_core.engine.compression; the renderer's creases).
 muscle_path says whether the muscles ran compiled (faces_core.engine.compiled) or, for
@@ -87,11 +96,72 @@ def _figures(head, min_time: float) -> tuple[dict, object]:
     """Muscle engine and both blendshape baselines at one head, with their ratios."""
     ms, engine = _engine_ms(head, min_time)
     base, base_normals = _blendshape_ms(head, min_time)
+    held = _held_ms(engine, min_time)
+    parts = frame_parts_ms(engine, min_time)
+    threads = _threads()
+    threaded = _engine_ms(head, min_time, threads)[0] if threads > 1 and head.vertex_count >= 17_000 else None
     return {"vertices": head.vertex_count, "muscle_path": muscle_path(engine), "muscle_ms": ms,
             "compression_ms": _compression_ms(engine, min_time),
             "blendshape_ms": base, "ratio_muscle_to_blendshape": ms / base,
             "blendshape_normals_ms": base_normals,
-            "ratio_muscle_to_blendshape_normals": ms / base_normals}, engine
+            "ratio_muscle_to_blendshape_normals": ms / base_normals,
+            "held_ms": held, "ratio_held_to_blendshape_normals": held / base_normals,
+            "threaded_ms": threaded if threaded is not None else "skipped (one thread, or under 17k vertices)",
+            "threads": threads, "parts": parts,
+            **({"ratio_threaded_to_blendshape_normals": threaded / base_normals} if threaded else {})}, engine
+
+
+def _threads() -> int:
+    from faces_core.engine import compiled
+
+    return compiled.get_num_threads() if compiled.AVAILABLE else 1
+
+
+def frame_parts_ms(engine, min_time: float) -> dict[str, float]:
+    """Where one every-action frame goes, part by part, each timed on its own from the
+    positions it works on in a frame: the muscles by kind (the other kinds at rest), the
+    surface drives, compression and bulges, the jaw, the eyes (and of them the seam round
+    the lids), the head pose and the normals."""
+    from faces_core.engine.compiled import CompiledStage, SHEET, LINEAR, SPHINCTER
+
+    values = every_action(engine)
+    gaze, pupil = (0.1, 0.05, 1.5), 0.6
+    engine.evaluate(values, gaze=gaze, pupil=pupil)
+    level = engine.intensities(values)
+    tension = engine.tensions(level)
+    rest, work = engine._rest, engine._work.copy()
+    stages = [s for s in engine._segments if isinstance(s, CompiledStage)]
+    parts: dict[str, float] = {}
+
+    def timed(fn) -> float:
+        return 1e3 * time_per_call(fn, min_time=min_time)
+
+    copy = timed(lambda: rest.copy())
+    for kind, name in ((LINEAR, "linear"), (SPHINCTER, "sphincter"), (SHEET, "sheet")):
+        only = tension.copy()
+        for stage in stages:
+            only[stage.order[stage.kinds != kind]] = 0.0
+        alone = timed(lambda only=only: engine._contract_muscles(rest.copy(), only))
+        parts[f"muscles_{name}_ms"] = max(alone - copy, 0.0)
+    parts["muscles_all_ms"] = max(timed(lambda: engine._contract_muscles(rest.copy(), tension)) - copy, 0.0)
+    moved = rest.copy()
+    engine._contract_muscles(moved, tension)
+    parts["compression_and_bulge_ms"] = max(timed(lambda: engine._compression.apply(moved.copy())) - copy, 0.0)
+    whole = engine._whole @ np.maximum(level[0], level[1])
+    parts["jaw_ms"] = timed(lambda: engine.jaw.apply(work, float(whole[0])))
+    per_side = (engine._per_side @ level.T).T.tolist()
+
+    def eyes() -> None:
+        for s, eye in enumerate(engine.eyes):
+            upper, lower, yaw, pitch, dilation = per_side[s]
+            eye.apply(work, gaze, yaw=yaw, pitch=pitch, pupil=pupil + dilation, upper=upper, lower=lower)
+
+    parts["eyes_ms"] = timed(eyes)
+    parts["eye_seam_ms"] = timed(lambda: [eye._hold_seam(work) for eye in engine.eyes])
+    parts["pose_ms"] = timed(lambda: engine.pose.apply(work, whole[2:5], whole[5:8]))
+    positions = work.astype(np.float32)
+    parts["normals_ms"] = timed(lambda: engine._normals.compute(positions))
+    return parts
 
 
 def muscle_path(engine) -> str:
@@ -117,14 +187,26 @@ def _reference_ms(head, engine) -> float:
     return 1e3 * (time.perf_counter() - start)
 
 
-def _engine_ms(head, min_time: float) -> tuple[float, object]:
+def _engine_ms(head, min_time: float, threads: int = 1) -> tuple[float, object]:
     from faces_core.engine.engine import Engine
 
-    engine = Engine(head)
+    engine = Engine(head, threads=threads)
     values = every_action(engine)
-    ms = 1e3 * time_per_call(lambda: engine.evaluate(values, gaze=(0.1, 0.05, 1.5), pupil=0.6),
+    # Every frame's intensities differ from the last one's (as in a live performance), so
+    # nothing the engine keeps from a frame with the same intensities is reused here.
+    frames = [{code: 0.6 + 0.001 * (k % 2) for code in values} for k in range(2)]
+    turn = iter(range(1, 10**12))
+    ms = 1e3 * time_per_call(lambda: engine.evaluate(frames[next(turn) % 2], gaze=(0.1, 0.05, 1.5), pupil=0.6),
                              min_time=min_time)
     return ms, engine
+
+
+def _held_ms(engine, min_time: float) -> float:
+    """One frame of the same intensities as the frame before (a held expression; gaze and
+    pupil still applied): the engine copies its soft tissue back instead of recomputing it."""
+    values = every_action(engine)
+    return 1e3 * time_per_call(lambda: engine.evaluate(values, gaze=(0.1, 0.05, 1.5), pupil=0.6),
+                               min_time=min_time)
 
 
 def _inbetween_ms(head, min_time: float) -> float:
