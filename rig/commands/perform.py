@@ -14,6 +14,7 @@ examples:
   faces perform                                   # the built-in demo rig, recorded into ./faces-take-N/
   faces perform configs/midi_faders.toml          # a window with the face and the HUD, until closed
   faces perform rig.toml --record take1 --headless --duration 30
+  faces perform configs/midi_faders.toml --latency low   # a frame as soon as a fader moves
   faces perform --list-targets
   faces perform rig.toml --learn AU12             # move a control: it is mapped to AU12
   faces perform configs/livelink.toml --calibrate 6   # neutral face, then full range: written into the mapping
@@ -63,6 +64,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         help="send each frame: osc://HOST:PORT?profile=vmc (ARKit blendshapes over OSC, then "
                              "Apply) or profile=faces (/faces/AU12L f); livelink://HOST:PORT?subject=NAME "
                              "(Live Link Face packets for Unreal: blendshapes, head and eyes)")
+    parser.add_argument("--latency", choices=("fixed", "low"), default="fixed",
+                        help="fixed: a frame at every tick of the frame rate (default); low: a frame as soon as "
+                             "an event arrives (at most one a frame period), for the least delay")
     parser.set_defaults(func=run)
 
 
@@ -131,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
     options = PerformOptions(fps=args.fps, duration=args.duration, headless=args.headless,
                              record=record, tolerance=args.tolerance, video=video,
                              size=parse_size(args.size), keep_going=args.keep_going, head=args.head,
-                             host=args.host, send=args.send)
+                             host=args.host, send=args.send, latency=args.latency)
     if demo:
         print(f"faces perform: the built-in demo rig ({mapping}), recording into {record}/", file=sys.stderr)
     result = perform(mapping, options)

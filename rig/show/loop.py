@@ -13,6 +13,18 @@ events each frame saw (`rig.takes.replay`). Frame slots are counted from `t0` to
 f is made f/fps seconds into the show, as the take's script plays it (the devices open
 after `t0`, so a take's first frame is a few after 0).
 
+Two frame clocks (`latency`): "fixed" makes a frame at the start of every slot (frame f
+at f/fps), whatever arrives; "low" makes a frame when an event arrives: each device tells
+the loop of an event as it is delivered (devices.delivery's listeners), and the loop, which
+waits on that instead of sleeping to the next slot, starts a frame at once, unless a frame
+was already made in the current slot (then it starts at the next slot's start: at most one
+frame a slot, so never above the display rate; the loop being one thread, never two
+frames at once). Between events, a low-latency loop makes a frame at a slot's start only
+while the mapping's values still move with time (a filter settling, a control easing to
+rest, a button's ramp). A low-latency frame's number is the slot it starts in,
+floor(time * fps), and so still rises by at least one frame to frame; its `time` is when it
+started, kept in the take, so a replay asks the mapping for the same times.
+
 Per frame the loop counts engine time, render time, missed frame slots (a frame that
 could not start within its slot), and latency: from the newest event used (its arrival
 time) to the frame being ready.
@@ -44,6 +56,8 @@ if TYPE_CHECKING:
     from rig.mapping.state import Command, Mapping
 
 DEFAULT_FPS = 60.0
+#: the frame clocks: a frame every slot, or a frame when an event arrives
+LATENCY_MODES = ("fixed", "low")
 #: seconds the loop goes on after every simulator has played its scenario
 SIMULATION_TAIL_S = 0.15
 #: frames the HUD's latency percentiles are taken over
@@ -237,11 +251,15 @@ class PerformanceLoop:
     def __init__(self, mapping: Mapping, devices: MappingType[str, Device], *, engine: FaceEngine,
                  renderer: FaceRenderer | None = None, fps: float = DEFAULT_FPS,
                  state: ControlState | None = None, listeners: Sequence[ShowListener] = (),
-                 clock: Callable[[], float] = _time.monotonic, t0: float | None = None):
+                 clock: Callable[[], float] = _time.monotonic, t0: float | None = None,
+                 latency: str = "fixed"):
         from rig.mapping.state import MappingState
 
         if not fps > 0 or not math.isfinite(fps):
             raise UserError(f"--fps must be a positive number, got {fps}")
+        if latency not in LATENCY_MODES:
+            raise UserError(f"--latency must be one of {', '.join(LATENCY_MODES)}, got {latency!r}")
+        self.latency = latency
         self.mapping = mapping
         self.devices = dict(devices)
         self.engine = engine
@@ -260,6 +278,7 @@ class PerformanceLoop:
         self.frame = -1
         self.t0 = t0
         self._stop = threading.Event()
+        self._arrived = threading.Event()   # set by the devices' listeners (low latency)
         self._started = False
         self._finished = False
         self.last_values: dict[str, float] = {}
@@ -269,6 +288,7 @@ class PerformanceLoop:
     def stop(self) -> None:
         """Ask the loop to stop after the current frame (thread-safe; signal handlers call it)."""
         self._stop.set()
+        self._arrived.set()
 
     @property
     def stopping(self) -> bool:
@@ -314,14 +334,15 @@ class PerformanceLoop:
             taken[name] = events
         return taken
 
-    def step(self, now: float) -> FrameReport:
-        """Make one frame at time `now` (the clock's time): events, mapping, engine, render."""
+    def step(self, now: float, frame: int | None = None) -> FrameReport:
+        """Make one frame at time `now` (the clock's time): events, mapping, engine, render.
+        `frame` is its number (default: the one after the last; never lower than that)."""
         from rig.mapping.targets import frame_state
 
         self.start()
         if self.t0 is None:
             self.t0 = now
-        self.frame += 1
+        self.frame = self.frame + 1 if frame is None else max(self.frame + 1, frame)
         time_s = now - self.t0
         t = self.t0 + time_s
         for listener in self.listeners:
@@ -374,6 +395,10 @@ class PerformanceLoop:
             self.frame = max(self.frame, int((now - self.t0) // self.period) - 1)
         return self.step(now)
 
+    def slot(self, now: float) -> int:
+        """The frame slot `now` falls in (counted from t0)."""
+        return int((now - (self.t0 if self.t0 is not None else now)) // self.period)
+
     def _feed(self, name: str, event: ControlEvent) -> None:
         status = self.status[name]
         if event.control == CONNECTION:
@@ -410,7 +435,11 @@ class PerformanceLoop:
         """Run frames until `duration` seconds, the simulators' end, `max_frames`, or `stop()`
         (a listener's, e.g. the window closed; Ctrl-C with `handle_signals`). With `realtime` False
         the frames follow one another as fast as they go (benchmarks); frame slots are then
-        still `1/fps` apart in the recorded time base only if the caller's clock says so."""
+        still `1/fps` apart in the recorded time base only if the caller's clock says so.
+        A low-latency loop (`latency` "low") makes its frames on arrival; see the module docstring."""
+        if self.latency == "low":
+            return self._run_on_arrival(duration=duration, until_simulations_end=until_simulations_end,
+                                        max_frames=max_frames, handle_signals=handle_signals)
         previous = self._install_signals() if handle_signals else None
         self.start()
         start = self.clock()
@@ -452,6 +481,67 @@ class PerformanceLoop:
             if previous is not None:
                 self._restore_signals(previous)
         return self.stats
+
+    def _run_on_arrival(self, *, duration: float | None, until_simulations_end: bool,
+                        max_frames: int | None, handle_signals: bool) -> LoopStats:
+        """The low-latency clock: a frame when an event arrives, at most one a slot."""
+        previous = self._install_signals() if handle_signals else None
+        self.start()
+        start = self.clock()
+        if self.t0 is None:
+            self.t0 = start
+        for device in self.devices.values():
+            device.add_listener(self._on_event)
+        self._arrived.set()                    # a first frame of what is waiting (or of the rest face)
+        tail_end: float | None = None
+        try:
+            while not self._stop.is_set():
+                now = self.clock()
+                next_slot = self.t0 + (self.slot(now) + 1) * self.period
+                if not self._arrived.is_set():
+                    self._arrived.wait(max(0.0, next_slot - now))
+                    now = self.clock()
+                if self._stop.is_set():
+                    break
+                arrived = self._arrived.is_set()
+                due = arrived or self._moving(now)
+                if due:
+                    slot = self.slot(now)
+                    if slot <= self.frame:         # this slot has its frame: the next slot's start
+                        wait = self.t0 + (self.frame + 1) * self.period - now
+                        if wait > 0:
+                            _time.sleep(wait)
+                        now = self.clock()
+                        slot = max(self.frame + 1, self.slot(now))
+                    self._arrived.clear()          # what arrives from here on is the next frame's
+                    self.step(now, slot)
+                elapsed = now - start
+                if duration is not None and elapsed >= duration - 1e-9:
+                    break
+                if max_frames is not None and self.stats.frames >= max_frames:
+                    break
+                if until_simulations_end and tail_end is None and self.simulations_finished():
+                    tail_end = elapsed + SIMULATION_TAIL_S
+                if tail_end is not None and elapsed >= tail_end:
+                    break
+        except KeyboardInterrupt:
+            pass
+        finally:
+            for device in self.devices.values():
+                device.remove_listener(self._on_event)
+            self.stats.seconds = self.clock() - start
+            if previous is not None:
+                self._restore_signals(previous)
+        return self.stats
+
+    def _on_event(self, event: ControlEvent) -> None:
+        """A device delivered an event (on its own thread): wake the low-latency loop."""
+        self._arrived.set()
+
+    def _moving(self, now: float) -> bool:
+        """The mapping's values at `now` differ from the last frame's (they move with time)."""
+        t = self.t0 + (now - self.t0) if self.t0 is not None else now
+        return self.state.values(t) != self.last_values
 
     def _install_signals(self) -> dict:
         if threading.current_thread() is not threading.main_thread():

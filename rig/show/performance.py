@@ -40,6 +40,7 @@ class PerformOptions:
     head: str | None = None
     host: str | None = None                   # listen for network trackers on this host (deliberately)
     send: str | None = None                   # osc://HOST:PORT?profile=vmc|faces: each frame sent out
+    latency: str = "fixed"                    # the frame clock: "fixed" (every slot) or "low" (on arrival)
 
 
 @dataclass
@@ -68,7 +69,7 @@ def perform(mapping_path: str | Path, options: PerformOptions, *, max_frames: in
                    samples=options.samples, host=options.host, keep_going=options.keep_going,
                    record=options.record, headless=options.headless, video=video, status=options.status,
                    send=options.send, storyboard=options.storyboard and options.record is not None,
-                   listeners=listeners) as show:
+                   listeners=listeners, latency=options.latency) as show:
         stats = show.run(duration=options.duration, max_frames=max_frames, realtime=realtime)
     result = PerformResult(stats=stats, summary=stats.summary())
     if show.sender is not None:

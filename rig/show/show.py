@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 
 from faces_base.errors import UserError
 from rig.show.listener import ShowListener
-from rig.show.loop import DEFAULT_FPS, LoopStats, PerformanceLoop, open_mapping_devices
+from rig.show.loop import DEFAULT_FPS, LATENCY_MODES, LoopStats, PerformanceLoop, open_mapping_devices
 
 if TYPE_CHECKING:
     from devices.base import Device
@@ -66,6 +66,7 @@ class Show:
     sender: OscSender | LiveLinkSender | None
     storyboard: Storyboard | None
     loop: PerformanceLoop
+    latency: str
 
     @classmethod
     @contextmanager
@@ -74,18 +75,19 @@ class Show:
              host: str | None = None, keep_going: bool = False, record: Path | None = None,
              headless: bool = True, video: Path | None = None, status: bool = False,
              send: str | None = None, storyboard: bool = False, listeners: Sequence[ShowListener] = (),
-             warn: Callable[[str], None] = _warn) -> Iterator[Show]:
+             warn: Callable[[str], None] = _warn, latency: str = "fixed") -> Iterator[Show]:
         """A show set up (see the module docstring); it is taken down when the block ends.
 
         `fps` None: the mapping's, else 60. `record`: the take folder to make (a new one).
         `headless`, `video`, `status`: the outputs, when `render` (rig.show.output.choose_outputs).
         `send`: an osc:// or livelink:// URL each frame is sent to (rig.show.senders).
-        `storyboard`: keep frame images."""
+        `storyboard`: keep frame images. `latency`: the frame clock, "fixed" (a frame every
+        slot) or "low" (a frame when an event arrives; rig.show.loop)."""
         show = cls()
         with ExitStack() as undo:
             show._build(undo, mapping, head=head, fps=fps, size=size, render=render, samples=samples, host=host,
                         keep_going=keep_going, record=record, headless=headless, video=video, status=status,
-                        send=send, storyboard=storyboard, listeners=listeners, warn=warn)
+                        send=send, storyboard=storyboard, listeners=listeners, warn=warn, latency=latency)
             undo.pop_all()
         try:
             yield show
@@ -99,7 +101,7 @@ class Show:
                fps: float | None, size: tuple[int, int], render: bool, samples: int, host: str | None,
                keep_going: bool, record: Path | None, headless: bool, video: Path | None, status: bool,
                send: str | None, storyboard: bool, listeners: Sequence[ShowListener],
-               warn: Callable[[str], None]) -> None:
+               warn: Callable[[str], None], latency: str = "fixed") -> None:
         from faces_core import Engine, load_head
         from rig.mapping.state import MappingState, load_mapping, resolved_devices
 
@@ -107,6 +109,9 @@ class Show:
         self.fps = float(fps or self.mapping.fps or DEFAULT_FPS)
         if not (self.fps > 0 and math.isfinite(self.fps)):
             raise UserError(f"--fps must be a positive number, got {self.fps:g}")
+        if latency not in LATENCY_MODES:
+            raise UserError(f"--latency must be one of {', '.join(LATENCY_MODES)}, got {latency!r}")
+        self.latency = latency
         urls = resolved_devices(self.mapping)
         if host:
             from devices.udp import with_host
@@ -135,7 +140,7 @@ class Show:
         self.take, self.take_dir = None, None
         raw_logs: dict[str, Path] = {}
         if record is not None:
-            raw_logs = self._create_take(undo, Path(record), t0)
+            raw_logs = self._create_take(undo, Path(record), t0, latency)
         self.devices = open_mapping_devices(self.urls, raw_logs=raw_logs, keep_going=keep_going, warn=warn,
                                             mapping=self.mapping)
         undo.callback(self._close_devices)
@@ -155,9 +160,10 @@ class Show:
         ordered = {name: self.devices[name] for name in self.urls if name in self.devices}
         self.loop = PerformanceLoop(self.mapping, ordered, engine=self.engine, renderer=self.renderer,
                                     fps=self.fps, state=self.state, listeners=[*own, *listeners],
-                                    t0=t0 if record is not None else None)   # else: the first frame's time
+                                    t0=t0 if record is not None else None,   # else: the first frame's time
+                                    latency=latency)
 
-    def _create_take(self, undo: ExitStack, take_dir: Path, t0: float) -> dict[str, Path]:
+    def _create_take(self, undo: ExitStack, take_dir: Path, t0: float, latency: str) -> dict[str, Path]:
         """The take folder and its recorder; removed again should the show not get going."""
         from faces_base.textfile import read_text_file
         from rig.show.recording import TakeRecording
@@ -167,7 +173,8 @@ class Show:
         path = getattr(self.mapping, "path", None)
         manifest = {"mapping": read_text_file(path, "mapping") if path else "",
                     "mapping_path": str(Path(path).resolve()) if path else "",
-                    "devices": dict(self.urls), "head": self.head_name, "fps": self.fps, "t0": t0}
+                    "devices": dict(self.urls), "head": self.head_name, "fps": self.fps, "t0": t0,
+                    "latency": latency}
         recorder = TakeRecorder.create(take_dir, manifest, list(self.state.targets), list(self.urls))
         undo.callback(_remove_take, take_dir, existed)
         undo.callback(recorder.close)
