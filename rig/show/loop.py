@@ -137,6 +137,7 @@ class LoopStats:
     missed_frames: int = 0
     engine: Histogram = field(default_factory=Histogram)
     render: Histogram = field(default_factory=Histogram)
+    engine_render: Histogram = field(default_factory=Histogram)   # the two together, per frame
     frame: Histogram = field(default_factory=Histogram)
     latency: Histogram = field(default_factory=Histogram)
     devices: dict[str, Histogram] = field(default_factory=dict)
@@ -150,7 +151,8 @@ class LoopStats:
             "frames": self.frames, "missed_frames": self.missed_frames, "seconds": self.seconds,
             "fps": self.frames / self.seconds if self.seconds > 0 else 0.0,
             "latency": self.latency.percentiles(), "engine": self.engine.percentiles(),
-            "render": self.render.percentiles(), "frame": self.frame.percentiles(),
+            "render": self.render.percentiles(), "engine_render": self.engine_render.percentiles(),
+            "frame": self.frame.percentiles(),
             "devices": {name: h.percentiles() for name, h in self.devices.items()},
             "events": dict(self.events),
         }
@@ -418,6 +420,7 @@ class PerformanceLoop:
         stats.frames += 1
         stats.engine.add(report.engine_ms)
         stats.render.add(report.render_ms)
+        stats.engine_render.add(report.engine_ms + report.render_ms)
         stats.frame.add(report.frame_ms)
         if report.latency_ms is not None:
             stats.latency.add(report.latency_ms)
