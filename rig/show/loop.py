@@ -503,7 +503,7 @@ class PerformanceLoop:
                 next_slot = self.t0 + (self.slot(now) + 1) * self.period
                 if not self._arrived.is_set():
                     self._arrived.wait(max(0.0, next_slot - now))
-                    now = self.clock()
+                now = self.clock()                 # after the wake: never before the event that woke it
                 if self._stop.is_set():
                     break
                 arrived = self._arrived.is_set()
