@@ -14,18 +14,33 @@ def args_for(module, argv: list[str]) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def test_latency_figures_per_device_kind():
+def test_latency_figures_per_device_kind_and_frame_clock():
     figures = latency.run(args_for(latency, ["--seconds", "0.6", "--devices", "midi,can,livelink,osc",
                                              "--size", "64x64"]))
     assert set(figures["devices"]) == {"midi", "can", "livelink", "osc"}
     for kind, device in figures["devices"].items():
-        assert {"p50_ms", "p95_ms", "p99_ms", "wire_ms"} <= set(device)
-        assert device["events"] > 0, kind
-        assert 0 < device["p50_ms"] <= device["p95_ms"] <= device["p99_ms"]
         assert device["wire_ms"] == pytest.approx(latency.DEVICES[kind][2])
+        for mode in ("fixed", "low"):
+            run = device[mode]
+            assert {"p50_ms", "p95_ms", "p99_ms", "p50_beyond_wire_ms", "p99_beyond_wire_ms",
+                    "engine_render_p50_ms", "engine_render_p99_ms"} <= set(run)
+            assert run["events"] > 0, (kind, mode)
+            assert 0 < run["p50_ms"] <= run["p95_ms"] <= run["p99_ms"]
+            assert run["p99_beyond_wire_ms"] == pytest.approx(run["p99_ms"] - device["wire_ms"])
+            assert 0 < run["engine_render_p50_ms"] <= run["engine_render_p99_ms"]
+        assert device["low"]["missed_frames"] == 0          # a low-latency loop has no ticks to miss
     assert figures["fps"] == 60.0
-    assert figures["frames"] == sum(d["frames"] for d in figures["devices"].values()) > 0
+    for mode, summary in figures["modes"].items():
+        assert summary["frames"] == sum(d[mode]["frames"] for d in figures["devices"].values()) > 0
+        assert summary["target_p99_beyond_wire_ms"] > 0 and isinstance(summary["met"], bool)
+    assert figures["modes"]["fixed"]["target_p99_beyond_wire_ms"] == pytest.approx(1000.0 / 60.0)
     assert figures["missed_frames"] >= 0
+
+
+def test_latency_runs_one_frame_clock_when_asked():
+    figures = latency.run(args_for(latency, ["--seconds", "0.5", "--devices", "can", "--size", "32x32",
+                                             "--modes", "low"]))
+    assert set(figures["modes"]) == {"low"} and set(figures["devices"]["can"]) == {"wire_ms", "low"}
 
 
 def test_latency_rejects_an_unknown_device_kind():
@@ -33,6 +48,8 @@ def test_latency_rejects_an_unknown_device_kind():
 
     with pytest.raises(UserError, match="unknown kind 'serial'"):
         latency.run(args_for(latency, ["--devices", "serial"]))
+    with pytest.raises(UserError, match="unknown frame clock 'soon'"):
+        latency.run(args_for(latency, ["--modes", "soon"]))
 
 
 def test_session_counts_every_event_and_fits_the_take():
