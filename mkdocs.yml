@@ -65,6 +65,7 @@ nav:
       - Face trackers: face-trackers.md
       - "Live Link out (Unreal, MetaHumans)": livelink-out.md
       - How a show is built: show.md
+      - "Low latency (--latency low)": latency.md
   - Record and edit takes:
       - Takes: takes.md
       - Overdub: overdub.md

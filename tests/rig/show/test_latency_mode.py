@@ -130,9 +130,8 @@ def test_an_idle_loop_makes_a_frame_when_an_event_arrives_not_at_the_next_tick(h
     loop, device, frames = hand_loop
     for _ in range(3):
         before = len(frames.reports)
-        last = frames.reports[-1]
         # a slot with no frame yet: move the fader at its very start
-        wait_for(lambda: loop.slot(time.monotonic()) > last.frame, "a free slot")
+        wait_for(lambda: loop.slot(time.monotonic()) > loop.frame, "a free slot")
         arrival = device.move()
         frame = consuming(frames, device.moves)
         assert frames.reports.index(frame) == before            # the first frame after the event
