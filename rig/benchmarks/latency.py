@@ -11,7 +11,9 @@ rendered (p50/p95/p99 in ms). Beside it, the device's own wire time: how long on
 takes on its wire (tablet: 5 bytes at 9600 baud 8O1; MIDI: a 3-byte message at
 31250 baud; HID: the 8 ms polling interval of a full-speed device at 125 Hz; CAN: a
 frame of 8 data bytes at 500 kbit/s; Live Link Face and VMC: one datagram on a 54 Mbit/s
-Wi-Fi link), which the host can never see, and the frame's own cost (engine + render).
+Wi-Fi link), which the host can never see, and the frame's own cost (engine + render);
+`waiting` is each frame's latency less its own engine + render (how long the newest event
+waited for its frame to start), which a loaded machine's slower renders do not change.
 Targets: fixed, p99 within 16.7 ms (one frame at 60 fps) beyond the wire time, and no
 missed frames; low, p99 beyond the wire time within engine + render (p99) + 2 ms.
 """
@@ -81,6 +83,8 @@ def measure(kind: str, seconds: float, fps: float, size: tuple[int, int], workdi
             **{f"{k[:3]}_beyond_wire_ms": None if figures[k] is None else figures[k] - wire
                for k in ("p50_ms", "p99_ms")},
             "engine_render_p50_ms": work["p50_ms"], "engine_render_p99_ms": work["p99_ms"],
+            "waiting_p50_ms": result.summary["waiting"]["p50_ms"],
+            "waiting_p99_ms": result.summary["waiting"]["p99_ms"],
             "frames": result.stats.frames, "missed_frames": result.stats.missed_frames,
             "events": result.summary["events"].get(kind, 0),
             "render_p50_ms": result.summary["render"]["p50_ms"], "engine_p50_ms": result.summary["engine"]["p50_ms"]}

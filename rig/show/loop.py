@@ -140,6 +140,8 @@ class LoopStats:
     engine_render: Histogram = field(default_factory=Histogram)   # the two together, per frame
     frame: Histogram = field(default_factory=Histogram)
     latency: Histogram = field(default_factory=Histogram)
+    #: latency less the frame's own engine + render: how long the newest event waited for its frame
+    waiting: Histogram = field(default_factory=Histogram)
     devices: dict[str, Histogram] = field(default_factory=dict)
     recent_latency_ms: deque = field(default_factory=lambda: deque(maxlen=RECENT_FRAMES))
     events: dict[str, int] = field(default_factory=dict)
@@ -150,7 +152,8 @@ class LoopStats:
         return {
             "frames": self.frames, "missed_frames": self.missed_frames, "seconds": self.seconds,
             "fps": self.frames / self.seconds if self.seconds > 0 else 0.0,
-            "latency": self.latency.percentiles(), "engine": self.engine.percentiles(),
+            "latency": self.latency.percentiles(), "waiting": self.waiting.percentiles(),
+            "engine": self.engine.percentiles(),
             "render": self.render.percentiles(), "engine_render": self.engine_render.percentiles(),
             "frame": self.frame.percentiles(),
             "devices": {name: h.percentiles() for name, h in self.devices.items()},
@@ -424,6 +427,7 @@ class PerformanceLoop:
         stats.frame.add(report.frame_ms)
         if report.latency_ms is not None:
             stats.latency.add(report.latency_ms)
+            stats.waiting.add(max(0.0, report.latency_ms - report.engine_ms - report.render_ms))
             stats.recent_latency_ms.append(report.latency_ms)
         for name, ms in report.device_latency_ms.items():
             if name not in stats.devices:

@@ -23,11 +23,12 @@ def test_latency_figures_per_device_kind_and_frame_clock():
         for mode in ("fixed", "low"):
             run = device[mode]
             assert {"p50_ms", "p95_ms", "p99_ms", "p50_beyond_wire_ms", "p99_beyond_wire_ms",
-                    "engine_render_p50_ms", "engine_render_p99_ms"} <= set(run)
+                    "engine_render_p50_ms", "engine_render_p99_ms", "waiting_p50_ms", "waiting_p99_ms"} <= set(run)
             assert run["events"] > 0, (kind, mode)
             assert 0 < run["p50_ms"] <= run["p95_ms"] <= run["p99_ms"]
             assert run["p99_beyond_wire_ms"] == pytest.approx(run["p99_ms"] - device["wire_ms"])
             assert 0 < run["engine_render_p50_ms"] <= run["engine_render_p99_ms"]
+            assert 0 <= run["waiting_p50_ms"] <= run["waiting_p99_ms"] <= run["p99_ms"]
         assert device["low"]["missed_frames"] == 0          # a low-latency loop has no ticks to miss
     assert figures["fps"] == 60.0
     for mode, summary in figures["modes"].items():
