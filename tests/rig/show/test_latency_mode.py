@@ -204,3 +204,17 @@ def test_an_unknown_frame_clock_is_a_clear_error(tmp_path):
     with pytest.raises(UserError, match="--latency must be one of fixed, low"):
         with Show.open(box_rig(tmp_path, ""), render=False, latency="soon"):
             pass
+
+
+def test_faces_perform_latency_low_records_a_take_that_replays(tmp_path, capsys):
+    from rig.cli import build_parser, main
+
+    take_dir = tmp_path / "take"
+    code = main(["perform", str(box_rig(tmp_path, 'filter = "none"')), "--latency", "low", "--headless",
+                 "--record", str(take_dir), "--size", "32x32", "--video", str(tmp_path / "take.gif")])
+    assert code == 0 and "frames:" in capsys.readouterr().out
+    assert read_take(take_dir).manifest["latency"] == "low"
+    assert main(["take", "replay", str(take_dir)]) == 0
+    assert "exactly" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["perform", "--latency", "soon"])
