@@ -21,7 +21,7 @@ was already made in the current slot (then it starts at the next slot's start: a
 frame a slot, so never above the display rate; the loop being one thread, never two
 frames at once). Between events, a low-latency loop makes a frame at a slot's start only
 while the mapping's values still move with time (a filter settling, a control easing to
-rest, a button's ramp). A low-latency frame's number is the slot it starts in,
+rest, a button's ramp) by more than `STILL` since the last frame. A low-latency frame's number is the slot it starts in,
 floor(time * fps), and so still rises by at least one frame to frame; its `time` is when it
 started, kept in the take, so a replay asks the mapping for the same times.
 
@@ -58,6 +58,9 @@ if TYPE_CHECKING:
 DEFAULT_FPS = 60.0
 #: the frame clocks: a frame every slot, or a frame when an event arrives
 LATENCY_MODES = ("fixed", "low")
+#: a low-latency loop between events: values that moved less than this since the last frame
+#: (in a target's units: intensity, gaze) make no new frame
+STILL = 1e-3
 #: seconds the loop goes on after every simulator has played its scenario
 SIMULATION_TAIL_S = 0.15
 #: frames the HUD's latency percentiles are taken over
@@ -546,9 +549,11 @@ class PerformanceLoop:
         self._arrived.set()
 
     def _moving(self, now: float) -> bool:
-        """The mapping's values at `now` differ from the last frame's (they move with time)."""
-        t = self.t0 + (now - self.t0) if self.t0 is not None else now
-        return self.state.values(t) != self.last_values
+        """The mapping's values at `now` moved from the last frame's by more than `STILL`
+        (a filter settles towards its last sample for a long while, ever more slowly)."""
+        values = self.state.values(now)
+        last = self.last_values
+        return values.keys() != last.keys() or any(abs(v - last[k]) > STILL for k, v in values.items())
 
     def _install_signals(self) -> dict:
         if threading.current_thread() is not threading.main_thread():

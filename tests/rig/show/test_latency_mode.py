@@ -173,7 +173,7 @@ def box_rig(folder, filter_line: str, seconds: float = 0.6):
     return mapping
 
 
-@pytest.mark.parametrize("filter_line", ['filter = "none"', ""], ids=["no-filter", "default-filter"])
+@pytest.mark.parametrize("filter_line", ['filter = "none"', 'filter = "one-euro"'], ids=["no-filter", "one-euro"])
 def test_a_low_latency_take_replays_bit_for_bit(tmp_path, filter_line):
     take_dir = tmp_path / "take"
     with Show.open(box_rig(tmp_path, filter_line), render=False, record=take_dir, latency="low") as show:
@@ -218,3 +218,31 @@ def test_faces_perform_latency_low_records_a_take_that_replays(tmp_path, capsys)
     assert "exactly" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         build_parser().parse_args(["perform", "--latency", "soon"])
+
+
+def test_a_settling_filter_makes_frames_between_events_while_the_face_moves(tmp_path):
+    from rig.show.loop import STILL
+
+    (tmp_path / "rig.toml").write_text(HAND.replace('"none"', '"one-euro"'))
+    device, frames = HandDevice(), Frames()
+    loop = PerformanceLoop(load_mapping(tmp_path / "rig.toml"), {"fader": device}, engine=NoEngine(), fps=20.0,
+                           listeners=[frames], t0=time.monotonic(), latency="low")
+    runner = threading.Thread(target=loop.run, daemon=True)
+    runner.start()
+    try:
+        wait_for(lambda: frames.reports, "the first frame")
+        for _ in range(40):
+            device.move()
+        consuming(frames, device.moves)
+        moved = len(frames.reports)
+        # no event from here on: frames follow the filter as it eases towards the last move,
+        # each one only once the face has moved by more than STILL since the frame before
+        wait_for(lambda: len(frames.reports) > moved + 4, "frames of the settling filter")
+        values = [r.values["AU12"] for r in frames.reports[moved - 1:]]
+        steps = np.diff(values)
+        assert (steps > STILL).all(), steps
+        assert values[-1] < device.moves / 127.0
+        assert frames.reports[-1].consumed["fader"] == device.moves
+    finally:
+        loop.stop()
+        runner.join(timeout=30)
