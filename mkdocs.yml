@@ -65,6 +65,7 @@ nav:
       - Face trackers: face-trackers.md
       - "Live Link out (Unreal, MetaHumans)": livelink-out.md
       - How a show is built: show.md
+      - Motor faders that follow the face: motor-faders.md
       - "Low latency (--latency low)": latency.md
   - Record and edit takes:
       - Takes: takes.md
@@ -81,7 +82,10 @@ nav:
       - What the studio refuses: studio-security.md
   - Export: export.md
   - Render farm and datasets: farm.md
-  - Benchmarks: benchmarks.md
+  - Benchmarks:
+      - Benchmarks: benchmarks.md
+      - Engine speed: engine-speed.md
+      - Scaling: scaling.md
   - Devices and simulators:
       - The device interface: devices.md
       - Controllers by URL: controllers.md
