@@ -499,15 +499,32 @@ def _add_lips_and_mouth(face: _Face, inner: Opening, cfg: dict[str, Any], build:
         inner_z = min(float(P["upper_lip_inner"][2]), float(P["lower_lip_inner"][2]))
         fitted = fit_teeth(skin, facing, *corners, line_y, inner_z, cfg["mouth_fit"]["teeth"])
         fitted["tongue"] = fit_tongue(*corners, line_y, inner_z, cfg["mouth_fit"]["tongue"])
+    settled = {}
+    if own.teeth_upper is not None:
+        from faces_core.head.mouth_fit import settle_upper_teeth
+
+        line_y = 0.5 * float(P["upper_lip_inner"][1] + P["lower_lip_inner"][1])
+        settled["teeth_upper"] = settle_upper_teeth(own.teeth_upper, line_y, width, cfg["mouth_fit"]["own_teeth"])
+    if own.tongue is not None:
+        from faces_core.head.mouth_fit import settle_tongue
+
+        lower = own.teeth_lower[0] if own.teeth_lower is not None else fitted["teeth_lower"][0]
+        settled["tongue"] = settle_tongue(own.tongue, lower, width, cfg["mouth_fit"]["own_tongue"])
     for part, material in (("teeth_upper", "teeth"), ("teeth_lower", "teeth"), ("tongue", "tongue")):
-        mesh = getattr(own, part) or fitted.get(part)
+        mesh = settled.get(part) or getattr(own, part) or fitted.get(part)
         if mesh is not None:
             groups[part] = build.add(mesh[0], mesh[1], material).astype(np.int32)
     report.parts_fitted = sorted(k for k in fitted if getattr(own, k) is None)
     if "mouth" in report.openings and report.openings["mouth"].startswith("lip line open"):
         # the lips roll inward into the mesh's own mouth: its skin behind the lip line is
         # the mouth's inside, and the lips' colour stops where they turn in
-        inside = face.near["mouth_inside"] & face.used
+        line_y = 0.5 * float(P["upper_lip_inner"][1] + P["lower_lip_inner"][1])
+        inner_z = min(float(P["upper_lip_inner"][2]), float(P["lower_lip_inner"][2]))
+        bag = cfg["mouth"]["bag"]
+        centre = np.array([0.5 * float(P["mouth_corner_l"][0] + P["mouth_corner_r"][0]), line_y,
+                           inner_z - float(bag["depth"]) * width])
+        inside = _mouth_bag(face.near["mouth_inside"] & face.used,
+                            face.p, build.triangles[0], centre, float(bag["reach"]) * width) & face.used
         build.materials[0][inside] = MATERIALS.index("mouth")
         groups["mouth"] = groups["mouth_inside"] = np.flatnonzero(inside).astype(np.int32)
         groups["skin"] = groups["skin"][~inside[groups["skin"]]]     # the muscles' domain is the face
@@ -517,6 +534,26 @@ def _add_lips_and_mouth(face: _Face, inner: Opening, cfg: dict[str, Any], build:
     back_z = min(P["mouth_corner_l"][2], P["mouth_corner_r"][2]) - float(cfg["mouth"]["setback"]) * width
     mpos, mtri = _mouth_interior(inner, width, cfg["mouth"], back_z)
     groups["mouth"] = build.add(mpos, mtri, "mouth").astype(np.int32)
+
+
+def _mouth_bag(inside: np.ndarray, p: np.ndarray, tris: np.ndarray, centre: np.ndarray,
+               reach: float) -> np.ndarray:
+    """The whole of a mesh's own mouth bag: the lips' inside and the skin joined to it that
+    faces the mouth's centre within `reach` of it (the cavity's walls and throat face
+    inward, the face round it faces out), so what an open mouth shows behind the teeth is
+    the mouth's colour, not skin."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n = len(inside)
+    normals = vertex_normals(p, tris)
+    towards = np.einsum("ij,ij->i", normals, centre - p) > 0
+    wall = inside | (towards & (np.linalg.norm(p - centre, axis=1) < reach))
+    edges = np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]])
+    e = edges[wall[edges].all(axis=1)]
+    graph = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    return (np.isin(label, np.unique(label[inside])) & wall) | inside
 
 
 def _add_lashes(own: OwnParts, build: _Builder, groups: dict, weights: dict, p: np.ndarray,

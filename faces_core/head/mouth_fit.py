@@ -83,3 +83,41 @@ def fit_tongue(corner_r: np.ndarray, corner_l: np.ndarray, line_y: float, inner_
             k = (j + 1) % segments
             tris += [(s0 + j, s0 + k, s1 + j), (s0 + k, s1 + k, s1 + j)]
     return np.asarray(pts), np.asarray(tris, dtype=np.int32)
+
+
+def settle_tongue(tongue: tuple[np.ndarray, np.ndarray], teeth_lower: np.ndarray, width: float,
+                  cfg: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """A mesh's own tongue laid low and back in the mouth, as it lies when the jaw drops:
+    its back and floor stay, its height is pressed down until its top is `below` mouth
+    widths under the lower teeth's edge, and it is moved back until its tip is `behind`
+    mouth widths behind the lower teeth's front, so an open mouth shows the teeth and the
+    mouth's depth rather than a wall of tongue. `teeth_lower` are the lower teeth's points."""
+    pts, tris = np.asarray(tongue[0], dtype=np.float64).copy(), tongue[1]
+    floor = float(pts[:, 1].min())
+    top = float(pts[:, 1].max())
+    mid = float(teeth_lower[:, 0].mean())
+    incisors = teeth_lower[np.abs(teeth_lower[:, 0] - mid) <= 0.15 * width]
+    incisors = incisors if len(incisors) else teeth_lower
+    wanted_top = float(incisors[:, 1].max()) - float(cfg["below"]) * width
+    if top > wanted_top > floor:
+        pts[:, 1] = floor + (pts[:, 1] - floor) * (wanted_top - floor) / (top - floor)
+    wanted_tip = float(teeth_lower[:, 2].max()) - float(cfg["behind"]) * width
+    tip = float(pts[:, 2].max())
+    if tip > wanted_tip:
+        pts[:, 2] -= tip - wanted_tip
+    return pts, tris
+
+
+def settle_upper_teeth(teeth: tuple[np.ndarray, np.ndarray], line_y: float, width: float,
+                       cfg: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """A mesh's own upper teeth brought down, when they sit higher, until their front
+    edge is `show` mouth widths below the lip line: parted lips show the upper incisors'
+    edge, as a face's at rest does (a few millimetres)."""
+    pts, tris = np.asarray(teeth[0], dtype=np.float64).copy(), teeth[1]
+    mid = float(pts[:, 0].mean())
+    incisors = pts[np.abs(pts[:, 0] - mid) <= 0.15 * width]
+    edge = float((incisors if len(incisors) else pts)[:, 1].min())
+    wanted = line_y - float(cfg["show"]) * width
+    if edge > wanted:
+        pts[:, 1] -= edge - wanted
+    return pts, tris

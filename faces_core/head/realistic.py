@@ -183,6 +183,11 @@ def arkit_rig(head: Head | None = None) -> BlendshapeRig:
         dist, near = tree.query(scale * src[n:] + shift)
         found = dist < 1e-4
         where[n:][found] = part_ids[near[found]]
+    # a part the import moved (the tongue, laid low) is found again by its vertex order
+    for part in ("teeth_upper", "teeth_lower", "tongue"):
+        ids = np.unique(_triangles(d[f"faces_{part}"]))
+        if part in head.groups and len(head.groups[part]) == len(ids):
+            where[ids] = np.asarray(head.groups[part], dtype=np.int64)
     names, offsets = d["target_names"], d["target_offsets"]
     targets = {}
     for k, name in enumerate(names):
