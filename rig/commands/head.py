@@ -12,6 +12,7 @@ EPILOG = """examples:
   faces head default rigged.head --rigged         # with muscles and jaw/neck weights
   faces head default fine.obj --subdivide 1       # about 16,800 vertices, as Wavefront OBJ
   faces head realistic realistic.head             # the realistic head, rigged (docs/realistic-head.md)
+  faces head arkit-sheet sheet.png                # its muscles beside its own ARKit blendshapes
   faces head info scan.head
   faces head convert mask.pts mask.head           # the thesis data file to the project's format
   faces head convert mask.head mask.obj --subdivide 2
@@ -68,6 +69,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                                 epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     realistic.add_argument("out", help="the file to write (.head keeps the rig; .pts and .obj the geometry)")
     realistic.set_defaults(func=_realistic)
+
+    sheet = what.add_parser("arkit-sheet", help="the realistic head's muscles beside its own ARKit blendshapes",
+                            description="Render neutral and the six generic expressions on the realistic head "
+                                        "twice: by its muscles, and through the ARKit -> FACS table backwards "
+                                        "on its own 52 ARKit blendshapes; one labelled PNG, muscles above.",
+                            epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sheet.add_argument("out", help="the PNG to write")
+    sheet.add_argument("--size", default="320x320", metavar="WxH", help="each image's size (default 320x320)")
+    sheet.set_defaults(func=_arkit_sheet)
 
     info = what.add_parser("info", help="describe a head file",
                            epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -137,6 +147,19 @@ def _realistic(args: argparse.Namespace) -> int:
     head = load_head("realistic")
     write_head(head, args.out)
     print(f"wrote {args.out}: {_summary(head)}")
+    return 0
+
+
+def _arkit_sheet(args: argparse.Namespace) -> int:
+    from faces_core.render.frames import parse_size
+    from rig.show.arkit_sheet import write_arkit_vs_muscles
+
+    from faces_base.errors import UserError
+
+    if not str(args.out).lower().endswith(".png"):
+        raise UserError(f"{args.out}: expected a .png file to write")
+    path = write_arkit_vs_muscles(args.out, parse_size(args.size))
+    print(f"wrote {path}: the realistic head by its muscles (above) and its ARKit blendshapes (below)")
     return 0
 
 
