@@ -887,6 +887,10 @@ def import_mesh(raw: np.ndarray, tris: np.ndarray, lm: dict[str, int], head_name
                 material_names=IMPORT_MATERIALS,
                 weights=weights, skull_positions=skull.astype(np.float32),
                 skull_triangles=tris.astype(np.int32))
+    from faces_core.head.ibug import GROUP as IBUG_GROUP
+    from faces_core.head.ibug import carry_ibug
+
+    head.groups[IBUG_GROUP] = carry_ibug(head)       # the iBUG 68 and pupils, carried here
     head = rig_head(head)
     if cfg.get("magnitudes", {}).get("calibrate", False):
         from faces_core.head.magnitudes import calibrate_magnitudes

@@ -1,6 +1,8 @@
 """Placing the iBUG 68 facial landmarks and the two pupils on the built-in head, once: the
-vertex indices go into rig/farm/ibug70.toml, which datasets read. Run
-`python -m rig.farm.ibug_layout` to write the file again after the built-in head changes.
+vertex indices and their positions go into faces_core/data/ibug70.toml, with the head's
+named landmarks, which the importer carries them to other heads by
+(faces_core.head.ibug) and datasets read. Run `python -m rig.farm.ibug_layout` to write
+the file again after the built-in head changes.
 
 The points follow the iBUG 300-W layout (0-16 jaw, 17-26 brows, 27-35 nose, 36-47 eyes,
 48-67 lips) as seen in the image: point 0 is on the image's left, the subject's right
@@ -11,7 +13,6 @@ angles round the eyes' level, no lower than the chin.
 """
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 
@@ -107,23 +108,38 @@ def ibug70(head: Head) -> list[int]:
     return out
 
 
-def data_text(vertices: list[int], vertex_count: int) -> str:
+def data_text(head: Head, vertices: list[int]) -> str:
+    """The data file: the points' vertices on `head`, their positions, and the head's
+    named landmarks' positions (what another head is aligned to it by)."""
+    P = np.asarray(head.positions, dtype=np.float64)
+
+    def xyz(v: int) -> str:
+        return "[" + ", ".join(f"{c:.6f}" for c in P[v]) + "]"
+
     lines = ["# The iBUG 300-W 68 facial landmarks and the two pupils (68 right, 69 left) on the",
-             "# built-in head, as its vertex indices, point 0 first; written by",
+             "# built-in head, as its vertex indices and their positions, point 0 first; written by",
              "# `python -m rig.farm.ibug_layout` (see there how each point is placed). Heads with",
-             "# the built-in head's vertices (conformed or rigged copies) carry them as they are.",
-             f"vertex_count = {vertex_count}",
+             "# the built-in head's vertices (conformed or rigged copies) carry them as they are;",
+             "# the importer carries them to its heads through [named] (faces_core.head.ibug).",
+             f"vertex_count = {head.vertex_count}",
              "vertices = ["]
     for i in range(0, len(vertices), 10):
         lines.append("    " + ", ".join(str(v) for v in vertices[i:i + 10]) + ",")
     lines.append("]")
+    lines.append("points = [")
+    lines += [f"    {xyz(v)}," for v in vertices]
+    lines.append("]")
+    lines.append("")
+    lines.append("[named]")
+    lines += [f"{name} = {xyz(v)}" for name, v in sorted(head.landmarks.items())]
     return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":
+    from faces_core.data import DATA_DIR
     from faces_core.head.load import load_head
 
     head = load_head()
-    path = Path(__file__).with_name(DATA_FILE)
-    path.write_text(data_text(ibug70(head), head.vertex_count), encoding="utf-8")
+    path = DATA_DIR / DATA_FILE
+    path.write_text(data_text(head, ibug70(head)), encoding="utf-8")
     print(f"wrote {path}")

@@ -1,9 +1,11 @@
 """Where a head's landmarks sit on its surface, as barycentric points of its triangles.
 
-The landmarks are the iBUG 68 and the two pupils (rig/farm/ibug70.toml, placed on the
-built-in head by rig.farm.ibug_layout) on every head with the built-in head's vertices
-(the built-in head, its rigged and conformed copies); on another head, its own named
-landmarks (head.landmarks: eye corners, lid and lip midpoints, brow ends, pupils, ...).
+The landmarks are the iBUG 68 and the two pupils: on every head with the built-in head's
+vertices (the built-in head, its rigged and conformed copies) the vertices placed on it
+(faces_core/data/ibug70.toml, by rig.farm.ibug_layout); on a head the importer made (the
+realistic head, `faces import-face` heads), the vertices it carried them to (its group
+`landmarks.ibug70`, faces_core.head.ibug). Any other head gives its own named landmarks
+(head.landmarks: eye corners, lid and lip midpoints, brow ends, pupils, ...).
 Each landmark vertex is carried to a point inside one of its own part's
 triangles next to it: half way from the vertex towards the middle of the largest such
 triangle. A landmark vertex on the border of two parts (a lip corner, a brow's end) then
@@ -14,34 +16,29 @@ one touching it (the ID pass says which triangle each pixel shows).
 """
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
-from functools import cache
-from importlib import resources
 
 import numpy as np
 
 from faces_core.head.head import Head
+from faces_core.head.ibug import GROUP as IBUG_GROUP
+from faces_core.head.ibug import layout as ibug_layout
 from rig.farm.parts import part_names, vertex_parts
 
 TOWARDS_VERTEX = 1.0 / 3.0    # weight of the landmark vertex: the triangle's centre, furthest from other parts
 
 
-IBUG_FILE = "ibug70.toml"
-
-
-@cache
-def _ibug() -> tuple[int, tuple[int, ...]]:
-    data = tomllib.loads(resources.files("rig.farm").joinpath(IBUG_FILE).read_text("utf-8"))
-    return int(data["vertex_count"]), tuple(int(v) for v in data["vertices"])
+IBUG_NAMES = [f"ibug_{i:02d}" for i in range(68)] + ["pupil_r", "pupil_l"]
 
 
 def landmark_vertices(head: Head) -> tuple[str, list[str], list[int]]:
-    """(scheme, names, vertex indices): 'ibug70' on the built-in head's mesh, else 'named'."""
-    count, vertices = _ibug()
-    if head.vertex_count == count:
-        names = [f"ibug_{i:02d}" for i in range(68)] + ["pupil_r", "pupil_l"]
-        return "ibug70", names, list(vertices)
+    """(scheme, names, vertex indices): 'ibug70' on the built-in head's mesh and on heads
+    that carry the points (group landmarks.ibug70), else 'named'."""
+    if IBUG_GROUP in head.groups and len(head.groups[IBUG_GROUP]) == len(IBUG_NAMES):
+        return "ibug70", list(IBUG_NAMES), [int(v) for v in head.groups[IBUG_GROUP]]
+    data = ibug_layout()
+    if head.vertex_count == int(data["vertex_count"]):
+        return "ibug70", list(IBUG_NAMES), [int(v) for v in data["vertices"]]
     names = sorted(head.landmarks)
     return "named", names, [int(head.landmarks[n]) for n in names]
 

@@ -14,8 +14,8 @@ from rig.farm.landmarks import surface_landmarks
 
 def test_the_data_file_is_the_layout_of_the_built_in_head():
     head = load_head()
-    text = resources.files("rig.farm").joinpath("ibug70.toml").read_text("utf-8")
-    assert text == data_text(ibug70(head), head.vertex_count)
+    text = resources.files("faces_core.data").joinpath("ibug70.toml").read_text("utf-8")
+    assert text == data_text(head, ibug70(head))
     assert len(tomllib.loads(text)["vertices"]) == 70
 
 
