@@ -75,3 +75,24 @@ def test_the_points_project_onto_their_own_parts(rig):
             assert names[int(mask[row, col])] in allowed, (i, part, names[int(mask[row, col])])
     assert seen >= 55                              # the lids under their lashes and the jaw under the chin are hidden
     assert on / seen >= 0.95
+
+
+def test_an_imported_face_carries_them_onto_its_own_parts(external_dir, tmp_path):
+    """`faces import-face` heads get the 70 points too: on the MediaPipe canonical face
+    the lip corners land on its lips, the pupils on its eyes, the brows above the eyes."""
+    from faces_core.head.importer import import_face
+
+    folder = external_dir / "mediapipe-canonical-face"
+    if not folder.is_dir():
+        pytest.skip(f"{folder} not found")
+    head = import_face(folder / "canonical_face_model.obj", folder / "landmarks.toml")
+    assert len(head.groups[GROUP]) == 70
+    path = tmp_path / "mediapipe.head"
+    write_head(head, path)
+    imported = HeadRig(str(path), 256)
+    marks = imported.landmarks
+    assert marks.scheme == "ibug70"
+    assert marks.parts[48] == marks.parts[54] == "lips" and marks.parts[68:] == ["pupil", "pupil"]
+    p = marks.points(imported.head.positions)
+    assert p[17:27, 1].min() > p[36:48, 1].max()                             # the brows above the eyes
+    assert p[48, 0] < p[51, 0] < p[54, 0] and p[51, 1] > p[57, 1]            # the mouth's corners and middle
