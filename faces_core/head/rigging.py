@@ -383,7 +383,8 @@ def jaw_weights(head: Head, params: dict[str, Any] | None = None) -> np.ndarray:
     across the cheek; mid-mouth the lower lip follows fully and the upper lip not at all,
     towards the corners both blend into the band; the weight fades out under the
     mandible's border, behind its back edge and up to the joints' height (the skull).
-    Lower teeth and the tongue follow fully, upper teeth not.
+    Lower teeth follow fully, upper teeth not; the tongue from fully at its tip to not at
+    all at its root.
     """
     prm = params or _rigging_params()["jaw"]
     units = face_units(head)
@@ -431,7 +432,12 @@ def jaw_weights(head: Head, params: dict[str, Any] | None = None) -> np.ndarray:
     w[np.intersect1d(upper, lower)] = 0.5
     w[np.asarray(head.groups.get("teeth_upper", empty))] = 0.0
     w[np.asarray(head.groups.get("teeth_lower", empty))] = 1.0
-    w[np.asarray(head.groups.get("tongue", empty))] = 1.0
+    # the tongue rides the mandible from its tip and stays at its root (on the hyoid,
+    # behind the joints' turn, where following the jaw would lift it into the mouth)
+    tongue = np.asarray(head.groups.get("tongue", empty))
+    if len(tongue):
+        z = p[tongue, 2]
+        w[tongue] = smoothstep((z - z.min()) / max(float(np.ptp(z)), 1e-9))
     # a mesh's own mouth inside (its lips rolling into a mouth bag) brings its own split:
     # the floor follows the mandible, the roof stays (weight 'mouth_jaw', from the import)
     bag = np.asarray(head.groups.get("mouth_inside", empty))

@@ -52,7 +52,7 @@ def test_an_open_mouth_shows_teeth_not_a_block_of_lip_or_tongue(masks, pose):
     share = {name: float(np.mean(seen == ids[name])) for name in ("teeth", "tongue", "mouth_inside", "skin", "lips")}
     assert opening.sum() > 800, share                 # the mouth is open
     assert share["teeth"] >= 0.15, share
-    assert share["tongue"] <= 0.7, share
+    assert share["tongue"] <= 0.5, share                # the tongue lies low, not filling the mouth
     assert share["skin"] <= 0.05, share                 # no skin seen through the mouth
     # the centre column, from the upper lip down: lip, then mouth and teeth (upper), then the lower lip
     column = mask[:, mask.shape[1] // 2]
@@ -74,3 +74,7 @@ def test_upper_teeth_stay_with_the_skull_and_lower_teeth_go_with_the_jaw():
     front = teeth[np.abs(teeth[:, 0]) < 0.02]
     assert tongue[:, 1].max() < front[:, 1].max()      # the tongue lies below the lower teeth's edge
     assert tongue[:, 2].max() < front[:, 2].min()      # and behind them
+    tongue_moved = moved[head.groups["tongue"]][:, 1]
+    root = tongue[:, 2] < np.quantile(tongue[:, 2], 0.1)
+    tip = tongue[:, 2] > np.quantile(tongue[:, 2], 0.9)
+    assert tongue_moved[tip].mean() < -0.02 and abs(tongue_moved[root].mean()) < 0.01   # the tip goes, the root stays
