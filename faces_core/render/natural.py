@@ -23,6 +23,7 @@ import numpy as np
 
 from faces_core.render.ao import head_occlusion
 from faces_core.render.eye_surface import eye_surface
+from faces_core.render.folds import FoldField
 from faces_core.render.hair import RIBBON_INDICES, head_strands, ribbon_indices, ribbon_vertices
 from faces_core.render.lighting import look_settings, studio_light
 from faces_core.render.palette import Palette
@@ -34,6 +35,7 @@ if TYPE_CHECKING:
 
 LID_POINTS = 96     # lid margin points the eye shader reads (natural.vert)
 LIVE_STRANDS = 3    # the live tier draws one strand in this many, this many times as wide
+EYE_FRONT = -0.35   # eye facets with a corner at least this far forward (cosine from the axis) are drawn
 
 
 def _at_most(index: np.ndarray, count: int) -> np.ndarray:
@@ -108,8 +110,9 @@ def look_uniforms(palette: Palette, light, eyes) -> dict:
         "u_wrap": rgb(s["wrap"]), "u_f0": float(s["specular"]),
         "u_pores": float(s["pores"]), "u_pore_size": float(s["pore_size"]),
         "u_fold_depth": float(fold["depth"]) * palette.crease_depth / 0.6,
-        "u_fold_width": float(fold["width"]), "u_crease_spacing": float(palette.crease_spacing),
-        "u_iris_cos": float(eyes.iris_cos), "u_pupil_cos": float(eyes.pupil_cos),
+        "u_fold_width": float(fold["width"]),
+        "u_crease_spacing": float(palette.crease_spacing) * float(fold["spacing"]),
+        "u_iris_angle": float(np.arccos(eyes.iris_cos)), "u_pupil_angle": float(np.arccos(eyes.pupil_cos)),
         "u_iris_color": rgb(srgb_to_linear(palette.color("iris"))),
         "u_sclera_color": rgb(srgb_to_linear(palette.color("sclera")) * 0.92),
         "u_limbus": float(eye["limbus"]), "u_fibres": float(eye["fibres"]),
@@ -156,6 +159,7 @@ class NaturalLook:
         self.regions = skin_regions(head)
         self.eyes = eye_surface(head)
         self.occlusion = head_occlusion(head)
+        self.folds = FoldField(head, float(self.settings["fold"]["smooth"]))
         self.albedo_buffer = ctx.buffer(reserve=n * 12)
         self.skin_buffer = ctx.buffer(reserve=n * 16)
         eye = np.zeros((n, 4), dtype=np.float32)
@@ -175,7 +179,16 @@ class NaturalLook:
 
         self.skin_vao = vao(self.skin_program)
         self.plain_skin_vao = vao(self.plain_skin_program)
-        self.eye_vao = vao(self.eye_program)
+        # the eye shader only on the eyeballs' front: the back lies inside the head
+        # whatever the gaze, and would cost the lids' shadow per vertex for nothing
+        eye_tris = np.asarray(head.triangles, dtype=np.int32).reshape(-1, 3)
+        eye_tris = eye_tris[eye[eye_tris, 3].astype(bool).any(axis=1)
+                            & (eye[eye_tris, 2].max(axis=1) >= EYE_FRONT)]
+        eye_tris = eye_tris[np.argsort(-np.asarray(head.positions)[eye_tris][:, :, 2].mean(axis=1), kind="stable")]
+        self._eye_index_count = eye_tris.size
+        self.eye_index_buffer = ctx.buffer(np.ascontiguousarray(eye_tris).tobytes())
+        self.eye_vao = ctx.vertex_array(self.eye_program, [a for a in attributes if a[2] in self.eye_program],
+                                        index_buffer=self.eye_index_buffer, index_element_size=4)
         self.vertex_skin_vao = vao(self.vertex_skin_program)
         self.vertex_fold_vao = vao(self.vertex_fold_program)
         # Strands
@@ -291,8 +304,8 @@ class NaturalLook:
         if skin - creased:
             plain = self.plain_skin_vao if self.per_pixel else self.vertex_skin_vao
             plain.render(moderngl.TRIANGLES, vertices=skin - creased, first=creased)
-        if eyes:
-            self.eye_vao.render(moderngl.TRIANGLES, vertices=eyes, first=skin)
+        if eyes and self._eye_index_count:
+            self.eye_vao.render(moderngl.TRIANGLES, vertices=self._eye_index_count)
         if self.strands is not None:
             ctx.enable(moderngl.BLEND)
             ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ZERO, moderngl.ONE)
@@ -340,6 +353,7 @@ class NaturalLook:
 
     def release(self) -> None:
         for obj in (self.skin_vao, self.plain_skin_vao, self.vertex_skin_vao, self.vertex_fold_vao, self.eye_vao,
+                    self.eye_index_buffer,
                     self.fxaa_vao, self.outline_buffer, self.aa_framebuffer, *self.hair_objects,
                     self.albedo_buffer, self.skin_buffer, self.eye_buffer, self.framebuffer,
                     self.color_texture, self.depth, *self.programs, self.fxaa_program):

@@ -344,6 +344,8 @@ class Renderer:
         compression = np.ascontiguousarray(compression, dtype=np.float32)
         if compression.shape != (self._n, 3):
             raise UserError(f"frame has compression of shape {compression.shape}; expected ({self._n}, 3)")
+        if self.natural is not None and self._mode == "shaded":
+            compression = self.natural.folds.smooth(compression)   # folds, not a grid (folds.py)
         self.crease_buffer.write(compression.tobytes())
         self._crease_uploaded = True
         self._order_skin(compression)

@@ -9,7 +9,8 @@ Figures:
   live.*            a live frame as the show loop makes it: the engine evaluates a pose, the
                     renderer draws it without multisampling and reads it back; once in the
                     natural look (post-process anti-aliasing) and once in `--look faces`,
-                    interleaved in the same run, with natural_to_faces_time (budget 1.3)
+                    interleaved in the same run, with natural_to_faces_time (budget 1.3), on
+                    the show's head (`realistic`); live_by_head has it for every --live-heads
   baseline          the same framebuffer cleared, resolved and read back with no geometry
                     (the fixed cost any frame pays on this machine)
   script.*          a --frames-long script (the SPEC 7 example stretched to that length)
@@ -61,6 +62,9 @@ def register(parser: argparse.ArgumentParser) -> None:
                         help="multisample anti-aliasing samples for the fps figures (default 4)")
     parser.add_argument("--min-time", type=float, default=1.0,
                         help="seconds to spend timing each fps figure (default 1.0)")
+    parser.add_argument("--live-heads", default="realistic,default",
+                        help="heads whose live frame is measured, comma-separated; the first is `live` "
+                             "(default realistic,default)")
 
 
 def stretched_script(frames: int) -> str:
@@ -111,7 +115,10 @@ def run(args: argparse.Namespace) -> dict:
     figures: dict = {"size": f"{size[0]}x{size[1]}", "vertices": head.vertex_count,
                      "triangles": int(len(head.triangles))}
     figures["samples"] = args.samples
-    figures["live"] = live_frames(head, size, args.min_time)
+    live_heads = [name.strip() for name in args.live_heads.split(",") if name.strip()]
+    figures["live_by_head"] = {name: live_frames(load_head(name), size, args.min_time) for name in live_heads}
+    if live_heads:
+        figures["live"] = figures["live_by_head"][live_heads[0]]
     with Renderer(head, size=size, samples=0, look="faces") as plain:
         no_msaa = 1.0 / time_per_call(lambda: plain.render(frame), min_time=args.min_time)
     with Renderer(head, size=size, samples=args.samples) as renderer:

@@ -9,8 +9,8 @@
 uniform mat4 u_view;
 uniform int u_perspective;
 uniform float u_occlusion;
-uniform float u_iris_cos;      // cosine of the angle from the axis to the limbus
-uniform float u_pupil_cos;
+uniform float u_iris_angle;    // angle from the axis to the limbus (radians)
+uniform float u_pupil_angle;
 uniform vec3 u_iris_color;     // linear
 uniform vec3 u_sclera_color;
 uniform float u_limbus;
@@ -45,9 +45,7 @@ void main() {
     vec3 v = u_perspective == 1 ? normalize(-v_eye_pos) : vec3(0.0, 0.0, 1.0);
     vec3 d = normalize(v_eye.xyz);
     float angle = acos(clamp(d.z, -1.0, 1.0));
-    float iris_angle = acos(u_iris_cos);
-    float pupil_angle = acos(u_pupil_cos);
-    float r = angle / iris_angle;                 // 1 at the limbus
+    float r = angle / u_iris_angle;               // 1 at the limbus
     float aa = max(fwidth(r), 1e-3);
     float theta = atan(d.y, d.x);
     // radial fibres: streaks at many angles, of varying brightness, wavy along the radius
@@ -55,7 +53,7 @@ void main() {
     float cell = floor(s);
     float streak = mix(ihash(cell), ihash(cell + 1.0), smoothstep(0.2, 0.8, fract(s)));
     float fibre = 1.0 + u_fibres * (streak - 0.5) * 1.4;
-    float p = pupil_angle / iris_angle;
+    float p = u_pupil_angle / u_iris_angle;
     vec3 iris = u_iris_color * fibre;
     iris *= mix(1.35, 1.0, smoothstep(p, p + 0.25, r));              // a lighter collarette
     iris *= 1.0 - u_limbus * smoothstep(0.72, 1.0, r);              // the limbal ring

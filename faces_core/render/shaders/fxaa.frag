@@ -1,6 +1,6 @@
 #version 330
 // Post-process anti-aliasing in the manner of FXAA (Lottes): where the luma (kept in
-// alpha) has an edge, blend along it with two and then four taps on the filtered image.
+// alpha) has an edge, blend along it with two taps on the filtered image.
 // Run over the whole screen, or only over the pixels along the outline (edge_aa.vert).
 
 uniform sampler2D u_image;
@@ -29,7 +29,7 @@ void main() {
     float reduce = max((nw + ne + sw + se) * 0.25 * REDUCE_MUL, REDUCE_MIN);
     float scale = 1.0 / (min(abs(dir.x), abs(dir.y)) + reduce);
     dir = clamp(dir * scale, -SPAN_MAX, SPAN_MAX) * u_texel;
-    vec4 a = 0.5 * (texture(u_image, v_uv + dir * (1.0 / 3.0 - 0.5)) + texture(u_image, v_uv + dir * (2.0 / 3.0 - 0.5)));
-    vec4 b = 0.5 * a + 0.25 * (texture(u_image, v_uv - dir * 0.5) + texture(u_image, v_uv + dir * 0.5));
-    f_color = vec4((b.a < lo || b.a > hi) ? a.rgb : b.rgb, 1.0);
+    // two taps along the edge (FXAA's first stage; the outline's steps are short)
+    vec3 a = 0.5 * (texture(u_image, v_uv - dir * (1.0 / 6.0)).rgb + texture(u_image, v_uv + dir * (1.0 / 6.0)).rgb);
+    f_color = vec4(a, 1.0);
 }

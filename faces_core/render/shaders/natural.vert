@@ -1,5 +1,6 @@
 #version 330
 #include "crease.glsl"
+#include "fold.glsl"
 #include "tint.glsl"
 // The natural look's surfaces (skin and eyes): positions and normals to eye space, the
 // per-vertex albedo (regions blended, linear) with the frame's blush and pallor, and the
@@ -60,7 +61,7 @@ void main() {
     v_eye.w = clamp(1.0 - 0.6 * exp(-upper * upper) - 0.3 * exp(-lower * lower), 0.15, 1.0);
 #endif
     v_rest = in_rest;
-    v_crease = crease_weights(in_crease);
+    v_crease = fold_weights(in_crease);
     v_along = crease_along(in_rest);
     gl_Position = u_proj * eye;
 }

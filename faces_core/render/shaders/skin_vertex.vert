@@ -6,6 +6,7 @@
 // their per-pixel shader; pores need pixels and are left to the offline renders.
 
 #include "crease.glsl"
+#include "fold.glsl"
 #include "lighting.glsl"
 #include "skin_light.glsl"
 #include "tint.glsl"
@@ -37,7 +38,7 @@ void main() {
     v_back = encoded(skin_color(albedo, -n, v, in_skin));
     v_eye_pos = eye.xyz;
     v_normal = n;
-    v_crease = crease_weights(in_crease);
+    v_crease = fold_weights(in_crease);
     v_along = crease_along(in_rest);
     gl_Position = u_proj * eye;
 }

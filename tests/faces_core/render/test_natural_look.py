@@ -226,3 +226,50 @@ def test_the_realistic_heads_lashes_root_on_its_own_lids_and_it_renders(gl_conte
     with Renderer(head, size=(128, 128), ctx=gl_context) as renderer:
         image = renderer.render(engine.evaluate({"AU45": 1.0}))
     assert image.std() > 10                      # a face, not a blank frame
+
+
+@pytest.fixture(scope="module")
+def realistic_engine():
+    return Engine(load_head("realistic"))
+
+
+def fold_shading(renderer: Renderer, frame) -> np.ndarray:
+    """(h, w) luma the frame's folds add: the frame drawn with its compression less the
+    same shape drawn without."""
+    folded = renderer.render(frame).astype(float) @ [0.299, 0.587, 0.114]
+    plain = renderer.render(frame.positions, frame.normals).astype(float) @ [0.299, 0.587, 0.114]
+    return folded - plain
+
+
+def test_folds_on_the_realistic_head_are_soft_folds_not_a_grid(realistic_engine, gl_context):
+    """The rest face is clean; a compressed region's shading varies smoothly: most of its
+    energy survives a 1.5-pixel blur (the old per-vertex cross-hatch lost two thirds)."""
+    from scipy.ndimage import gaussian_filter
+
+    with Renderer(realistic_engine.head, size=SIZE, samples=4, ctx=gl_context) as r:
+        rest = realistic_engine.evaluate({})
+        assert np.abs(fold_shading(r, rest)).max() == 0
+        for expression, most in (("happiness", 0.4), ("surprise", 0.5)):
+            folds = fold_shading(r, realistic_engine.evaluate({expression: 1.0}))
+            energy = float((folds ** 2).sum())
+            assert (np.abs(folds) > 2).sum() > 500, f"{expression} shows no folds"
+            fine = folds - gaussian_filter(folds, 1.5)
+            assert float((fine ** 2).sum()) / energy < most, expression
+
+
+def test_folds_follow_one_direction_where_the_squeeze_agrees(realistic_engine):
+    """The smoothed field keeps a coherent squeeze and drops one whose directions
+    disagree from vertex to vertex."""
+    from faces_core.render.folds import FoldField
+
+    head = realistic_engine.head
+    field = FoldField(head, 0.03)
+    n = head.vertex_count
+    along_y = np.zeros((n, 3), dtype=np.float32)
+    along_y[:, 1] = 0.5
+    smooth = field.smooth(along_y)
+    assert np.allclose(np.abs(smooth[:, 1]), 0.5, atol=1e-3) and np.abs(smooth[:, 0]).max() < 1e-3
+    crossed = along_y.copy()
+    crossed[::2] = [0.5, 0.0, 0.0]          # alternate vertices squeezed across each other
+    assert np.linalg.norm(field.smooth(crossed), axis=1).mean() < 0.25
+    assert not field.smooth(np.zeros((n, 3), dtype=np.float32)).any()

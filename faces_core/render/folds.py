@@ -1,0 +1,58 @@
+"""The skin's compression smoothed over the surface, for the natural look's folds.
+
+The engine's compression is per vertex: strength times the unit direction the skin is
+squeezed in. On a dense mesh it wavers from vertex to vertex in both strength and
+direction, and furrows drawn straight from it (fold.glsl) cross-hatch in a fine,
+mesh-aligned grid. Real skin folds as a few soft ridges across the squeeze, so the field
+is smoothed first: the direction as a doubled angle in the face's plane (a squeeze along
+d and along -d are one), averaged with the strength over the mesh's edges for a few
+rounds reaching about `radius` (head units). Where the directions agree the average
+keeps its strength; where they disagree it shrinks, so no fold shows there.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import csr_matrix, diags, identity
+
+from faces_core.head.head import Head
+from faces_core.render.regions import edge_matrix
+
+
+FAINT = 0.03     # smoothed strength below which no fold is drawn (full at twice this)
+
+
+class FoldField:
+    """Smooths one head's compression fields; `smooth(compression)` each frame."""
+
+    def __init__(self, head: Head, radius: float):
+        pos = np.asarray(head.positions, dtype=np.float64)
+        adjacency = edge_matrix(head)
+        a = adjacency.tocoo()
+        edge = float(np.median(np.linalg.norm(pos[a.row] - pos[a.col], axis=1))) if a.nnz else radius
+        # averaging over the neighbours (and the vertex itself) spreads about one edge a
+        # round, growing as the square root of the rounds
+        self.rounds = int(np.clip(round((radius / max(edge, 1e-9)) ** 2), 1, 24))
+        step = adjacency + identity(head.vertex_count, format="csr")
+        step = diags(1.0 / np.asarray(step.sum(axis=1)).ravel()) @ step
+        self.step: csr_matrix = step.astype(np.float32).tocsr()
+
+    def smooth(self, compression: np.ndarray) -> np.ndarray:
+        """(N, 3) float32 smoothed compression: strength times a direction in the x-y
+        plane, weakened where the neighbourhood's directions disagree."""
+        c = np.asarray(compression, dtype=np.float32)
+        strength = np.sqrt(np.einsum("ij,ij->i", c, c))
+        safe = np.maximum(strength, 1e-12)
+        field = np.stack([(c[:, 0] ** 2 - c[:, 1] ** 2) / safe, 2.0 * c[:, 0] * c[:, 1] / safe, strength], axis=1)
+        for _ in range(self.rounds):
+            field = self.step @ field
+        doubled = np.hypot(field[:, 0], field[:, 1])
+        agreement = doubled / np.maximum(field[:, 2], 1e-12)
+        angle = 0.5 * np.arctan2(field[:, 1], field[:, 0])
+        amount = field[:, 2] * np.clip(agreement, 0.0, 1.0)
+        # the faint tails smoothing spreads would show no fold: they fade out before
+        # `FAINT`, so the renderer draws those facets with the plain programs
+        amount *= np.clip(amount / FAINT - 1.0, 0.0, 1.0)
+        out = np.zeros_like(c)
+        out[:, 0] = amount * np.cos(angle)
+        out[:, 1] = amount * np.sin(angle)
+        return out
