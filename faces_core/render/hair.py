@@ -24,7 +24,7 @@ from scipy.spatial import cKDTree
 from faces_core.head.head import Head
 from faces_core.render.eye_surface import _frame, fit_sphere
 from faces_core.render.lighting import look_settings
-from faces_core.render.regions import eye_vertices
+from faces_core.render.regions import brow_band, brow_is_material, brow_vertices, eye_vertices
 
 POINTS = 5                     # points along a strand, root first
 RIBBON_INDICES = 6 * (POINTS - 1)   # triangle corners of one strand's ribbon
@@ -147,14 +147,20 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 
 def brow_strands(head: Head, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray] | None:
-    """Rest curves (S, P, 3) on the brows and their triangle mask, or None without brows."""
-    if "hair" not in head.material_names:
-        return None
+    """Rest curves (S, P, 3) on the brows (regions.brow_vertices: the brow material, or
+    the brow ridge the landmarks find) and their triangle mask, or None without brows."""
     settings = look_settings()["hair"]
     pos = np.asarray(head.positions, dtype=np.float64)
     tri = np.asarray(head.triangles, dtype=np.int64).reshape(-1, 3)
-    hair = head.material_mask("hair")
-    on_brow = hair[tri].sum(axis=1) >= 2
+    if brow_is_material(head):
+        hair = head.material_mask("hair")
+        on_brow = hair[tri].sum(axis=1) >= 2
+    else:
+        # the landmarks' band: roots on the skin triangles it reaches, kept where they fall
+        # inside it (the band's outline, not the triangles', however coarse the mesh)
+        hair = brow_vertices(head)
+        skin = head.material_mask("skin")
+        on_brow = skin[tri].all(axis=1) & brow_band(head, pos, grow=2.0)[tri].any(axis=1)
     if not on_brow.any():
         return None
     a, b, c = (pos[tri[on_brow, k]] for k in range(3))
@@ -168,11 +174,17 @@ def brow_strands(head: Head, rng: np.random.Generator) -> tuple[np.ndarray, np.n
     flip = u + v > 1
     u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
     root = a[pick] + u[:, None] * (b[pick] - a[pick]) + v[:, None] * (c[pick] - a[pick])
-    nrm = _unit(cross[pick])
     cx = float(np.median(pos[:, 0]))
+    brow_x = np.abs(pos[hair, 0] - cx)
+    if not brow_is_material(head):
+        keep = brow_band(head, root)
+        root, pick, count = root[keep], pick[keep], int(keep.sum())
+        if count == 0:
+            return None
+        brow_x = np.abs(root[:, 0] - cx)
+    nrm = _unit(cross[pick])
     nrm *= np.where(nrm[:, 2] < 0, -1.0, 1.0)[:, None]      # out of the face (+z)
     side = np.sign(root[:, 0] - cx)
-    brow_x = np.abs(pos[hair, 0] - cx)
     along = np.clip((np.abs(root[:, 0] - cx) - brow_x.min()) / max(float(np.ptp(brow_x)), 1e-9), 0, 1)
     lateral = np.c_[side, np.zeros(count), np.zeros(count)]
     up = np.tile([0.0, 1.0, 0.0], (count, 1))

@@ -113,6 +113,52 @@ def lid_margins(head: Head, reach: float = 0.012) -> tuple[np.ndarray, np.ndarra
     return upper, lower
 
 
+BROW_SIDES = (("inner_brow_l", "outer_brow_l"), ("inner_brow_r", "outer_brow_r"))
+
+
+def brow_band(head: Head, points: np.ndarray | None = None, grow: float = 1.0) -> np.ndarray:
+    """(K,) bool: which `points` (default: the head's vertices) lie on the skin of a brow,
+    found from the landmarks at each brow's inner and outer end: a band along the brow
+    ridge between them (arched a little, highest two thirds out), about a centimetre tall
+    at the inner end and half that at the tail (`grow` times that). All False without
+    those landmarks."""
+    pos = np.asarray(head.positions, dtype=np.float64)
+    pts = pos if points is None else np.asarray(points, dtype=np.float64)
+    band = np.zeros(len(pts), dtype=bool)
+    for inner_name, outer_name in BROW_SIDES:
+        if inner_name not in head.landmarks or outer_name not in head.landmarks:
+            continue
+        inner, outer = pos[head.landmarks[inner_name]], pos[head.landmarks[outer_name]]
+        span = outer[:2] - inner[:2]
+        length = float(np.linalg.norm(span))
+        if length < 1e-9:
+            continue
+        t = ((pts[:, :2] - inner[:2]) @ span) / length ** 2            # 0 inner .. 1 outer
+        centre = inner[1] + t * (outer[1] - inner[1]) + 0.1 * length * np.sin(np.pi * np.clip(t, 0, 1) ** 0.8)
+        half = grow * 0.16 * length * (1.0 - 0.5 * np.clip(t, 0, 1))
+        depth = min(float(inner[2]), float(outer[2])) - 0.25 * length
+        reach = 0.08 * grow
+        band |= (t > -reach) & (t < 1 + reach) & (np.abs(pts[:, 1] - centre) < half) & (pts[:, 2] > depth)
+    return band
+
+
+def brow_vertices(head: Head) -> np.ndarray:
+    """(N,) bool: where brows grow. The head's brow (`hair`) material where it lies on the
+    brows (the landmarks' band, when there are landmarks); else the band itself, so a head
+    whose `hair` is something else (lids, lashes) or absent still gets brows."""
+    skin = head.material_mask("skin")
+    hair = head.material_mask("hair") if "hair" in head.material_names else np.zeros(head.vertex_count, bool)
+    band = brow_band(head) & (skin | hair)
+    if hair.any() and (not band.any() or (hair & band).sum() >= 0.5 * hair.sum()):
+        return hair
+    return band
+
+
+def brow_is_material(head: Head) -> bool:
+    """Whether the head's brows are its `hair` material (else the landmarks' band)."""
+    return "hair" in head.material_names and bool((brow_vertices(head) == head.material_mask("hair")).all())
+
+
 def skin_regions(head: Head) -> SkinRegions:
     """The head's regions (see the module docstring)."""
     pos = np.asarray(head.positions, dtype=np.float64)

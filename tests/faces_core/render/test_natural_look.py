@@ -273,3 +273,37 @@ def test_folds_follow_one_direction_where_the_squeeze_agrees(realistic_engine):
     crossed[::2] = [0.5, 0.0, 0.0]          # alternate vertices squeezed across each other
     assert np.linalg.norm(field.smooth(crossed), axis=1).mean() < 0.25
     assert not field.smooth(np.zeros((n, 3), dtype=np.float32)).any()
+
+
+def test_the_realistic_head_grows_brows_on_its_brow_ridge_that_rise_with_au1_au2(realistic_engine):
+    """The realistic head has no brow material (its `hair` lies on the lids): its brows
+    come from the landmarks' brow band, above each eye, and ride a brow raise."""
+    from faces_core.render.hair import BROW
+    from faces_core.render.regions import brow_is_material
+
+    head = realistic_engine.head
+    assert not brow_is_material(head)
+    strands = head_strands(head)
+    brows = strands.kind == BROW
+    assert brows.sum() > 200
+    rest = realistic_engine.evaluate({})
+    roots = strands.points(rest.positions)[brows, 0]
+    pos = np.asarray(head.positions)
+    for side, sign in (("l", 1), ("r", -1)):
+        mine = roots[np.sign(roots[:, 0]) == sign]
+        assert len(mine) > 100, side
+        lid = pos[head.landmarks[f"upper_lid_mid_{side}"]]
+        inner, outer = (pos[head.landmarks[f"{end}_brow_{side}"]] for end in ("inner", "outer"))
+        assert (mine[:, 1] > lid[1] + 0.02).all()               # above the eye
+        assert np.abs(mine[:, 0]).min() > np.abs(inner[0]) - 0.03
+        assert np.abs(mine[:, 0]).max() < np.abs(outer[0]) + 0.03
+    raised = realistic_engine.evaluate({"AU1": 1.0, "AU2": 1.0})
+    rise = strands.points(raised.positions)[brows, 0, 1] - roots[:, 1]
+    assert np.median(rise) > 0.02 and (rise > -1e-4).mean() > 0.95
+
+
+def test_the_default_head_keeps_its_brow_material():
+    from faces_core.render.regions import brow_is_material, brow_vertices
+
+    head = load_head()
+    assert brow_is_material(head) and (brow_vertices(head) == head.material_mask("hair")).all()
