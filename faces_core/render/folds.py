@@ -45,14 +45,16 @@ class FoldField:
         field = np.stack([(c[:, 0] ** 2 - c[:, 1] ** 2) / safe, 2.0 * c[:, 0] * c[:, 1] / safe, strength], axis=1)
         for _ in range(self.rounds):
             field = self.step @ field
-        doubled = np.hypot(field[:, 0], field[:, 1])
-        agreement = doubled / np.maximum(field[:, 2], 1e-12)
-        angle = 0.5 * np.arctan2(field[:, 1], field[:, 0])
-        amount = field[:, 2] * np.clip(agreement, 0.0, 1.0)
+        doubled = np.maximum(np.hypot(field[:, 0], field[:, 1]), 1e-12)
+        amount = np.minimum(doubled, field[:, 2])            # strength times agreement
+        # the direction from its doubled angle, by the half-angle formulas
+        cos2 = field[:, 0] / doubled
+        cos = np.sqrt(np.maximum(0.5 * (1.0 + cos2), 0.0))
+        sin = np.copysign(np.sqrt(np.maximum(0.5 * (1.0 - cos2), 0.0)), field[:, 1])
         # the faint tails smoothing spreads would show no fold: they fade out before
         # `FAINT`, so the renderer draws those facets with the plain programs
         amount *= np.clip(amount / FAINT - 1.0, 0.0, 1.0)
         out = np.zeros_like(c)
-        out[:, 0] = amount * np.cos(angle)
-        out[:, 1] = amount * np.sin(angle)
+        out[:, 0] = amount * cos
+        out[:, 1] = amount * sin
         return out
