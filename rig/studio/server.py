@@ -94,6 +94,7 @@ class StudioServer:
         self._shown: dict[web.WebSocketResponse, dict[str, str]] = {}
         self._frames_made: dict[tuple, tuple[Any, Any, bytes]] = {}
         self._mesh: tuple[Any, bytes] = (None, b"")      # the mesh message of the current head
+        self._folds: tuple[Any, Any] | None = None        # the natural look's fold smoothing of that head
         self._renderer = None
         self._thumbs: dict[tuple, bytes] = {}
         self.errors = 0
@@ -315,9 +316,22 @@ class StudioServer:
         """The current face as every page is sent it: float32 positions and normals (copies:
         the engine may reuse its arrays; the pages' last faces are kept) and the compression."""
         frame, tint = self.studio.frame()
+        compression = getattr(frame, "compression", None)
+        if compression is not None and self.studio.mode == "shaded":
+            compression = self._fold_field().smooth(compression)   # the natural look folds, as the renderer does
         face = (np.array(frame.positions, dtype=np.float32), np.array(frame.normals, dtype=np.float32),
-                getattr(frame, "compression", None))
+                compression)
         return face, tint
+
+    def _fold_field(self) -> Any:
+        """The head's fold smoothing (faces_core/render/folds.py), made once per head."""
+        from faces_core.render.folds import FoldField
+        from faces_core.render.lighting import look_settings
+
+        key = (self.studio.head_version, id(self.studio.head))
+        if self._folds is None or self._folds[0] != key:
+            self._folds = (key, FoldField(self.studio.head, float(look_settings()["fold"]["smooth"])))
+        return self._folds[1]
 
     def _render(self, kind: str, value: Any) -> str | bytes:
         """A latest value as it is sent to its page: a frame carries only the vertices
