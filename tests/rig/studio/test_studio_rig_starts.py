@@ -50,19 +50,28 @@ def wait_for(server, ws, check, timeout=60):
             pass
 
 
-def stop_rig(ws, server):
+def stop_rig(ws, server, timeout=60):
+    """Stop the rig from the page, then wait until it has really ended (a show still
+    starting has no status yet: the studio's own `running` is what says it is over)."""
     assert ask(ws, action="rig_stop")["type"] == "ok"
-    return wait_for(server, ws, lambda s: not s.get("running"))
+    deadline = time.monotonic() + timeout
+    while server.call(lambda: server.server.studio.live.running) and time.monotonic() < deadline:
+        wait_for(server, ws, lambda s: False, timeout=0.2)
+    assert not server.call(lambda: server.server.studio.live.running), "the rig did not stop"
 
 
 @pytest.fixture
 def fresh(tmp_path):
     server = start_studio(tmp_path)
     ws, welcome = open_page(server)
+    pages = [ws]
     yield server, ws, welcome, tmp_path
     if server.call(lambda: server.server.studio.live.running):
+        ws, _ = open_page(server)          # the test may have closed its page
+        pages.append(ws)
         stop_rig(ws, server)
-    ws.close()
+    for page in pages:
+        page.close()
     server.close()
 
 
