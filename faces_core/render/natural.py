@@ -28,6 +28,7 @@ from faces_core.render.hair import RIBBON_INDICES, head_strands, ribbon_indices,
 from faces_core.render.lighting import look_settings, studio_light
 from faces_core.render.palette import Palette
 from faces_core.render.regions import BLENDED_MATERIALS, eye_vertices, lid_margins, skin_regions
+from faces_core.render.renderer import program_vertex_array
 
 if TYPE_CHECKING:
     from faces_core.render.renderer import Renderer
@@ -174,8 +175,7 @@ class NaturalLook:
                       (renderer.crease_buffer, "3f", "in_crease"), (renderer.rest_buffer, "3f", "in_rest")]
 
         def vao(program: moderngl.Program) -> moderngl.VertexArray:
-            used = [a for a in attributes if a[2] in program]
-            return ctx.vertex_array(program, used, index_buffer=renderer.triangle_buffer, index_element_size=4)
+            return program_vertex_array(ctx, program, attributes, renderer.triangle_buffer)
 
         self.skin_vao = vao(self.skin_program)
         self.plain_skin_vao = vao(self.plain_skin_program)
@@ -187,8 +187,7 @@ class NaturalLook:
         eye_tris = eye_tris[np.argsort(-np.asarray(head.positions)[eye_tris][:, :, 2].mean(axis=1), kind="stable")]
         self._eye_index_count = eye_tris.size
         self.eye_index_buffer = ctx.buffer(np.ascontiguousarray(eye_tris).tobytes())
-        self.eye_vao = ctx.vertex_array(self.eye_program, [a for a in attributes if a[2] in self.eye_program],
-                                        index_buffer=self.eye_index_buffer, index_element_size=4)
+        self.eye_vao = program_vertex_array(ctx, self.eye_program, attributes, self.eye_index_buffer)
         self.vertex_skin_vao = vao(self.vertex_skin_program)
         self.vertex_fold_vao = vao(self.vertex_fold_program)
         # Strands

@@ -57,6 +57,14 @@ def without_creases(text: str) -> str:
     return f"{version}\n#define CREASES 0\n{rest}"
 
 
+def program_vertex_array(ctx: moderngl.Context, program: moderngl.Program, attributes: list[tuple],
+                         index_buffer: moderngl.Buffer) -> moderngl.VertexArray:
+    """A vertex array of `program` over those of `attributes` (buffer, format, name) it
+    uses: a program compiled without creases has no in_crease, the eye program no albedo."""
+    used = [a for a in attributes if a[2] in program]
+    return ctx.vertex_array(program, used, index_buffer=index_buffer, index_element_size=4)
+
+
 def create_context() -> moderngl.Context:
     """A headless OpenGL 3.3 context (EGL; Mesa llvmpipe when there is no GPU)."""
     try:
@@ -179,8 +187,7 @@ class Renderer:
                       (self.crease_buffer, "3f", "in_crease"), (self.rest_buffer, "3f", "in_rest")]
 
         def face_vao(program: moderngl.Program) -> moderngl.VertexArray:
-            used = [a for a in attributes if a[2] in program]
-            return ctx.vertex_array(program, used, index_buffer=self.triangle_buffer, index_element_size=4)
+            return program_vertex_array(ctx, program, attributes, self.triangle_buffer)
 
         self.face_vao = face_vao(self.face_program)
         self.flat_vao = face_vao(self.flat_program)
