@@ -36,6 +36,13 @@ class FoldField:
         step = diags(1.0 / np.asarray(step.sum(axis=1)).ravel()) @ step
         self.step: csr_matrix = step.astype(np.float32).tocsr()
 
+    @classmethod
+    def of_look(cls, head: Head) -> FoldField:
+        """The head's smoothing at the natural look's radius (look.toml [fold] smooth)."""
+        from faces_core.render.lighting import look_settings
+
+        return cls(head, float(look_settings()["fold"]["smooth"]))
+
     def smooth(self, compression: np.ndarray) -> np.ndarray:
         """(N, 3) float32 smoothed compression: strength times a direction in the x-y
         plane, weakened where the neighbourhood's directions disagree."""

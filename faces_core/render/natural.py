@@ -160,7 +160,7 @@ class NaturalLook:
         self.regions = skin_regions(head)
         self.eyes = eye_surface(head)
         self.occlusion = head_occlusion(head)
-        self.folds = FoldField(head, float(self.settings["fold"]["smooth"]))
+        self.folds = FoldField.of_look(head)
         self.albedo_buffer = ctx.buffer(reserve=n * 12)
         self.skin_buffer = ctx.buffer(reserve=n * 16)
         eye = np.zeros((n, 4), dtype=np.float32)

@@ -326,11 +326,10 @@ class StudioServer:
     def _fold_field(self) -> Any:
         """The head's fold smoothing (faces_core/render/folds.py), made once per head."""
         from faces_core.render.folds import FoldField
-        from faces_core.render.lighting import look_settings
 
         key = (self.studio.head_version, id(self.studio.head))
         if self._folds is None or self._folds[0] != key:
-            self._folds = (key, FoldField(self.studio.head, float(look_settings()["fold"]["smooth"])))
+            self._folds = (key, FoldField.of_look(self.studio.head))
         return self._folds[1]
 
     def _render(self, kind: str, value: Any) -> str | bytes:
