@@ -352,20 +352,30 @@ RECIPE_KEYS = {
 
 def read_recipe(path) -> list[dict]:
     """The steps of a conformation recipe file; a bad step names its file and line."""
+    return read_recipe_file(path)[0]
+
+
+def read_recipe_file(path) -> tuple[list[dict], list[dict]]:
+    """The steps of a conformation recipe file and the photographs it was modelled against
+    ([[photo]] tables, faces_core/construct/recipe_photos.py); a bad one names file and line.
+    A recipe of photographs alone has no steps."""
     from pathlib import Path
 
     from faces_base.textfile import read_toml_file, toml_line
 
     from faces_base.errors import FileFormatError
+    from faces_core.construct.recipe_photos import photo_tables
 
     path = Path(path)
     text, data = read_toml_file(path, "recipe file", not_found=f"{path}: no such recipe file")
-    steps = data.get("step")
-    if not isinstance(steps, list) or not steps:
-        raise FileFormatError(path, None, "expected [[step]] tables, one change each")
-    unknown = sorted(set(data) - {"step"})
+    unknown = sorted(set(data) - {"step", "photo"})
     if unknown:
-        raise FileFormatError(path, None, f"unknown top-level keys {', '.join(unknown)}; expected [[step]]")
+        raise FileFormatError(path, None, f"unknown top-level keys {', '.join(unknown)}; expected [[step]] "
+                                          "(and [[photo]])")
+    photos = photo_tables(path, text, data)
+    steps = data.get("step", [] if photos else None)
+    if not isinstance(steps, list) or not (steps or photos) or not all(isinstance(s, dict) for s in steps):
+        raise FileFormatError(path, None, "expected [[step]] tables, one change each")
     for k, step in enumerate(steps):
         line = toml_line(text, table="step", nth=k)
         ops = [key for key in step if key in RECIPE_KEYS]
@@ -377,7 +387,7 @@ def read_recipe(path) -> list[dict]:
             raise FileFormatError(path, line, f"step {k + 1}: {ops[0]} does not take "
                                               f"{', '.join(sorted(extra))}")
         step["_line"] = line
-    return steps
+    return steps, photos
 
 
 def apply_recipe(conformer: Conformer, steps: list[dict], source: object = "recipe") -> None:

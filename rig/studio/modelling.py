@@ -73,11 +73,18 @@ def check_step(step: dict[str, Any], limits: dict[str, dict[str, float]]) -> str
     return op
 
 
-def recipe_text(steps: list[dict[str, Any]], source: str = "default") -> str:
-    """The steps as a conformation recipe (TOML [[step]] tables), in order."""
+def recipe_text(steps: list[dict[str, Any]], source: str = "default",
+                photos: list[dict[str, Any]] | None = None) -> str:
+    """The steps as a conformation recipe (TOML [[step]] tables), in order, and the
+    photographs modelled against ([[photo]] tables, faces_core/construct/recipe_photos.py)."""
+    from faces_core.construct.recipe_photos import photo_toml
+
     header = (f"# Construct and Modify steps made in the studio on the head '{source}'.\n"
               f"# faces head conform {source} OUT.head --recipe THIS.toml reproduces the head.\n\n")
-    return header + tomli_w.dumps({"step": steps})
+    tables: dict[str, Any] = {"step": steps} if steps else {}
+    if photos:
+        tables["photo"] = photo_toml(photos)
+    return header + tomli_w.dumps(tables)
 
 
 class HeadModelling:
@@ -187,15 +194,32 @@ class HeadModelling:
         write_head(self.conformer.head, workspace.target(name))
         return Changes(reply={"saved": name})
 
-    def save_recipe(self, workspace: Workspace, name: str) -> Changes:
+    def save_recipe(self, workspace: Workspace, name: str, photos: list[dict[str, Any]] | None = None) -> Changes:
+        """The steps, and the photographs modelled against, as a recipe file."""
         if not name.endswith(".toml"):
             raise UserError(f"{name}: a recipe is a .toml file")
         if self.pending_step is not None:
             raise UserError("keep or ignore the global change on trial before saving the recipe")
-        if not self.steps:
+        if not self.steps and not photos:
             raise UserError("no Construct or Modify steps to save yet")
-        workspace.write_text(name, recipe_text(self.steps, self.head_name), "recipe")
+        workspace.write_text(name, recipe_text(self.steps, self.head_name, photos), "recipe")
         return Changes(reply={"saved": name})
+
+    def open_recipe(self, steps: list[dict[str, Any]], source: str) -> Changes:
+        """A recipe's steps made on the head as it is, each undone on its own; a step the
+        head cannot take leaves everything as it was (the error names file and line). A
+        global change the recipe says was ignored (keep = false) changes nothing and is left out."""
+        from faces_core.construct.conformation import apply_recipe
+
+        if self.pending_step is not None:
+            raise UserError("keep or ignore the global change on trial before opening a recipe")
+        with self._whole("recipe"):
+            apply_recipe(self.conformer, steps, source)
+            self.steps += [{k: v for k, v in step.items() if k not in ("_line", "keep")}
+                           for step in steps if step.get("keep") is not False]
+            self._last_bar = None
+            self._new_engine()
+        return Changes(frame=True, head=True, state=True, reply={"opened": source})
 
     def json(self) -> dict[str, Any]:
         return {"steps": [dict(s) for s in self.steps], "pending_step": self.pending_step}

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from faces_base.fields import Choice, FieldError, Flag, Number, Text, Whole, is_number
+from faces_core.construct.recipe_photos import MODES as PHOTO_MODES, PLACES as PHOTO_PLACES, PointPair
 
 MAX_MESSAGE = 256 * 1024          # bytes: a script edit is the largest message, far below this
 MAX_DEPTH = 16                    # nesting of objects and lists: a script edit's keys are 4 deep
@@ -40,7 +41,7 @@ class Obj:
         return value
 
 
-Spec = Number | Whole | Choice | Text | Flag | Obj
+Spec = Number | Whole | Choice | Text | Flag | Obj | PointPair
 UNIT = Number(0.0, 1.0)
 
 RIG_FROM: dict[str, tuple[Spec, bool]] = {"start_from": (Text(), False), "port": (Whole(1, 65535), False),
@@ -66,6 +67,13 @@ MESSAGES: dict[str, dict[str, tuple[Spec, bool]]] = {
     "construct_ignore": {},
     "head_save": {"path": (Text(), True)},
     "recipe_save": {"path": (Text(), True)},
+    "recipe_open": {"path": (Text(), True)},
+    # a photograph of the workspace over or behind the viewport (rig/studio/backdrop.py)
+    "photo_show": {"name": (Text(), True), "mode": (Choice(PHOTO_MODES), False),
+                   "angle": (Number(-180.0, 180.0), False), "opacity": (UNIT, False),
+                   "place": (Choice(PHOTO_PLACES), False)},
+    "photo_hide": {},
+    "photo_align": {"name": (Text(), True), "points": (PointPair(0.0, 8000.0, "two [x, y] photograph pixels"), True)},
     "script_open": {"path": (Text(), True), "add": (Flag(), False)},
     "script_new": {},
     "script_frame": {"frame": (Number(0.0, 1_000_000.0), True)},

@@ -29,7 +29,7 @@ from faces_core.engine.actions import ActionTable
 from faces_core.engine.engine import Frame
 from faces_core.engine.expressions import ExpressionLibrary
 from faces_core.head.head import Head
-from rig.studio import rig_starts
+from rig.studio import backdrop, rig_starts
 from rig.studio.changes import Changes
 from rig.studio.expressions import Expressions
 from rig.studio.live import LiveRig
@@ -74,6 +74,7 @@ class Studio:
         self.modelling = HeadModelling(head if head is not None else build_default_head(), head_name,
                                        self.expressions.library, self.expressions.table)
         self.scripts = ScriptEditor(workspace, self.expressions)
+        self.backdrop = backdrop.Backdrop(workspace)
         self.live = LiveRig(workspace, lambda kind: self.notify(kind))
         self.gaze: tuple[float, float, float] | None = None
         self.pupil: float | None = None
@@ -137,7 +138,7 @@ class Studio:
     def layout(self) -> dict[str, Any]:
         """How a page builds its panels: slider groups, modes, Construct bars, rig starts."""
         return {"groups": slider_groups(self.table), "modes": list(MODES), "bars": construct_bars(),
-                "rig_starts": rig_starts.offers(self.workspace)}
+                "rig_starts": rig_starts.offers(self.workspace), "backdrop": backdrop.layout()}
 
     def _undo_depths(self) -> dict[str, int]:
         return {"expression": self.expressions.editor.undo_depth, "construct": self.modelling.undo_depth,
@@ -148,7 +149,7 @@ class Studio:
         return {"mode": self.mode, "head": self.modelling.head_name, "head_version": self.head_version,
                 "vertices": self.head.vertex_count, "undo": self._undo_depths(),
                 **self.expressions.json(), "gaze": self.gaze, "pupil": self.pupil, "tint": self.tint,
-                **self.modelling.json(), "script": self.scripts.json(), "source": self.source,
+                **self.modelling.json(), "backdrop": self.backdrop.json(), "script": self.scripts.json(), "source": self.source,
                 "rig": self.live.status(), "takes": self.live.takes(), "next_take": self.live.next_take()}
 
     def values(self) -> dict[str, Any]:
@@ -192,7 +193,7 @@ class Studio:
     def _part_routes(self) -> dict[str, tuple[Callable[[dict[str, Any]], Changes], str | None]]:
         """action -> (the part's method acting on it, what the face shows afterwards: None
         leaves it as it was)."""
-        e, m, s, ws = self.expressions, self.modelling, self.scripts, self.workspace
+        e, m, s, ws, b = self.expressions, self.modelling, self.scripts, self.workspace, self.backdrop
         return {
             "expression_load": (lambda msg: e.load(msg["name"]), "sliders"),
             "commit": (lambda msg: e.commit(msg["name"], msg.get("description", ""), bool(msg.get("replace"))),
@@ -202,7 +203,10 @@ class Studio:
             "construct_keep": (lambda msg: m.keep(), None),
             "construct_ignore": (lambda msg: m.ignore(), None),
             "head_save": (lambda msg: m.save_head(ws, msg["path"]), None),
-            "recipe_save": (lambda msg: m.save_recipe(ws, msg["path"]), None),
+            "recipe_save": (lambda msg: m.save_recipe(ws, msg["path"], b.recipe_photos()), None),
+            "photo_show": (lambda msg: b.show(msg), None),
+            "photo_hide": (lambda msg: b.hide(), None),
+            "photo_align": (lambda msg: b.align(msg["name"], msg["points"], m.head, m.engine), None),
             "script_new": (lambda msg: s.new(), None),
             "script_open": (lambda msg: s.open(msg["path"], bool(msg.get("add")), self.head), "script"),
             "script_frame": (lambda msg: s.set_frame(msg["frame"]), "script"),
@@ -251,6 +255,23 @@ class Studio:
         self.tint = dict(NEUTRAL_TINT)
         self.source = "sliders"
         return Changes(frame=True, state=True, controls=controls + list(NEUTRAL_TINT.items()))
+
+    def _on_recipe_open(self, msg: dict[str, Any]) -> Changes:
+        """A recipe's steps made on the head as it is, and its photographs laid as they
+        were (rig/studio/backdrop.py); a bad recipe changes nothing."""
+        from faces_base.errors import FileFormatError
+        from faces_core.construct.conformation import read_recipe_file
+
+        name = msg["path"]
+        try:
+            steps, photos = read_recipe_file(self.workspace.file(name, "recipe"))
+        except FileFormatError as exc:
+            raise FileFormatError(name, exc.line, exc.message) from None
+        laid = backdrop.Backdrop(self.workspace)
+        laid.restore(photos)
+        changes = self.modelling.open_recipe(steps, name) if steps else Changes(state=True, reply={"opened": name})
+        self.backdrop.photos, self.backdrop.shown = laid.photos, laid.shown
+        return changes
 
     def _on_undo(self, msg: dict[str, Any]) -> Changes:
         return self._history(msg["target"], undo=True)
