@@ -37,6 +37,7 @@ from aiohttp import WSMsgType, web
 
 from faces_base.errors import UserError
 from faces_core.render.palette import Palette
+from rig.studio import photos
 from rig.studio.mesh import frame_message, mesh_message
 from rig.studio.outbox import STALL_SECONDS, Outbox
 from rig.studio.protocol import MAX_MESSAGE, ProtocolError, parse_message
@@ -102,6 +103,8 @@ class StudioServer:
         self.app.add_routes([web.get("/", self._index), web.get("/static/{name}", self._static),
                              web.get("/shaders/{name}", self._shader), web.get("/thumb/{name}", self._thumb),
                              web.get("/ws", self._websocket),
+                             web.get("/photos", self._photos), web.post("/photos", self._upload),
+                             web.get("/photo", self._photo),
                              web.get("/favicon.ico", _no_icon)])
         self.app.on_startup.append(self._start)
         self.app.on_shutdown.append(self._stop)
@@ -163,6 +166,46 @@ class StudioServer:
             raise web.HTTPNotFound() from None
         return web.Response(body=body, content_type=STATIC_TYPES[path.suffix],
                             headers={"Cache-Control": "no-store"})
+
+    # ------------------------------------------------------------------ photographs
+    async def _photos(self, request: web.Request) -> web.Response:
+        """The workspace's photographs, as JSON: {"photos": [name, ...]}."""
+        names = await asyncio.get_running_loop().run_in_executor(self._files, photos.list_photos,
+                                                                 self.studio.workspace)
+        return web.json_response({"photos": names}, headers={"Cache-Control": "no-store"})
+
+    async def _photo(self, request: web.Request) -> web.Response:
+        """One workspace photograph (`?name=photos/front-1a2b.jpg`), to show behind the page's work."""
+        try:
+            path = photos.photo_path(self.studio.workspace, request.query.get("name"))
+            body = await asyncio.get_running_loop().run_in_executor(self._files, path.read_bytes)
+        except (UserError, OSError) as exc:
+            return web.Response(status=404, text=str(exc).splitlines()[0] if str(exc) else "no such photograph")
+        return web.Response(body=body, content_type=photos.CONTENT_TYPES[path.suffix.lower()],
+                            headers={"Cache-Control": "no-store"})
+
+    async def _upload(self, request: web.Request) -> web.Response:
+        """A photograph sent by the page (the body, `?name=` its original name): checked and
+        stored by rig/studio/photos.py under a name the server chooses; one-line refusals."""
+        if request.headers.get("Origin") is None or not self.origin_ok(request):
+            return web.json_response({"error": "studio: uploads come from the studio's own page"}, status=403)
+        original = request.query.get("name", "upload")
+        declared = request.content_length
+        if declared is not None and declared > photos.MAX_UPLOAD:
+            return web.json_response({"error": f"{original[:60]}: {declared} bytes is more than the "
+                                      f"{photos.MAX_UPLOAD} bytes (25 MB) a photograph may have"}, status=413)
+        data = await request.content.read(photos.MAX_UPLOAD + 1)    # client_max_size is for messages
+        while len(data) <= photos.MAX_UPLOAD and not request.content.at_eof():
+            more = await request.content.read(photos.MAX_UPLOAD + 1 - len(data))
+            if not more:
+                break
+            data += more
+        try:
+            stored = await asyncio.get_running_loop().run_in_executor(
+                self._files, photos.store_photo, self.studio.workspace, data, original)
+        except UserError as exc:
+            return web.json_response({"error": str(exc).splitlines()[0]}, status=400)
+        return web.json_response({"name": stored.name, "width": stored.width, "height": stored.height})
 
     async def _shader(self, request: web.Request) -> web.Response:
         name = request.match_info["name"]
