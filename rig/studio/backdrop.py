@@ -121,31 +121,28 @@ def shown_opacity(opacity: float, angle: float, orbit: float) -> float:
 
 
 def photo_size(workspace: Workspace, name: str) -> tuple[int, int]:
-    """A workspace photograph's width and height in pixels (a PNG or JPEG file)."""
-    from PIL import Image, UnidentifiedImageError
+    """A workspace photograph's width and height in pixels, checked as an upload is
+    (rig/studio/photos.py)."""
+    from rig.studio import photos
 
-    if not name.lower().endswith((".png", ".jpg", ".jpeg")):
-        raise UserError(f"{name}: not a photograph; a .png, .jpg or .jpeg file is expected")
-    path = workspace.file(name, "photograph")
-    try:
-        with Image.open(path) as image:
-            return image.size
-    except (UnidentifiedImageError, OSError) as exc:
-        raise UserError(f"{name}: not a photograph that can be read ({exc})") from None
+    found = photos.photo(workspace, name)
+    return found.width, found.height
 
 
 class Backdrop:
     """The photographs of the Construct and Modify tab: each one's settings and alignment,
-    and the one shown (None: none)."""
+    the one the panel edits (`selected`) and whether they are shown at all. Each shows
+    while the view is turned near its angle (`shown_opacity`)."""
 
     def __init__(self, workspace: Workspace):
         self.workspace = workspace
         self.photos: dict[str, dict[str, Any]] = {}
-        self.shown: str | None = None
+        self.selected: str | None = None
+        self.hidden = False
 
     def show(self, msg: dict[str, Any]) -> Changes:
-        """Show a photograph (checked, and its size read, the first time) with the settings
-        the message gives; the others it had stay."""
+        """Lay a photograph (checked, and its size read, the first time) with the settings
+        the message gives, and select it; the photographs laid before stay."""
         name = msg["name"]
         if name not in self.photos:
             if len(self.photos) >= MAX_PHOTOS:
@@ -161,11 +158,12 @@ class Backdrop:
         for key in ("mode", "angle", "opacity", "place"):
             if key in msg:
                 photo[key] = msg[key]
-        self.shown = name
+        self.selected, self.hidden = name, False
         return Changes(state=True)
 
-    def hide(self) -> Changes:
-        self.shown = None
+    def hide(self, hidden: bool) -> Changes:
+        """Hide every photograph, or show them again (their settings stay)."""
+        self.hidden = hidden
         return Changes(state=True)
 
     def align(self, name: str, clicked: Any, head: Head, engine: Engine) -> Changes:
@@ -173,7 +171,7 @@ class Backdrop:
         module docstring), at the photograph's angle."""
         photo = self.photos.get(name)
         if photo is None:
-            raise UserError(f"{name}: show the photograph before aligning it")
+            raise UserError(f"{name}: lay the photograph (choose it) before aligning it")
         for x, y in clicked:
             if not (0 <= x <= photo["width"] and 0 <= y <= photo["height"]):
                 raise UserError(f"{name}: the point ({x:g}, {y:g}) is outside the photograph's "
@@ -192,7 +190,7 @@ class Backdrop:
 
     def restore(self, tables: list[dict[str, Any]]) -> None:
         """The photographs of a recipe read (checked by faces_core/construct/recipe_photos.py), each
-        aligned again from its points; the first is shown. A photograph no longer in the
+        aligned again from its points; the first is selected. A photograph no longer in the
         workspace is a UserError and nothing changes."""
         photos = {}
         for table in tables:
@@ -205,10 +203,10 @@ class Backdrop:
                 photo["alignment"] = Alignment.of_points(table["points"], table["on"]).json()
             photos[photo["name"]] = photo
         self.photos = photos
-        self.shown = next(iter(photos), None)
+        self.selected, self.hidden = next(iter(photos), None), False
 
     def json(self) -> dict[str, Any]:
-        return {"photos": list(self.photos.values()), "shown": self.shown}
+        return {"photos": list(self.photos.values()), "selected": self.selected, "hidden": self.hidden}
 
 
 def layout() -> dict[str, Any]:

@@ -72,7 +72,7 @@ MESSAGES: dict[str, dict[str, tuple[Spec, bool]]] = {
     "photo_show": {"name": (Text(), True), "mode": (Choice(PHOTO_MODES), False),
                    "angle": (Number(-180.0, 180.0), False), "opacity": (UNIT, False),
                    "place": (Choice(PHOTO_PLACES), False)},
-    "photo_hide": {},
+    "photo_hide": {"hidden": (Flag(), True)},
     "photo_align": {"name": (Text(), True), "points": (PointPair(0.0, 8000.0, "two [x, y] photograph pixels"), True)},
     "script_open": {"path": (Text(), True), "add": (Flag(), False)},
     "script_new": {},

@@ -205,7 +205,7 @@ class Studio:
             "head_save": (lambda msg: m.save_head(ws, msg["path"]), None),
             "recipe_save": (lambda msg: m.save_recipe(ws, msg["path"], b.recipe_photos()), None),
             "photo_show": (lambda msg: b.show(msg), None),
-            "photo_hide": (lambda msg: b.hide(), None),
+            "photo_hide": (lambda msg: b.hide(msg["hidden"]), None),
             "photo_align": (lambda msg: b.align(msg["name"], msg["points"], m.head, m.engine), None),
             "script_new": (lambda msg: s.new(), None),
             "script_open": (lambda msg: s.open(msg["path"], bool(msg.get("add")), self.head), "script"),
@@ -270,7 +270,7 @@ class Studio:
         laid = backdrop.Backdrop(self.workspace)
         laid.restore(photos)
         changes = self.modelling.open_recipe(steps, name) if steps else Changes(state=True, reply={"opened": name})
-        self.backdrop.photos, self.backdrop.shown = laid.photos, laid.shown
+        self.backdrop.photos, self.backdrop.selected, self.backdrop.hidden = laid.photos, laid.selected, False
         return changes
 
     def _on_undo(self, msg: dict[str, Any]) -> Changes:

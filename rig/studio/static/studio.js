@@ -1,6 +1,7 @@
 // The studio page: one WebSocket to the server, which holds the state; this page shows
 // it, sends the user's changes as checked JSON messages, and draws the face it streams.
 import {Viewport} from "./viewport.js";
+import {Backdrop} from "./backdrop.js";
 
 const $ = (sel) => document.querySelector(sel);
 const token = new URLSearchParams(location.search).get("token");
@@ -27,8 +28,11 @@ studio.viewport = viewport;
 // drawn together at the next, so the page never draws faster than the screen shows.
 const REFINE_AFTER_MS = 120;
 let drawPending = false, drewThisFrame = false, refineTimer = null, lastChange = 0;
+const backdrop = studio.backdrop = new Backdrop(studio, viewport, (msg) => send(msg), token);
+backdrop.onRedraw = () => requestDraw();
 function drawFace(refined) {
   viewport.draw(refined);
+  backdrop.follow();
   if (!drewThisFrame) {
     drewThisFrame = true;
     requestAnimationFrame(() => { drewThisFrame = false; });
@@ -86,6 +90,7 @@ function connect() {
       studio.seq = 0; studio.lastOk = null; viewport.lastSeq = 0; studio.state = null;
       studio.layout = msg.layout;
       build(msg.layout);
+      backdrop.build(msg.layout);
       applyState(msg.state);
     } else if (msg.type === "state") applyState(msg.state);
     else if (msg.type === "values") applyValues(msg.values);
@@ -93,6 +98,7 @@ function connect() {
     else if (msg.type === "error") show(msg.message, true);
     else if (msg.type === "ok") {
       if (msg.saved) show(`saved ${msg.saved}`);
+      if (msg.opened) show(`opened ${msg.opened}`);
       if (msg.committed) show(`committed ${msg.committed} (index ${msg.index})`);
       if (msg.action === "rig_start" && msg.mapping) {
         $("#rig-mapping").value = msg.mapping;
@@ -289,6 +295,7 @@ function applyState(changed) {
   if (state.pending_step) $("#trial-text").textContent = `on trial: ${JSON.stringify(state.pending_step)}`;
   showScript(state.script);
   showRig(state.rig, state.takes);
+  backdrop.showState(state.backdrop);
   requestDraw();
 }
 
@@ -365,6 +372,7 @@ $("#commit").onclick = () => send({action: "commit", name: $("#expr-name").value
 $("#library-save").onclick = () => send({action: "library_save", path: $("#library-path").value.trim()});
 $("#head-save").onclick = () => send({action: "head_save", path: $("#head-path").value.trim()});
 $("#recipe-save").onclick = () => send({action: "recipe_save", path: $("#recipe-path").value.trim()});
+$("#recipe-open").onclick = () => send({action: "recipe_open", path: $("#recipe-path").value.trim()});
 
 // ------------------------------------------------------------------ the script timeline
 const TRACK = 20, LEFT = 110;

@@ -62,6 +62,7 @@ export class Viewport {
     this.orbit = 0;
     this.projection = "ortho";
     this.tint = {blush: 0, pallor: 0};
+    this.clearAlpha = 1;       // 0: the background left clear, a photograph behind shows (backdrop.js)
     this.mesh = null;
     this.drawn = 0;            // frames drawn (for tests and the benchmark)
     this.lastSeq = 0;          // the seq of the last frame drawn
@@ -362,8 +363,8 @@ export class Viewport {
   drawScene() {
     const gl = this.gl, m = this.mesh;
     gl.viewport(0, 0, this.canvas.width, this.canvas.height);
-    const [r, g, b] = m.info.background;
-    gl.clearColor(r, g, b, 1.0);
+    const [r, g, b] = m.info.background, a = this.clearAlpha;
+    gl.clearColor(r * a, g * a, b * a, a);
     gl.clearDepth(1.0);
     gl.colorMask(true, true, true, true);
     gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
@@ -418,6 +419,16 @@ export class Viewport {
         this.setUniforms(this.programs.cornea);
         gl.drawElements(gl.TRIANGLES, cornea, m.indexType, skin * m.indexSize);
       }
+    }
+    if (this.clearAlpha < 1) {
+      // Over a clear background the head is opaque: every facet writes alpha 1 (wire.frag's).
+      gl.colorMask(false, false, false, true);
+      gl.disable(gl.DEPTH_TEST);
+      this.setUniforms(this.programs.wire);
+      gl.bindVertexArray(m.faceVao);
+      gl.drawElements(gl.TRIANGLES, skin + cornea, m.indexType, 0);
+      gl.colorMask(true, true, true, true);
+      gl.enable(gl.DEPTH_TEST);
     }
     gl.bindVertexArray(null);
   }

@@ -97,7 +97,7 @@ def test_a_photograph_is_shown_aligned_and_kept_per_photograph(studio_and_folder
     act(studio, action="photo_show", name="photos/side.jpg", mode="side", place="behind")
     act(studio, action="photo_align", name="photos/side.jpg", points=[[200.0, 240.0], [330.0, 300.0]])
     state = studio.snapshot()["backdrop"]
-    assert state["shown"] == "photos/side.jpg"
+    assert state["selected"] == "photos/side.jpg" and not state["hidden"]
     front, side = state["photos"]
     assert (front["mode"], front["angle"], front["opacity"], front["width"], front["height"]) == \
         ("front", 0.0, 0.4, 600, 800)
