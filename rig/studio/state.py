@@ -149,8 +149,9 @@ class Studio:
         return {"mode": self.mode, "head": self.modelling.head_name, "head_version": self.head_version,
                 "vertices": self.head.vertex_count, "undo": self._undo_depths(),
                 **self.expressions.json(), "gaze": self.gaze, "pupil": self.pupil, "tint": self.tint,
-                **self.modelling.json(), "backdrop": self.backdrop.json(), "script": self.scripts.json(), "source": self.source,
-                "rig": self.live.status(), "takes": self.live.takes(), "next_take": self.live.next_take()}
+                **self.modelling.json(), "script": self.scripts.json(), "source": self.source,
+                "backdrop": self.backdrop.json(), "rig": self.live.status(), "takes": self.live.takes(),
+                "next_take": self.live.next_take()}
 
     def values(self) -> dict[str, Any]:
         """The control values alone (what a slider move changes), as JSON."""

@@ -71,7 +71,8 @@ def test_the_head_points_are_the_eye_centres_from_the_front_and_eye_and_nose_fro
     assert np.allclose(seen, [eyes["r"][:2], eyes["l"][:2]])
     # the studio's camera puts them where the renderer's does (a 512 square image)
     pixels = Camera("ortho", 0.0).project(np.array([eyes["r"], eyes["l"]]), (512, 512))
-    assert np.allclose((seen[:, 0] / 0.5 + 1) * 256, pixels[:, 0]) and np.allclose((1 - seen[:, 1] / 0.5) * 256, pixels[:, 1])
+    assert np.allclose((seen[:, 0] / 0.5 + 1) * 256, pixels[:, 0])
+    assert np.allclose((1 - seen[:, 1] / 0.5) * 256, pixels[:, 1])
     names, seen = landmarks(head, engine, 90.0)
     assert set(names) == {"eye_center_l", "nose_tip"}         # turned to the subject's left: the left eye is near
     nose = head.positions[head.landmarks["nose_tip"]]
@@ -114,7 +115,8 @@ def test_a_photograph_is_shown_aligned_and_kept_per_photograph(studio_and_folder
 @pytest.mark.parametrize("msg, expected", [
     ({"action": "photo_show", "name": "photos/front.png", "opacity": 1.5}, "expected a number in [0, 1]"),
     ({"action": "photo_show", "name": "photos/front.png", "mode": "top"}, "expected one of: front, side"),
-    ({"action": "photo_align", "name": "photos/front.png", "points": [[1, 2]]}, "expected two [x, y] photograph pixels"),
+    ({"action": "photo_align", "name": "photos/front.png", "points": [[1, 2]]},
+     "expected two [x, y] photograph pixels"),
     ({"action": "photo_align", "name": "photos/front.png", "points": [[1, 2], [1, 2]]}, "two different points"),
 ])
 def test_bad_photograph_messages_are_refused_with_what_was_expected(msg, expected):

@@ -18,7 +18,7 @@ from test_studio_server import page, reply
 
 from faces_base.errors import UserError
 from faces_base.fields import Choice, Flag, Number, Text, Whole
-from rig.studio.protocol import COMMON, MESSAGES, Obj, ProtocolError, parse_message
+from rig.studio.protocol import COMMON, MESSAGES, Obj, PointPair, ProtocolError, parse_message
 
 # Messages the fuzzing leaves out of the studio's own state: they start the live rig's threads.
 THREADED = {"rig_start", "rig_overdub", "rig_stop"}
@@ -45,6 +45,9 @@ def valid(spec):
             st.text(st.characters(min_codepoint=32, max_codepoint=0x2FF), max_size=min(spec.max_len, 40))
     if isinstance(spec, Flag):
         return st.booleans()
+    if isinstance(spec, PointPair):
+        point = st.lists(st.floats(spec.lo, spec.hi, allow_nan=False), min_size=2, max_size=2)
+        return st.lists(point, min_size=2, max_size=2)
     assert isinstance(spec, Obj)
     return st.dictionaries(st.sampled_from(["kind", "name", "keys", "start_frame", "end_frame", "start", "end",
                                             "law", "side", "jaw", "scale", "axis", "at", "to", "region"]),
