@@ -84,6 +84,7 @@ export class Backdrop {
     opacity.addEventListener("input", () => settings({opacity: parseFloat(opacity.value)}));
     hide.addEventListener("change", () => this.send({action: "photo_hide", hidden: hide.checked}));
     align.addEventListener("click", () => this.startAlign(choose.value));
+    document.addEventListener("keydown", (e) => { if (e.key === "Escape" && this.aligning) this.cancelAlign(); });
     upload.addEventListener("change", () => this.upload(upload.files[0]));
     document.querySelector("nav [data-panel=construct]").addEventListener("click", () => this.list());
     this.list();
@@ -212,6 +213,7 @@ export class Backdrop {
   // and the two points are clicked on it (the eye centres; from the side the near eye's
   // centre and the nose tip).
   startAlign(name) {
+    if (this.aligning) { this.cancelAlign(); return; }      // Align again (or Escape): cancelled
     const p = this.photo(name);
     if (!p) { this.say("choose a photograph first", true); return; }
     this.aligning = {name, clicks: []};
@@ -219,6 +221,12 @@ export class Backdrop {
     const side = Math.abs(p.angle) >= this.rule.side_from;
     this.say(side ? "click the centre of the near eye and the tip of the nose" : "click the centres of the two eyes");
     this.onRedraw();
+    this.follow();
+  }
+
+  cancelAlign() {
+    this.aligning = null;
+    this.say("alignment cancelled");
     this.follow();
   }
 

@@ -209,3 +209,22 @@ def test_a_recipe_step_the_head_cannot_take_names_the_recipe_and_leaves_the_head
         act(studio, action="recipe_open", path="bad.toml")
     assert studio.modelling.steps == [] and np.array_equal(studio.head.positions, before)
     assert math.isfinite(float(before.sum()))
+
+
+def test_a_photograph_stays_where_it_was_laid_while_the_head_is_reshaped_and_hides_on_request(tmp_path):
+    from PIL import Image
+
+    Image.new("RGB", (300, 300)).save(tmp_path / "p.png")
+    studio = Studio(Workspace(tmp_path))
+    act(studio, action="photo_show", name="p.png")
+    act(studio, action="photo_align", name="p.png", points=[[100.0, 120.0], [200.0, 118.0]])
+    laid = studio.snapshot()["backdrop"]["photos"][0]
+    act(studio, action="construct", step={"feature": "eyes", "shift": [0.0, 0.02, 0.0], "side": "both"})
+    assert studio.snapshot()["backdrop"]["photos"][0] == laid          # the head moved, not the photograph
+    _, eyes_now = landmarks(studio.modelling.head, studio.modelling.engine, 0.0)
+    assert not np.allclose(eyes_now, laid["on"])
+    act(studio, action="photo_hide", hidden=True)
+    assert studio.snapshot()["backdrop"]["hidden"] is True
+    act(studio, action="photo_show", name="p.png", opacity=0.8)      # choosing it again shows them
+    state = studio.snapshot()["backdrop"]
+    assert state["hidden"] is False and state["photos"][0]["opacity"] == 0.8
