@@ -162,6 +162,8 @@ def test_a_front_photograph_aligned_on_its_eyes_lies_over_the_head(page, server)
 
 def test_a_side_photograph_shows_when_the_view_is_turned_to_the_side(page, server):
     page.click("nav [data-panel=construct]")
+    page.wait_for_function("document.querySelectorAll('#photo-name option').length >= 3")
+    choose(page, "#photo-name", "photos/front.png")             # laid too (aligned or not): the front one
     choose(page, "#photo-name", "photos/side.jpg")
     choose(page, "#photo-mode", "side")
     assert page.evaluate("studio.backdrop.photo('photos/side.jpg').angle") == 90.0
