@@ -153,11 +153,15 @@ class Backdrop:
                 photo["angle"] = SIDE_ANGLE
             self.photos[name] = photo
         photo = self.photos[name]
+        angle = photo["angle"]
         if msg.get("mode") and msg["mode"] != photo["mode"] and "angle" not in msg:
             photo["angle"] = SIDE_ANGLE if msg["mode"] == "side" else 0.0
         for key in ("mode", "angle", "opacity", "place"):
             if key in msg:
                 photo[key] = msg[key]
+        if photo["angle"] != angle:          # an alignment holds for the view it was made in
+            for key in ("points", "on", "alignment"):
+                photo.pop(key, None)
         self.selected, self.hidden = name, False
         return Changes(state=True)
 

@@ -228,3 +228,5 @@ def test_a_photograph_stays_where_it_was_laid_while_the_head_is_reshaped_and_hid
     act(studio, action="photo_show", name="p.png", opacity=0.8)      # choosing it again shows them
     state = studio.snapshot()["backdrop"]
     assert state["hidden"] is False and state["photos"][0]["opacity"] == 0.8
+    act(studio, action="photo_show", name="p.png", angle=20.0)       # another view: to be aligned again
+    assert "points" not in studio.snapshot()["backdrop"]["photos"][0]
