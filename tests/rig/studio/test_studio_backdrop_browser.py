@@ -212,3 +212,24 @@ def test_a_side_photograph_shows_when_the_view_is_turned_to_the_side(page, serve
     settle(page)
     assert page.evaluate("studio.viewport.orbit") == 110 and not page.evaluate(shown, "photos/side.jpg")
     assert page.errors == []
+
+
+def test_opening_a_recipe_lays_its_photograph_where_it_was_aligned(page, server):
+    from rig.studio.backdrop import landmarks
+
+    studio = server.server.studio
+    _, on = landmarks(studio.head, studio.modelling.engine, 0.0)
+    clicked = sorted(server.known["front"].tolist())
+    (server.folder / "laid.toml").write_text(
+        f'[[photo]]\nname = "photos/front.png"\nopacity = 0.7\npoints = {clicked}\non = {on.tolist()}\n')
+    page.click("nav [data-panel=construct]")
+    page.fill("#recipe-path", "laid.toml")
+    page.click("#recipe-open")
+    settle(page)
+    assert page.evaluate("studio.backdrop.photos.map(p => p.name)") == ["photos/front.png"]
+    assert page.evaluate("document.getElementById('photo-opacity').value") == "0.7"
+    box = page.locator("#viewport").bounding_box()
+    for (u, v), eye in zip(clicked, server.known["eyes_in_view"][::-1]):      # left to right: r, l
+        at = page.evaluate("([u, v]) => studio.backdrop.photoToPage('photos/front.png', u, v)", [u, v])
+        assert abs(at["x"] - box["x"] - eye[0]) < 1.0 and abs(at["y"] - box["y"] - eye[1]) < 1.0, (at, eye)
+    assert page.errors == []
