@@ -57,10 +57,27 @@ def test_the_webdataset_library_reads_the_shards(one_worker):
     assert "| seed | `5` |" in card and "| default | 4 |" in card and "ray" in card
 
 
-def test_huggingface_datasets_reads_the_shards_when_installed(one_worker):
-    datasets = pytest.importorskip("datasets")
-    loaded = datasets.load_dataset("webdataset", data_dir=str(one_worker / "train"), split="train")
+@pytest.fixture
+def offline_datasets(tmp_path, monkeypatch):
+    """Hugging Face `datasets`, kept off the network and out of the user's cache."""
+    monkeypatch.setenv("HF_DATASETS_OFFLINE", "1")
+    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
+    monkeypatch.setenv("HF_HOME", str(tmp_path / "hf-home"))
+    monkeypatch.setenv("HF_DATASETS_CACHE", str(tmp_path / "hf-cache"))
+    import datasets
+
+    return datasets
+
+
+def test_huggingface_datasets_reads_the_shards(one_worker, offline_datasets, tmp_path):
+    loaded = offline_datasets.load_dataset("webdataset", data_dir=str(one_worker / "train"), split="train",
+                                           cache_dir=str(tmp_path / "hf-cache"))
     assert len(loaded) == 4
+    first = loaded[0]
+    assert first["png"].size == (64, 64)
+    labels = first["json"]
+    assert labels["index"] == 0 and labels["seed"] == 5
+    assert 0.0 <= labels["aus"]["AU12_r"] <= 5.0
 
 
 def read_shards(folder):
@@ -74,7 +91,7 @@ def read_shards(folder):
     return out
 
 
-def test_labels_agree_with_the_pixels(ray_cluster, tmp_path):
+def test_labels_agree_with_the_pixels(ray_cluster, tmp_path, offline_datasets):
     out = tmp_path / "ds"
     assert main(["dataset", "--out", str(out), "--count", "4", "--seed", "11", "--size", "256",
                  "--shard-size", "2", "--workers", "2", "--gaze"]) == 0
@@ -156,12 +173,11 @@ def test_imagefolder_has_metadata_for_every_image(ray_cluster, tmp_path):
         assert (out / "train" / row["file_name"]).is_file()
         assert (out / "train" / row["mask_file"]).is_file()
         assert "AU12_r" in row and "AU12_c" in row
-    try:
-        import datasets
-    except ImportError:
-        return
-    loaded = datasets.load_dataset("imagefolder", data_dir=str(out / "train"), split="train")
+    loaded = offline_datasets.load_dataset("imagefolder", data_dir=str(out / "train"), split="train",
+                                           cache_dir=str(tmp_path / "hf-cache"))
     assert len(loaded) == 3
+    assert [round(v, 6) for v in loaded["AU12_r"]] == [round(r["AU12_r"], 6) for r in rows]
+    assert loaded[0]["image"].size == (64, 64)
 
 
 def test_parquet_shards_hold_the_same_samples(one_worker, tmp_path):
