@@ -130,12 +130,18 @@ def run(args: argparse.Namespace) -> dict:
             figures["cpus"] = cluster_cpus()
             for size in sizes:
                 entry: dict = {}
+                runs: dict[int, list[tuple[float, float]]] = {1: [], 2: []}
+                plains: list[float] = []
+                for r in range(max(1, args.repeat)):
+                    # alternated, so a change in the machine's load falls on both paths alike
+                    for workers in (1, 2):
+                        runs[workers].append(_dataset_run(size, args.count, workers,
+                                                          folder / f"ds{size}_{workers}_{r}"))
+                    plains.append(_plain_in_subprocess(size, args.count))
                 for workers in (1, 2):
-                    runs = [_dataset_run(size, args.count, workers, folder / f"ds{size}_{workers}_{r}")
-                            for r in range(max(1, args.repeat))]
-                    rate, seconds = max(runs)
+                    rate, seconds = max(runs[workers])
                     entry[f"workers_{workers}"] = {"samples_per_s": round(rate, 3), "seconds": round(seconds, 2)}
-                plain = max(_plain_in_subprocess(size, args.count) for _ in range(max(1, args.repeat)))
+                plain = max(plains)
                 one, two = entry["workers_1"]["samples_per_s"], entry["workers_2"]["samples_per_s"]
                 entry["plain"] = {"samples_per_s": round(plain, 3)}
                 entry["ray_overhead"] = round(1.0 - one / plain, 3)
