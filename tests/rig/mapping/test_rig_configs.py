@@ -116,7 +116,9 @@ def test_shipped_noisy_sources_say_how_they_are_smoothed(path):
     import tomllib
 
     data = tomllib.loads(path.read_text())
-    schemes = {name: parse_url(url).protocol for name, url in data["devices"].items()}
+    # a device is a URL, or a table with its URL and options (`feedback = true`)
+    schemes = {name: parse_url(url["url"] if isinstance(url, dict) else url).protocol
+               for name, url in data["devices"].items()}
     rows = [(row["input"].split("/")[0], row) for row in data.get("control", [])]
     rows += [(row["device"], row) for row in data.get("tracker", [])]
     for device, row in rows:
