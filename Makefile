@@ -12,13 +12,16 @@ OUT    ?= out
 
 setup: gl-libs $(STAMP) gltf-validator
 
-# Khronos's glTF validator (npm), which the export tests run on the .glb files when node
-# is there; without npm the set-up goes on and those checks are skipped.
+# Khronos's glTF validator and three.js (npm), which the export tests run on the .glb files
+# (the validator with node, three.js in chromium) when they are there; without npm the
+# set-up goes on and those checks are skipped.
 GLTF_VALIDATOR := $(VENV)/node/node_modules/gltf-validator
+THREE_JS := $(VENV)/node/node_modules/three
+NPM_PACKAGES := gltf-validator@2.0.0-dev.3.10 three@0.187.0
 gltf-validator: $(STAMP)
-	@test -d $(GLTF_VALIDATOR) || ! command -v npm >/dev/null 2>&1 || \
-	  npm install --silent --no-audit --no-fund --prefix $(VENV)/node gltf-validator@2.0.0-dev.3.10 >/dev/null 2>&1 || \
-	  echo "note: could not install gltf-validator with npm; the glTF validation test will be skipped"
+	@test -d $(GLTF_VALIDATOR) -a -d $(THREE_JS) || ! command -v npm >/dev/null 2>&1 || \
+	  npm install --silent --no-audit --no-fund --prefix $(VENV)/node $(NPM_PACKAGES) >/dev/null 2>&1 || \
+	  echo "note: could not install gltf-validator and three with npm; the glTF validation and three.js tests will be skipped"
 
 # Headless OpenGL (EGL + Mesa llvmpipe) comes from Debian packages, not from PyPI.
 gl-libs:
