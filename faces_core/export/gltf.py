@@ -35,6 +35,19 @@ SHAPE_TOLERANCE = 4e-5
 #: a strand vertex moved by less than this (head units: 0.25 micrometres, float noise of the
 #: ribbons rebuilt on the moved skin) counts as unmoved
 STRAND_TOLERANCE = 1e-6
+#: morph targets per mesh that three.js plays on any WebGL2 device. three.js (r187,
+#: WebGLMorphtargets.js) keeps a mesh's targets as the layers of one texture array and
+#: declares `uniform float morphTargetInfluences[MORPHTARGETS_COUNT]` in its vertex
+#: shader; WebGL2 promises only 256 texture layers and 256 vertex uniform vectors, of which
+#: three's own vertex uniforms (matrices, skinning, morph texture size) take a share. A
+#: longer baked take is written as several meshes of at most this many targets, each shown
+#: (scaled to metres) only during its frames.
+MAX_MORPH_TARGETS = 200
+
+
+def morph_blocks(count: int, size: int = MAX_MORPH_TARGETS) -> list[tuple[int, int]]:
+    """(start, stop) of each block of at most `size` targets, in order, covering `count`."""
+    return [(start, min(start + size, count)) for start in range(0, max(count, 1), size)]
 
 
 def srgb_to_linear(c: float) -> float:
@@ -150,7 +163,7 @@ def build_gltf(baked: BakedFrames, colors: dict | None = None,
     tri_material = triangle_materials(head)
     triangles = np.asarray(head.triangles, dtype=np.int64)
     index_dtype, index_type = ("<u2", gl.UNSIGNED_SHORT) if head.vertex_count <= 0xFFFF else ("<u4", gl.UNSIGNED_INT)
-    primitives = []
+    parts = []          # (indices accessor, material) of each primitive, shared by every block
     for m, material in enumerate(head.material_names):
         chosen = triangles[tri_material == m]
         if not len(chosen):
@@ -160,42 +173,71 @@ def build_gltf(baked: BakedFrames, colors: dict | None = None,
                 baseColorFactor=[1.0, 1.0, 1.0, 1.0], metallicFactor=0.0, roughnessFactor=0.25 if material in
                 ("sclera", "iris", "pupil", "teeth") else 0.6)))
         flat = chosen.reshape(-1).astype(index_dtype)
-        indices = blob.accessor(gl.Accessor(
+        parts.append((blob.accessor(gl.Accessor(
             bufferView=blob.view(flat, gl.ELEMENT_ARRAY_BUFFER), componentType=index_type, count=len(flat),
-            type=gl.SCALAR, min=[int(flat.min())], max=[int(flat.max())], name=f"{material} triangles"))
-        primitives.append(gl.Primitive(attributes=gl.Attributes(POSITION=position, NORMAL=normal, COLOR_0=color),
-                                       indices=indices, material=len(gltf.materials) - 1,
-                                       targets=[dict(t) for t in targets]))
+            type=gl.SCALAR, min=[int(flat.min())], max=[int(flat.max())], name=f"{material} triangles")),
+            len(gltf.materials) - 1))
 
-    weights = [float(w) for w in morphs.weights[0]]   # without the animation a viewer shows the first frame
-    gltf.meshes.append(gl.Mesh(name=head.name or "head", primitives=primitives, weights=weights,
-                               extras={"targetNames": names}))
-    gltf.nodes.append(gl.Node(name=head.name or "head", mesh=0, scale=[METRES_PER_UNIT] * 3))
-    strands = _add_strands(gltf, blob, head, target_positions, names, weights, colors,
-                           STRAND_TOLERANCE if exact else SHAPE_TOLERANCE)
-    meshes = [0, 1] if strands else [0]
+    blocks = morph_blocks(len(names))
+    if len(blocks) > 1 and not exact:
+        raise UserError(f"{len(names)} morph targets: three.js on WebGL2 takes at most {MAX_MORPH_TARGETS} "
+                        "per mesh; ask for fewer --correctives")
+    block_nodes: list[list[int]] = []     # per block: its head node, and its brows and lashes node
+    strand_parts: dict = {}
+    for start, stop in blocks:
+        shown = start == 0      # without the animation a viewer shows the first frame
+        weights = [float(w) for w in morphs.weights[0, start:stop]]
+        label = head.name or "head"
+        if len(blocks) > 1:
+            label += f" frames {morphs.frames[start]}-{morphs.frames[stop - 1]}"
+        gltf.meshes.append(gl.Mesh(name=label, weights=weights, extras={"targetNames": names[start:stop]}, primitives=[
+            gl.Primitive(attributes=gl.Attributes(POSITION=position, NORMAL=normal, COLOR_0=color), indices=indices,
+                         material=material, targets=[dict(t) for t in targets[start:stop]])
+            for indices, material in parts]))
+        gltf.nodes.append(gl.Node(name=label, mesh=len(gltf.meshes) - 1,
+                                  scale=[METRES_PER_UNIT if shown else 0.0] * 3))
+        nodes = [len(gltf.nodes) - 1]
+        if _add_strands(gltf, blob, head, target_positions[start:stop], names[start:stop], weights, colors,
+                        STRAND_TOLERANCE if exact else SHAPE_TOLERANCE, strand_parts, shown):
+            nodes.append(len(gltf.nodes) - 1)
+        block_nodes.append(nodes)
+    meshes = block_nodes[0]
     posed = morphs.rotations is not None and morphs.pivot is not None
     if posed:
         _add_neck(gltf, blob, morphs, meshes)
-    gltf.scenes.append(gl.Scene(nodes=[0] + ([len(gltf.nodes) - 3] if posed else meshes[1:])))
+    gltf.scenes.append(gl.Scene(nodes=[0, len(gltf.nodes) - 3] if posed else
+                                [node for nodes in block_nodes for node in nodes]))
     gltf.scene = 0
 
-    time_acc, out_acc = weight_curves(blob, morphs.times, morphs.weights)
     interpolation = gl.ANIM_STEP if morphs.interpolation == "STEP" else gl.ANIM_LINEAR
-    gltf.animations.append(gl.Animation(
-        name="performance", samplers=[gl.AnimationSampler(input=time_acc, output=out_acc,
-                                                          interpolation=interpolation)],
-        channels=[gl.AnimationChannel(sampler=0, target=gl.AnimationChannelTarget(node=node, path=gl.WEIGHTS))
-                  for node in meshes]))
+    animation = gl.Animation(name="performance")
+    gltf.animations.append(animation)
+    time_acc = None
+    for (start, stop), nodes in zip(blocks, block_nodes):
+        time_acc, out_acc = weight_curves(blob, morphs.times, morphs.weights[:, start:stop], time_acc)
+        animation.samplers.append(gl.AnimationSampler(input=time_acc, output=out_acc, interpolation=interpolation))
+        animation.channels += [gl.AnimationChannel(sampler=len(animation.samplers) - 1,
+                                                   target=gl.AnimationChannelTarget(node=node, path=gl.WEIGHTS))
+                               for node in nodes]
+    if len(blocks) > 1:         # each block's nodes are shown (scaled to metres) only during its frames
+        for (start, stop), nodes in zip(blocks, block_nodes):
+            scale = np.zeros((len(morphs.times), 3), dtype="<f4")
+            scale[start:stop] = METRES_PER_UNIT
+            shown = blob.accessor(gl.Accessor(bufferView=blob.view(scale), componentType=gl.FLOAT, count=len(scale),
+                                              type=gl.VEC3, name=f"frames {morphs.frames[start]}- shown"))
+            animation.samplers.append(gl.AnimationSampler(input=time_acc, output=shown, interpolation=gl.ANIM_STEP))
+            animation.channels += [gl.AnimationChannel(sampler=len(animation.samplers) - 1,
+                                                       target=gl.AnimationChannelTarget(node=node, path=gl.SCALE))
+                                   for node in nodes]
     if posed:
         from faces_core.export.avatar import quaternion
 
         quats = np.array([quaternion(r) for r in morphs.rotations], dtype="<f4")
         rotation = blob.accessor(gl.Accessor(bufferView=blob.view(quats), componentType=gl.FLOAT,
                                              count=len(quats), type=gl.VEC4, name="head rotation"))
-        animation = gltf.animations[-1]
         animation.samplers.append(gl.AnimationSampler(input=time_acc, output=rotation, interpolation=gl.ANIM_LINEAR))
-        animation.channels.append(gl.AnimationChannel(sampler=1, target=gl.AnimationChannelTarget(
+        animation.channels.append(gl.AnimationChannel(sampler=len(animation.samplers) - 1,
+                                                      target=gl.AnimationChannelTarget(
             node=len(gltf.nodes) - 1, path=gl.ROTATION)))
     data = blob.bytes()
     gltf.buffers.append(gl.Buffer(byteLength=len(data)))
@@ -246,17 +288,27 @@ def _add_neck(gltf: gl.GLTF2, blob: _Blob, morphs: MorphAnimation, meshes: list[
 
 
 def _add_strands(gltf: gl.GLTF2, blob: _Blob, head, target_positions: np.ndarray, names: list[str],
-                 weights: list[float], colors: dict | None, tolerance: float = STRAND_TOLERANCE) -> bool:
-    """The natural look's brows and lashes (faces_core/render/hair.py) as a second mesh of
-    flat ribbons in the hair colour, with one morph target per frame as the head has, so
-    they ride on the skin in the viewer too. False when the head grows none."""
+                 weights: list[float], colors: dict | None, tolerance: float = STRAND_TOLERANCE,
+                 shared: dict | None = None, shown: bool = True) -> bool:
+    """The natural look's brows and lashes (faces_core/render/hair.py) as a mesh of flat
+    ribbons in the hair colour, with the head's morph targets, so they ride on the skin in
+    the viewer too; `shared` keeps the ribbons' rest, triangles and material for the next
+    block of targets. False when the head grows none."""
     from faces_core.render.hair import flat_ribbons, head_strands, ribbon_indices
 
-    strands = head_strands(head)
+    shared = {} if shared is None else shared
+    if "strands" not in shared:
+        shared["strands"] = head_strands(head)
+    strands = shared["strands"]
     if strands is None:
         return False
     rest = flat_ribbons(strands, head.positions)
-    position = blob.vec3(rest, "strand rest positions")
+    if "position" in shared:
+        _add_strand_mesh(gltf, shared, names, weights, [
+            {gl.POSITION: blob.delta(flat_ribbons(strands, target_positions[i]) - rest, f"{name} strands", tolerance)}
+            for i, name in enumerate(names)], shown)
+        return True
+    shared["position"] = blob.vec3(rest, "strand rest positions")
     targets = [{gl.POSITION: blob.delta(flat_ribbons(strands, target_positions[i]) - rest, f"{name} strands",
                                          tolerance)}
                for i, name in enumerate(names)]
@@ -268,21 +320,32 @@ def _add_strands(gltf: gl.GLTF2, blob: _Blob, head, target_positions: np.ndarray
     r, g, b = (srgb_to_linear(float(c)) for c in hair)
     gltf.materials.append(gl.Material(name="strands", doubleSided=True, pbrMetallicRoughness=gl.PbrMetallicRoughness(
         baseColorFactor=[r, g, b, 1.0], metallicFactor=0.0, roughnessFactor=0.5)))
-    gltf.meshes.append(gl.Mesh(name="brows and lashes", weights=list(weights), extras={"targetNames": names},
-                               primitives=[gl.Primitive(attributes=gl.Attributes(POSITION=position), indices=indices,
-                                                        material=len(gltf.materials) - 1, targets=targets)]))
-    gltf.nodes.append(gl.Node(name="brows and lashes", mesh=1, scale=[METRES_PER_UNIT] * 3))
+    shared["indices"], shared["material"] = indices, len(gltf.materials) - 1
+    _add_strand_mesh(gltf, shared, names, weights, targets, shown)
     return True
 
 
-def weight_curves(blob: _Blob, times: np.ndarray, weights: np.ndarray) -> tuple[int, int]:
-    """The keyframe times and weights accessors of a `weights` channel (F x T values, frame
-    by frame); sparse when most weights are zero (baked frames: one target on per frame)."""
+def _add_strand_mesh(gltf: gl.GLTF2, shared: dict, names: list[str], weights: list[float], targets: list[dict],
+                     shown: bool) -> None:
+    gltf.meshes.append(gl.Mesh(name="brows and lashes", weights=list(weights), extras={"targetNames": names},
+                               primitives=[gl.Primitive(attributes=gl.Attributes(POSITION=shared["position"]),
+                                                        indices=shared["indices"], material=shared["material"],
+                                                        targets=targets)]))
+    gltf.nodes.append(gl.Node(name="brows and lashes", mesh=len(gltf.meshes) - 1,
+                              scale=[METRES_PER_UNIT if shown else 0.0] * 3))
+
+
+def weight_curves(blob: _Blob, times: np.ndarray, weights: np.ndarray,
+                  time_acc: int | None = None) -> tuple[int, int]:
+    """The keyframe times (`time_acc` when already written) and weights accessors of a
+    `weights` channel (F x T values, frame by frame); sparse when most weights are zero
+    (baked frames: one target on per frame)."""
     times = np.asarray(times, dtype="<f4")
     f = len(times)
-    time_acc = blob.accessor(gl.Accessor(bufferView=blob.view(times), componentType=gl.FLOAT, count=f,
-                                         type=gl.SCALAR, min=[float(times[0])], max=[float(times[-1])],
-                                         name="frame times"))
+    if time_acc is None:
+        time_acc = blob.accessor(gl.Accessor(bufferView=blob.view(times), componentType=gl.FLOAT, count=f,
+                                             type=gl.SCALAR, min=[float(times[0])], max=[float(times[-1])],
+                                             name="frame times"))
     flat = np.asarray(weights, dtype="<f4").reshape(-1)
     nonzero = np.flatnonzero(flat)
     if 0 < len(nonzero) and len(nonzero) * 8 < len(flat) * 4:

@@ -145,8 +145,20 @@ def run(args: argparse.Namespace) -> int:
             raise UserError("--correctives goes with --shapes arkit (or aus)")
         written = export_animation(animation, args.out, list(frames), colors=colors, aus=args.aus)
         print(f"wrote {span} to {' and '.join(str(p) for p in written)}")
+        _note_blocks(args.out, len(frames))
         return 0
     return _named_shapes(animation, list(frames), colors, args, span)
+
+
+def _note_blocks(out: Path, frames: int) -> None:
+    """Say so when a baked glTF went out in blocks (faces_core.export.gltf.MAX_MORPH_TARGETS)."""
+    from faces_core.export.gltf import MAX_MORPH_TARGETS, morph_blocks
+
+    if export_format(out) == "gltf" and frames > MAX_MORPH_TARGETS:
+        print(f"{frames} frames are more morph targets than three.js plays on one mesh on every WebGL2 "
+              f"device ({MAX_MORPH_TARGETS}): written as {len(morph_blocks(frames))} meshes of at most "
+              f"{MAX_MORPH_TARGETS} frames, each shown during its own frames; --shapes arkit writes 52 targets "
+              "for the whole take")
 
 
 def _frame_levels(animation, frames: list[int]) -> tuple[object, list[dict[str, float]]]:

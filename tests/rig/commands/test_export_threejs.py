@@ -96,7 +96,7 @@ new GLTFLoader().loadAsync(new URLSearchParams(location.search).get('file')).the
       scene.updateMatrixWorld(true);
       renderer.render(scene, camera);
       const mesh = head.find(m => m.geometry.attributes.position.count === count
-                                  && m.getWorldScale(new THREE.Vector3()).x > 0);
+                                  && m.matrixWorld.determinant() !== 0);
       const p = mesh.getVertexPosition(vertex, new THREE.Vector3());
       if (mesh.isSkinnedMesh) mesh.applyBoneTransform(vertex, p);
       p.applyMatrix4(mesh.matrixWorld).project(camera);
@@ -210,6 +210,54 @@ def test_threejs_plays_the_arkit_export(browser, site, script, capsys):
         assert duration == pytest.approx(20 / FPS, abs=1e-4)
         _check_playback(page, (0.0, duration), load_head(None), Path(os.environ["FACES_THREE_SHOTS"])
                         if os.environ.get("FACES_THREE_SHOTS") else None)
+        assert errors == []
+    finally:
+        page.close()
+
+
+LONG = 250          # frames: more morph targets than three.js plays on one mesh on every WebGL2 device
+
+
+def _long_script(folder: Path) -> Path:
+    path = folder / "long.scr"
+    path.write_text(SCRIPT.replace("END_FRAME 20", f"END_FRAME {LONG - 1}"))
+    return path
+
+
+def test_a_long_baked_export_goes_out_in_blocks_three_plays(browser, site, tmp_path, capsys):
+    """--baked past MAX_MORPH_TARGETS frames: meshes of at most that many targets, each shown
+    (scaled to metres) only during its own frames, valid glTF, and three.js plays across them."""
+    import pygltflib as gl
+
+    from faces_core.export.baked import METRES_PER_UNIT
+    from faces_core.export.gltf import MAX_MORPH_TARGETS
+    from faces_core.head.load import load_head
+    from test_export import _accessor_array
+    from test_export_shapes import validate
+
+    root, url = site
+    out = root / "long.glb"
+    assert main(["export", str(_long_script(tmp_path)), "--out", str(out), "--baked"]) == 0
+    text = capsys.readouterr().out
+    assert f"{LONG} frames are more morph targets than three.js plays" in text and "2 meshes of at most 200" in text
+    gltf = gl.GLTF2.load(str(out))
+    blob = gltf.binary_blob()
+    heads = [m for m in gltf.meshes if m.name.startswith("default frames")]
+    assert [len(m.extras["targetNames"]) for m in heads] == [MAX_MORPH_TARGETS, LONG - MAX_MORPH_TARGETS]
+    assert sum((m.extras["targetNames"] for m in heads), []) == [f"frame_{t}" for t in range(LONG)]
+    assert all(len(p.targets) <= MAX_MORPH_TARGETS for m in gltf.meshes for p in m.primitives)
+    animation = gltf.animations[0]
+    scales = {gltf.nodes[c.target.node].name: _accessor_array(gltf, blob, animation.samplers[c.sampler].output)
+              for c in animation.channels if c.target.path == gl.SCALE}
+    first, second = (scales[m.name].reshape(LONG, 3)[:, 0] for m in heads)
+    assert np.all(first[:MAX_MORPH_TARGETS] == METRES_PER_UNIT) and np.all(first[MAX_MORPH_TARGETS:] == 0)
+    assert np.all(second == METRES_PER_UNIT - first)
+    validate(out, tmp_path)
+
+    page, errors = _load(browser, url, "long.glb")
+    try:
+        assert max(page.evaluate("window.player.targets")) == MAX_MORPH_TARGETS
+        _check_playback(page, (20 / FPS, 240 / FPS), load_head(None))      # frame 20, first block; 240, second
         assert errors == []
     finally:
         page.close()
