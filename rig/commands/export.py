@@ -170,14 +170,20 @@ def _frame_levels(animation, frames: list[int]) -> tuple[object, list[dict[str, 
     return engine, [resolved_levels(engine, animation.state(t).intensities) for t in frames]
 
 
-def _arkit_weights(levels: list[dict[str, float]]) -> np.ndarray:
-    """(F, 52) ARKit weights: the ARKit -> FACS table read backwards (rig.show.arkit_out)."""
+def _arkit_weights(engine, levels: list[dict[str, float]], states: list) -> np.ndarray:
+    """(F, 52) ARKit weights: the ARKit -> FACS table read backwards (rig.show.arkit_out);
+    the eyeLook* shapes from where each eye looks (its gaze target and AU61-AU66)."""
     from devices.arkit import BLENDSHAPES
+    from faces_core.export.shapes import eye_angles
     from rig.mapping.face_table import load_face_table
-    from rig.show.arkit_out import blendshape_values
+    from rig.show.arkit_out import blendshape_values, eye_look_values
 
     inverse = load_face_table().inverse()
-    rows = [blendshape_values(values, inverse) for values in levels]
+    rows = []
+    for values, state in zip(levels, states):
+        row = blendshape_values(values, inverse)
+        row.update(eye_look_values(eye_angles(engine, state.intensities, state.gaze), inverse, engine.table.actions))
+        rows.append(row)
     return np.array([[row.get(name, 0.0) for name in BLENDSHAPES] for row in rows], dtype=np.float32)
 
 
@@ -203,7 +209,7 @@ def _named_shapes(animation, frames: list[int], colors: dict, args: argparse.Nam
             au = route.targets[0] if route is not None and route.targets and not route.bipolar else None
             aus[name] = {au: 1.0} if au is not None and au in engine.action_names() else {}
         names = list(BLENDSHAPES)
-        weights = _arkit_weights(levels)
+        weights = _arkit_weights(engine, levels, baked.states)
     else:
         names = [name for name in levels[0] if not moves_the_head(engine, name)]
         aus = {name: {name: 1.0} for name in names}
@@ -239,7 +245,7 @@ def _onto_avatar(animation, frames: list[int], args: argparse.Namespace) -> int:
 
     baked = bake(animation, frames, geometry=False)
     engine, levels = _frame_levels(animation, baked.frames)
-    weights = _arkit_weights(levels)
+    weights = _arkit_weights(engine, levels, baked.states)
     rotations = [head_rotation(engine, animation.state(t).intensities) for t in baked.frames]
     report = animate_avatar(args.avatar, args.out, list(BLENDSHAPES), baked.times, weights, rotations)
     print(f"wrote {count(len(frames), 'frame')} at {animation.fps:g} fps onto {args.avatar} as {args.out}: "

@@ -59,6 +59,26 @@ def gaze_angles(values: Mapping[str, float]) -> dict[str, float] | None:
     return out
 
 
+def eye_look_values(angles, inverse: Mapping[str, list[str]], actions: Mapping) -> dict[str, float]:
+    """The eyeLook* blendshapes of each eye's (yaw, pitch) (radians, left eye first): the
+    inverse of reading them in, where eyeLookOutLeft at w drives AU61L at w and so turns the
+    eye by w times AU61's turn (its `gaze` in the AU table, `actions`). A shape whose action
+    unit turns the eye takes the eye's angle along that turn over the turn at full
+    intensity, within 0..1."""
+    out: dict[str, float] = {}
+    for target, shapes in inverse.items():
+        action = actions.get(_unsided(target))
+        side = target[-1:] if target != _unsided(target) else ""
+        if action is None or side not in ("L", "R") or not (action.gaze_yaw or action.gaze_pitch):
+            continue
+        yaw, pitch = angles[0 if side == "L" else 1]
+        turn = (action.gaze_yaw, action.gaze_pitch)
+        w = (yaw * turn[0] + pitch * turn[1]) / (turn[0] ** 2 + turn[1] ** 2)
+        for shape in shapes:
+            out[shape] = float(min(max(w, 0.0), 1.0))
+    return out
+
+
 class ArkitChannels:
     """The 61 channels (devices.arkit.CHANNELS order) of a frame, as Live Link Face sends
     them; the table is read backwards once, each frame only looks values up."""

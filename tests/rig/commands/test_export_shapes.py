@@ -111,24 +111,25 @@ def test_correctives_need_shapes(tmp_path, capsys):
     assert "--correctives goes with --shapes" in capsys.readouterr().err
 
 
-def build_avatar(path):
-    """A quad with three ARKit-named targets (PascalCase, camelCase, _L) and a head node."""
+def build_avatar(path, names=("MouthSmileLeft", "jawopen", "eyeBlink_L")):
+    """A quad with ARKit-named targets (by default three: PascalCase, camelCase, _L) and a head node."""
     gltf = gl.GLTF2(asset=gl.Asset(version="2.0"))
     points = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype="<f4")
     index = np.array([0, 1, 2, 0, 2, 3], dtype="<u2")
     delta = np.full((4, 3), 0.1, dtype="<f4")
-    blob = points.tobytes() + index.tobytes() + delta.tobytes() * 3
+    n = len(names)
+    blob = points.tobytes() + index.tobytes() + delta.tobytes() * n
     gltf.bufferViews = [gl.BufferView(buffer=0, byteOffset=0, byteLength=48),
                         gl.BufferView(buffer=0, byteOffset=48, byteLength=12)] + \
-        [gl.BufferView(buffer=0, byteOffset=60 + 48 * k, byteLength=48) for k in range(3)]
+        [gl.BufferView(buffer=0, byteOffset=60 + 48 * k, byteLength=48) for k in range(n)]
     gltf.accessors = [gl.Accessor(bufferView=0, componentType=gl.FLOAT, count=4, type=gl.VEC3,
                                   min=[0, 0, 0], max=[1, 1, 0]),
                       gl.Accessor(bufferView=1, componentType=gl.UNSIGNED_SHORT, count=6, type=gl.SCALAR)] + \
         [gl.Accessor(bufferView=2 + k, componentType=gl.FLOAT, count=4, type=gl.VEC3,
-                     min=[0.1] * 3, max=[0.1] * 3) for k in range(3)]
+                     min=[0.1] * 3, max=[0.1] * 3) for k in range(n)]
     gltf.meshes = [gl.Mesh(primitives=[gl.Primitive(attributes=gl.Attributes(POSITION=0), indices=1,
-                                                    targets=[{"POSITION": 2 + k} for k in range(3)])],
-                           weights=[0, 0, 0], extras={"targetNames": ["MouthSmileLeft", "jawopen", "eyeBlink_L"]})]
+                                                    targets=[{"POSITION": 2 + k} for k in range(n)])],
+                           weights=[0] * n, extras={"targetNames": list(names)})]
     gltf.nodes = [gl.Node(name="Hips", children=[1]), gl.Node(name="Head", children=[2]), gl.Node(name="Face", mesh=0)]
     gltf.scenes = [gl.Scene(nodes=[0])]
     gltf.scene = 0
@@ -267,3 +268,75 @@ def test_a_script_exports_as_named_shapes(tmp_path, capsys):
     mean = float(text.split("linear approximation: mean ")[1].split(" mm")[0])
     assert 0.0 < mean < 5.0
     validate(out, tmp_path)
+
+
+GAZE_SCRIPT = """\
+GAZE both
+START_FRAME 0
+END_FRAME 10
+START_TARGET 0 0 2
+END_TARGET 0.6 0.4 1.5
+LAW linear
+"""
+EYE_LOOKS = [f"eyeLook{way}{side}" for side in ("Left", "Right") for way in ("Up", "Down", "In", "Out")]
+
+
+def _expected_eye_looks(point):
+    """eyeLook* of both eyes looking at `point`, worked out from the eye centres: yaw over
+    AU61's 0.5 rad, pitch over AU63's 0.35 rad (the AU table), as ARKit input drives them."""
+    from faces_core.engine.engine import Engine
+    from faces_core.head.load import load_head
+
+    engine = Engine(load_head(None))
+    out = {}
+    for eye, side, inward in zip(engine.eyes, ("Left", "Right"), (-1, 1)):
+        d = np.asarray(point, dtype=float) - eye.center
+        yaw, pitch = np.arctan2(d[0], d[2]), np.arctan2(d[1], np.hypot(d[0], d[2]))
+        out[f"eyeLookUp{side}"], out[f"eyeLookDown{side}"] = (min(pitch / 0.35, 1.0), 0.0) if pitch > 0 \
+            else (0.0, min(-pitch / 0.4, 1.0))
+        turn = min(abs(yaw) / 0.5, 1.0)
+        towards_nose = np.sign(yaw) == inward
+        out[f"eyeLookIn{side}"], out[f"eyeLookOut{side}"] = (turn, 0.0) if towards_nose else (0.0, turn)
+    return out
+
+
+def test_gaze_goes_out_as_eye_look_shapes(tmp_path, capsys, monkeypatch):
+    """The eyes focus on the script's gaze point: --shapes arkit and --avatar carry where they
+    look as eyeLook* weights (the inverse of ARKit input), and the linear sum misses the eyes less."""
+    from devices.arkit import BLENDSHAPES
+    import rig.show.arkit_out as arkit_out
+
+    script = tmp_path / "gaze.scr"
+    script.write_text(GAZE_SCRIPT)
+    out = tmp_path / "gaze.glb"
+    assert main(["export", str(script), "--out", str(out), "--shapes", "arkit"]) == 0
+    with_looks = float(capsys.readouterr().out.split("linear approximation: mean ")[1].split(" mm")[0])
+    gltf = gl.GLTF2.load(str(out))
+    weights = _accessor_array(gltf, gltf.binary_blob(), gltf.animations[0].samplers[0].output).reshape(11, 52)
+    expected = _expected_eye_looks((0.6, 0.4, 1.5))
+    for name in EYE_LOOKS:
+        assert weights[-1, BLENDSHAPES.index(name)] == pytest.approx(expected[name], abs=1e-3), name
+    # the subject's left and up: the left eye looks out, the right eye in, both up
+    assert weights[-1, BLENDSHAPES.index("eyeLookOutLeft")] > 0.3
+    assert weights[-1, BLENDSHAPES.index("eyeLookInRight")] > 0.3
+    # at the start the eyes focus on a point 2 units ahead, below them: both turn in and down
+    start = _expected_eye_looks((0.0, 0.0, 2.0))
+    assert weights[0, [BLENDSHAPES.index(n) for n in EYE_LOOKS]] == pytest.approx([start[n] for n in EYE_LOOKS],
+                                                                                  abs=1e-3)
+    assert start["eyeLookInLeft"] > 0.05 and start["eyeLookInRight"] > 0.05
+    validate(out, tmp_path)
+
+    avatar = build_avatar(tmp_path / "avatar.glb", names=("EyeLookOutLeft", "eyeLookIn_R", "eyeLookUpLeft"))
+    animated = tmp_path / "animated.glb"
+    assert main(["export", str(script), "--avatar", str(avatar), "--out", str(animated)]) == 0
+    assert "3 ARKit shapes matched" in capsys.readouterr().out
+    gltf = gl.GLTF2.load(str(animated))
+    sampler = [c for c in gltf.animations[0].channels if c.target.path == "weights"][0].sampler
+    onto = _accessor_array(gltf, gltf.binary_blob(), gltf.animations[0].samplers[sampler].output).reshape(11, 3)
+    assert onto[-1] == pytest.approx([expected["eyeLookOutLeft"], expected["eyeLookInRight"],
+                                      expected["eyeLookUpLeft"]], abs=1e-3)
+
+    monkeypatch.setattr(arkit_out, "eye_look_values", lambda *args: {})     # the eyes left out
+    assert main(["export", str(script), "--out", str(tmp_path / "still.glb"), "--shapes", "arkit"]) == 0
+    without = float(capsys.readouterr().out.split("linear approximation: mean ")[1].split(" mm")[0])
+    assert with_looks < 0.7 * without
