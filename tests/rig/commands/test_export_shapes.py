@@ -340,3 +340,20 @@ def test_gaze_goes_out_as_eye_look_shapes(tmp_path, capsys, monkeypatch):
     assert main(["export", str(script), "--out", str(tmp_path / "still.glb"), "--shapes", "arkit"]) == 0
     without = float(capsys.readouterr().out.split("linear approximation: mean ")[1].split(" mm")[0])
     assert with_looks < 0.7 * without
+
+
+def test_keys_fall_on_whole_frames_at_the_takes_rate(tmp_path):
+    """One key per exported frame, the first at 0 s and then 1/fps apart (the take is 30 fps):
+    Blender's importer puts a key at its time times the scene's frame rate, so with the
+    scene at the take's rate every key lands on a whole frame, the first on frame 0."""
+    take = recorded_take(tmp_path / "take")
+    avatar = build_avatar(tmp_path / "avatar.glb")
+    for name, extra in (("arkit.glb", ["--shapes", "arkit"]), ("baked.glb", ["--baked"]),
+                        ("avatar.glb", ["--avatar", str(avatar)])):
+        out = tmp_path / f"out-{name}"
+        assert main(["export", str(take), "--out", str(out), "--frames", "2:7", *extra]) == 0
+        gltf = gl.GLTF2.load(str(out))
+        blob = gltf.binary_blob()
+        for sampler in gltf.animations[0].samplers:
+            times = _accessor_array(gltf, blob, sampler.input)
+            assert np.allclose(times * 30, np.arange(6), atol=1e-4), name
