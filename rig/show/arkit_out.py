@@ -10,7 +10,11 @@ Link) is worked out here once:
   the positive AU's intensity less the negative one's, in the table's -1..1;
 - the eyes' yaw and pitch, when the frame has gaze targets, are the angles (radians) at
   which each eye looks at its gaze point, positive towards the subject's left (+x) and
-  up, as ``leftEyeYaw`` positive drives AU61L (eyes turn left) in the table.
+  up, as ``leftEyeYaw`` positive drives AU61L (eyes turn left) in the table;
+- the eyeLook* blendshapes, when the frame has gaze targets, are where each eye looks
+  (its gaze angles plus the eye AUs' turn) over the turn of the shape's AU at full
+  intensity (AU61: 0.5 rad), the inverse of reading them in; `faces export --shapes
+  arkit` and `--avatar` work them out the same way from the engine's eyes.
 """
 from __future__ import annotations
 
@@ -79,18 +83,44 @@ def eye_look_values(angles, inverse: Mapping[str, list[str]], actions: Mapping) 
     return out
 
 
+def live_eye_looks(values: Mapping[str, float], inverse: Mapping[str, list[str]],
+                   actions: Mapping) -> dict[str, float]:
+    """A live frame's eyeLook* blendshapes when it has gaze targets: each eye's angle
+    towards its gaze point (`gaze_angles`) plus the eye AUs' turn (AU61-AU66), as the
+    engine adds them, through `eye_look_values`; {} without gaze (the eye AUs then give
+    them through the table, as `blendshape_values` reads it)."""
+    angles = gaze_angles(values)
+    if angles is None:
+        return {}
+    turned = []
+    for eye, side, outwards in (("leftEye", "L", 1.0), ("rightEye", "R", -1.0)):
+        yaw, pitch = angles[eye + "Yaw"], angles[eye + "Pitch"]
+        for code, action in actions.items():
+            if action.gaze_yaw or action.gaze_pitch:
+                v = _value(values, code + side if action.bilateral else code)
+                yaw, pitch = yaw + v * action.gaze_yaw, pitch + v * action.gaze_pitch
+            if action.gaze_outward:
+                yaw += outwards * _value(values, code) * action.gaze_outward
+        turned.append((yaw, pitch))
+    return eye_look_values(turned, inverse, actions)
+
+
 class ArkitChannels:
     """The 61 channels (devices.arkit.CHANNELS order) of a frame, as Live Link Face sends
     them; the table is read backwards once, each frame only looks values up."""
 
     def __init__(self, table: FaceTable):
+        from faces_core.engine.actions import default_table
+
         self.inverse = table.inverse()
+        self.actions = default_table().actions
         routes = table.routes()
         #: angle -> (negative, positive) target, for the angles the table routes to AUs
         self.angle_targets = {name: routes[name].targets for name in ANGLES if routes[name].bipolar}
 
     def of(self, values: Mapping[str, float]) -> tuple[float, ...]:
         shapes = blendshape_values(values, self.inverse)
+        shapes.update(live_eye_looks(values, self.inverse, self.actions))
         angles = {name: _value(values, positive) - _value(values, negative)
                   for name, (negative, positive) in self.angle_targets.items()}
         angles.update(gaze_angles(values) or {})
