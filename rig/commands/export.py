@@ -31,7 +31,8 @@ examples:
 
 .glb/.gltf: the head with one colour per material and the animation as one morph target
 per frame, switched on one at a time (STEP weights); target names in
-mesh.extras.targetNames. .usd/.usda: mesh points time-sampled once per frame at
+mesh.extras.targetNames; past 200 frames, meshes of at most 200 targets, each shown
+during its own frames (three.js on any WebGL2 device). .usd/.usda: mesh points time-sampled once per frame at
 timeCodesPerSecond = fps. .pc2: import the .obj written beside it into Blender with its
 vertex order kept, then add a Mesh Cache modifier. .csv: frame, face_id, timestamp,
 confidence, success, gaze_angle_x/y, pose_Rx/Ry/Rz, AUxx_r (0-5) and AUxx_c columns.
