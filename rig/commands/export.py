@@ -188,6 +188,26 @@ def _arkit_weights(engine, levels: list[dict[str, float]], states: list) -> np.n
     return np.array([[row.get(name, 0.0) for name in BLENDSHAPES] for row in rows], dtype=np.float32)
 
 
+def _eye_columns(engine, names: list[str], states: list, weights: np.ndarray) -> None:
+    """--shapes aus: the eye-turning units' weights (in place) from where each eye looks, as
+    the eyeLook* shapes are: AU61L = the left eye's yaw / AU61's turn ..., within 0..1; the
+    eyes' angles carry AU65/AU66's turn too, so those are 0."""
+    from faces_core.export.shapes import eye_angles
+    from rig.show.arkit_out import eye_look_values
+
+    actions = engine.table.actions
+    code = {name: name[:-1] if name[-1:] in ("L", "R") and name[:-1] in actions else name for name in names}
+    turning = {name: [name] for name in names if code[name] in actions and name != code[name]
+               and (actions[code[name]].gaze_yaw or actions[code[name]].gaze_pitch)}
+    outward = [i for i, name in enumerate(names) if code[name] in actions and actions[code[name]].gaze_outward]
+    column = {name: i for i, name in enumerate(names)}
+    for f, state in enumerate(states):
+        looks = eye_look_values(eye_angles(engine, state.intensities, state.gaze), turning, actions)
+        for name, w in looks.items():
+            weights[f, column[name]] = w
+        weights[f, outward] = 0.0
+
+
 def _named_shapes(animation, frames: list[int], colors: dict, args: argparse.Namespace, span: str) -> int:
     from devices.arkit import BLENDSHAPES
     from faces_core.export import export_format, write_baked
@@ -215,6 +235,7 @@ def _named_shapes(animation, frames: list[int], colors: dict, args: argparse.Nam
         names = [name for name in levels[0] if not moves_the_head(engine, name)]
         aus = {name: {name: 1.0} for name in names}
         weights = np.array([[row[name] for name in names] for row in levels], dtype=np.float32)
+        _eye_columns(engine, names, baked.states, weights)
     from faces_core.export.shapes import head_rotation, neck_weights
 
     rotations = np.array([head_rotation(engine, animation.state(t).intensities) for t in baked.frames])

@@ -357,3 +357,20 @@ def test_keys_fall_on_whole_frames_at_the_takes_rate(tmp_path):
         for sampler in gltf.animations[0].samplers:
             times = _accessor_array(gltf, blob, sampler.input)
             assert np.allclose(times * 30, np.arange(6), atol=1e-4), name
+
+
+def test_aus_shapes_turn_the_eyes_where_they_look(tmp_path, capsys):
+    """--shapes aus: AU61L ... AU64R take where each eye looks, as the eyeLook* shapes do."""
+    script = tmp_path / "gaze.scr"
+    script.write_text(GAZE_SCRIPT)
+    out = tmp_path / "aus.glb"
+    assert main(["export", str(script), "--out", str(out), "--shapes", "aus"]) == 0
+    mean = float(capsys.readouterr().out.split("linear approximation: mean ")[1].split(" mm")[0])
+    gltf = gl.GLTF2.load(str(out))
+    names = gltf.meshes[0].extras["targetNames"]
+    weights = _accessor_array(gltf, gltf.binary_blob(), gltf.animations[0].samplers[0].output).reshape(11, -1)
+    expected = _expected_eye_looks((0.6, 0.4, 1.5))
+    for au, shape in (("AU61L", "eyeLookOutLeft"), ("AU61R", "eyeLookInRight"), ("AU63L", "eyeLookUpLeft"),
+                      ("AU62L", "eyeLookInLeft"), ("AU64R", "eyeLookDownRight")):
+        assert weights[-1, names.index(au)] == pytest.approx(expected[shape], abs=1e-3), au
+    assert mean < 0.1
