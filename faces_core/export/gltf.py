@@ -9,7 +9,10 @@ rest head) and a `weights` channel with STEP interpolation that turns exactly on
 on per frame. Per-action targets would be wrong here: the engine is not linear, and a
 viewer adds targets up linearly. Target names go in mesh.extras.targetNames (glTF 2.0
 spec, morph targets implementation note). A target whose deltas touch few vertices is a
-sparse accessor (its zeros are implied), and identical frames share one accessor.
+sparse accessor (its zeros are implied), and identical frames share one accessor. A take
+longer than MAX_MORPH_TARGETS frames is written as several meshes (blocks of frames)
+sharing the vertex array, each shown only during its frames by a STEP `scale` channel, so
+three.js plays it on any WebGL2 device.
 Positions stay in head units; the node's scale makes them metres.
 """
 from __future__ import annotations
