@@ -236,7 +236,13 @@ def _named_shapes(animation, frames: list[int], colors: dict, args: argparse.Nam
         aus = {name: {name: 1.0} for name in names}
         weights = np.array([[row[name] for name in names] for row in levels], dtype=np.float32)
         _eye_columns(engine, names, baked.states, weights)
+    from faces_core.export.gltf import MAX_MORPH_TARGETS
     from faces_core.export.shapes import head_rotation, neck_weights
+
+    if export_format(args.out) == "gltf" and len(names) + args.correctives > MAX_MORPH_TARGETS:
+        raise UserError(f"--correctives {args.correctives}: {len(names)} {args.shapes} targets and the correctives "
+                        f"come to more than the {MAX_MORPH_TARGETS} morph targets three.js plays on one mesh "
+                        f"on every WebGL2 device; ask for at most {MAX_MORPH_TARGETS - len(names)}")
 
     rotations = np.array([head_rotation(engine, animation.state(t).intensities) for t in baked.frames])
     morphs = named_morphs(baked, names, shape_targets(engine, aus), weights, rotations, engine.pose.pivot,

@@ -374,3 +374,11 @@ def test_aus_shapes_turn_the_eyes_where_they_look(tmp_path, capsys):
                       ("AU62L", "eyeLookInLeft"), ("AU64R", "eyeLookDownRight")):
         assert weights[-1, names.index(au)] == pytest.approx(expected[shape], abs=1e-3), au
     assert mean < 0.1
+
+
+def test_too_many_correctives_for_threejs_is_one_line(tmp_path, capsys):
+    take = recorded_take(tmp_path / "take")
+    out = tmp_path / "many.glb"
+    assert main(["export", str(take), "--out", str(out), "--shapes", "arkit", "--correctives", "149"]) == 2
+    err = capsys.readouterr().err
+    assert "ask for at most 148" in err and len(err.strip().splitlines()) == 1 and not out.exists()
