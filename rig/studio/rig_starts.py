@@ -117,7 +117,10 @@ def _with_device(text: str, device: str, url: str, where: str) -> str:
     devices = doc.get("devices")
     if devices is None or device not in devices:
         raise UserError(f"{where}: has no device {device!r} in [devices]")
-    devices[device] = url
+    if isinstance(devices[device], dict):      # a device table (`feedback = true` ...) keeps its options
+        devices[device]["url"] = url
+    else:
+        devices[device] = url
     return tomlkit.dumps(doc)
 
 
