@@ -31,7 +31,8 @@ examples:
 
 .glb/.gltf: the head with one colour per material and the animation as one morph target
 per frame, switched on one at a time (STEP weights); target names in
-mesh.extras.targetNames. .usd/.usda: mesh points time-sampled once per frame at
+mesh.extras.targetNames; past 200 frames, meshes of at most 200 targets, each shown
+during its own frames (three.js on any WebGL2 device). .usd/.usda: mesh points time-sampled once per frame at
 timeCodesPerSecond = fps. .pc2: import the .obj written beside it into Blender with its
 vertex order kept, then add a Mesh Cache modifier. .csv: frame, face_id, timestamp,
 confidence, success, gaze_angle_x/y, pose_Rx/Ry/Rz, AUxx_r (0-5) and AUxx_c columns.
@@ -145,8 +146,20 @@ def run(args: argparse.Namespace) -> int:
             raise UserError("--correctives goes with --shapes arkit (or aus)")
         written = export_animation(animation, args.out, list(frames), colors=colors, aus=args.aus)
         print(f"wrote {span} to {' and '.join(str(p) for p in written)}")
+        _note_blocks(args.out, len(frames))
         return 0
     return _named_shapes(animation, list(frames), colors, args, span)
+
+
+def _note_blocks(out: Path, frames: int) -> None:
+    """Say so when a baked glTF went out in blocks (faces_core.export.gltf.MAX_MORPH_TARGETS)."""
+    from faces_core.export.gltf import MAX_MORPH_TARGETS, morph_blocks
+
+    if export_format(out) == "gltf" and frames > MAX_MORPH_TARGETS:
+        print(f"{frames} frames are more morph targets than three.js plays on one mesh on every WebGL2 "
+              f"device ({MAX_MORPH_TARGETS}): written as {len(morph_blocks(frames))} meshes of at most "
+              f"{MAX_MORPH_TARGETS} frames, each shown during its own frames; --shapes arkit writes 52 targets "
+              "for the whole take")
 
 
 def _frame_levels(animation, frames: list[int]) -> tuple[object, list[dict[str, float]]]:
@@ -158,15 +171,41 @@ def _frame_levels(animation, frames: list[int]) -> tuple[object, list[dict[str, 
     return engine, [resolved_levels(engine, animation.state(t).intensities) for t in frames]
 
 
-def _arkit_weights(levels: list[dict[str, float]]) -> np.ndarray:
-    """(F, 52) ARKit weights: the ARKit -> FACS table read backwards (rig.show.arkit_out)."""
+def _arkit_weights(engine, levels: list[dict[str, float]], states: list) -> np.ndarray:
+    """(F, 52) ARKit weights: the ARKit -> FACS table read backwards (rig.show.arkit_out);
+    the eyeLook* shapes from where each eye looks (its gaze target and AU61-AU66)."""
     from devices.arkit import BLENDSHAPES
+    from faces_core.export.shapes import eye_angles
     from rig.mapping.face_table import load_face_table
-    from rig.show.arkit_out import blendshape_values
+    from rig.show.arkit_out import blendshape_values, eye_look_values
 
     inverse = load_face_table().inverse()
-    rows = [blendshape_values(values, inverse) for values in levels]
+    rows = []
+    for values, state in zip(levels, states):
+        row = blendshape_values(values, inverse)
+        row.update(eye_look_values(eye_angles(engine, state.intensities, state.gaze), inverse, engine.table.actions))
+        rows.append(row)
     return np.array([[row.get(name, 0.0) for name in BLENDSHAPES] for row in rows], dtype=np.float32)
+
+
+def _eye_columns(engine, names: list[str], states: list, weights: np.ndarray) -> None:
+    """--shapes aus: the eye-turning units' weights (in place) from where each eye looks, as
+    the eyeLook* shapes are: AU61L = the left eye's yaw / AU61's turn ..., within 0..1; the
+    eyes' angles carry AU65/AU66's turn too, so those are 0."""
+    from faces_core.export.shapes import eye_angles
+    from rig.show.arkit_out import eye_look_values
+
+    actions = engine.table.actions
+    code = {name: name[:-1] if name[-1:] in ("L", "R") and name[:-1] in actions else name for name in names}
+    turning = {name: [name] for name in names if code[name] in actions and name != code[name]
+               and (actions[code[name]].gaze_yaw or actions[code[name]].gaze_pitch)}
+    outward = [i for i, name in enumerate(names) if code[name] in actions and actions[code[name]].gaze_outward]
+    column = {name: i for i, name in enumerate(names)}
+    for f, state in enumerate(states):
+        looks = eye_look_values(eye_angles(engine, state.intensities, state.gaze), turning, actions)
+        for name, w in looks.items():
+            weights[f, column[name]] = w
+        weights[f, outward] = 0.0
 
 
 def _named_shapes(animation, frames: list[int], colors: dict, args: argparse.Namespace, span: str) -> int:
@@ -191,12 +230,19 @@ def _named_shapes(animation, frames: list[int], colors: dict, args: argparse.Nam
             au = route.targets[0] if route is not None and route.targets and not route.bipolar else None
             aus[name] = {au: 1.0} if au is not None and au in engine.action_names() else {}
         names = list(BLENDSHAPES)
-        weights = _arkit_weights(levels)
+        weights = _arkit_weights(engine, levels, baked.states)
     else:
         names = [name for name in levels[0] if not moves_the_head(engine, name)]
         aus = {name: {name: 1.0} for name in names}
         weights = np.array([[row[name] for name in names] for row in levels], dtype=np.float32)
+        _eye_columns(engine, names, baked.states, weights)
+    from faces_core.export.gltf import MAX_MORPH_TARGETS
     from faces_core.export.shapes import head_rotation, neck_weights
+
+    if export_format(args.out) == "gltf" and len(names) + args.correctives > MAX_MORPH_TARGETS:
+        raise UserError(f"--correctives {args.correctives}: {len(names)} {args.shapes} targets and the correctives "
+                        f"come to more than the {MAX_MORPH_TARGETS} morph targets three.js plays on one mesh "
+                        f"on every WebGL2 device; ask for at most {MAX_MORPH_TARGETS - len(names)}")
 
     rotations = np.array([head_rotation(engine, animation.state(t).intensities) for t in baked.frames])
     morphs = named_morphs(baked, names, shape_targets(engine, aus), weights, rotations, engine.pose.pivot,
@@ -227,7 +273,7 @@ def _onto_avatar(animation, frames: list[int], args: argparse.Namespace) -> int:
 
     baked = bake(animation, frames, geometry=False)
     engine, levels = _frame_levels(animation, baked.frames)
-    weights = _arkit_weights(levels)
+    weights = _arkit_weights(engine, levels, baked.states)
     rotations = [head_rotation(engine, animation.state(t).intensities) for t in baked.frames]
     report = animate_avatar(args.avatar, args.out, list(BLENDSHAPES), baked.times, weights, rotations)
     print(f"wrote {count(len(frames), 'frame')} at {animation.fps:g} fps onto {args.avatar} as {args.out}: "
