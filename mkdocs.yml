@@ -80,7 +80,9 @@ nav:
   - The studio:
       - The studio: studio.md
       - What the studio refuses: studio-security.md
-  - Export: export.md
+  - Export:
+      - Exports (glTF, USD, named shapes): export.md
+      - Avatars, VSeeFace and MetaHumans: avatars.md
   - Render farm and datasets: farm.md
   - Benchmarks:
       - Benchmarks: benchmarks.md
