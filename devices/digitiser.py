@@ -49,6 +49,47 @@ class Digitiser:
         self._order: list[int] = []  # point numbers in click order, for undo
         self._next = 1
 
+    @classmethod
+    def resume(cls, name: str, frame: Frame | None, points: dict[int, Point | None],
+               place: Placer | None = None) -> Digitiser:
+        """Go on with a view begun elsewhere (its file read back): the next click is the
+        point after the last one; undo takes the points back in number order."""
+        digitiser = cls(name, place)
+        if frame is not None:
+            digitiser._corners = [frame[0], frame[1]]
+            digitiser.frame = frame
+        digitiser.points = dict(points)
+        digitiser._order = sorted(points)
+        digitiser._next = max(points, default=0) + 1
+        return digitiser
+
+    @property
+    def corners(self) -> list[Point]:
+        """The frame corners clicked so far (0, 1 or 2)."""
+        return list(self._corners)
+
+    @property
+    def next_point(self) -> int | None:
+        """The number of the point the next record gives, None while the frame is being set."""
+        return self._next if len(self._corners) == 2 else None
+
+    def move(self, number: int, point: Point) -> None:
+        """Put a clicked point (a number) somewhere else: it was dragged on screen."""
+        if self.points.get(number) is None:
+            raise ValueError(f"point {number} is not placed in view {self.name}")
+        self.points[number] = point
+
+    def move_corner(self, corner: int, point: Point) -> None:
+        """Put frame corner 1 or 2 somewhere else (it must still differ from the other across and down)."""
+        if not 1 <= corner <= len(self._corners):
+            raise ValueError(f"frame corner {corner} is not set in view {self.name}")
+        other = self._corners[2 - corner] if len(self._corners) == 2 else None
+        if other is not None and (other[0] == point[0] or other[1] == point[1]):
+            raise ValueError("the frame corners must differ across and down")
+        self._corners[corner - 1] = point
+        if len(self._corners) == 2:
+            self.frame = (self._corners[0], self._corners[1])
+
     def prompt(self) -> str:
         """What to click next."""
         if self.finished:

@@ -82,6 +82,16 @@ MESSAGES: dict[str, dict[str, tuple[Spec, bool]]] = {
                     "first": (Whole(0, 10_000_000), False), "last": (Whole(0, 10_000_000), False),
                     "out": (Text(), True)},
 }
+# the Digitise tab (rig/studio/digitise.py): one action, its `op` says what
+DIGITISE_OPS = ("select", "photo", "file", "open", "clear", "press", "move", "tablet", "tablet_close", "merge")
+MESSAGES["digitise"] = {
+    "op": (Choice(DIGITISE_OPS), True), "view": (Choice(("front", "side")), False),
+    "button": (Choice(("record", "undo", "hidden", "finish")), False),
+    "x": (Number(-1e6, 1e6), False), "y": (Number(-1e6, 1e6), False),
+    "number": (Whole(1, 100_000), False), "corner": (Whole(1, 2), False),
+    "photo": (Text(), False), "path": (Text(), False), "url": (Text(400), False),
+    "facets": (Text(), False), "tolerance": (Number(0.0, 1.0), False)}
+MESSAGES["digitise_fit"] = {"to": (Text(), False), "path": (Text(), False)}
 COMMON = {"seq": (Whole(0, 2**53), False)}
 
 

@@ -54,8 +54,10 @@ LOOPBACK_NAMES = {"127.0.0.1", "localhost", "[::1]"}
 WIRE_LIMIT = 4 * MAX_MESSAGE     # aiohttp closes on larger; below it, the protocol replies an error
 #: messages that read or write files: run on a worker thread, refused after this many seconds
 FILE_ACTIONS = frozenset({"library_save", "head_save", "recipe_save", "script_open", "script_save",
-                          "rig_start", "rig_overdub"})
+                          "rig_start", "rig_overdub", "digitise", "digitise_tablet", "digitise_fit"})
 FILE_SECONDS = 20.0
+#: file messages that may take longer: fitting a whole head (its rig made anew)
+SLOW_SECONDS = {"digitise_fit": 300.0}
 MAX_STATIC_NAME = 255
 
 
@@ -86,6 +88,8 @@ class StudioServer:
         self._changed = Changes()                # what messages changed since the last publication
         self._pending: list[tuple[Outbox, str]] = []     # their replies, sent after it
         self._rig_frame = False
+        self._tablet_busy = False
+        self._head_loads = 0                     # the studio's head_loads the pages' mesh is of
         self.faces_made = 0                      # faces published (a burst of messages is one)
         self.stall_seconds = STALL_SECONDS       # a send waiting this long closes its page
         self._seq: dict[web.WebSocketResponse, int] = {}   # each page's last applied message
@@ -341,14 +345,15 @@ class StudioServer:
                 return self.studio.apply(msg)
         await self._studio_lock.acquire()
         work = asyncio.get_running_loop().run_in_executor(self._files, self.studio.apply, msg)
+        limit = max(self.file_seconds, SLOW_SECONDS.get(action, 0.0))
         try:
-            return await asyncio.wait_for(asyncio.shield(work), self.file_seconds)
+            return await asyncio.wait_for(asyncio.shield(work), limit)
         except TimeoutError:
             # The thread cannot be stopped: the studio stays locked until it ends (what it
             # changes is then complete); the page hears now.
             work.add_done_callback(lambda _: self._studio_lock.release())
             work = None
-            raise UserError(f"{action}: gave no answer within {self.file_seconds:g} s "
+            raise UserError(f"{action}: gave no answer within {limit:g} s "
                             "(a file that never ends?); refused") from None
         finally:
             if work is not None:
@@ -412,6 +417,16 @@ class StudioServer:
         changed, self._changed = self._changed, Changes()
         pending, self._pending = self._pending, []
         rig_frame, self._rig_frame = self._rig_frame, False
+        if self._head_loads != self.studio.head_loads:
+            self._head_loads = self.studio.head_loads      # another head: every page gets its mesh
+            studio = self.studio
+            self._mesh = ((studio.head_version, id(studio.head)),
+                          mesh_message(studio.head, self.palette, studio.head_version))
+            self._sent.clear()
+            for outbox in self.pages.values():
+                outbox.forget("frame")
+                outbox.put(self._mesh[1])
+            changed.frame = True
         if changed.frame or rig_frame:
             try:
                 face, tint = self._face()
@@ -462,7 +477,13 @@ class StudioServer:
 
     def _rig_news(self, kind: str) -> None:
         """The rig made a frame (the face follows it) or changed state; the pages hear its
-        figures at most ten times a second. An overdub pass done opens its script."""
+        figures at most ten times a second. An overdub pass done opens its script. The
+        Digitise tab's tablet pressed or moved: its events are taken as clicks."""
+        if kind == "digitise":
+            if not self._tablet_busy:
+                self._tablet_busy = True
+                asyncio.get_running_loop().create_task(self._tablet_events())
+            return
         if kind == "overdub-done":
             name = self.studio.overdub_script()
             if name is not None:
@@ -482,6 +503,18 @@ class StudioServer:
             text = json.dumps({"type": "rig", "rig": self.studio.rig_status()})
             for outbox in self.pages.values():
                 outbox.latest("rig", text)
+
+    async def _tablet_events(self) -> None:
+        try:
+            await asyncio.sleep(0.02)           # a burst of the puck's events is taken at once
+            self._tablet_busy = False
+            await self._apply({"action": "digitise_tablet"})
+        except UserError as exc:
+            self.studio.digitise.error = str(exc)
+        finally:
+            self._tablet_busy = False
+        self._changed.state = True
+        self._dirty.set()
 
     async def _open_overdub(self, name: str) -> None:
         """The overdub pass wrote its script: open it in the timeline (as the page would)."""

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import tomllib
 from importlib import resources
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from collections.abc import Callable
 from typing import Any
 from urllib.parse import quote
@@ -31,6 +31,7 @@ from faces_core.engine.expressions import ExpressionLibrary
 from faces_core.head.head import Head
 from rig.studio import rig_starts
 from rig.studio.changes import Changes
+from rig.studio.digitise import Digitising
 from rig.studio.expressions import Expressions
 from rig.studio.live import LiveRig
 from rig.studio.modelling import HeadModelling, construct_bars
@@ -75,6 +76,9 @@ class Studio:
                                        self.expressions.library, self.expressions.table)
         self.scripts = ScriptEditor(workspace, self.expressions)
         self.live = LiveRig(workspace, lambda kind: self.notify(kind))
+        self.digitise = Digitising(workspace, lambda kind: self.notify(kind))
+        #: one more whenever the head is replaced by another (its mesh is sent to every page again)
+        self.head_loads = 0
         self.gaze: tuple[float, float, float] | None = None
         self.pupil: float | None = None
         self.tint = dict(NEUTRAL_TINT)
@@ -137,7 +141,16 @@ class Studio:
     def layout(self) -> dict[str, Any]:
         """How a page builds its panels: slider groups, modes, Construct bars, rig starts."""
         return {"groups": slider_groups(self.table), "modes": list(MODES), "bars": construct_bars(),
-                "rig_starts": rig_starts.offers(self.workspace)}
+                "rig_starts": rig_starts.offers(self.workspace), "digitise": self._digitise_guide()}
+
+    def _digitise_guide(self) -> dict[str, Any] | None:
+        """The Digitise tab's guide: the mesh's points on this head (None when it lacks them)."""
+        from rig.studio.digitise import reference_mesh
+
+        try:
+            return reference_mesh(self.head)
+        except (UserError, KeyError, ValueError):
+            return None
 
     def _undo_depths(self) -> dict[str, int]:
         return {"expression": self.expressions.editor.undo_depth, "construct": self.modelling.undo_depth,
@@ -149,7 +162,8 @@ class Studio:
                 "vertices": self.head.vertex_count, "undo": self._undo_depths(),
                 **self.expressions.json(), "gaze": self.gaze, "pupil": self.pupil, "tint": self.tint,
                 **self.modelling.json(), "script": self.scripts.json(), "source": self.source,
-                "rig": self.live.status(), "takes": self.live.takes(), "next_take": self.live.next_take()}
+                "rig": self.live.status(), "takes": self.live.takes(), "next_take": self.live.next_take(),
+                "digitise": self.digitise.json()}
 
     def values(self) -> dict[str, Any]:
         """The control values alone (what a slider move changes), as JSON."""
@@ -173,8 +187,10 @@ class Studio:
             return None
 
     def stop_rig(self) -> None:
-        """Ask the rig, if it runs, to stop (the studio is closing); it ends on its own thread."""
+        """Ask the rig, if it runs, to stop (the studio is closing); it ends on its own thread.
+        A tablet the Digitise tab opened is closed."""
         self.live.halt()
+        self.digitise.close()
 
     # ----------------------------------------------------------------------- messages
     def apply(self, msg: dict[str, Any]) -> Changes:
@@ -209,6 +225,8 @@ class Studio:
             "script_edit": (lambda msg: s.edit(msg["op"], msg.get("index"), msg.get("item")), "script"),
             "script_save": (lambda msg: s.save(msg.get("path")), None),
             "rig_stop": (lambda msg: self.live.stop(), None),
+            "digitise": (lambda msg: self.digitise.act(msg), None),
+            "digitise_tablet": (lambda msg: self.digitise.take_tablet_events(), None),   # the server's own
         }
 
     def _live(self) -> str:
@@ -309,6 +327,20 @@ class Studio:
         changes = self.live.overdub(seq, self.library, self._mapping(msg), msg["targets"],
                                     msg.get("mode", "write"), punch, msg["out"])
         self.source = "rig"
+        return changes
+
+    def _on_digitise_fit(self, msg: dict[str, Any]) -> Changes:
+        """Fit a whole head onto the Digitise tab's merged points and show it (it animates)."""
+        if self.live.running:
+            raise UserError("the rig is running; stop it first")
+        out = msg.get("path") or "subject.head"
+        head, changes = self.digitise.fit(msg.get("to") or "realistic", out)
+        version = self.modelling.version + 1
+        self.modelling = HeadModelling(head, PurePosixPath(out).stem, self.expressions.library, self.expressions.table)
+        self.modelling.version = version
+        self._routes = self._part_routes()          # the parts' routes act on the new head
+        self.head_loads += 1
+        self.source = "sliders"
         return changes
 
     def _on_rig_stop(self, msg: dict[str, Any]) -> Changes:

@@ -1,6 +1,7 @@
 // The studio page: one WebSocket to the server, which holds the state; this page shows
 // it, sends the user's changes as checked JSON messages, and draws the face it streams.
 import {Viewport} from "./viewport.js";
+import {Digitise} from "./digitise.js";
 
 const $ = (sel) => document.querySelector(sel);
 const token = new URLSearchParams(location.search).get("token");
@@ -20,6 +21,7 @@ studio.ready = new Promise((r) => { readyResolve = r; });
 
 const viewport = new Viewport($("#viewport"));
 studio.viewport = viewport;
+const digitise = studio.digitise = new Digitise(studio, $("#digitise"), $("#face"));
 // A face that keeps changing (a drag, playback, the rig) is drawn quickly on every change
 // and refined (multisampled, exactly as `faces render`) once it has been still for a moment.
 // A change is drawn at once when nothing was drawn since the last animation frame began
@@ -57,6 +59,7 @@ function send(msg) {
   return msg.seq;
 }
 studio.send = send;
+studio.show = (text, error) => show(text, error);
 studio.sendRaw = (text) => ws.send(text);
 
 function show(text, error = false) {
@@ -86,6 +89,7 @@ function connect() {
       studio.seq = 0; studio.lastOk = null; viewport.lastSeq = 0; studio.state = null;
       studio.layout = msg.layout;
       build(msg.layout);
+      digitise.setLayout(msg.layout);
       applyState(msg.state);
     } else if (msg.type === "state") applyState(msg.state);
     else if (msg.type === "values") applyValues(msg.values);
@@ -289,6 +293,7 @@ function applyState(changed) {
   if (state.pending_step) $("#trial-text").textContent = `on trial: ${JSON.stringify(state.pending_step)}`;
   showScript(state.script);
   showRig(state.rig, state.takes);
+  if (changed.digitise) digitise.show(state.digitise);
   requestDraw();
 }
 
@@ -616,7 +621,7 @@ function showRig(rig, takes) {
 // ------------------------------------------------------------------ keyboard
 document.addEventListener("keydown", (e) => {
   const typing = ["INPUT", "SELECT", "TEXTAREA"].includes(e.target.tagName) && e.target.type !== "range";
-  if (typing) return;
+  if (typing || studio.panel === "digitise") return;      // the Digitise tab has its own keys
   const target = {construct: "construct", script: "script"}[studio.panel] || "expression";
   const mod = e.ctrlKey || e.metaKey;
   if (mod && e.key.toLowerCase() === "z") { e.preventDefault(); send({action: e.shiftKey ? "redo" : "undo", target}); }
