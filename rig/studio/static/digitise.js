@@ -384,7 +384,7 @@ export class Digitise {
     }
     const label = this.$("#dg-next");
     const point = next ? pts.find((p) => p.number === next) : null;
-    label.textContent = work.placing_frame ? "place the frame on the photograph"
+    label.textContent = work.finished ? "view finished" : work.placing_frame ? "place the frame on the photograph"
       : work.corners.length < 2 ? `frame corner ${work.corners.length + 1}`
       : point ? `next: point ${next}, ${point.label}` : next ? `next: point ${next}` : "";
   }

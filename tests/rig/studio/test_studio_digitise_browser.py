@@ -1,0 +1,260 @@
+"""The studio's Digitise tab in a real browser: a known head rendered into a front and a side
+photograph, its points clicked where the renderer's camera puts them, merged and fitted."""
+from __future__ import annotations
+
+import os
+import shutil
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from au_measures import FLOORS, measures
+from faces_core import Engine, load_head
+from faces_core.head.files import read_head
+from faces_core.head.fit import digitising_points, head_points
+from faces_core.head.photographs import photo_to_model, read_view
+from faces_core.render.camera import Camera
+from repo import ROOT
+
+RENDER = 600                     # the head box fills this many pixels of the photograph
+PAD = 100                        # around it, so the frame corners are inside the photograph
+SIZE = RENDER + 2 * PAD
+HIDDEN_IN_SIDE = 6               # the inner eye corner, behind the nose from the side
+
+
+def project(points, orbit: float) -> np.ndarray:
+    """Where the renderer's camera puts head points in the photograph (pixels)."""
+    return Camera("ortho", orbit, 1.0).project(np.asarray(points, dtype=np.float64), (RENDER, RENDER)) + PAD
+
+
+def photograph(head, orbit: float, path) -> None:
+    """The head as `faces render` draws it, from the front (0) or the side (90), padded."""
+    from faces_core.render.renderer import Renderer
+
+    with Renderer(head, size=(RENDER, RENDER), orbit_deg=orbit) as renderer:
+        image = renderer.render(head.positions)
+    photo = np.full((SIZE, SIZE, 3), 60, dtype=np.uint8)
+    photo[PAD:PAD + RENDER, PAD:PAD + RENDER] = image
+    Image.fromarray(photo).save(path)
+
+
+def frame_corners(orbit: float) -> list[tuple[float, float]]:
+    """The frame corners the view's ranges put at model (h, y): front h = x, side h = z."""
+    if orbit == 0:
+        corners = [(0.0, 0.5, 0.0), (0.5, -0.5, 0.0)]
+    else:
+        corners = [(0.0, 0.5, 0.5), (0.0, -0.5, -0.5)]
+    return [tuple(p) for p in project(corners, orbit)]
+
+
+class Tab:
+    """The studio page on its Digitise tab."""
+
+    def __init__(self, browser, server):
+        self.server = server
+        self.page = browser.new_page()
+        self.errors: list[str] = []
+        self.page.on("console", lambda m: self.errors.append(m.text) if m.type == "error" else None)
+        self.page.on("pageerror", lambda e: self.errors.append(str(e)))
+        self.page.goto(server.url)
+        self.page.wait_for_function("window.studio && window.studio.readyDone", timeout=60_000)
+        self.page.click("button[data-panel=digitise]")
+
+    def js(self, code, arg=None):
+        return self.page.evaluate(code, arg)
+
+    def answered(self, timeout=30_000):
+        self.page.wait_for_function("studio.lastOk && studio.lastOk.seq >= studio.seq || studio.errors.length",
+                                    timeout=timeout)
+        assert not self.js("studio.errors"), self.js("studio.errors")
+
+    def view(self, name: str):
+        return self.js(f"studio.state.digitise.views.{name}")
+
+    def select(self, name: str):
+        self.page.check(f"input[name=dg-view][value={name}]")
+        self.page.wait_for_function(f"studio.state.digitise.current === '{name}'")
+
+    def upload(self, name: str, path) -> str:
+        self.page.set_input_files("#dg-upload", str(path))
+        self.page.wait_for_function(f"studio.state.digitise.views.{name}.photo || studio.errors.length",
+                                    timeout=30_000)
+        assert not self.js("studio.errors"), self.js("studio.errors")
+        photo = self.view(name)["photo"]["name"]
+        self.page.wait_for_function(f"studio.digitise.images[{photo!r}]")
+        return photo
+
+    def click(self, point) -> None:
+        """A click at the page pixel nearest where the photograph's point is shown."""
+        x, y = self.js("([x, y]) => studio.digitise.toPage(x, y)", [float(point[0]), float(point[1])])
+        self.page.mouse.click(round(x), round(y))
+        self.answered()
+
+    def key(self, key: str) -> None:
+        self.page.keyboard.press(key)
+        self.answered()
+
+    def scale(self) -> float:
+        """Page pixels per photograph pixel, as shown."""
+        return self.js("studio.digitise.zoomOf(studio.digitise.work).scale")
+
+    def shot(self, path):
+        self.page.wait_for_timeout(300)          # the merged head turns: a frame of it, for the eye
+        self.page.screenshot(path=str(path))
+        keep = os.environ.get("FACES_STUDIO_SHOTS")
+        if keep:
+            shutil.copy(path, os.path.join(keep, os.path.basename(path)))
+
+
+@pytest.fixture
+def workspace(tmp_path):
+    folder = tmp_path / "workspace"
+    folder.mkdir()
+    return folder
+
+
+@pytest.fixture
+def server(workspace):
+    from studio_support import start_studio
+
+    thread = start_studio(workspace)
+    yield thread
+    thread.close()
+
+
+def write_mask_facets(workspace, server) -> None:
+    """The mesh drawn on the subject: the reference mesh the tab's guide shows."""
+    from rig.studio.digitise import reference_mesh
+
+    facets = reference_mesh(server.server.studio.head)["facets"]
+    (workspace / "mask.facets").write_text("".join(f"3 {a} {b} {c}\n" for a, b, c in facets))
+
+
+def test_a_rendered_head_clicked_on_screen_merges_into_that_head_and_fits(browser, server, workspace, tmp_path):
+    known = load_head()
+    own = head_points(known)
+    names = digitising_points()
+    photograph(known, 0.0, tmp_path / "front.png")
+    photograph(known, 90.0, tmp_path / "side.png")
+    write_mask_facets(workspace, server)
+    tab = Tab(browser, server)
+    scales = {}
+    for name, orbit in (("front", 0.0), ("side", 90.0)):
+        tab.select(name)
+        tab.upload(name, tmp_path / f"{name}.png")
+        scales[name] = tab.scale()
+        for corner in frame_corners(orbit):
+            tab.click(corner)
+        if name == "front":
+            assert tab.js("document.getElementById('dg-next').textContent") == "next: point 1, forehead top"
+        places = project([own[n] for n in names], orbit)
+        for number, place in enumerate(places, start=1):
+            assert tab.view(name)["next"] == number
+            if name == "side" and number == HIDDEN_IN_SIDE:
+                tab.key("3")                                   # the puck's button 3: hidden here
+            else:
+                tab.click(place)
+        tab.key("4")                                           # finish
+        assert tab.view(name)["finished"]
+    tab.shot(tmp_path / "digitise_clicked.png")
+
+    # the page wrote the files `faces digitise capture` writes
+    front, side = read_view(workspace / "front.view"), read_view(workspace / "side.view")
+    assert len(front.points) == len(side.points) == len(names) and side.points[HIDDEN_IN_SIDE] is None
+
+    tab.page.click("#dg-merge")
+    tab.answered()
+    merged = tab.js("studio.state.digitise.merged")
+    assert merged["estimated"] == [HIDDEN_IN_SIDE]
+    tab.page.wait_for_function("getComputedStyle(document.getElementById('merged')).display === 'block'")  # over the viewport
+    tab.shot(tmp_path / "digitise_merged.png")
+    got = read_head(workspace / "subject.pts").positions.astype(np.float64)
+    # a click lands within half a page pixel, and the view file keeps whole photograph pixels
+    per_pixel = {"front": 0.5 / (RENDER / 2), "side": 0.5 / (RENDER / 2)}       # model units a pixel
+    within = max((0.5 / scales[v] + 0.5) * per_pixel[v] for v in scales) + 1e-6
+    for k, n in enumerate(names):
+        miss = np.abs(got[k] - own[n])
+        if k + 1 == HIDDEN_IN_SIDE:
+            assert miss[0] <= within and miss[1] <= within and miss[2] < 0.03, (n, miss)
+        else:
+            assert np.all(miss <= within), (n, miss, within)
+
+    # a whole head fitted onto the merged points, shown in the viewport: it passes the AU floors
+    tab.page.click("#dg-fit-head")
+    tab.answered(timeout=300_000)
+    assert tab.js("studio.state.digitise.fitted") == "subject.head"
+    fitted = read_head(workspace / "subject.head")
+    tab.page.wait_for_function(f"studio.state.vertices === {fitted.vertex_count} && studio.viewport.mesh "
+                               f"&& studio.viewport.mesh.info.vertices === {fitted.vertex_count}", timeout=60_000)
+    tab.page.wait_for_function("getComputedStyle(document.getElementById('merged')).display === 'none'")
+    tab.shot(tmp_path / "digitise_fitted.png")
+    found = measures(Engine(fitted))
+    low = {key: found[key[0]][key[1]] for key, floor in FLOORS.items() if found[key[0]][key[1]] < floor}
+    assert not low, low
+    assert not tab.errors, tab.errors
+
+
+def test_a_view_begun_on_the_simulated_tablet_is_finished_on_screen(browser, server, workspace, tmp_path):
+    """`faces digitise capture` on the simulated puck clicks the frame and three points of
+    the shipped scenario; the tab opens that view file, its frame is clicked on a
+    photograph, the rest is clicked and finished there: the puck's points keep their places."""
+    from rig.cli import main
+
+    scenario = ROOT / "sim" / "scenarios" / "digitise_front.scn"
+    assert main(["digitise", "capture", f"sim+summa://?scenario={scenario}", "--view", "front",
+                 "--points", "3", "--out", str(workspace / "front.view")]) == 0
+    begun = read_view(workspace / "front.view")
+    assert len(begun.points) == 3
+    before = begun.model_points()
+    photograph(load_head(), 0.0, tmp_path / "front.png")
+    tab = Tab(browser, server)
+    tab.upload("front", tmp_path / "front.png")
+    tab.page.fill("#dg-file", "front.view")
+    tab.page.click("#dg-open")
+    tab.answered()
+    assert tab.view("front")["placing_frame"]
+    corners = frame_corners(0.0)
+    for corner in corners:
+        tab.click(corner)
+    work = tab.view("front")
+    assert not work["placing_frame"] and work["next"] == 4
+    # points 4 and 5 clicked on screen, 6 hidden, then finished
+    extra = {4: (550.0, 300.0), 5: (420.0, 600.0)}
+    for number, place in extra.items():
+        tab.click(place)
+    tab.key("h")
+    tab.key("f")
+    tab.shot(tmp_path / "digitise_resumed.png")
+    done = read_view(workspace / "front.view")
+    assert sorted(done.points) == [1, 2, 3, 4, 5, 6] and done.points[6] is None and done.frame is not None
+    after = done.model_points()
+    unit = 1.0 / RENDER      # a model unit is RENDER pixels: the frame corners were clicked to a pixel
+    for number, (h, y) in before.items():
+        assert abs(after[number][0] - h) < 2 * unit and abs(after[number][1] - y) < 2 * unit, number
+    for number, place in extra.items():
+        expect = photo_to_model(place, (corners[0], corners[1]), (0.0, 0.5), (0.5, -0.5))
+        assert abs(after[number][0] - expect[0]) < 2 * unit and abs(after[number][1] - expect[1]) < 2 * unit
+    assert not tab.errors, tab.errors
+
+
+def test_refusals_keep_every_point(browser, server, workspace, tmp_path):
+    """Merging with too few points, or facets naming points not digitised, or uploading what
+    is not a photograph: one line in the page, and the points gathered so far stay."""
+    photograph(load_head(), 0.0, tmp_path / "front.png")
+    (tmp_path / "notes.png").write_text("not a picture")
+    tab = Tab(browser, server)
+    tab.upload("front", tmp_path / "front.png")
+    for corner in frame_corners(0.0):
+        tab.click(corner)
+    tab.click((450.0, 300.0))
+    tab.click((500.0, 350.0))
+    (workspace / "mask.facets").write_text("3 1 2 3\n")
+    tab.page.click("#dg-merge")
+    tab.page.wait_for_function("studio.errors.length")
+    assert "side: its frame is not set" in tab.js("studio.errors[0]")
+    tab.page.set_input_files("#dg-upload", str(tmp_path / "notes.png"))
+    tab.page.wait_for_function("studio.errors.length > 1")
+    assert "not an image" in tab.js("studio.errors[1]")
+    assert sorted(read_view(workspace / "front.view").points) == [1, 2]
+    assert sorted(tab.view("front")["points"]) == ["1", "2"]
