@@ -204,8 +204,8 @@ class Digitising:
         if button == "record" and at is None:
             raise UserError(f"view {work.name}: a record needs the cursor's place (x, y)")
         d = work.digitiser
-        if d.finished and button in ("record", "hidden"):
-            d.finished = False           # a finished view takes more points: clicked again
+        if d.finished and button in ("record", "hidden", "undo"):
+            d.finished = False           # a finished view goes on: more points, or one taken back
         events = []
         if at is not None:
             events += [ControlEvent(DEVICE, "x", int(at[0]), 0.0, 0.0), ControlEvent(DEVICE, "y", int(at[1]), 0.0, 0.0)]

@@ -374,7 +374,7 @@ export class Digitise {
       g.beginPath(); g.moveTo(...qa); g.lineTo(...qb); g.stroke();
       if (!side) { g.beginPath(); g.moveTo(...at(-hAt(pa), pa.front[1])); g.lineTo(...at(-hAt(pb), pb.front[1])); g.stroke(); }
     }
-    const next = work.next;
+    const next = work.finished ? null : work.next;
     for (const p of pts) {
       const [x, y] = at(hAt(p), p.front[1]);
       const done = work.points[String(p.number)] !== undefined;
