@@ -164,7 +164,11 @@ export class Digitise {
     this.$("#dg-tablet").textContent = state.tablet
       ? `${state.tablet}: ` + (work.tablet_ready ? "drives the cursor"
                                : `press frame corner ${work.tablet_corners + 1} with the puck`) : "no tablet";
-    if (work.photo && !this.images[work.photo.name]) this.load(work.photo.name);
+    if (work.photo && !(work.photo.name in this.images)) this.load(work.photo.name);
+    const select = this.$("#dg-photos");
+    if (work.photo && document.activeElement !== select && [...select.options].some((o) => o.value === work.photo.name)) {
+      select.value = work.photo.name;
+    }
     const hidden = Object.entries(work.points).filter(([, p]) => p === null).map(([n]) => n);
     this.$("#dg-hidden-list").textContent = hidden.length ? `hidden here: ${hidden.join(", ")}` : "";
     this.showMerged(state.merged);
