@@ -14,6 +14,7 @@ examples:
   faces digitise capture summa:///dev/ttyUSB0 --view front --out front.view
   faces digitise capture summa:///dev/ttyUSB0 --view side --angle 90 --out side.view
   faces digitise capture "sim+summa://?scenario=sim/scenarios/digitise_front.scn" --view front --out front.view
+  faces digitise capture summa:///dev/ttyUSB0 --resume front.view --out front.view
   faces digitise merge front.view side.view --facets mask.facets --out subject.pts
   faces digitise merge front.view side.view --facets mask.facets --out subject.head --camera-distance 6
 
@@ -45,6 +46,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                               "(default: 0 0.5 for a front view, 0.5 -0.5 for a side view)")
     capture.add_argument("--points", type=int, metavar="N", help="stop after N mesh points")
     capture.add_argument("--seconds", type=float, metavar="S", help="stop after S seconds")
+    capture.add_argument("--resume", metavar="VIEW",
+                         help="go on with a view file begun before (on screen in the studio, or on another "
+                              "tablet): press its two frame corners again, then the points after its last")
     capture.add_argument("--out", required=True, help="the view file to write")
     capture.set_defaults(func=run_capture)
     merge = steps.add_parser("merge", help="merge two view files into a mirrored head (.pts, .head or .obj)",
@@ -64,11 +68,20 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run_capture(args: argparse.Namespace) -> int:
     from devices import open_device
     from devices.digitiser import Digitiser
-    from faces_core.head.photographs import View, photo_to_model, write_view
+    from faces_core.head.photographs import View, photo_to_model, read_view, reframe, write_view
 
     angle = args.angle if args.angle is not None else (90.0 if args.view.lower().startswith("side") else 0.0)
     view = View(args.view, angle, tuple(args.h_range) if args.h_range else None)
-    digitiser = Digitiser(args.view, lambda frame, point: photo_to_model(point, frame, view.h_range, view.v_range))
+    begun = read_view(args.resume) if args.resume else None
+    if begun is not None:
+        if begun.frame is None:
+            raise UserError(f"{args.resume}: its frame is not set; capture the view afresh")
+        view = View(begun.name, begun.angle, begun.h_range, begun.v_range)
+
+    def place(frame, point):
+        return photo_to_model(point, frame, view.h_range, view.v_range)
+
+    digitiser = Digitiser(view.name, place)
     if args.points is not None and args.points < 1:
         raise UserError("--points must be at least 1")
     if args.seconds is not None and not args.seconds > 0:
@@ -88,6 +101,14 @@ def run_capture(args: argparse.Namespace) -> int:
                     message = digitiser.feed(event)
                     if message:
                         print(f"  {message}", flush=True)
+                    if begun is not None and digitiser.frame is not None:
+                        # the begun view's frame pressed again: its points carried onto this tablet
+                        resumed = Digitiser.resume(view.name, digitiser.frame,
+                                                   reframe(begun.points, begun.frame, digitiser.frame), place)
+                        resumed.x, resumed.y = digitiser.x, digitiser.y
+                        digitiser = resumed
+                        print(f"  {len(begun.points)} points of {args.resume} carried onto this frame", flush=True)
+                        begun = None
                         if not digitiser.finished:
                             print(digitiser.prompt(), flush=True)
                     if args.points is not None and len(digitiser.points) >= args.points:

@@ -31,9 +31,9 @@ from typing import Any
 
 from devices.base import ControlEvent
 from devices.digitiser import FINISH, HIDDEN, RECORD, UNDO, Digitiser
-from faces_base.errors import FileFormatError, UserError
+from faces_base.errors import UserError
 from faces_core.head.head import Head
-from faces_core.head.photographs import View, photo_to_model, view_text
+from faces_core.head.photographs import View, photo_to_model, reframe, view_text
 from rig.studio import photos
 from rig.studio.changes import Changes
 from rig.studio.workspace import Workspace
@@ -232,13 +232,8 @@ class Digitising:
         work.calibration.append(at)
         if len(work.calibration) < 2:
             return
-        old, new = work.foreign_frame, (work.calibration[0], work.calibration[1])
-
-        def carry(p: Point) -> Point:
-            return tuple(new[0][i] + (p[i] - old[0][i]) * (new[1][i] - new[0][i]) / (old[1][i] - old[0][i])
-                         for i in (0, 1))  # type: ignore[return-value]
-
-        points = {n: (None if p is None else carry(p)) for n, p in work.digitiser.points.items()}
+        new = (work.calibration[0], work.calibration[1])
+        points = reframe(work.digitiser.points, work.foreign_frame, new)
         work.digitiser = Digitiser.resume(work.name, new, points, self._placer(work))
         work.foreign_frame, work.calibration = None, []
         work.said = f"frame placed: {len(points)} points carried onto the photograph"
@@ -321,15 +316,11 @@ class Digitising:
 
     def _checked_url(self, url: str) -> str:
         """A tablet URL whose files (a scenario, a raw log) are the workspace's, as a studio mapping's are."""
-        from rig.studio.mapping_paths import _Guard
+        from rig.studio.mapping_paths import studio_device_url
 
         if not url:
             raise UserError("name the tablet's URL, like summa:///dev/ttyUSB0 or sim+summa://?scenario=FILE")
-        guard = _Guard(self.workspace, self.workspace.root / "tablet", PurePosixPath("."), "")
-        try:
-            return guard.device_url("tablet", url)
-        except FileFormatError as exc:
-            raise UserError(f"tablet {url[:80]}: {exc.message}") from None
+        return studio_device_url(self.workspace, url)
 
     def _heard(self, event: ControlEvent) -> None:
         """From the tablet's thread: kept until the studio takes it (`take_tablet_events`)."""

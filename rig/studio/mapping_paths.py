@@ -60,6 +60,16 @@ def studio_mapping(workspace: Workspace, name: str) -> Path:
     return workspace.write_text(f"{RUN_FOLDER}/{PurePosixPath(name).name}", tomlkit.dumps(doc), "mapping")
 
 
+def studio_device_url(workspace: Workspace, url: str) -> str:
+    """One device URL given in the studio (not in a mapping file), its paths checked as a
+    mapping's are and made absolute; a UserError saying why not."""
+    guard = _Guard(workspace, workspace.root, PurePosixPath("."), "")
+    try:
+        return guard.device_url("device", url)
+    except FileFormatError as exc:
+        raise UserError(f"{url[:80]}: {exc.message}") from None
+
+
 class _Guard:
     """One mapping's paths checked against the workspace; errors name the mapping's key."""
 

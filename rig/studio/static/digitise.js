@@ -169,7 +169,7 @@ export class Digitise {
     if (work.photo && document.activeElement !== select && [...select.options].some((o) => o.value === work.photo.name)) {
       select.value = work.photo.name;
     }
-    const hidden = Object.entries(work.points).filter(([, p]) => p === null).map(([n]) => n);
+    const hidden = work.placing_frame ? [] : Object.entries(work.points).filter(([, p]) => p === null).map(([n]) => n);
     this.$("#dg-hidden-list").textContent = hidden.length ? `hidden here: ${hidden.join(", ")}` : "";
     this.showMerged(state.merged);
     this.$("#dg-fitted").textContent = state.fitted ? `shown: ${state.fitted}` : "";

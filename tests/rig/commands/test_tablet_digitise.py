@@ -245,3 +245,26 @@ def test_view_and_facets_files_read_like_every_other_text_file(tmp_path):
     facets.write_bytes(b"\xff\xfe3 1 2 3\n")
     with pytest.raises(FileFormatError, match="not a text file"):
         read_facets(facets)
+
+
+def test_a_view_begun_on_screen_is_finished_with_the_puck(tmp_path, capsys):
+    """A view the studio's Digitise tab began (photograph pixels, two points) goes on with
+    `capture --resume`: the puck presses the frame corners again, the begun points keep
+    their places on the face and the puck's points follow them."""
+    scn = ROOT / "sim" / "scenarios" / "digitise_front.scn"
+    fresh = tmp_path / "fresh.view"
+    assert main(["digitise", "capture", f"sim+summa://?scenario={scn}", "--view", "front",
+                 "--out", str(fresh), "--seconds", "20"]) == 0
+    puck = read_view(fresh).model_points()
+    begun = View("front", 0.0, frame=((400.0, 100.0), (700.0, 700.0)))
+    begun.points = {1: (430.0, 220.0), 2: None}
+    write_view(begun, tmp_path / "front.view")
+    assert main(["digitise", "capture", f"sim+summa://?scenario={scn}", "--resume", str(tmp_path / "front.view"),
+                 "--out", str(tmp_path / "front.view"), "--seconds", "20"]) == 0
+    assert "2 points of" in capsys.readouterr().out
+    done = read_view(tmp_path / "front.view")
+    assert sorted(done.points) == list(range(1, 9)) and done.points[2] is None
+    got = done.model_points()
+    assert got[1] == pytest.approx(begun.model_points()[1], abs=1e-9)
+    for number, place in puck.items():           # the puck's points, numbered after the begun ones
+        assert got[number + 2] == (None if place is None else pytest.approx(place, abs=1e-9))
