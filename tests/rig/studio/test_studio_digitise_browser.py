@@ -131,6 +131,7 @@ def write_mask_facets(workspace, server) -> None:
     (workspace / "mask.facets").write_text("".join(f"3 {a} {b} {c}\n" for a, b, c in facets))
 
 
+@pytest.mark.timeout(900)        # two photographs, 38 clicks through a browser, and a whole head's rig made
 def test_a_rendered_head_clicked_on_screen_merges_into_that_head_and_fits(browser, server, workspace, tmp_path):
     known = load_head()
     own = head_points(known)
@@ -167,7 +168,8 @@ def test_a_rendered_head_clicked_on_screen_merges_into_that_head_and_fits(browse
     tab.answered()
     merged = tab.js("studio.state.digitise.merged")
     assert merged["estimated"] == [HIDDEN_IN_SIDE]
-    tab.page.wait_for_function("getComputedStyle(document.getElementById('merged')).display === 'block'")  # over the viewport
+    # the merged head is drawn over the viewport
+    tab.page.wait_for_function("getComputedStyle(document.getElementById('merged')).display === 'block'")
     tab.shot(tmp_path / "digitise_merged.png")
     got = read_head(workspace / "subject.pts").positions.astype(np.float64)
     # a click lands within half a page pixel, and the view file keeps whole photograph pixels
@@ -221,7 +223,7 @@ def test_a_view_begun_on_the_simulated_tablet_is_finished_on_screen(browser, ser
     assert not work["placing_frame"] and work["next"] == 4
     # points 4 and 5 clicked on screen, 6 hidden, then finished
     extra = {4: (550.0, 300.0), 5: (420.0, 600.0)}
-    for number, place in extra.items():
+    for place in extra.values():
         tab.click(place)
     tab.key("h")
     tab.key("f")
@@ -258,3 +260,80 @@ def test_refusals_keep_every_point(browser, server, workspace, tmp_path):
     assert "not an image" in tab.js("studio.errors[1]")
     assert sorted(read_view(workspace / "front.view").points) == [1, 2]
     assert sorted(tab.view("front")["points"]) == ["1", "2"]
+
+
+def test_a_tablet_opened_from_the_tab_drives_the_cursor_like_clicks(browser, server, workspace, tmp_path):
+    """The shipped front scenario on the simulated puck, opened from the tab after the frame
+    is set on screen: its first two presses are that frame's corners, then its points land
+    on the photograph where the CLI's capture puts them on the face."""
+    from rig.cli import main
+
+    scenario = "sim/scenarios/digitise_front.scn"
+    assert main(["digitise", "capture", f"sim+summa://?scenario={ROOT / scenario}", "--view", "front",
+                 "--out", str(tmp_path / "cli.view")]) == 0
+    cli = read_view(tmp_path / "cli.view").model_points()
+    photograph(load_head(), 0.0, tmp_path / "front.png")
+    tab = Tab(browser, server)
+    tab.upload("front", tmp_path / "front.png")
+    for corner in frame_corners(0.0):
+        tab.click(corner)
+    tab.page.fill("#dg-tablet-url", f"sim+summa://?scenario={scenario}")
+    tab.page.click("#dg-tablet-open")
+    tab.answered()
+    tab.page.wait_for_function("studio.state.digitise.views.front.finished", timeout=30_000)
+    assert "sim+summa" in tab.js("document.getElementById('dg-tablet').textContent")
+    tab.shot(tmp_path / "digitise_tablet.png")
+    got = read_view(workspace / "front.view").model_points()
+    assert sorted(got) == sorted(cli)
+    for number, place in cli.items():
+        if place is None:
+            assert got[number] is None
+        else:                    # the puck's counts become whole photograph pixels
+            assert abs(got[number][0] - place[0]) <= 0.5 / (RENDER / 2)
+            assert abs(got[number][1] - place[1]) <= 1.0 / RENDER
+    tab.page.click("#dg-tablet-close")
+    tab.answered()
+    assert tab.js("studio.state.digitise.tablet") is None
+
+
+def test_zoom_pan_drag_and_the_puck_keys(browser, server, workspace, tmp_path):
+    photograph(load_head(), 0.0, tmp_path / "front.png")
+    tab = Tab(browser, server)
+    tab.upload("front", tmp_path / "front.png")
+    for corner in frame_corners(0.0):
+        tab.click(corner)
+    fit = tab.scale()
+    x, y = tab.js("studio.digitise.toPage(500, 400)")
+    tab.page.mouse.move(round(x), round(y))
+    for _ in range(3):
+        tab.page.mouse.wheel(0, -100)                       # zoom in about the mouse
+    tab.page.wait_for_function(f"studio.digitise.zoomOf(studio.digitise.work).scale > {fit * 1.5}")
+    tab.click((500.0, 400.0))
+    tab.click((520.0, 420.0))
+    tab.key("2")                                            # undo the second point
+    assert list(read_view(workspace / "front.view").points) == [1]
+    # drag point 1 to (510, 430)
+    start = [round(c) for c in tab.js("studio.digitise.toPage(500, 400)")]
+    end = [round(c) for c in tab.js("studio.digitise.toPage(510, 430)")]
+    tab.page.mouse.move(*start)
+    tab.page.mouse.down()
+    tab.page.mouse.move(*end, steps=5)
+    tab.page.mouse.up()
+    tab.answered()
+    moved = read_view(workspace / "front.view").points[1]
+    assert abs(moved[0] - 510) <= 1 and abs(moved[1] - 430) <= 1
+    # pan: a drag on empty photograph moves it and records nothing
+    before = tab.js("({...studio.digitise.zoomOf(studio.digitise.work)})")
+    a = [round(c) for c in tab.js("studio.digitise.toPage(560, 300)")]
+    tab.page.mouse.move(*a)
+    tab.page.mouse.down()
+    tab.page.mouse.move(a[0] + 40, a[1] + 30, steps=5)
+    tab.page.mouse.up()
+    after = tab.js("({...studio.digitise.zoomOf(studio.digitise.work)})")
+    assert after["ox"] < before["ox"] and after["oy"] < before["oy"]
+    assert list(read_view(workspace / "front.view").points) == [1]
+    tab.key("h")                                            # point 2 hidden
+    tab.key("f")                                            # finish
+    done = read_view(workspace / "front.view")
+    assert done.points[2] is None and tab.view("front")["finished"]
+    assert not tab.errors, tab.errors
