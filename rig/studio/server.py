@@ -3,8 +3,10 @@
 Routes: `/` the page; `/static/NAME` its CSS and JavaScript modules; `/shaders/NAME` the
 renderer's own GLSL shaders turned into WebGL2's GLSL ES 3.00 (the page draws with the
 shaders `faces render` uses); `/thumb/NAME.png` an expression rendered by the renderer;
-`/ws` the WebSocket. A page's WebSocket receives JSON (welcome, state, ok, error) and
-binary messages (the mesh once, then a frame of positions and normals whenever the face
+`/photos` the workspace's photographs (GET lists them, POST uploads one: rig/studio/photos.py
+checks and stores it) and `/photo?name=` one of them; `/ws` the WebSocket. A page's
+WebSocket receives JSON (welcome, state, ok, error) and binary messages (the mesh once, and
+again when the head is replaced; then a frame of positions and normals whenever the face
 changes). `/ws?role=device` is for `studio://` devices: JSON control events only.
 
 Security (docs/studio-security.md): WebSockets whose Origin is not this server's are

@@ -268,3 +268,21 @@ def test_a_view_begun_on_screen_is_finished_with_the_puck(tmp_path, capsys):
     assert got[1] == pytest.approx(begun.model_points()[1], abs=1e-9)
     for number, place in puck.items():           # the puck's points, numbered after the begun ones
         assert got[number + 2] == (None if place is None else pytest.approx(place, abs=1e-9))
+
+
+def test_a_digitiser_resumes_a_view_and_moves_its_points():
+    d = Digitiser.resume("front", ((0.0, 0.0), (100.0, 100.0)), {1: (10.0, 10.0), 2: None, 3: (30.0, 30.0)})
+    assert d.next_point == 4 and d.corners == [(0.0, 0.0), (100.0, 100.0)]
+    for event in move(50, 60) + click("button:1"):
+        d.feed(event)
+    assert d.points[4] == (50.0, 60.0)
+    d.move(1, (12.0, 14.0))
+    d.move_corner(2, (90.0, 95.0))
+    assert d.points[1] == (12.0, 14.0) and d.frame == ((0.0, 0.0), (90.0, 95.0))
+    with pytest.raises(ValueError):
+        d.move(2, (1.0, 1.0))                 # hidden: nothing to move
+    with pytest.raises(ValueError):
+        d.move_corner(1, (90.0, 5.0))         # would share corner 2's x
+    for event in click("button:2") + click("button:2"):
+        d.feed(event)
+    assert sorted(d.points) == [1, 2] and d.next_point == 3
