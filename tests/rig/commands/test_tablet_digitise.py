@@ -245,3 +245,44 @@ def test_view_and_facets_files_read_like_every_other_text_file(tmp_path):
     facets.write_bytes(b"\xff\xfe3 1 2 3\n")
     with pytest.raises(FileFormatError, match="not a text file"):
         read_facets(facets)
+
+
+def test_a_view_begun_on_screen_is_finished_with_the_puck(tmp_path, capsys):
+    """A view the studio's Digitise tab began (photograph pixels, two points) goes on with
+    `capture --resume`: the puck presses the frame corners again, the begun points keep
+    their places on the face and the puck's points follow them."""
+    scn = ROOT / "sim" / "scenarios" / "digitise_front.scn"
+    fresh = tmp_path / "fresh.view"
+    assert main(["digitise", "capture", f"sim+summa://?scenario={scn}", "--view", "front",
+                 "--out", str(fresh), "--seconds", "20"]) == 0
+    puck = read_view(fresh).model_points()
+    begun = View("front", 0.0, frame=((400.0, 100.0), (700.0, 700.0)))
+    begun.points = {1: (430.0, 220.0), 2: None}
+    write_view(begun, tmp_path / "front.view")
+    assert main(["digitise", "capture", f"sim+summa://?scenario={scn}", "--resume", str(tmp_path / "front.view"),
+                 "--out", str(tmp_path / "front.view"), "--seconds", "20"]) == 0
+    assert "2 points of" in capsys.readouterr().out
+    done = read_view(tmp_path / "front.view")
+    assert sorted(done.points) == list(range(1, 9)) and done.points[2] is None
+    got = done.model_points()
+    assert got[1] == pytest.approx(begun.model_points()[1], abs=1e-9)
+    for number, place in puck.items():           # the puck's points, numbered after the begun ones
+        assert got[number + 2] == (None if place is None else pytest.approx(place, abs=1e-9))
+
+
+def test_a_digitiser_resumes_a_view_and_moves_its_points():
+    d = Digitiser.resume("front", ((0.0, 0.0), (100.0, 100.0)), {1: (10.0, 10.0), 2: None, 3: (30.0, 30.0)})
+    assert d.next_point == 4 and d.corners == [(0.0, 0.0), (100.0, 100.0)]
+    for event in move(50, 60) + click("button:1"):
+        d.feed(event)
+    assert d.points[4] == (50.0, 60.0)
+    d.move(1, (12.0, 14.0))
+    d.move_corner(2, (90.0, 95.0))
+    assert d.points[1] == (12.0, 14.0) and d.frame == ((0.0, 0.0), (90.0, 95.0))
+    with pytest.raises(ValueError):
+        d.move(2, (1.0, 1.0))                 # hidden: nothing to move
+    with pytest.raises(ValueError):
+        d.move_corner(1, (90.0, 5.0))         # would share corner 2's x
+    for event in click("button:2") + click("button:2"):
+        d.feed(event)
+    assert sorted(d.points) == [1, 2] and d.next_point == 3
