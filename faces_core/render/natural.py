@@ -229,6 +229,7 @@ class NaturalLook:
         self.fxaa_vao = ctx.vertex_array(self.fxaa_program, [(renderer.position_buffer, "3f", "in_position")],
                                          index_buffer=self.outline_buffer, index_element_size=4)
         self._outline_count = 0
+        self.edge_filter = True     # False: the single-sample image as drawn (faces bench aa's `none`)
         self.fxaa_program["u_texel"].value = (1.0 / size[0], 1.0 / size[1])
         self.fxaa_program["u_image"].value = 0
 
@@ -337,7 +338,7 @@ class NaturalLook:
         against the face so hidden edges cost nothing."""
         ctx = self.r.ctx
         ctx.copy_framebuffer(self.r.resolve_framebuffer, self.framebuffer)
-        if not self._outline_count:
+        if not self._outline_count or not self.edge_filter:
             return
         self.aa_framebuffer.use()
         ctx.enable(moderngl.DEPTH_TEST)
