@@ -76,6 +76,8 @@ def add_view_options(parser: argparse.ArgumentParser, *, size: str = "512x512") 
                         help="perspective camera instead of the orthographic front view")
     parser.add_argument("--samples", type=int, default=4, metavar="N",
                         help="multisample anti-aliasing samples (0 = off; default 4)")
+    parser.add_argument("--supersample", type=int, default=1, metavar="N",
+                        help="draw N times the size each way and average it down (offline; default 1 = off)")
     parser.add_argument("--defaults", type=Path, default=None, metavar="FILE",
                         help="defaults file with BCOLOR, LT_* and MATERIAL/COLOR lines [SPEC 8]")
     for name, what in COLOR_OPTIONS:
@@ -142,12 +144,17 @@ def image_size(args: argparse.Namespace) -> tuple[int, int]:
 
 
 def make_renderer(args: argparse.Namespace, head: Any, *, size: tuple[int, int] | None = None) -> Renderer:
-    """A renderer for the head with the view options in `args`."""
-    return Renderer(
-        head, size=size or image_size(args), mode=args.mode, colors=load_palette(args),
-        projection="perspective" if args.perspective else "ortho", orbit_deg=args.orbit,
-        samples=args.samples, look=getattr(args, "look", "natural"), beard=_beard(args),
-    )
+    """A renderer for the head with the view options in `args` (supersampled with
+    --supersample N above 1)."""
+    options = dict(mode=args.mode, colors=load_palette(args),
+                   projection="perspective" if args.perspective else "ortho", orbit_deg=args.orbit,
+                   samples=args.samples, look=getattr(args, "look", "natural"), beard=_beard(args))
+    factor = getattr(args, "supersample", 1)
+    if factor != 1:
+        from faces_core.render.supersample import SupersampledRenderer
+
+        return SupersampledRenderer(head, size=size or image_size(args), factor=factor, **options)
+    return Renderer(head, size=size or image_size(args), **options)
 
 
 def _beard(args: argparse.Namespace) -> float | None:

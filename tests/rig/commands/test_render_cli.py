@@ -237,3 +237,22 @@ def test_a_missing_second_script_is_named(script, tmp_path, capsys):
     assert main(["render", str(script), str(tmp_path / "gone.txt"), "--out", str(tmp_path / "f")]) == 2
     line = one_line_error(capsys)
     assert "gone.txt" in line and "not found" in line
+
+
+def test_render_supersampled_frames_are_the_large_frame_averaged_down(script, tmp_path):
+    from faces_core.render.supersample import downsample
+
+    big, fine = tmp_path / "big", tmp_path / "fine"
+    common = ["--frames", "10", "--samples", "0"]
+    assert main(["render", str(script), "--out", str(big), *common, "--size", "192x144"]) == 0
+    assert main(["render", str(script), "--out", str(fine), *common, "--size", "64x48", "--supersample", "3"]) == 0
+    large, small = (iio.imread(d / "frame_0010.png") for d in (big, fine))
+    assert small.shape == (48, 64, 3)
+    assert np.array_equal(small, downsample(large, 3))
+    # every 3x3 block averaged: the outline has shades between face and background
+    assert not np.array_equal(small, large[::3, ::3])
+
+
+def test_render_supersample_factor_out_of_range_is_one_line(script, tmp_path, capsys):
+    assert main(["render", str(script), "--out", str(tmp_path / "f"), "--supersample", "20"]) == 2
+    assert "supersampling factor" in one_line_error(capsys)
