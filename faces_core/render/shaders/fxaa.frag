@@ -13,8 +13,8 @@ out vec4 f_color;
 const float EDGE_MIN = 0.0312;     // luma contrast below which nothing is done
 const float EDGE_REL = 0.125;      // ... or below this share of the brightest neighbour
 const float SUBPIX = 0.75;         // how much one-pixel features are softened
-const int STEPS = 10;
-const float STEP[STEPS] = float[](1.0, 1.5, 2.0, 2.0, 2.0, 2.0, 4.0, 4.0, 8.0, 8.0);
+const int STEPS = 6;
+const float STEP[STEPS] = float[](1.0, 1.5, 2.0, 4.0, 8.0, 8.0);
 
 float luma(vec2 uv) { return texture(u_image, uv).a; }
 #define LUMA_AT(uv, dx, dy) textureOffset(u_image, uv, ivec2(dx, dy)).a
