@@ -35,6 +35,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--moves", type=int, default=200, help="slider moves timed (default 200)")
     parser.add_argument("--drag-seconds", type=float, default=2.0,
                         help="seconds of dragging for the fps figure (default 2)")
+    parser.add_argument("--load", type=int, default=0, metavar="N",
+                        help="keep N more cores busy (N processes spinning) while the moves are timed")
     parser.add_argument("--pages", type=int, default=0,
                         help="soak: this many pages moving sliders over WebSockets (no browser)")
     parser.add_argument("--seconds", type=float, default=120.0, help="soak: how long (default 120)")
@@ -48,7 +50,52 @@ def _percentile(values: list[float], q: float) -> float:
     return ordered[min(len(ordered) - 1, int(round(q * (len(ordered) - 1))))]
 
 
+class BusyCores:
+    """N processes that each keep a core busy until closed: the load of `--load N`."""
+
+    def __init__(self, count: int):
+        import subprocess
+        import sys
+
+        self.processes = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(count)]
+
+    def close(self) -> None:
+        for process in self.processes:
+            process.terminate()
+        for process in self.processes:
+            process.wait(20)
+
+    def __enter__(self) -> BusyCores:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+#: Chromium's own counters (DevTools Performance.getMetrics), per move
+PAGE_METRICS = ("RecalcStyleCount", "RecalcStyleDuration", "LayoutCount", "LayoutDuration", "ScriptDuration",
+                "TaskDuration")
+
+
+def page_metrics(cdp) -> dict[str, float]:
+    return {m["name"]: float(m["value"]) for m in cdp.send("Performance.getMetrics")["metrics"]
+            if m["name"] in PAGE_METRICS}
+
+
+def breakdown(phases: list[dict]) -> dict[str, float]:
+    """Where a move's time goes, p50 of each step's own share (ms): input to the server's
+    reply heard, to the frame arriving, decoding it (buffers uploaded), waiting for the
+    draw, issuing the draw calls, and the GPU finishing them."""
+    steps = {"reply": lambda p: p["values"], "frame": lambda p: p["frame"] - p["values"],
+             "decode": lambda p: p["decoded"] - p["frame"], "wait_to_draw": lambda p: p["draw_start"] - p["decoded"],
+             "draw_calls": lambda p: p["draw_issued"] - p["draw_start"],
+             "gpu": lambda p: p["finished"] - p["draw_issued"]}
+    return {name: _percentile([step(p) for p in phases], 0.5) for name, step in steps.items()}
+
+
 def run(args: argparse.Namespace) -> dict:
+    if args.load < 0:
+        raise UserError(f"--load must be >= 0, got {args.load}")
     if args.pages:
         return soak(args.pages, args.seconds, args.rate, args.stalled)
     from rig.benchmarks.report import time_per_call
@@ -86,11 +133,17 @@ def run(args: argparse.Namespace) -> dict:
                     page = context.new_page()
                     page.goto(server.url)
                     page.wait_for_function("window.studio && window.studio.readyDone", timeout=60_000)
-                    page.evaluate("studio.measureSlider('AU12', 10)")           # warm up
-                    latencies = page.evaluate(f"studio.measureSlider('AU12', {int(args.moves)})")
-                    arrivals = page.evaluate("studio.arrivals")
-                    phases = page.evaluate("studio.phases")
-                    fps = page.evaluate(f"studio.dragFps('AU12', {float(args.drag_seconds)})")
+                    cdp = context.new_cdp_session(page)
+                    cdp.send("Performance.enable")
+                    with BusyCores(args.load):
+                        page.evaluate("studio.measureSlider('AU12', 10)")           # warm up
+                        before = page_metrics(cdp)
+                        latencies = page.evaluate(f"studio.measureSlider('AU12', {int(args.moves)})")
+                        after = page_metrics(cdp)
+                        load_average = os.getloadavg()[0]
+                        arrivals = page.evaluate("studio.arrivals")
+                        phases = page.evaluate("studio.phases")
+                        fps = page.evaluate(f"studio.dragFps('AU12', {float(args.drag_seconds)})")
                     renderer = page.evaluate("studio.viewport.gl.getParameter(studio.viewport.gl.RENDERER)")
                 finally:
                     context.close()
@@ -104,13 +157,17 @@ def run(args: argparse.Namespace) -> dict:
                        "p50_frame_arrived": arrive, "p50_drawing": p50 - arrive,
                        **{f"p50_{name}": _percentile([p[name] for p in phases], 0.5)
                           for name in ("ok", "values", "values_done", "draw_start", "draw_issued")}},
+        "breakdown_p50_ms": breakdown(phases),
+        "page_per_move": {name: (after[name] - before[name]) / len(latencies) * (1000.0 if "Duration" in name else 1.0)
+                          for name in PAGE_METRICS if name in before and name in after},
         "target_p95_ms": TARGET_P95_MS,
         "p95_within_target": p95 <= TARGET_P95_MS,
+        "load": args.load,
         "drag_fps": fps,
         "baseline": {"server_frame_ms": server_ms},
         "ratio": {"p50_to_server_frame": p50 / server_ms if server_ms else float("nan")},
         "vertices": studio.head.vertex_count,
-        "load_average_1min": os.getloadavg()[0],      # the machine's other work shows here
+        "load_average_1min": load_average,      # the machine's other work shows here
         "webgl_renderer": renderer,
     }
 

@@ -21,7 +21,9 @@ studio.ready = new Promise((r) => { readyResolve = r; });
 const viewport = new Viewport($("#viewport"));
 studio.viewport = viewport;
 // A face that keeps changing (a drag, playback, the rig) is drawn quickly on every change
-// and refined (multisampled, exactly as `faces render`) once it has been still for a moment.
+// and refined (multisampled, exactly as `faces render`) once it has been still for a moment
+// and no slider is held: a refined draw costs software GL several quick ones, and one
+// started mid-drag would hold up the frames of the moves after it.
 // A change is drawn at once when nothing was drawn since the last animation frame began
 // (waiting for the next one would only add latency); more changes within that frame are
 // drawn together at the next, so the page never draws faster than the screen shows.
@@ -34,13 +36,19 @@ function drawFace(refined) {
     requestAnimationFrame(() => { drewThisFrame = false; });
   }
 }
+function scheduleRefine() {
+  clearTimeout(refineTimer);
+  refineTimer = setTimeout(() => requestAnimationFrame(() => {
+    if (studio.drags.size === 0 && !viewport.refined) drawFace(true);
+  }), REFINE_AFTER_MS);
+}
+studio.dragEnded = (id) => { studio.drags.delete(id); scheduleRefine(); };
 function requestDraw() {
   viewport.refined = false;    // what the canvas shows is out of date until the refined draw
   const now = performance.now();
   const busy = now - lastChange < REFINE_AFTER_MS || studio.drags.size > 0;
   lastChange = now;
-  clearTimeout(refineTimer);
-  refineTimer = setTimeout(() => requestAnimationFrame(() => drawFace(true)), REFINE_AFTER_MS);
+  scheduleRefine();
   if (drawPending) return;
   if (!drewThisFrame) { drawFace(!busy); return; }
   drawPending = true;
@@ -107,8 +115,9 @@ function connect() {
 function onBinary(buffer) {
   const magic = new TextDecoder().decode(new Uint8Array(buffer, 0, 4));
   if (magic === "MSH1") { viewport.setMesh(buffer); return; }
+  const at = performance.now();
   if (viewport.setFrame(buffer)) {
-    studio.frameArrived = {seq: viewport.frameSeq, at: performance.now()};
+    studio.frameArrived = {seq: viewport.frameSeq, at, decoded: performance.now()};
     requestDraw();
     if (!studio.readyDone) { studio.readyDone = true; requestAnimationFrame(() => readyResolve()); }
   }
@@ -133,7 +142,7 @@ function slider(id, min, max, step, onValue) {
     studio.drags.add(id);
     onValue(parseFloat(input.value), drag);
   });
-  input.addEventListener("change", () => studio.drags.delete(id));
+  input.addEventListener("change", () => studio.dragEnded(id));
   return input;
 }
 
@@ -302,7 +311,7 @@ function applyValues(values) {
     if (input && !studio.drags.has(input.id)) setValue(input, level);
   }
   for (const name of ["blush", "pallor"]) if (!studio.drags.has(name)) setValue($(`#${name}`), values.tint[name]);
-  $("#pupil-rest").checked = values.pupil === null;
+  if ($("#pupil-rest").checked !== (values.pupil === null)) $("#pupil-rest").checked = values.pupil === null;
   if (values.pupil !== null) setValue($("#pupil"), values.pupil);
   placeGazeDot(values.gaze);
   const ed = Object.entries(values.editor).map(([k, v]) => `${k}=${v.toFixed(2)}`).join(" ");
@@ -357,8 +366,9 @@ $("#gaze-off").onclick = () => send({action: "gaze", off: true});
 function placeGazeDot(gaze) {
   const dot = $("#gazedot");
   const [x, y] = gaze ? [gaze[0] / 0.9, gaze[1] / 0.9] : [0, 0];
-  dot.style.left = `${(x + 1) / 2 * 140 - 5}px`;
-  dot.style.top = `${(1 - y) / 2 * 140 - 5}px`;
+  const left = `${(x + 1) / 2 * 140 - 5}px`, top = `${(1 - y) / 2 * 140 - 5}px`;
+  if (dot.style.left !== left) dot.style.left = left;     // a style write per message would recalculate style
+  if (dot.style.top !== top) dot.style.top = top;
 }
 $("#commit").onclick = () => send({action: "commit", name: $("#expr-name").value.trim(),
   description: $("#expr-description").value, replace: $("#expr-replace").checked});
@@ -654,6 +664,7 @@ studio.measureSlider = async (code, moves) => {
     studio.arrivals.push(studio.frameArrived.at - t0);
     studio.phases.push({ok: studio.heard.ok - t0, values: studio.heard.values - t0,
                         values_done: studio.heard.values_done - t0, frame: studio.frameArrived.at - t0,
+                        decoded: studio.frameArrived.decoded - t0,
                         draw_start: viewport.drawStartedAt - t0, draw_issued: viewport.drawIssuedAt - t0,
                         finished: t1 - t0});
   }

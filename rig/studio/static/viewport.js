@@ -6,7 +6,9 @@
 // the creased facets first with the normal ones.
 // In "shaded" mode the page draws the natural look (faces_core/render/natural.py) with its
 // shaders: skin per pixel with folds, the eyes by their own shader with the lids' shadow;
-// brows and lashes as strands are left to `faces render`. "faces" draws the thesis look.
+// brows and lashes as strands are left to `faces render`. A quick frame (a drag) lights
+// the skin per vertex as the live loop's renderer does (skin_vertex.*): a fraction of the
+// per-pixel shader's work for software GL; the refined frame after it is per pixel again. "faces" draws the thesis look.
 
 const HALF_EXTENT = 0.5, DEPTH_RANGE = 2.0, PERSPECTIVE_DISTANCE = 3.0;
 const ATTRIBUTES = ["in_position", "in_normal", "in_color", "in_surface", "in_crease", "in_rest",
@@ -76,7 +78,7 @@ export class Viewport {
       return r.text();
     };
     const names = ["face.vert", "gouraud.frag", "flat.frag", "cornea.frag", "wire.vert", "wire.frag",
-                   "natural.vert", "skin.frag", "eye.frag"];
+                   "natural.vert", "skin.frag", "eye.frag", "skin_vertex.vert", "skin_vertex.frag"];
     const src = Object.fromEntries(await Promise.all(names.map(async (n) => [n, await load(n)])));
     this.programs = {
       face: this.program(src["face.vert"], src["gouraud.frag"]),
@@ -86,6 +88,8 @@ export class Viewport {
       plainFace: this.program(withoutCreases(src["face.vert"]), withoutCreases(src["gouraud.frag"])),
       plainFlat: this.program(withoutCreases(src["face.vert"]), withoutCreases(src["flat.frag"])),
       skin: this.program(src["natural.vert"], src["skin.frag"]),
+      vertexSkin: this.program(withoutCreases(src["skin_vertex.vert"]), withoutCreases(src["skin_vertex.frag"])),
+      vertexFold: this.program(src["skin_vertex.vert"], src["skin_vertex.frag"]),
       plainSkin: this.program(withoutCreases(src["natural.vert"]), withoutCreases(src["skin.frag"])),
       eye: this.program(withoutCreases(src["natural.vert"]).replace("#define CREASES 0", "#define CREASES 0\n#define LID_SHADOW 1"),
                         src["eye.frag"]),
@@ -337,7 +341,7 @@ export class Viewport {
     this.drawStartedAt = performance.now();     // (the benchmark's figures)
     const target = refined ? this.multisampled() : null;
     gl.bindFramebuffer(gl.FRAMEBUFFER, target ? target.fbo : null);
-    this.drawScene();
+    this.drawScene(refined);
     if (target) {
       const w = this.canvas.width, h = this.canvas.height;
       gl.bindFramebuffer(gl.READ_FRAMEBUFFER, target.fbo);
@@ -359,7 +363,7 @@ export class Viewport {
     gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4));
   }
 
-  drawScene() {
+  drawScene(perPixel = true) {
     const gl = this.gl, m = this.mesh;
     gl.viewport(0, 0, this.canvas.width, this.canvas.height);
     const [r, g, b] = m.info.background;
@@ -390,11 +394,11 @@ export class Viewport {
       gl.colorMask(true, true, true, false);    // the shaders put luma in alpha; the canvas keeps 1
       gl.bindVertexArray(m.faceVao);
       if (creased) {
-        this.setUniforms(this.programs.skin);
+        this.setUniforms(perPixel ? this.programs.skin : this.programs.vertexFold);
         gl.drawElements(gl.TRIANGLES, creased, m.indexType, 0);
       }
       if (skin - sclera > creased) {
-        this.setUniforms(this.programs.plainSkin);
+        this.setUniforms(perPixel ? this.programs.plainSkin : this.programs.vertexSkin);
         gl.drawElements(gl.TRIANGLES, skin - sclera - creased, m.indexType, creased * m.indexSize);
       }
       if (sclera + cornea) {
