@@ -13,7 +13,11 @@ takes on its wire (tablet: 5 bytes at 9600 baud 8O1; MIDI: a 3-byte message at
 frame of 8 data bytes at 500 kbit/s; Live Link Face and VMC: one datagram on a 54 Mbit/s
 Wi-Fi link), which the host can never see, and the frame's own cost (engine + render);
 `waiting` is each frame's latency less its own engine + render (how long the newest event
-waited for its frame to start), which a loaded machine's slower renders do not change.
+waited for its frame to start), in two parts: `waiting_busy`, while the loop was still
+making the frame before (frames are made one at a time, so an event arriving mid-frame
+waits for its end: this part grows with a loaded machine's slower renders), and
+`waiting_start`, from then (or the arrival) to the frame's start (the slot's start under
+either clock, and the loop waking).
 Targets: fixed, p99 within 16.7 ms (one frame at 60 fps) beyond the wire time, and no
 missed frames; low, p99 beyond the wire time within engine + render (p99) + 2 ms.
 """
@@ -85,6 +89,8 @@ def measure(kind: str, seconds: float, fps: float, size: tuple[int, int], workdi
             "engine_render_p50_ms": work["p50_ms"], "engine_render_p99_ms": work["p99_ms"],
             "waiting_p50_ms": result.summary["waiting"]["p50_ms"],
             "waiting_p99_ms": result.summary["waiting"]["p99_ms"],
+            "waiting_busy_p99_ms": result.summary["waiting_busy"]["p99_ms"],
+            "waiting_start_p99_ms": result.summary["waiting_start"]["p99_ms"],
             "frames": result.stats.frames, "missed_frames": result.stats.missed_frames,
             "events": result.summary["events"].get(kind, 0),
             "render_p50_ms": result.summary["render"]["p50_ms"], "engine_p50_ms": result.summary["engine"]["p50_ms"]}

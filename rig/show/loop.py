@@ -145,6 +145,10 @@ class LoopStats:
     latency: Histogram = field(default_factory=Histogram)
     #: latency less the frame's own engine + render: how long the newest event waited for its frame
     waiting: Histogram = field(default_factory=Histogram)
+    #: the waiting's two parts: the loop still making the frame before (one frame at a time),
+    #: then the time to the frame's start after that (the slot's start, the loop waking)
+    waiting_busy: Histogram = field(default_factory=Histogram)
+    waiting_start: Histogram = field(default_factory=Histogram)
     devices: dict[str, Histogram] = field(default_factory=dict)
     recent_latency_ms: deque = field(default_factory=lambda: deque(maxlen=RECENT_FRAMES))
     events: dict[str, int] = field(default_factory=dict)
@@ -156,6 +160,7 @@ class LoopStats:
             "frames": self.frames, "missed_frames": self.missed_frames, "seconds": self.seconds,
             "fps": self.frames / self.seconds if self.seconds > 0 else 0.0,
             "latency": self.latency.percentiles(), "waiting": self.waiting.percentiles(),
+            "waiting_busy": self.waiting_busy.percentiles(), "waiting_start": self.waiting_start.percentiles(),
             "engine": self.engine.percentiles(),
             "render": self.render.percentiles(), "engine_render": self.engine_render.percentiles(),
             "frame": self.frame.percentiles(),
@@ -291,6 +296,7 @@ class PerformanceLoop:
         self._finished = False
         self.last_values: dict[str, float] = {}
         self.last_report: FrameReport | None = None
+        self._last_ready: float | None = None  # when the frame before was ready (clock time)
 
     # -- control ------------------------------------------------------------------------
     def stop(self) -> None:
@@ -382,6 +388,9 @@ class PerformanceLoop:
             image = self.renderer.render(result, tint=fs.tint)
         render_done = _time.perf_counter()
         ready = self.clock()
+        if newest:
+            self._count_waiting(max(newest.values()), now)
+        self._last_ready = ready
         latency = {name: (ready - stamp) * 1000.0 for name, stamp in newest.items()}
         report = FrameReport(
             frame=self.frame, time=time_s, values=values, engine_ms=(engine_done - started) * 1000.0,
@@ -420,6 +429,14 @@ class PerformanceLoop:
         for command in self.state.feed(event) or ():
             for listener in self.listeners:
                 listener.command(command, self)
+
+    def _count_waiting(self, arrived: float, start: float) -> None:
+        """Split the newest event's wait for its frame to start: the part while the frame
+        before was still being made, and the part from then (or the arrival) to the start."""
+        before = self._last_ready if self._last_ready is not None else arrived
+        busy = min(max(0.0, before - arrived), max(0.0, start - arrived))
+        self.stats.waiting_busy.add(busy * 1000.0)
+        self.stats.waiting_start.add(max(0.0, start - max(arrived, before)) * 1000.0)
 
     def _count(self, report: FrameReport) -> None:
         stats = self.stats

@@ -29,6 +29,8 @@ def test_latency_figures_per_device_kind_and_frame_clock():
             assert run["p99_beyond_wire_ms"] == pytest.approx(run["p99_ms"] - device["wire_ms"])
             assert 0 < run["engine_render_p50_ms"] <= run["engine_render_p99_ms"]
             assert 0 <= run["waiting_p50_ms"] <= run["waiting_p99_ms"] <= run["p99_ms"]
+            for part in ("waiting_busy_p99_ms", "waiting_start_p99_ms"):     # the waiting's two parts
+                assert 0 <= run[part] <= run["p99_ms"], (kind, mode, part)
         assert device["low"]["missed_frames"] == 0          # a low-latency loop has no ticks to miss
     assert figures["fps"] == 60.0
     for mode, summary in figures["modes"].items():

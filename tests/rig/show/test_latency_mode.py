@@ -246,3 +246,49 @@ def test_a_settling_filter_makes_frames_between_events_while_the_face_moves(tmp_
     finally:
         loop.stop()
         runner.join(timeout=30)
+
+
+class GatedEngine:
+    """An engine whose frames wait at a gate the test opens: a frame still being made."""
+
+    def __init__(self):
+        self.gate = threading.Event()
+        self.gate.set()
+        self.entered = threading.Event()
+
+    def evaluate(self, intensities, gaze=None, pupil=None):
+        self.entered.set()
+        assert self.gate.wait(30)
+        return None
+
+
+def test_waiting_is_split_into_the_frame_before_and_the_start_after_it(tmp_path):
+    (tmp_path / "rig.toml").write_text(HAND)
+    device, frames, engine = HandDevice(), Frames(), GatedEngine()
+    loop = PerformanceLoop(load_mapping(tmp_path / "rig.toml"), {"fader": device}, engine=engine, fps=2.0,
+                           listeners=[frames], t0=time.monotonic(), latency="low")
+    runner = threading.Thread(target=loop.run, daemon=True)
+    runner.start()
+    try:
+        wait_for(lambda: frames.reports, "the first frame")
+        wait_for(lambda: loop.slot(time.monotonic()) > loop.frame, "a free slot")
+        engine.gate.clear()
+        engine.entered.clear()
+        device.move()
+        wait_for(engine.entered.is_set, "the frame of the first move to start")
+        arrival = device.move()                          # while that frame is still being made
+        opened = time.monotonic()
+        engine.gate.set()
+        second = consuming(frames, 2)
+        stats = loop.stats
+        assert stats.waiting_busy.count == stats.waiting_start.count == stats.waiting.count
+        # the second move waited for the first's frame to end, then for the next slot's start
+        assert stats.waiting_busy.maximum >= (opened - arrival) * 1000.0
+        assert stats.waiting_start.maximum > 0
+        busy = loop.stats.summary()["waiting_busy"]
+        assert set(busy) == {"p50_ms", "p95_ms", "p99_ms"}
+    finally:
+        engine.gate.set()
+        loop.stop()
+        runner.join(timeout=30)
+    assert not runner.is_alive()
