@@ -42,7 +42,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.epilog = "examples:\n  faces bench aa\n  faces bench aa --size 256x256 --json"
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.add_argument("--size", default="512x512", help="image size WxH (default 512x512)")
-    parser.add_argument("--heads", default="default,realistic", help="heads, comma-separated (default default,realistic)")
+    parser.add_argument("--heads", default="default,realistic",
+                        help="heads, comma-separated (default default,realistic)")
     parser.add_argument("--poses", default=",".join(POSES),
                         help=f"expressions drawn, comma-separated, from {', '.join(POSES)} (default all)")
     parser.add_argument("--truth", type=int, default=8, help="supersampling of the ground truth per axis (default 8)")

@@ -280,6 +280,7 @@ def test_waiting_is_split_into_the_frame_before_and_the_start_after_it(tmp_path)
         opened = time.monotonic()
         engine.gate.set()
         second = consuming(frames, 2)
+        assert second.consumed["fader"] == 2
         stats = loop.stats
         assert stats.waiting_busy.count == stats.waiting_start.count == stats.waiting.count
         # the second move waited for the first's frame to end, then for the next slot's start
