@@ -16,7 +16,7 @@ least EDGE_DIFF in some channel (the pixels aliasing touches). Quality is the me
 absolute error against the truth over those pixels (0..255, channels averaged), per
 method and pooled over all frames. Cost is each method's time per frame (upload, draw,
 anti-aliasing and readback), the methods timed alternately frame by frame in one run,
-best of --repeats, and its ratio to `none`'s. Targets: fxaa within 1.3x none's time, and
+each frame's best of --repeats, averaged over the frames, and its ratio to `none`'s. Targets: fxaa within 1.3x none's time, and
 its edge error at most halfway from msaa4's to none's.
 """
 from __future__ import annotations
@@ -47,7 +47,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--poses", default=",".join(POSES),
                         help=f"expressions drawn, comma-separated, from {', '.join(POSES)} (default all)")
     parser.add_argument("--truth", type=int, default=8, help="supersampling of the ground truth per axis (default 8)")
-    parser.add_argument("--repeats", type=int, default=3, help="timing rounds; the best is kept (default 3)")
+    parser.add_argument("--repeats", type=int, default=5,
+                        help="timing rounds; each frame's best is kept (default 5)")
 
 
 def edge_mask(truth: np.ndarray, none: np.ndarray) -> np.ndarray:
@@ -115,7 +116,7 @@ def run(args: argparse.Namespace) -> dict:
         raise UserError(f"--repeats must be >= 1, got {args.repeats}")
     error = {m: 0.0 for m in METHODS}
     pixels = 0
-    times = {m: [] for m in (*METHODS, "truth")}
+    best_ms: dict[str, list[float]] = {m: [] for m in (*METHODS, "truth")}   # per frame, best of the repeats
     frames_by_head: dict[str, dict] = {}
     for head_name in heads:
         head = load_head(head_name)
@@ -127,7 +128,12 @@ def run(args: argparse.Namespace) -> dict:
                 renderer.render(frames[0])
             per_pose = {}
             for pose, frame in zip(poses, frames):
-                images = {name: renderer.render(frame) for name, renderer in made.items()}
+                images = {}
+                for name, renderer in made.items():
+                    t0 = time.perf_counter()
+                    images[name] = renderer.render(frame)
+                    if name == "truth":
+                        best_ms["truth"].append(1e3 * (time.perf_counter() - t0))
                 mask = edge_mask(images["truth"], images["none"])
                 per_pose[pose] = {"edge_pixels": int(mask.sum())}
                 for method in METHODS:
@@ -136,29 +142,28 @@ def run(args: argparse.Namespace) -> dict:
                     per_pose[pose][f"{method}_mae"] = total / count if count else 0.0
                 pixels += int(mask.sum())
             frames_by_head[head_name] = per_pose
-            for _ in range(args.repeats):               # methods alternately, frame by frame
-                spent = dict.fromkeys(made, 0.0)
-                for frame in frames:
-                    for name, renderer in made.items():
+            # the methods alternately, frame by frame, so the machine's load falls on all alike
+            spent = {m: [float("inf")] * len(frames) for m in METHODS}
+            for _ in range(args.repeats):
+                for k, frame in enumerate(frames):
+                    for name in METHODS:
                         t0 = time.perf_counter()
-                        renderer.render(frame)
-                        spent[name] += time.perf_counter() - t0
-                for name, seconds in spent.items():
-                    times[name].append((head_name, seconds / len(frames)))
+                        made[name].render(frame)
+                        spent[name][k] = min(spent[name][k], 1e3 * (time.perf_counter() - t0))
+            for name in METHODS:
+                best_ms[name].extend(spent[name])
         finally:
             for renderer in reversed(list(made.values())):
                 renderer.release()
-    # best of the repeats per head, then the mean over heads
-    best = {name: float(np.mean([min(t for h, t in rows if h == head) for head in heads]))
-            for name, rows in times.items()}
-    methods = {m: {"edge_mae": error[m] / pixels if pixels else 0.0, "frame_ms": 1e3 * best[m],
+    best = {name: float(np.mean(values)) for name, values in best_ms.items()}
+    methods = {m: {"edge_mae": error[m] / pixels if pixels else 0.0, "frame_ms": best[m],
                    "cost_to_none": best[m] / best["none"]} for m in METHODS}
     none_mae, msaa_mae = methods["none"]["edge_mae"], methods["msaa4"]["edge_mae"]
     fxaa = methods["fxaa"]
     return {
         "size": f"{size[0]}x{size[1]}", "heads": heads, "poses": poses, "truth_factor": args.truth,
         "edge_pixels": pixels, "methods": methods,
-        "truth_frame_ms": 1e3 * best["truth"],
+        "truth_frame_ms": best["truth"],
         "by_head": frames_by_head,
         "targets": {"fxaa_cost_to_none": TARGET_COST,
                     "fxaa_cost_met": fxaa["cost_to_none"] <= TARGET_COST,
