@@ -16,8 +16,9 @@ least EDGE_DIFF in some channel (the pixels aliasing touches). Quality is the me
 absolute error against the truth over those pixels (0..255, channels averaged), per
 method and pooled over all frames. Cost is each method's time per frame (upload, draw,
 anti-aliasing and readback), the methods timed alternately frame by frame in one run,
-each frame's best of --repeats, averaged over the frames, and its ratio to `none`'s. Targets: fxaa within 1.3x none's time, and
-its edge error at most halfway from msaa4's to none's.
+each frame's best of --repeats, averaged over the frames, and its ratio to `none`'s.
+Targets: fxaa within 1.3x none's time, and its edge error at most halfway from msaa4's to
+none's.
 """
 from __future__ import annotations
 
