@@ -14,7 +14,9 @@ Edge pixels are those of the truth where the image has a step: the 3x3 range of 
 truth's luma is at least EDGE_RANGE, or the no-AA frame differs from the truth by at
 least EDGE_DIFF in some channel (the pixels aliasing touches). Quality is the mean
 absolute error against the truth over those pixels (0..255, channels averaged), per
-method and pooled over all frames. Cost is each method's time per frame (upload, draw,
+method and pooled over all frames; also split into the edge pixels the filter touched
+(`edge_mae_filtered`: the outline) and the rest (`edge_mae_elsewhere`: strands, where
+surfaces cut through each other, the eyes' shading). Cost is each method's time per frame (upload, draw,
 anti-aliasing and readback), the methods timed alternately frame by frame in one run,
 each frame's best of --repeats, averaged over the frames, and its ratio to `none`'s.
 Targets: fxaa within 1.3x none's time, and its edge error at most halfway from msaa4's to
@@ -117,6 +119,8 @@ def run(args: argparse.Namespace) -> dict:
         raise UserError(f"--repeats must be >= 1, got {args.repeats}")
     error = {m: 0.0 for m in METHODS}
     pixels = 0
+    # the edge pixels the filter touched (where fxaa differs from none) and the others
+    split = {m: {"filtered": [0.0, 0], "elsewhere": [0.0, 0]} for m in METHODS}
     best_ms: dict[str, list[float]] = {m: [] for m in (*METHODS, "truth")}   # per frame, best of the repeats
     frames_by_head: dict[str, dict] = {}
     for head_name in heads:
@@ -137,7 +141,12 @@ def run(args: argparse.Namespace) -> dict:
                         best_ms["truth"].append(1e3 * (time.perf_counter() - t0))
                 mask = edge_mask(images["truth"], images["none"])
                 per_pose[pose] = {"edge_pixels": int(mask.sum())}
+                touched = np.abs(images["fxaa"].astype(np.int16) - images["none"].astype(np.int16)).max(axis=2) > 0
                 for method in METHODS:
+                    for part, where in (("filtered", mask & touched), ("elsewhere", mask & ~touched)):
+                        part_total, part_count = edge_error(images[method], images["truth"], where)
+                        split[method][part][0] += part_total
+                        split[method][part][1] += part_count
                     total, count = edge_error(images[method], images["truth"], mask)
                     error[method] += total
                     per_pose[pose][f"{method}_mae"] = total / count if count else 0.0
@@ -157,13 +166,16 @@ def run(args: argparse.Namespace) -> dict:
             for renderer in reversed(list(made.values())):
                 renderer.release()
     best = {name: float(np.mean(values)) for name, values in best_ms.items()}
-    methods = {m: {"edge_mae": error[m] / pixels if pixels else 0.0, "frame_ms": best[m],
+    methods = {m: {"edge_mae": error[m] / pixels if pixels else 0.0,
+                   **{f"edge_mae_{part}": total / count if count else 0.0
+                      for part, (total, count) in split[m].items()},
+                   "frame_ms": best[m],
                    "cost_to_none": best[m] / best["none"]} for m in METHODS}
     none_mae, msaa_mae = methods["none"]["edge_mae"], methods["msaa4"]["edge_mae"]
     fxaa = methods["fxaa"]
     return {
         "size": f"{size[0]}x{size[1]}", "heads": heads, "poses": poses, "truth_factor": args.truth,
-        "edge_pixels": pixels, "methods": methods,
+        "edge_pixels": pixels, "filtered_edge_pixels": split["none"]["filtered"][1], "methods": methods,
         "truth_frame_ms": best["truth"],
         "by_head": frames_by_head,
         "targets": {"fxaa_cost_to_none": TARGET_COST,
