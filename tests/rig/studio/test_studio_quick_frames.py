@@ -19,8 +19,10 @@ def test_a_held_slider_is_drawn_quickly_and_refined_on_release(browser, studio_s
     try:
         page.goto(studio_server.url)
         page.wait_for_function("window.studio && window.studio.readyDone", timeout=60_000)
-        page.evaluate("""() => { const i = studio.sliders['AU12'].input;
-                                 for (const v of [0.3, 0.6, 0.8]) { i.value = v; i.dispatchEvent(new Event('input')); } }""")
+        page.evaluate("""() => {
+            const i = studio.sliders['AU12'].input;
+            for (const v of [0.3, 0.6, 0.8]) { i.value = v; i.dispatchEvent(new Event('input')); }
+        }""")
         page.wait_for_function("studio.viewport.lastSeq >= studio.seq", timeout=60_000)
         # still held, and still for longer than the refine delay: not refined
         held_since = page.evaluate("performance.now()")
