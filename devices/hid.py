@@ -5,9 +5,12 @@ with hidapi (PyPI ``hidapi``, imported as ``hid``; reads with ``read(size, timeo
 The report descriptor the device gives (devices.hid_descriptor) says how its reports
 decode (devices.hid_reports). When the operating system gives hidapi no descriptor, a
 profile (devices.hid_profiles) supplies it (``?profile=spacenavigator``, or matched by ID).
+Output reports (motorised faders, LEDs) are written with hidapi's ``write`` (`write_report`),
+in a layout the mapping declares (rig.show.feedback).
 """
 from __future__ import annotations
 
+import logging
 import time as _time
 from collections.abc import Callable
 from typing import Protocol
@@ -25,11 +28,14 @@ class HidHandle(Protocol):
     """What the driver uses of ``hid.device()`` (and what the simulator provides)."""
 
     def read(self, max_length: int, timeout_ms: int = 0) -> list[int]: ...
+    def write(self, buffer: list[int]) -> int: ...
     def get_report_descriptor(self, max_length: int = 4096) -> list[int]: ...
     def close(self) -> None: ...
 
 
 HandleOpener = Callable[[], HidHandle]
+
+log = logging.getLogger(__name__)
 
 
 #: how many of a device's controls `describe` names (a keyboard has a hundred)
@@ -52,6 +58,8 @@ class HidDevice(Device):
         self._read_size = 64
         self._product = ""
         self._descriptor_source = ""
+        self._writer: HidHandle | None = None     # a handle of its own to write with, before the reader's
+        self._write_failed = False
 
     def describe(self) -> str:
         if self.layout is None:
@@ -94,9 +102,37 @@ class HidDevice(Device):
             return []
         return self._decode_raw(bytes(data), _time.monotonic())
 
+    def write_report(self, report: bytes) -> bool:
+        """Write one output report, its report ID first (0 when the device numbers none), as
+        hidapi's ``write`` takes it; False when it cannot be written (the device closed or gone:
+        said once in the log, and nothing more is written)."""
+        if self.closed or self._write_failed:
+            return False
+        try:
+            handle = self._handle or self._writer
+            if handle is None:                  # not read yet (a take replayed to the surface)
+                handle = self._writer = self._open_handle()
+            written = handle.write(list(report))
+        except (OSError, ValueError, UserError) as exc:
+            written, reason = -1, str(exc)
+        else:
+            reason = "hidapi wrote nothing"
+        if written is None or written < 0:
+            self._write_failed = True
+            log.warning("%s: cannot write output reports (%s): its faders and LEDs no longer follow",
+                        self.name, reason)
+            return False
+        return True
+
     def _close(self) -> None:
         handle, self._handle = self._handle, None
         close_quietly(handle)
+
+    def _release(self) -> None:
+        writer, self._writer = self._writer, None
+        if writer is not None:
+            close_quietly(writer)
+        super()._release()
 
 
 def _string(handle: HidHandle, method: str) -> str:

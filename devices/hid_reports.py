@@ -1,4 +1,5 @@
-"""HID input reports: decoding a report into control events, and building one (for simulators).
+"""HID reports: decoding an input report into control events, building one (for simulators),
+and building an output report (a motorised fader's position, an LED) for `HidDevice.write_report`.
 
 `decode_report` turns one report into control events through a `HidLayout`
 (devices.hid_descriptor). Values are normalised by the field's logical minimum and
@@ -109,6 +110,15 @@ def encode_report(layout: HidLayout, report_id: int, raw: dict[str, int], held: 
         waiting = [c for c in waiting if c not in listed]
     payload = bits.to_bytes(layout.report_lengths[report_id], "little")
     return bytes((report_id,)) + payload if layout.numbered else payload
+
+
+def output_report(layout: HidLayout, report_id: int, raw: dict[str, int]) -> bytes:
+    """One output report as hidapi's ``write`` takes it: the report ID first (0 when the device
+    numbers no reports), then the fields' raw values (others 0), little-endian."""
+    bits = 0
+    for f in layout.report_fields(report_id):
+        bits |= (raw.get(f.control, 0) & ((1 << f.bit_size) - 1)) << f.bit_offset
+    return bytes((report_id,)) + bits.to_bytes(layout.report_lengths[report_id], "little")
 
 
 class HidDecoder:

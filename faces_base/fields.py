@@ -1,7 +1,7 @@
 """Declarative field checks: what a value in a file or a message may be, said once.
 
 A file format or a message protocol lists its fields as specs (`Number`, `Whole`,
-`Choice`, `Text`, `Flag`, `NumberPair`); `spec.check(value)` returns the value as the
+`Choice`, `Text`, `Flag`, `NumberPair`, `WholePair`); `spec.check(value)` returns the value as the
 program uses it or raises `FieldError` with a phrase saying what was expected and what
 came ("expected a number in [0, 1], got 1.5"). The caller puts the phrase where its
 own errors go (a file's line, a message's action), so every format reads alike.
@@ -176,7 +176,25 @@ class NumberPair:
         return float(value[0]), float(value[1])
 
 
-Field = Number | Whole | Choice | Text | Flag | NumberPair
+@dataclass(frozen=True)
+class WholePair:
+    """[low, high]: two whole numbers with low < high, both within [lo, hi]."""
+
+    lo: int
+    hi: int
+    noun: str = "[low, high] whole numbers with low < high"
+
+    def describe(self) -> str:
+        return f"{self.noun} within [{self.lo}, {self.hi}]"
+
+    def check(self, value: Any) -> tuple[int, int]:
+        if (not isinstance(value, list) or len(value) != 2 or not all(is_whole(v) for v in value)
+                or not value[0] < value[1] or not self.lo <= value[0] or not value[1] <= self.hi):
+            raise FieldError(f"expected {self.describe()}, got {shown(value)}")
+        return value[0], value[1]
+
+
+Field = Number | Whole | Choice | Text | Flag | NumberPair | WholePair
 
 
 def unknown_key(key: str, known: tuple[str, ...] | list[str], where: str) -> str:

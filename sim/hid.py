@@ -8,6 +8,8 @@ from the scenario's values (control names are the decoder's: ``axis:x`` .. ``axi
 reports that changed, as a device does on its interrupt endpoint. Faults: ``noise`` delivers
 a report of random bytes, ``drop`` loses the next reports, ``unplug`` makes reads and opens
 fail until the fault ends. On every (re)open the device sends its whole state once.
+Output reports the rig writes (``write``: motorised faders, LEDs) are kept as raw bytes,
+report ID first (`written_reports`), for tests to check.
 
 ``sim+hid://?scenario=FILE&profile=spacenavigator&rate=100`` opens the real HID driver
 on it.
@@ -66,6 +68,8 @@ class SimulatedHidDevice:
         self._lock = threading.Lock()
         #: set once every tick of the scenario has been played
         self.finished = threading.Event()
+        #: (time.monotonic() written, the report's bytes, its ID first) for each output report the rig wrote
+        self.written: deque[tuple[float, bytes]] = deque(maxlen=100_000)
 
     @property
     def playable(self) -> set[str]:
@@ -117,6 +121,20 @@ class SimulatedHidDevice:
             if now >= deadline:
                 return []
             _time.sleep(max(0.0, min(deadline, wait_for if wait_for is not None else deadline) - now))
+
+    def write(self, buffer: list[int]) -> int:
+        """The rig writes an output report (its ID first, 0 when unnumbered); kept as bytes."""
+        if not self._open:
+            raise ValueError("not open")
+        if self.scenario.unplugged(self._elapsed()):
+            return -1
+        data = bytes(buffer)
+        self.written.append((_time.monotonic(), data))
+        return len(data)
+
+    def written_reports(self) -> list[bytes]:
+        """The output reports the rig wrote, in order, as raw bytes (report ID first)."""
+        return [data for _, data in list(self.written)]
 
     def close(self) -> None:
         self._open = False

@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from devices.hid_descriptor import HidLayout
 from rig.mapping import targets as tg
 from rig.mapping.curves import ResponseCurve
 from rig.mapping.filters import NoFilter, OneEuro, OneEuroFilter
@@ -124,6 +125,8 @@ class Mapping:
     device_lines: dict[str, int | None] = field(default_factory=dict)
     #: the devices the face is sent back to (`feedback = true`): motorised faders, LEDs
     feedback: frozenset[str] = frozenset()
+    #: a HID feedback device -> the layout of its output reports ([[devices.NAME.output]])
+    outputs: dict[str, HidLayout] = field(default_factory=dict)
 
     @property
     def targets(self) -> list[str]:

@@ -12,6 +12,7 @@ import re
 from pathlib import Path
 
 from devices.base import CONNECTION, PROXIMITY
+from devices.hid_descriptor import HidField, HidLayout
 from devices.url import parse_url
 from faces_base.errors import FileFormatError, UserError
 from faces_base.fields import FieldError, NumberPair, shown, unknown_key
@@ -172,7 +173,7 @@ def parse_mapping(path: Path, text: str, data: dict) -> Mapping:
     if not isinstance(devices, dict) or not devices:
         raise r.fail("devices", 0, "devices", "missing or empty; expected a table [devices] of "
                      "NAME = \"DEVICE URL\"")
-    devices, feedback = _devices(r, devices)
+    devices, feedback, outputs = _devices(r, devices)
     protocols = {dname: _protocol(url) for dname, url in devices.items()}
 
     rows = {}
@@ -196,7 +197,8 @@ def parse_mapping(path: Path, text: str, data: dict) -> Mapping:
     controls = [_calibrated(c, calibration) for c in controls]
     controls = [dataclasses.replace(c, motorised=True) if c.device in feedback else c for c in controls]
     return Mapping(path, name, fps, rest, dict(devices), controls, buttons, text, frozenset(combined),
-                   calibration, device_lines={d: _device_line(r, d) for d in devices}, feedback=feedback)
+                   calibration, device_lines={d: _device_line(r, d) for d in devices}, feedback=feedback,
+                   outputs=outputs)
 
 
 def _device_line(r: _Reader, name: str) -> int | None:
@@ -204,16 +206,18 @@ def _device_line(r: _Reader, name: str) -> int | None:
     return r.lines.line(table, 0) if table in r.lines.headers else r.lines.line("devices", 0, name)
 
 
-def _devices(r: _Reader, devices: dict) -> tuple[dict[str, str], frozenset[str]]:
-    """[devices]: NAME = URL, or NAME = { url = URL, feedback = true } ([devices.NAME])."""
+def _devices(r: _Reader, devices: dict) -> tuple[dict[str, str], frozenset[str], dict[str, HidLayout]]:
+    """[devices]: NAME = URL, or NAME = { url = URL, feedback = true } ([devices.NAME]), a HID
+    device's output report fields in [[devices.NAME.output]]."""
     urls: dict[str, str] = {}
     feedback: set[str] = set()
+    outputs: dict[str, HidLayout] = {}
     table = "devices.NAME"
     for dname, value in devices.items():
         if not _DEVICE_NAME.fullmatch(dname):
             raise r.fail("devices", 0, dname, "a device name is a word (letters, digits, _ and -)")
         where = f"devices.{dname}" if f"devices.{dname}" in r.lines.headers else "devices"
-        url, on = value, False
+        url, on, declared = value, False, None
         if isinstance(value, dict):
             for key in value:
                 if key not in sc.TABLES[table]:
@@ -225,16 +229,98 @@ def _devices(r: _Reader, devices: dict) -> tuple[dict[str, str], frozenset[str]]
             except FieldError as exc:
                 raise r.fail(where, 0, "feedback" if where != "devices" else dname,
                              f"feedback: {exc}") from None
+            declared = value.get("output")
         if not isinstance(url, str) or "://" not in url:
             raise r.fail(where, 0, "url" if where != "devices" else dname,
                          f"expected a device URL like \"midi://NAME?profile=generic\", got {shown(url)}")
+        protocol = _protocol(url)
+        shown_as = {k: k if where != "devices" else dname for k in ("output", "feedback")}
+        if declared is not None:
+            if protocol != "hid":
+                raise r.fail(where, 0, shown_as["output"], f"output reports are for HID devices (hid://, "
+                             f"sim+hid://), not {url.split('://')[0]}://")
+            if not on:
+                raise r.fail(where, 0, shown_as["output"], "output reports are written only with feedback = true")
+            outputs[dname] = _output_layout(r, dname, where, declared)
         if on:
-            if _protocol(url) != "midi":
-                raise r.fail(where, 0, "feedback" if where != "devices" else dname,
-                             f"feedback = true is for MIDI surfaces (midi://, sim+midi://), not {url.split('://')[0]}://")
+            if protocol == "hid" and dname not in outputs:
+                raise r.fail(where, 0, shown_as["feedback"], "feedback = true on a HID device needs its output "
+                             f"report declared: [[devices.{dname}.output]] with control, report, byte, width, range")
+            if protocol not in ("midi", "hid"):
+                raise r.fail(where, 0, shown_as["feedback"], "feedback = true is for MIDI surfaces (midi://, "
+                             f"sim+midi://) and HID devices (hid://, sim+hid://), not {url.split('://')[0]}://")
             feedback.add(dname)
         urls[dname] = url
-    return urls, frozenset(feedback)
+    return urls, frozenset(feedback), outputs
+
+
+def _output_layout(r: _Reader, dname: str, where: str, declared: object) -> HidLayout:
+    """A HID device's [[devices.NAME.output]] fields as the layout its output reports are built
+    with (the same fields a report descriptor gives for input reports: devices.hid_descriptor)."""
+    table = "devices.NAME.output"
+    header = f"devices.{dname}.output"
+    written = header in r.lines.headers
+
+    def fail(i: int, key: str | None, message: str) -> FileFormatError:
+        if written:
+            return r.fail(header, i, key, message)
+        return r.fail(where, 0, "output" if where != "devices" else dname, f"output {i + 1}: {message}")
+
+    if not isinstance(declared, list) or not declared or not all(isinstance(row, dict) for row in declared):
+        raise fail(0, None, f"expected [[devices.{dname}.output]] tables (control, report, byte, width, range)")
+    fields: list[HidField] = []
+    lengths: dict[int, int] = {}
+    asked: dict[int, tuple[int, int]] = {}   # report ID -> (length asked, the entry asking)
+    for i, row in enumerate(declared):
+        for key in row:
+            if key not in sc.TABLES[table]:
+                raise fail(i, key, unknown_key(key, sc.keys_of(table), f"[[devices.{dname}.output]]"))
+        spec: dict[str, object] = {}
+        for key, schema_key in sc.TABLES[table].items():
+            if key not in row:
+                if schema_key.default is sc.REQUIRED:
+                    raise fail(i, None, f"missing {key!r}; every output field needs control, byte, width, range")
+                spec[key] = schema_key.default
+                continue
+            try:
+                spec[key] = schema_key.check(row[key])
+            except FieldError as exc:
+                raise fail(i, key, str(exc)) from None
+        lo, hi = spec["range"]
+        width = spec["width"]
+        fits = (-(1 << (width - 1)) <= lo and hi < 1 << (width - 1)) if lo < 0 else hi < 1 << width
+        if not fits:
+            raise fail(i, "range", f"[{lo}, {hi}] does not fit in {width} bits "
+                       f"({'signed' if lo < 0 else 'unsigned'})")
+        if hi - lo > sc.MAX_OUTPUT_STEPS:
+            raise fail(i, "range", f"[{lo}, {hi}] has {hi - lo + 1} positions; a field has at most "
+                       f"{sc.MAX_OUTPUT_STEPS + 1}")
+        control, report = spec["control"], spec["report"]
+        start = spec["byte"] * 8 + spec["bit"]
+        placed = HidField(control, report, start, width, lo, hi, 0, 0)
+        for other in fields:
+            if other.control == control:
+                raise fail(i, "control", f"{control!r} is declared twice")
+            if other.report_id == report and start < other.bit_offset + other.bit_size \
+                    and other.bit_offset < start + width:
+                raise fail(i, "byte", f"overlaps the bits of {other.control!r} in report {report}")
+        fields.append(placed)
+        end = (start + width + 7) // 8
+        lengths[report] = max(lengths.get(report, 0), end)
+        if spec["length"] is not None:
+            if report in asked and asked[report][0] != spec["length"]:
+                raise fail(i, "length", f"report {report} is {asked[report][0]} bytes long by output "
+                           f"{asked[report][1] + 1}, not {spec['length']}")
+            asked[report] = (spec["length"], i)
+    for report, (length, i) in asked.items():
+        if length < lengths[report]:
+            raise fail(i, "length", f"report {report} has fields up to byte {lengths[report]}; "
+                       f"expected a length of at least {lengths[report]}, got {length}")
+        lengths[report] = length
+    if 0 in lengths and len(lengths) > 1:
+        raise fail(0, "report", "report 0 means the device numbers no reports; it cannot be declared "
+                   "beside numbered ones")
+    return HidLayout(tuple(fields), lengths, numbered=0 not in lengths)
 
 
 def _entry_table(r: _Reader, table: str, i: int, row: object) -> dict:

@@ -13,16 +13,22 @@ takeover: the motor has taken them to the value.
 
 Fed back: Mackie faders (``fader:N``, pitch bend on channel N), ``pitchbend:CH``,
 ``cc:CH:N`` (14-bit where the profile pairs N) and ``nrpn:CH:0xMMLL`` positions, and
-``note:CH:N`` LEDs; docs/motor-faders.md.
+``note:CH:N`` LEDs; on a HID device, the fields of the output reports the mapping declares
+([[devices.NAME.output]]), a report written whenever one of its fields changed;
+docs/motor-faders.md. Another source may lead the surfaces for a while (`lead`: the
+studio's script playback), the show's own frames then waiting until it `release`s them.
 """
 from __future__ import annotations
 
+import threading
 from collections.abc import Mapping as MappingType
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
+from devices.hid_descriptor import HidField, HidLayout
+from devices.hid_reports import output_report
 from devices.midi_messages import encode, pitch_value
 from devices.midi_profiles import MidiControl, MidiProfile
 from rig.show.listener import ShowListener
@@ -38,13 +44,22 @@ LED_ON, LED_OFF = 127, 0
 
 
 class FeedbackSurface(Protocol):
-    """A device the face can be sent back to (devices.midi.MidiDevice)."""
+    """A MIDI device the face can be sent back to (devices.midi.MidiDevice)."""
 
     def send(self, messages: list[bytes]) -> bool: ...
 
 
+class ReportSurface(Protocol):
+    """A HID device whose output reports the face is written to (devices.hid.HidDevice)."""
+
+    def write_report(self, report: bytes) -> bool: ...
+
+
 def can_follow(device: object) -> bool:
-    """True for a device that takes messages back (a MIDI surface) and knows its profile."""
+    """True for a device that takes the face back: a MIDI surface that knows its profile, or a
+    HID device that writes output reports."""
+    if callable(getattr(device, "write_report", None)):
+        return True
     return callable(getattr(device, "send", None)) and getattr(getattr(device, "decoder", None), "profile", None) \
         is not None
 
@@ -78,12 +93,19 @@ def control_values(control: MidiControl, steps: int) -> np.ndarray:
     return raw / steps
 
 
+def field_values(output: HidField) -> np.ndarray:
+    """The value each raw position of a HID output field stands for, normalised as the device's
+    input fields are (devices.hid_descriptor.HidField.normalise): [0, 1], or [-1, 1] when signed."""
+    return np.array([output.normalise(raw) for raw in range(output.logical_min, output.logical_max + 1)])
+
+
 @dataclass
 class FaderPosition:
     """One [[control]] sent back: its message, and the target value each position gives."""
 
     entry: ControlEntry
-    control: MidiControl
+    #: a MIDI message, or the HID output field the position is written in
+    control: MidiControl | HidField
     steps: int
     #: the control's value at each position, as the decoder gives it
     values: np.ndarray
@@ -92,8 +114,8 @@ class FaderPosition:
     sent: int | None = None
 
     @classmethod
-    def of(cls, entry: ControlEntry, control: MidiControl, steps: int) -> FaderPosition:
-        values = control_values(control, steps)
+    def of(cls, entry: ControlEntry, control: MidiControl | HidField, steps: int) -> FaderPosition:
+        values = field_values(control) if isinstance(control, HidField) else control_values(control, steps)
         shows = np.array([_shown_by(entry, entry.outputs(entry.normalise(float(v)))) for v in values])
         return cls(entry, control, steps, values, shows)
 
@@ -130,7 +152,8 @@ class ButtonLight:
     """One [[button]] with targets whose LED shows them on."""
 
     entry: ButtonEntry
-    control: MidiControl
+    #: a MIDI note, or the HID output field of the LED (its range's low: off, high: on)
+    control: MidiControl | HidField
     lit: bool | None = None
 
     def on(self, shown: MappingType[str, float]) -> bool:
@@ -140,12 +163,80 @@ class ButtonLight:
 
 @dataclass
 class SurfaceFeedback:
-    """What is sent back to one device."""
+    """What is sent back to one MIDI device: its messages."""
 
     device: FeedbackSurface
     profile: MidiProfile
     faders: list[FaderPosition] = field(default_factory=list)
     lights: list[ButtonLight] = field(default_factory=list)
+
+    @classmethod
+    def of(cls, mapping: Mapping, name: str, device: FeedbackSurface) -> SurfaceFeedback:
+        surface = cls(device, device.decoder.profile)  # type: ignore[attr-defined]
+        for entry in mapping.controls:
+            if entry.device == name:
+                found = midi_control(entry.control, surface.profile)
+                if found is not None:
+                    surface.faders.append(FaderPosition.of(entry, *found))
+        for button in mapping.buttons:
+            kind, *parts = button.control.split(":")
+            if button.device == name and button.targets and kind == "note" and len(parts) == 2:
+                surface.lights.append(ButtonLight(button, MidiControl("note", int(parts[0]), int(parts[1]))))
+        return surface
+
+    def send(self, moved: list[FaderPosition], lit: list[ButtonLight]) -> int:
+        """Send the faders moved and the LEDs changed; the messages sent."""
+        messages: list[bytes] = []
+        for fader in moved:
+            messages += encode(self.profile, fader.control, float(fader.values[fader.sent]))
+        for light in lit:
+            messages += encode(self.profile, light.control, 1.0, pressed=bool(light.lit))
+        return len(messages) if messages and self.device.send(messages) else 0
+
+
+@dataclass
+class HidReportFeedback:
+    """What is written back to one HID device: output reports in the mapping's declared layout,
+    each holding every field's latest raw value (a field no entry drives stays at its low)."""
+
+    device: ReportSurface
+    layout: HidLayout
+    faders: list[FaderPosition] = field(default_factory=list)
+    lights: list[ButtonLight] = field(default_factory=list)
+    raw: dict[int, dict[str, int]] = field(default_factory=dict)
+
+    @classmethod
+    def of(cls, mapping: Mapping, name: str, device: ReportSurface) -> HidReportFeedback:
+        layout = mapping.outputs[name]
+        surface = cls(device, layout, raw={rid: {f.control: f.logical_min for f in layout.report_fields(rid)}
+                                          for rid in layout.report_lengths})
+        by_control = {f.control: f for f in layout.fields}
+        for entry in mapping.controls:
+            if entry.device == name and entry.control in by_control:
+                output = by_control[entry.control]
+                surface.faders.append(FaderPosition.of(entry, output, output.logical_max - output.logical_min))
+        for button in mapping.buttons:
+            if button.device == name and button.targets and button.control in by_control:
+                surface.lights.append(ButtonLight(button, by_control[button.control]))
+        return surface
+
+    def send(self, moved: list[FaderPosition], lit: list[ButtonLight]) -> int:
+        """Write every report one of whose fields changed; the reports written."""
+        changed: list[int] = []
+        for fader in moved:
+            output = fader.control
+            self.raw[output.report_id][output.control] = output.logical_min + int(fader.sent)
+            changed.append(output.report_id)
+        for light in lit:
+            output = light.control
+            self.raw[output.report_id][output.control] = output.logical_max if light.lit else output.logical_min
+            changed.append(output.report_id)
+        written = 0
+        for report_id in sorted(set(changed)):
+            if not self.device.write_report(output_report(self.layout, report_id, self.raw[report_id])):
+                break
+            written += 1
+        return written
 
 
 class FaderFeedback(ShowListener):
@@ -153,47 +244,56 @@ class FaderFeedback(ShowListener):
 
     def __init__(self, mapping: Mapping, devices: MappingType[str, object], state: MappingState | None = None):
         self.state = state
-        self.surfaces: dict[str, SurfaceFeedback] = {}
+        self.surfaces: dict[str, SurfaceFeedback | HidReportFeedback] = {}
         for name in sorted(mapping.feedback):
             device = devices.get(name)
             if device is None or not can_follow(device):
                 continue
-            surface = SurfaceFeedback(device, device.decoder.profile)  # type: ignore[attr-defined]
-            for entry in mapping.controls:
-                if entry.device == name:
-                    found = midi_control(entry.control, surface.profile)
-                    if found is not None:
-                        surface.faders.append(FaderPosition.of(entry, *found))
-            for button in mapping.buttons:
-                kind, *parts = button.control.split(":")
-                if button.device == name and button.targets and kind == "note" and len(parts) == 2:
-                    surface.lights.append(ButtonLight(button, MidiControl("note", int(parts[0]), int(parts[1]))))
-            self.surfaces[name] = surface
-        #: messages sent so far, per device (a count for the report)
+            if name in mapping.outputs:
+                self.surfaces[name] = HidReportFeedback.of(mapping, name, device)  # type: ignore[arg-type]
+            elif callable(getattr(device, "send", None)):
+                self.surfaces[name] = SurfaceFeedback.of(mapping, name, device)  # type: ignore[arg-type]
+        #: messages (MIDI) or output reports (HID) sent so far, per device (a count for the report)
         self.sent: dict[str, int] = {name: 0 for name in self.surfaces}
+        #: False while another source leads the surfaces (`lead`): the show's frames are not sent
+        self.follows_show = True
+        self._lock = threading.Lock()   # the show's thread and a leading source's may both send
 
     def follow(self, shown: MappingType[str, float]) -> None:
         """Send every fader and LED whose position the face has changed."""
-        for name, surface in self.surfaces.items():
-            messages: list[bytes] = []
-            for fader in surface.faders:
-                if self.state is not None and fader.entry.touch and self.state.touched(fader.entry.targets[0]):
-                    fader.sent = None   # under the hand: the motor lets go, and is sent again after
-                    continue
-                position = fader.position(fader.wanted(shown))
-                if position != fader.sent:
-                    fader.sent = position
-                    messages += encode(surface.profile, fader.control, float(fader.values[position]))
-            for light in surface.lights:
-                lit = light.on(shown)
-                if lit != light.lit:
-                    light.lit = lit
-                    messages += encode(surface.profile, light.control, 1.0, pressed=lit)
-            if messages and surface.device.send(messages):
-                self.sent[name] += len(messages)
+        with self._lock:
+            for name, surface in self.surfaces.items():
+                moved: list[FaderPosition] = []
+                for fader in surface.faders:
+                    if self.state is not None and fader.entry.touch and self.state.touched(fader.entry.targets[0]):
+                        fader.sent = None   # under the hand: the motor lets go, and is sent again after
+                        continue
+                    position = fader.position(fader.wanted(shown))
+                    if position != fader.sent:
+                        fader.sent = position
+                        moved.append(fader)
+                lit: list[ButtonLight] = []
+                for light in surface.lights:
+                    on = light.on(shown)
+                    if on != light.lit:
+                        light.lit = on
+                        lit.append(light)
+                if moved or lit:
+                    self.sent[name] += surface.send(moved, lit)
+
+    def lead(self, shown: MappingType[str, float]) -> None:
+        """Send a face from elsewhere (a script the studio plays); the show's own frames are
+        not sent until `release`."""
+        self.follows_show = False
+        self.follow(shown)
+
+    def release(self) -> None:
+        """The show's frames lead the surfaces again (from its next frame)."""
+        self.follows_show = True
 
     def frame_made(self, report: FrameReport, image: np.ndarray | None, loop: PerformanceLoop) -> None:
-        self.follow(report.shown or report.values)
+        if self.follows_show:
+            self.follow(report.shown or report.values)
 
 
 def feedback_for(mapping: Mapping, devices: MappingType[str, object], state: MappingState | None = None,
@@ -205,5 +305,6 @@ def feedback_for(mapping: Mapping, devices: MappingType[str, object], state: Map
     if warn is not None:
         for name in sorted(mapping.feedback):
             if name in devices and not can_follow(devices[name]):
-                warn(f"device {name!r}: feedback = true, but only MIDI surfaces can be sent the face back")
+                warn(f"device {name!r}: feedback = true, but only MIDI surfaces and HID devices can be "
+                     "sent the face back")
     return FaderFeedback(mapping, devices, state)
