@@ -236,11 +236,13 @@ def _devices(r: _Reader, devices: dict) -> tuple[dict[str, str], frozenset[str],
         protocol = _protocol(url)
         shown_as = {k: k if where != "devices" else dname for k in ("output", "feedback")}
         if declared is not None:
+            header = f"devices.{dname}.output"
+            at = (header, 0, None) if header in r.lines.headers else (where, 0, shown_as["output"])
             if protocol != "hid":
-                raise r.fail(where, 0, shown_as["output"], f"output reports are for HID devices (hid://, "
-                             f"sim+hid://), not {url.split('://')[0]}://")
+                raise r.fail(*at, f"output reports are for HID devices (hid://, sim+hid://), not "
+                             f"{url.split('://')[0]}://")
             if not on:
-                raise r.fail(where, 0, shown_as["output"], "output reports are written only with feedback = true")
+                raise r.fail(*at, "output reports are written only with feedback = true")
             outputs[dname] = _output_layout(r, dname, where, declared)
         if on:
             if protocol == "hid" and dname not in outputs:
@@ -264,7 +266,8 @@ def _output_layout(r: _Reader, dname: str, where: str, declared: object) -> HidL
     def fail(i: int, key: str | None, message: str) -> FileFormatError:
         if written:
             return r.fail(header, i, key, message)
-        return r.fail(where, 0, "output" if where != "devices" else dname, f"output {i + 1}: {message}")
+        named = f" {key!r}" if key else ""
+        return r.fail(where, 0, "output" if where != "devices" else dname, f"output {i + 1}{named}: {message}")
 
     if not isinstance(declared, list) or not declared or not all(isinstance(row, dict) for row in declared):
         raise fail(0, None, f"expected [[devices.{dname}.output]] tables (control, report, byte, width, range)")

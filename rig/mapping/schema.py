@@ -141,7 +141,7 @@ TABLES: dict[str, dict[str, Key]] = {
                     "where the field starts, in bytes after the report ID"),
         "bit": Key(Whole(0, 7, "a bit"), 0, "the field's first bit in that byte (0: the lowest)"),
         "width": Key(Whole(1, 32, "a number of bits"), REQUIRED, "the field's width in bits (little-endian)"),
-        "range": Key(WholePair(-(1 << 31), (1 << 32) - 1, "[low, high] raw values with low < high"), REQUIRED,
+        "range": Key(WholePair(-(1 << 31), (1 << 32) - 1, "[low, high] whole raw values with low < high"), REQUIRED,
                      "the raw values of the field's travel (a negative low: two's complement; a button's "
                      f"LED: low off, high on); at most {MAX_OUTPUT_STEPS + 1} positions"),
         "length": Key(Whole(1, MAX_REPORT_BYTES, "a number of bytes"), None,
