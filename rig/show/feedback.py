@@ -262,38 +262,44 @@ class FaderFeedback(ShowListener):
     def follow(self, shown: MappingType[str, float]) -> None:
         """Send every fader and LED whose position the face has changed."""
         with self._lock:
-            for name, surface in self.surfaces.items():
-                moved: list[FaderPosition] = []
-                for fader in surface.faders:
-                    if self.state is not None and fader.entry.touch and self.state.touched(fader.entry.targets[0]):
-                        fader.sent = None   # under the hand: the motor lets go, and is sent again after
-                        continue
-                    position = fader.position(fader.wanted(shown))
-                    if position != fader.sent:
-                        fader.sent = position
-                        moved.append(fader)
-                lit: list[ButtonLight] = []
-                for light in surface.lights:
-                    on = light.on(shown)
-                    if on != light.lit:
-                        light.lit = on
-                        lit.append(light)
-                if moved or lit:
-                    self.sent[name] += surface.send(moved, lit)
+            self._send(shown)
 
     def lead(self, shown: MappingType[str, float]) -> None:
         """Send a face from elsewhere (a script the studio plays); the show's own frames are
         not sent until `release`."""
-        self.follows_show = False
-        self.follow(shown)
+        with self._lock:
+            self.follows_show = False
+            self._send(shown)
 
     def release(self) -> None:
         """The show's frames lead the surfaces again (from its next frame)."""
-        self.follows_show = True
+        with self._lock:
+            self.follows_show = True
 
     def frame_made(self, report: FrameReport, image: np.ndarray | None, loop: PerformanceLoop) -> None:
-        if self.follows_show:
-            self.follow(report.shown or report.values)
+        with self._lock:     # judged under the lock: a frame never overtakes a face that leads
+            if self.follows_show:
+                self._send(report.shown or report.values)
+
+    def _send(self, shown: MappingType[str, float]) -> None:
+        for name, surface in self.surfaces.items():
+            moved: list[FaderPosition] = []
+            for fader in surface.faders:
+                if self.state is not None and fader.entry.touch and self.state.touched(fader.entry.targets[0]):
+                    fader.sent = None   # under the hand: the motor lets go, and is sent again after
+                    continue
+                position = fader.position(fader.wanted(shown))
+                if position != fader.sent:
+                    fader.sent = position
+                    moved.append(fader)
+            lit: list[ButtonLight] = []
+            for light in surface.lights:
+                on = light.on(shown)
+                if on != light.lit:
+                    light.lit = on
+                    lit.append(light)
+            if moved or lit:
+                self.sent[name] += surface.send(moved, lit)
 
 
 def feedback_for(mapping: Mapping, devices: MappingType[str, object], state: MappingState | None = None,

@@ -43,6 +43,11 @@ class LiveRig:
     def status(self) -> dict[str, Any] | None:
         return self.session.status() if self.session is not None else None
 
+    def feedback(self) -> Any:
+        """The running show's motorised surfaces (rig.show.feedback.FaderFeedback), or None
+        (no show, or an overdub pass: the pass plays its own script to them)."""
+        return getattr(self.session, "feedback", None) if self.running else None
+
     def takes(self) -> list[dict[str, Any]]:
         """Take folders in the workspace (a take.toml manifest inside), newest first."""
         from rig.takes.take import MANIFEST

@@ -77,6 +77,8 @@ MESSAGES: dict[str, dict[str, tuple[Spec, bool]]] = {
     "rig_start": {"mapping": (Text(), False), "take": (Text(), False), "record": (Flag(), False),
                   **RIG_FROM},
     "rig_stop": {},
+    # the feedback devices of a workspace `mapping` follow the script the studio shows (`off`: no longer)
+    "surfaces": {"mapping": (Text(), False), "off": (Flag(), False)},
     "rig_overdub": {"mapping": (Text(), False), "targets": (Text(400), True), **RIG_FROM,
                     "mode": (Choice(("write", "touch", "latch", "trim")), False),
                     "first": (Whole(0, 10_000_000), False), "last": (Whole(0, 10_000_000), False),

@@ -24,6 +24,7 @@ from faces_base.errors import UserError
 from rig.show.listener import ShowListener
 
 if TYPE_CHECKING:
+    from rig.show.feedback import FaderFeedback
     from rig.show.loop import FrameReport, PerformanceLoop
     from rig.show.overdub_pass import OverdubResult
     from rig.show.performance import PerformResult
@@ -154,6 +155,16 @@ class RigSession(ShowSession):
     def frame_made(self, report: FrameReport, image: np.ndarray | None, loop: PerformanceLoop) -> None:
         self.report = report
         self._on_report(report)
+
+    @property
+    def feedback(self) -> FaderFeedback | None:
+        """The show's motorised surfaces (`feedback = true` devices), once it runs; else None."""
+        from rig.show.feedback import FaderFeedback
+
+        loop = self.loop
+        if loop is None or not self.running:
+            return None
+        return next((x for x in loop.listeners if isinstance(x, FaderFeedback)), None)
 
     def status(self) -> dict[str, Any]:
         """Devices, meters and latency for the page."""

@@ -53,7 +53,7 @@ LOOPBACK_NAMES = {"127.0.0.1", "localhost", "[::1]"}
 WIRE_LIMIT = 4 * MAX_MESSAGE     # aiohttp closes on larger; below it, the protocol replies an error
 #: messages that read or write files: run on a worker thread, refused after this many seconds
 FILE_ACTIONS = frozenset({"library_save", "head_save", "recipe_save", "script_open", "script_save",
-                          "rig_start", "rig_overdub"})
+                          "rig_start", "rig_overdub", "surfaces"})
 FILE_SECONDS = 20.0
 MAX_STATIC_NAME = 255
 

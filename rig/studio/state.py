@@ -13,7 +13,9 @@ running rig), the eyes, pupils and tint, the render mode, and one part per conce
 `modelling` (rig/studio/modelling.py: Construct and Modify), `scripts`
 (rig/studio/scripts.py: the timeline's script, with a conformation script beside it)
 and `live` (rig/studio/live.py: the rig and overdub passes; rig/studio/rig_starts.py:
-what a workspace can start the rig from).
+what a workspace can start the rig from). `surfaces` (rig/studio/surfaces.py) sends the
+script's face to motorised faders while the studio shows it: the running rig's, or a
+chosen mapping's.
 """
 from __future__ import annotations
 
@@ -33,9 +35,11 @@ from rig.studio import rig_starts
 from rig.studio.changes import Changes
 from rig.studio.expressions import Expressions
 from rig.studio.live import LiveRig
+from rig.studio.mapping_paths import studio_mapping
 from rig.studio.modelling import HeadModelling, construct_bars
 from rig.studio.protocol import MODES
 from rig.studio.scripts import ScriptEditor
+from rig.studio.surfaces import ScriptSurfaces
 from rig.studio.workspace import Workspace
 
 __all__ = ["Changes", "Studio", "slider_groups"]
@@ -75,6 +79,7 @@ class Studio:
                                        self.expressions.library, self.expressions.table)
         self.scripts = ScriptEditor(workspace, self.expressions)
         self.live = LiveRig(workspace, lambda kind: self.notify(kind))
+        self.surfaces = ScriptSurfaces()
         self.gaze: tuple[float, float, float] | None = None
         self.pupil: float | None = None
         self.tint = dict(NEUTRAL_TINT)
@@ -149,7 +154,8 @@ class Studio:
                 "vertices": self.head.vertex_count, "undo": self._undo_depths(),
                 **self.expressions.json(), "gaze": self.gaze, "pupil": self.pupil, "tint": self.tint,
                 **self.modelling.json(), "script": self.scripts.json(), "source": self.source,
-                "rig": self.live.status(), "takes": self.live.takes(), "next_take": self.live.next_take()}
+                "rig": self.live.status(), "takes": self.live.takes(), "next_take": self.live.next_take(),
+                "surfaces": self.surfaces.json()}
 
     def values(self) -> dict[str, Any]:
         """The control values alone (what a slider move changes), as JSON."""
@@ -173,8 +179,10 @@ class Studio:
             return None
 
     def stop_rig(self) -> None:
-        """Ask the rig, if it runs, to stop (the studio is closing); it ends on its own thread."""
+        """Ask the rig, if it runs, to stop (the studio is closing); it ends on its own thread;
+        the surfaces chosen for the script are closed."""
         self.live.halt()
+        self.surfaces.close()
 
     # ----------------------------------------------------------------------- messages
     def apply(self, msg: dict[str, Any]) -> Changes:
@@ -182,12 +190,22 @@ class Studio:
         The face's own controls, undo and the rig are handled here, the rest by its part."""
         own = getattr(self, "_on_" + msg["action"], None)
         if own is not None:
-            return own(msg)
-        act, shows = self._routes[msg["action"]]
-        changes = act(msg)
-        if shows is not None:
-            self.source = shows
+            changes = own(msg)
+        else:
+            act, shows = self._routes[msg["action"]]
+            changes = act(msg)
+            if shows is not None:
+                self.source = shows
+        self._follow_script(changes)
         return changes
+
+    def _follow_script(self, changes: Changes) -> None:
+        """While the face is the script's, the motorised surfaces follow it; once it is not,
+        a running rig's own frames lead them again."""
+        if self.source != "script" or self.scripts.sequence is None:
+            self.surfaces.release()
+        elif changes.frame:
+            self.surfaces.follow(self.scripts.frame_state(), self.live.feedback())
 
     def _part_routes(self) -> dict[str, tuple[Callable[[dict[str, Any]], Changes], str | None]]:
         """action -> (the part's method acting on it, what the face shows afterwards: None
@@ -286,9 +304,25 @@ class Studio:
             page_url = f"studio://127.0.0.1:{msg['port']}{token}"
         return rig_starts.prepare(self.workspace, offer, page_url, name or None)
 
+    def _on_surfaces(self, msg: dict[str, Any]) -> Changes:
+        """The feedback devices of a workspace mapping follow the script (`off`: no longer)."""
+        if msg.get("off"):
+            self.surfaces.close()
+            return Changes(state=True)
+        name = msg.get("mapping")
+        if not name:
+            raise UserError("name the mapping whose surfaces follow the script")
+        if self.live.running:
+            raise UserError("the rig is running: its own surfaces follow the script; stop it first")
+        if not self.workspace.path(name).is_file():
+            raise UserError(f"{name}: no such mapping file in the workspace")
+        self.surfaces.choose(studio_mapping(self.workspace, name), name)
+        return Changes(frame=True, state=True, reply={"surfaces": self.surfaces.json()})
+
     def _on_rig_start(self, msg: dict[str, Any]) -> Changes:
         if self.live.running:
             raise UserError("the rig is running; stop it first")
+        self.surfaces.suspend()      # the show opens the same devices itself
         take = msg.get("take") or (self.live.next_take() if msg.get("record") else None)
         head = None if self.modelling.head_name == "default" else self.modelling.head_name
         changes = self.live.start(self._mapping(msg), take, head)
@@ -300,6 +334,7 @@ class Studio:
         named; the merged script is written to `out` and opened in the timeline."""
         if self.live.running:
             raise UserError("the rig is running; stop it first")
+        self.surfaces.suspend()      # the pass opens the same devices itself
         seq = self.scripts.sequence
         if seq is None or not len(seq):
             raise UserError("open the script to overdub first")
