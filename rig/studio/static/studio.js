@@ -289,6 +289,7 @@ function applyState(changed) {
   if (state.pending_step) $("#trial-text").textContent = `on trial: ${JSON.stringify(state.pending_step)}`;
   showScript(state.script);
   showRig(state.rig, state.takes);
+  showSurfaces(state.surfaces);
   requestDraw();
 }
 
@@ -582,6 +583,12 @@ function startRig() {
     if ($("#rig-take").value.trim()) msg.take = $("#rig-take").value.trim();
   }
   send(msg);
+}
+$("#surfaces-on").onclick = () => send({action: "surfaces", mapping: $("#rig-mapping").value.trim()});
+$("#surfaces-off").onclick = () => send({action: "surfaces", off: true});
+function showSurfaces(s) {
+  const sent = s && s.sent ? Object.entries(s.sent).map(([d, n]) => `${d}: ${n} sent`).join(", ") : "";
+  $("#surfaces-status").textContent = !s ? "" : [s.mapping, sent, ...(s.warnings || [])].filter(Boolean).join(" · ");
 }
 function showRig(rig, takes) {
   studio.rig = rig;
