@@ -10,6 +10,7 @@ import math
 from pathlib import Path
 
 from faces_base.errors import UserError
+from faces_base.wording import count
 
 EPILOG = """\
 examples:
@@ -60,4 +61,6 @@ def run(args: argparse.Namespace) -> int:
     print(f"{args.out}: {', '.join(result.targets)} overdubbed ({args.mode}"
           + (f", frames {punch[0]}..{punch[1]}" if punch else "") + f") over {result.frames} frames; "
           f"{result.frames_played} played, {result.missed_frames} missed")
+    for device, sent in result.feedback_sent.items():
+        print(f"{args.out}: {device} followed the script ({count(sent, 'message')} sent)")
     return 0

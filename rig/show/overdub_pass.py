@@ -16,7 +16,7 @@ range when given) and fitted again; every other action of the script is kept as 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -45,6 +45,8 @@ class OverdubResult:
     moving: dict[str, np.ndarray]
     sequence: FacialSequence
     out: Path
+    #: messages (MIDI) or output reports (HID) sent to each motorised surface (`feedback = true`)
+    feedback_sent: dict[str, int] = field(default_factory=dict)
 
 
 def script_values(state: FrameState, gaze_names: list[str]) -> dict[str, float]:
@@ -177,4 +179,5 @@ def overdub(script: Path, mapping_path: Path, targets: list[str], *, mode: str =
     write_script(merged, out)
     return OverdubResult(targets=chosen, frames=n, frames_played=show.stats.frames,
                          missed_frames=show.stats.missed_frames, recorded=recorded, moving=moving,
-                         sequence=merged, out=Path(out))
+                         sequence=merged, out=Path(out),
+                         feedback_sent=dict(show.feedback.sent) if show.feedback is not None else {})

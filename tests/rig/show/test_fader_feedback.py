@@ -1,6 +1,8 @@
 """Motorised faders follow the face: the bytes a simulated surface receives, the inverse mapping."""
 from __future__ import annotations
 
+import re
+
 import mido
 import pytest
 
@@ -311,3 +313,21 @@ def test_a_touch_overdub_lets_the_hand_have_the_fader_and_takes_it_back_on_relea
     assert [m.pitch + 8192 for m in surfaces.received("surface")] == [held, round(0.9 * 16383), held]
     assert result.recorded["AU12"].max() > 0.8                     # the hand's move was recorded
     assert result.recorded["AU12"][-1] == pytest.approx(0.3)        # and the face is back on the script
+
+
+def test_faces_overdub_moves_the_faders_and_says_how_many_messages(overdubbed, tmp_path, capsys):
+    mapping, result, surfaces = overdubbed
+    # the pass of the fixture: what it sent each surface is in its result, as the command prints it
+    assert result.feedback_sent == {"surface": len(surfaces.received("surface"))}
+    seq = FacialSequence(fps=30)
+    seq.add_au(12, 0, 9, 0.0, 0.5, "linear")
+    script = tmp_path / "short.scr"
+    write_script(seq, script)
+    out = tmp_path / "dubbed.scr"
+    assert main(["overdub", str(script), str(mapping.path), "--targets", "AU4", "--headless", "--size", "32x32",
+                 "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    sent = re.search(rf"{re.escape(str(out))}: surface followed the script \((\d+) messages sent\)", printed)
+    # both faders were set, and fader 1 moved along AU12 (at most once a frame); the plain device is not a surface
+    assert sent and 2 < int(sent.group(1)) <= 10 + 1 and "plain followed" not in printed, printed
+    assert out.is_file()

@@ -123,3 +123,20 @@ def test_a_mapping_without_feedback_is_refused(studio):
         act(studio, action="surfaces", mapping="plain.toml")
     with pytest.raises(UserError, match="no such mapping file"):
         act(studio, action="surfaces", mapping="nothing.toml")
+
+
+def test_the_studios_overdub_moves_the_faders_along_the_script(studio):
+    act(studio, action="script_open", path="rise.scr")
+    act(studio, action="rig_overdub", mapping="rig.toml", targets="AU12", out="dubbed.scr")
+    wait_for(lambda: studio.live.finished_pass is not None)
+    assert studio.live.finished_pass.written, studio.live.finished_pass.error
+    device = studio.live.session.loop.devices["surface"]
+    wanted = [round(0.8 * k / (FRAMES - 1) * 16383) for k in range(FRAMES)]
+    sent, result = pitches(device), studio.live.finished_pass.result
+    # the untouched fader is taken along the script, frame by frame, each position once (a frame
+    # the loop missed is a position skipped)
+    assert sent[0] == 0 and sent[-1] == wanted[-1] and set(sent) <= set(wanted)
+    assert all(a < b for a, b in zip(sent, sent[1:]))
+    if result.missed_frames == 0:
+        assert sent == [v for i, v in enumerate(wanted) if i == 0 or v != wanted[i - 1]]
+    assert result.feedback_sent == {"surface": len(sent)}
