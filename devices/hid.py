@@ -58,8 +58,7 @@ class HidDevice(Device):
         self._read_size = 64
         self._product = ""
         self._descriptor_source = ""
-        self._writer: HidHandle | None = None     # a handle of its own to write with, before the reader's
-        self._write_failed = False
+        self._write_warned = False
 
     def describe(self) -> str:
         if self.layout is None:
@@ -104,35 +103,31 @@ class HidDevice(Device):
 
     def write_report(self, report: bytes) -> bool:
         """Write one output report, its report ID first (0 when the device numbers none), as
-        hidapi's ``write`` takes it; False when it cannot be written (the device closed or gone:
-        said once in the log, and nothing more is written)."""
-        if self.closed or self._write_failed:
+        hidapi's ``write`` takes it; False when it was not written (the device not open, lost
+        and not yet back, or refusing the report: said once in the log until a write succeeds)."""
+        if self.closed:
             return False
+        handle = self._handle
+        if handle is None:
+            return False                # not open, or lost: the reader opens it again
         try:
-            handle = self._handle or self._writer
-            if handle is None:                  # not read yet (a take replayed to the surface)
-                handle = self._writer = self._open_handle()
             written = handle.write(list(report))
-        except (OSError, ValueError, UserError) as exc:
-            written, reason = -1, str(exc)
-        else:
             reason = "hidapi wrote nothing"
+        except (OSError, ValueError) as exc:
+            written, reason = -1, str(exc)
         if written is None or written < 0:
-            self._write_failed = True
-            log.warning("%s: cannot write output reports (%s): its faders and LEDs no longer follow",
-                        self.name, reason)
+            if not self._write_warned:
+                self._write_warned = True
+                log.warning("%s: an output report was not written (%s): its faders and LEDs may not follow",
+                            self.name, reason)
             return False
+        self._write_warned = False
         return True
 
     def _close(self) -> None:
         handle, self._handle = self._handle, None
         close_quietly(handle)
 
-    def _release(self) -> None:
-        writer, self._writer = self._writer, None
-        if writer is not None:
-            close_quietly(writer)
-        super()._release()
 
 
 def _string(handle: HidHandle, method: str) -> str:

@@ -217,3 +217,73 @@ def test_output_declarations_are_checked_with_their_line(tmp_path, text, line, w
         load_mapping(path)
     message = str(err.value)
     assert f":{line}:" in message and words in message, message
+
+
+def test_reports_are_not_written_while_the_device_is_lost_and_are_again_once_it_is_back(tmp_path):
+    # the cable is out from 0.3 s to 0.8 s of the device's own clock (from its open)
+    (tmp_path / "pulled.scn").write_text("duration 5\nfault unplug 0.3 0.8\n")
+    device = open_device(f"sim+hid://?scenario={tmp_path}/pulled.scn&profile=sliderbox")
+    first, second = bytes.fromhex("00 0100 0000 00 000000"), bytes.fromhex("00 0200 0000 00 000000")
+    try:
+        assert device.write_report(first)
+        wait_until(lambda: not device.connected)
+        assert not device.write_report(bytes(9))          # lost: nothing is written
+        wait_until(lambda: device.connected)
+        assert device.write_report(second)
+        assert simulator_of(device).written_reports() == [first, second]
+    finally:
+        device.close()
+    assert not device.write_report(bytes(9))              # closed: nothing more is written
+
+
+def wait_until(condition, seconds: float = 30.0) -> None:
+    import threading
+    import time
+    deadline, pause = time.monotonic() + seconds, threading.Event()
+    while not condition():
+        assert time.monotonic() < deadline, "timed out"
+        pause.wait(0.01)
+
+
+class RefusingHandle:
+    """A HID device that gives its descriptor and takes no output report until told to."""
+
+    def __init__(self):
+        from devices.hid_profiles import load_hid_profile
+        self.descriptor = load_hid_profile("sliderbox").descriptor
+        self.takes = False
+        self.written: list[bytes] = []
+
+    def get_report_descriptor(self, max_length: int = 4096) -> list[int]:
+        return list(self.descriptor)
+
+    def read(self, max_length: int, timeout_ms: int = 0) -> list[int]:
+        __import__("time").sleep(timeout_ms / 1000)
+        return []
+
+    def write(self, buffer: list[int]) -> int:
+        if not self.takes:
+            return -1
+        self.written.append(bytes(buffer))
+        return len(buffer)
+
+    def close(self) -> None:
+        pass
+
+
+def test_a_report_the_device_refuses_is_said_once_until_one_is_written(caplog):
+    from devices.hid import HidDevice
+    handle = RefusingHandle()
+    device = HidDevice("hid://1209:0001", lambda: handle).open()
+    try:
+        with caplog.at_level("WARNING", logger="devices.hid"):
+            assert not device.write_report(bytes(9)) and not device.write_report(bytes(9))
+            assert [r.message.count("was not written") for r in caplog.records] == [1]
+            handle.takes = True
+            assert device.write_report(bytes.fromhex("00 ff0f 0000 01 000000"))
+            handle.takes = False
+            assert not device.write_report(bytes(9))
+            assert len(caplog.records) == 2                    # a new refusal after a write is said again
+        assert handle.written == [bytes.fromhex("00 ff0f 0000 01 000000")]
+    finally:
+        device.close()
