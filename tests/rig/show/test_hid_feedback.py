@@ -2,9 +2,14 @@
 exact bytes the simulated device was written, and the declaration's errors with their lines."""
 from __future__ import annotations
 
+import threading
+import time
+
 import pytest
 
 from devices import open_device
+from devices.hid import HidDevice
+from devices.hid_profiles import load_hid_profile
 from faces_base.errors import FileFormatError
 from faces_core.animate.script import write_script
 from faces_core.animate.sequence import FacialSequence
@@ -237,8 +242,6 @@ def test_reports_are_not_written_while_the_device_is_lost_and_are_again_once_it_
 
 
 def wait_until(condition, seconds: float = 30.0) -> None:
-    import threading
-    import time
     deadline, pause = time.monotonic() + seconds, threading.Event()
     while not condition():
         assert time.monotonic() < deadline, "timed out"
@@ -249,7 +252,6 @@ class RefusingHandle:
     """A HID device that gives its descriptor and takes no output report until told to."""
 
     def __init__(self):
-        from devices.hid_profiles import load_hid_profile
         self.descriptor = load_hid_profile("sliderbox").descriptor
         self.takes = False
         self.written: list[bytes] = []
@@ -258,7 +260,7 @@ class RefusingHandle:
         return list(self.descriptor)
 
     def read(self, max_length: int, timeout_ms: int = 0) -> list[int]:
-        __import__("time").sleep(timeout_ms / 1000)
+        time.sleep(timeout_ms / 1000)     # a device with nothing to say
         return []
 
     def write(self, buffer: list[int]) -> int:
@@ -272,7 +274,6 @@ class RefusingHandle:
 
 
 def test_a_report_the_device_refuses_is_said_once_until_one_is_written(caplog):
-    from devices.hid import HidDevice
     handle = RefusingHandle()
     device = HidDevice("hid://1209:0001", lambda: handle).open()
     try:
