@@ -140,3 +140,31 @@ def test_the_studios_overdub_moves_the_faders_along_the_script(studio):
     if result.missed_frames == 0:
         assert sent == [v for i, v in enumerate(wanted) if i == 0 or v != wanted[i - 1]]
     assert result.feedback_sent == {"surface": len(sent)}
+
+
+def test_over_the_servers_websocket_the_played_frames_reach_the_faders_in_order(tmp_path):
+    from studio_support import start_studio
+    from test_studio_server import page, reply
+
+    (tmp_path / "still.scn").write_text("duration 60\n")
+    (tmp_path / "rig.toml").write_text(MAPPING)
+    seq = FacialSequence(fps=30)
+    seq.add_au(12, 0, FRAMES - 1, 0.0, 0.8, "linear")
+    write_script(seq, tmp_path / "rise.scr")
+    server = start_studio(tmp_path)
+    ws, _ = page(server)
+    try:
+        messages = [{"action": "surfaces", "mapping": "rig.toml"}, {"action": "script_open", "path": "rise.scr"},
+                    *({"action": "script_frame", "frame": k} for k in range(FRAMES))]
+        for n, msg in enumerate(messages, 1):
+            ws.send(json.dumps({**msg, "seq": n}))
+            answer = reply(ws, timeout=30)
+            assert answer["type"] == "ok" and answer.get("seq") == n, answer
+        studio = server.server.studio
+        (surface,) = studio.surfaces.feedback.surfaces.values()
+        wanted = [round(0.8 * k / (FRAMES - 1) * 16383) for k in range(FRAMES)]
+        assert pitches(surface.device) == [v for i, v in enumerate(wanted) if i == 0 or v != wanted[i - 1]]
+    finally:
+        ws.close()
+        server.close()
+    assert surface.device.closed        # the studio closing closes the surfaces it opened
