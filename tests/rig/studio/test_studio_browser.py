@@ -399,3 +399,43 @@ def test_a_fresh_workspace_starts_the_rig_from_the_pages_sliders_or_a_shipped_ma
     finally:
         page.close()
         server.close()
+
+
+def test_the_play_button_moves_the_chosen_mappings_motor_faders(page):
+    import mido
+    from faces_core.animate.script import write_script
+    from faces_core.animate.sequence import FacialSequence
+    from sim.simulator import simulator_of
+
+    studio = page.server.server.studio
+    root = studio.workspace.root
+    (root / "still.scn").write_text("duration 600\n")
+    (root / "motor.toml").write_text('[devices]\nsurface = { url = "sim+midi://?scenario=still.scn&profile=mackie", '
+                                     'feedback = true }\n[[control]]\ninput = "surface/fader:1"\ntarget = "AU12"\n')
+    seq = FacialSequence(fps=30)
+    seq.add_au(12, 0, 29, 0.0, 0.8, "linear")
+    write_script(seq, root / "motor_rise.scr")
+    page.js("document.querySelector('nav [data-panel=rig]').click()")
+    page.page.fill("#rig-mapping", "motor.toml")
+    page.page.click("#surfaces-on")
+    page.page.wait_for_function("document.getElementById('surfaces-status').textContent.includes('motor.toml')",
+                                timeout=20_000)
+    page.js("studio.send({action: 'script_open', path: 'motor_rise.scr'})")
+    page.page.wait_for_function("studio.state.script && studio.state.script.path === 'motor_rise.scr'",
+                                timeout=20_000)
+    page.js("document.querySelector('nav [data-panel=script]').click()")
+    page.page.click("#play")
+    deadline = time.monotonic() + 30
+    while page.state(lambda: studio.surfaces.feedback.sent["surface"]) < 6:
+        assert time.monotonic() < deadline, "the faders did not follow the played script"
+        page.page.wait_for_timeout(20)
+    page.page.click("#play")                                   # pause
+    (surface,) = studio.surfaces.feedback.surfaces.values()
+    sent = [mido.Message.from_bytes(list(b)).pitch + 8192 for b in simulator_of(surface.device).received_bytes()]
+    wanted = {round(0.8 * k / 29 * 16383) for k in range(30)}
+    # the fader climbs with the frames the page played (a frame the page skipped is a step skipped)
+    assert set(sent) <= wanted and all(a < b for a, b in zip(sent[:6], sent[1:6])), sent
+    page.js("document.querySelector('nav [data-panel=rig]').click()")
+    page.page.click("#surfaces-off")
+    page.page.wait_for_function("document.getElementById('surfaces-status').textContent === ''", timeout=20_000)
+    assert surface.device.closed and page.console_errors == []
