@@ -12,7 +12,8 @@ import re
 from pathlib import Path
 
 from devices.base import CONNECTION, PROXIMITY
-from devices.hid_descriptor import HidField, HidLayout
+from devices.hid_descriptor import HidLayout
+from devices.hid_outputs import OutputError, output_layout
 from devices.url import parse_url
 from faces_base.errors import FileFormatError, UserError
 from faces_base.fields import FieldError, NumberPair, shown, unknown_key
@@ -258,72 +259,16 @@ def _devices(r: _Reader, devices: dict) -> tuple[dict[str, str], frozenset[str],
 
 def _output_layout(r: _Reader, dname: str, where: str, declared: object) -> HidLayout:
     """A HID device's [[devices.NAME.output]] fields as the layout its output reports are built
-    with (the same fields a report descriptor gives for input reports: devices.hid_descriptor)."""
-    table = "devices.NAME.output"
+    with (devices.hid_outputs: the terms a report descriptor places input fields in)."""
     header = f"devices.{dname}.output"
-    written = header in r.lines.headers
-
-    def fail(i: int, key: str | None, message: str) -> FileFormatError:
-        if written:
-            return r.fail(header, i, key, message)
-        named = f" {key!r}" if key else ""
-        return r.fail(where, 0, "output" if where != "devices" else dname, f"output {i + 1}{named}: {message}")
-
-    if not isinstance(declared, list) or not declared or not all(isinstance(row, dict) for row in declared):
-        raise fail(0, None, f"expected [[devices.{dname}.output]] tables (control, report, byte, width, range)")
-    fields: list[HidField] = []
-    lengths: dict[int, int] = {}
-    asked: dict[int, tuple[int, int]] = {}   # report ID -> (length asked, the entry asking)
-    for i, row in enumerate(declared):
-        for key in row:
-            if key not in sc.TABLES[table]:
-                raise fail(i, key, unknown_key(key, sc.keys_of(table), f"[[devices.{dname}.output]]"))
-        spec: dict[str, object] = {}
-        for key, schema_key in sc.TABLES[table].items():
-            if key not in row:
-                if schema_key.default is sc.REQUIRED:
-                    raise fail(i, None, f"missing {key!r}; every output field needs control, byte, width, range")
-                spec[key] = schema_key.default
-                continue
-            try:
-                spec[key] = schema_key.check(row[key])
-            except FieldError as exc:
-                raise fail(i, key, str(exc)) from None
-        lo, hi = spec["range"]
-        width = spec["width"]
-        fits = (-(1 << (width - 1)) <= lo and hi < 1 << (width - 1)) if lo < 0 else hi < 1 << width
-        if not fits:
-            raise fail(i, "range", f"[{lo}, {hi}] does not fit in {width} bits "
-                       f"({'signed' if lo < 0 else 'unsigned'})")
-        if hi - lo > sc.MAX_OUTPUT_STEPS:
-            raise fail(i, "range", f"[{lo}, {hi}] has {hi - lo + 1} positions; a field has at most "
-                       f"{sc.MAX_OUTPUT_STEPS + 1}")
-        control, report = spec["control"], spec["report"]
-        start = spec["byte"] * 8 + spec["bit"]
-        placed = HidField(control, report, start, width, lo, hi, 0, 0)
-        for other in fields:
-            if other.control == control:
-                raise fail(i, "control", f"{control!r} is declared twice")
-            if other.report_id == report and start < other.bit_offset + other.bit_size \
-                    and other.bit_offset < start + width:
-                raise fail(i, "byte", f"overlaps the bits of {other.control!r} in report {report}")
-        fields.append(placed)
-        end = (start + width + 7) // 8
-        lengths[report] = max(lengths.get(report, 0), end)
-        if spec["length"] is not None:
-            if report in asked and asked[report][0] != spec["length"]:
-                raise fail(i, "length", f"report {report} is {asked[report][0]} bytes long by output "
-                           f"{asked[report][1] + 1}, not {spec['length']}")
-            asked[report] = (spec["length"], i)
-    for report, (length, i) in asked.items():
-        if length < lengths[report]:
-            raise fail(i, "length", f"report {report} has fields up to byte {lengths[report]}; "
-                       f"expected a length of at least {lengths[report]}, got {length}")
-        lengths[report] = length
-    if 0 in lengths and len(lengths) > 1:
-        raise fail(0, "report", "report 0 means the device numbers no reports; it cannot be declared "
-                   "beside numbered ones")
-    return HidLayout(tuple(fields), lengths, numbered=0 not in lengths)
+    try:
+        return output_layout(declared, f"[[{header}]]")
+    except OutputError as exc:
+        if header in r.lines.headers:
+            raise r.fail(header, exc.index, exc.key, exc.message) from None
+        named = f" {exc.key!r}" if exc.key else ""
+        raise r.fail(where, 0, "output" if where != "devices" else dname,
+                     f"output {exc.index + 1}{named}: {exc.message}") from None
 
 
 def _entry_table(r: _Reader, table: str, i: int, row: object) -> dict:

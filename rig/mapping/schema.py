@@ -31,7 +31,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from faces_base.fields import Choice, Field, FieldError, Flag, Number, NumberPair, Text, Whole, WholePair
+from devices import hid_outputs
+from faces_base.fields import Choice, Field, FieldError, Flag, Number, NumberPair, Text, Whole
 from faces_core.animate.laws import LAW_NAMES
 from rig.mapping import targets as tg
 from rig.mapping.curves import NAMES as CURVE_NAMES
@@ -44,10 +45,6 @@ MAX_FILE_BYTES = 4 * 1024 * 1024
 #: [[control]] and [[button]] entries, tracker channels included
 MAX_ENTRIES = 10_000
 MAX_DEVICES = 64
-#: a HID output report's bytes after its ID (USB full speed: 64; high speed: 1024)
-MAX_REPORT_BYTES = 1024
-#: the positions of one HID output field beyond the first (a 16-bit fader's travel)
-MAX_OUTPUT_STEPS = 65535
 
 # ------------------------------------------------------------------ choices
 TAKEOVERS = ("pickup", "jump", "scale")
@@ -132,22 +129,9 @@ TABLES: dict[str, dict[str, Key]] = {
         "output": Key(None, (), "a HID device's output report fields: where each control's position is "
                       "written (with feedback = true)", kind="[[devices.NAME.output]] tables"),
     },
-    "devices.NAME.output": {
-        "control": Key(Text(100, noun="a control name"), REQUIRED, "the control whose position (a fader) or "
-                       "light (a button's LED) the field holds, as the device's events name it",
-                       kind='a control name like "slider:1"'),
-        "report": Key(Whole(0, 255, "a report ID"), 0, "the output report (0: the device numbers no reports)"),
-        "byte": Key(Whole(0, MAX_REPORT_BYTES - 1, "a byte offset"), REQUIRED,
-                    "where the field starts, in bytes after the report ID"),
-        "bit": Key(Whole(0, 7, "a bit"), 0, "the field's first bit in that byte (0: the lowest)"),
-        "width": Key(Whole(1, 32, "a number of bits"), REQUIRED, "the field's width in bits (little-endian)"),
-        "range": Key(WholePair(-(1 << 31), (1 << 32) - 1, "[low, high] whole raw values with low < high"), REQUIRED,
-                     "the raw values of the field's travel (a negative low: two's complement; a button's "
-                     f"LED: low off, high on); at most {MAX_OUTPUT_STEPS + 1} positions"),
-        "length": Key(Whole(1, MAX_REPORT_BYTES, "a number of bytes"), None,
-                      "the report's length after its ID, when longer than its fields reach",
-                      default_text="to the end of its last field"),
-    },
+    "devices.NAME.output": {name: Key(k.field, REQUIRED if k.default is hid_outputs.REQUIRED else k.default,
+                                      k.doc, kind=k.kind, default_text=k.default_text)
+                            for name, k in hid_outputs.KEYS.items()},
     "control": {
         "input": Key(None, REQUIRED, "the control: a device of [devices], then the control as its events name it",
                      kind='"DEVICE/CONTROL"'),
