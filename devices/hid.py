@@ -160,12 +160,18 @@ def decoder_for(url: DeviceURL, notes: dict[str, str] | None = None) -> HidDecod
             return HidDecoder(parse_report_descriptor(bytes.fromhex(notes["descriptor"])), url.text)
         except (ValueError, DescriptorError) as exc:
             raise UserError(f"raw log note 'descriptor': not a usable report descriptor ({exc})") from None
-    ids = _parse_ids(url.target.strip())
-    profile = load_hid_profile(url.get_str("profile")) if url.has("profile") else (
-        profile_for_ids(*ids) if ids else None)
+    profile = url_profile(url)
     if profile is None:
         raise UserError(f"cannot decode a raw log of {url.text}: it notes no descriptor; name a profile with ?profile=")
     return HidDecoder(parse_report_descriptor(profile.descriptor), url.text)
+
+
+def url_profile(url: DeviceURL) -> HidProfile | None:
+    """The profile a HID URL names (``?profile=``), else the one matching its VID:PID, else None."""
+    if url.has("profile"):
+        return load_hid_profile(url.get_str("profile"))
+    ids = _parse_ids(url.target.strip())
+    return profile_for_ids(*ids) if ids else None
 
 
 def _parse_ids(target: str) -> tuple[int, int] | None:
@@ -192,8 +198,7 @@ def open_url(url: DeviceURL) -> HidDevice:
     ids = _parse_ids(target)
     if ids is None and (not target or (":" in target and not target.startswith("/"))):
         raise UserError(f"device URL {url.text!r}: expected hid://VID:PID (hex, e.g. 046d:c626) or hid://PATH")
-    profile = load_hid_profile(url.get_str("profile")) if url.has("profile") else (
-        profile_for_ids(*ids) if ids else None)
+    profile = url_profile(url)
     serial = url.get_str("serial")
 
     def open_handle() -> HidHandle:

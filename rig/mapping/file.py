@@ -245,16 +245,33 @@ def _devices(r: _Reader, devices: dict) -> tuple[dict[str, str], frozenset[str],
             if not on:
                 raise r.fail(*at, "output reports are written only with feedback = true")
             outputs[dname] = _output_layout(r, dname, where, declared)
-        if on:
-            if protocol == "hid" and dname not in outputs:
+        if on and protocol == "hid" and dname not in outputs:
+            profiled = _profile_output(r, where, shown_as, url)
+            if profiled is None:
                 raise r.fail(where, 0, shown_as["feedback"], "feedback = true on a HID device needs its output "
-                             f"report declared: [[devices.{dname}.output]] with control, report, byte, width, range")
+                             f"report declared: [[devices.{dname}.output]] with control, report, byte, width, "
+                             "range (or output tables in its HID profile)")
+            outputs[dname] = profiled
+        if on:
             if protocol not in ("midi", "hid"):
                 raise r.fail(where, 0, shown_as["feedback"], "feedback = true is for MIDI surfaces (midi://, "
                              f"sim+midi://) and HID devices (hid://, sim+hid://), not {url.split('://')[0]}://")
             feedback.add(dname)
         urls[dname] = url
     return urls, frozenset(feedback), outputs
+
+
+def _profile_output(r: _Reader, where: str, shown_as: dict[str, str], url: str) -> HidLayout | None:
+    """The output fields the HID profile of `url` declares (its ``output`` tables), or None."""
+    from devices.hid import url_profile
+
+    try:
+        profile = url_profile(parse_url(url))
+    except FileFormatError:
+        raise                                   # the profile's own file and line
+    except UserError as exc:
+        raise r.fail(where, 0, "url" if where != "devices" else shown_as["feedback"], str(exc)) from None
+    return profile.output if profile is not None else None
 
 
 def _output_layout(r: _Reader, dname: str, where: str, declared: object) -> HidLayout:

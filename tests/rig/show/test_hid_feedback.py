@@ -288,3 +288,67 @@ def test_a_report_the_device_refuses_is_said_once_until_one_is_written(caplog):
         assert handle.written == [bytes.fromhex("00 ff0f 0000 01 000000")]
     finally:
         device.close()
+
+
+def motorbox_profile(folder, output: str) -> str:
+    """A HID profile of one's own: the slider box's descriptor, and its output report declared."""
+    descriptor = load_hid_profile("sliderbox").descriptor.hex(" ")
+    path = folder / "motorbox.toml"
+    path.write_text(f'description = "a motorised slider box"\nvendor_id = 0x1209\nproduct_id = 0x0001\n'
+                    f'descriptor = """\n{descriptor}\n"""\n\n{output}')
+    return str(path)
+
+
+PROFILE_OUTPUT = """\
+[[output]]
+control = "slider:1"
+report = 7
+byte = 0
+width = 12
+range = [0, 4095]
+
+[[output]]
+control = "slider:2"
+report = 7
+byte = 1
+bit = 4
+width = 12
+range = [0, 4095]
+"""
+
+
+def test_a_hid_profile_may_declare_the_output_report_the_mapping_then_uses(tmp_path):
+    profile = motorbox_profile(tmp_path, PROFILE_OUTPUT)
+    (tmp_path / "still.scn").write_text("duration 1\n")
+    path = tmp_path / "rig.toml"
+    path.write_text(f'[devices.box]\nurl = "sim+hid://?scenario={tmp_path}/still.scn&profile={profile}"\n'
+                    'feedback = true\n\n[[control]]\ninput = "box/slider:1"\ntarget = "AU12"\n\n'
+                    '[[control]]\ninput = "box/slider:2"\ntarget = "AU1"\n')
+    mapping = load_mapping(path)
+    assert mapping.outputs["box"].report_lengths == {7: 3} and mapping.outputs["box"].numbered
+    sent = written(mapping, [{"AU12": 1.0, "AU1": 0.25}])
+    # two 12-bit fields packed in three bytes: 0xfff, then round(0.25 * 4095) = 1024 = 0x400 from bit 12
+    assert sent == [bytes.fromhex("07 ff 0f 40")]
+
+
+def test_a_profiles_output_mistake_names_the_profile_file_and_line(tmp_path):
+    profile = motorbox_profile(tmp_path, PROFILE_OUTPUT.replace("width = 12\nrange = [0, 4095]\n\n",
+                                                                "width = 40\nrange = [0, 4095]\n\n"))
+    path = tmp_path / "rig.toml"
+    path.write_text(f'[devices.box]\nurl = "sim+hid://?profile={profile}"\nfeedback = true\n\n{HEAD}')
+    with pytest.raises(FileFormatError) as err:
+        load_mapping(path)
+    lines = open(profile).read().splitlines()
+    line = lines.index("width = 40") + 1
+    assert f"motorbox.toml:{line}: output 1 key 'width': expected a number of bits in [1, 32], got 40" \
+        in str(err.value), str(err.value)
+
+
+def test_a_hid_feedback_device_with_no_output_anywhere_is_refused(tmp_path):
+    path = tmp_path / "rig.toml"
+    path.write_text(f'[devices.box]\nurl = "sim+hid://?profile=sliderbox"\nfeedback = true\n\n{HEAD}')
+    with pytest.raises(FileFormatError, match=r"rig.toml:3: .*or output tables in its HID profile"):
+        load_mapping(path)
+    path.write_text(f'[devices.box]\nurl = "sim+hid://?profile=nosuchbox"\nfeedback = true\n\n{HEAD}')
+    with pytest.raises(FileFormatError, match=r"rig.toml:2: .*unknown HID profile 'nosuchbox'"):
+        load_mapping(path)
