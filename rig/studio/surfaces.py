@@ -42,7 +42,6 @@ class ScriptSurfaces:
         if not loaded.feedback:
             raise UserError(f"{name}: no device has feedback = true; nothing can follow the script")
         self.close()
-        self.name, self._path = name, mapping
         urls = resolved_devices(loaded)
         warnings: list[str] = []
         devices = open_mapping_devices({d: urls[d] for d in sorted(loaded.feedback)}, keep_going=True,
@@ -53,6 +52,7 @@ class ScriptSurfaces:
                 device.close()
             raise UserError(f"{name}: none of its feedback devices would open" +
                             (f" ({warnings[0]})" if warnings else ""))
+        self.name, self._path = name, mapping
         self.feedback, self._devices, self.warnings = feedback, devices, warnings
 
     def close(self) -> None:
@@ -70,11 +70,14 @@ class ScriptSurfaces:
         for device in devices.values():
             device.close()
 
-    def follow(self, state: FrameState, rig: FaderFeedback | None) -> None:
-        """Send the script's face: to the running rig's feedback (`rig`), else the chosen mapping's."""
+    def follow(self, state: FrameState, rig: FaderFeedback | None, rig_running: bool = False) -> None:
+        """Send the script's face: to the running rig's feedback (`rig`), else, with no rig
+        running, to the chosen mapping's."""
         from rig.mapping.targets import gaze_targets
         from rig.show.overdub_pass import script_values
 
+        if rig is None and rig_running:
+            return                  # a show without surfaces: the chosen ones wait until it ends
         if rig is None and self.feedback is None and self._path is not None and self.name is not None:
             try:
                 self.choose(self._path, self.name)       # after a rig: the chosen devices again

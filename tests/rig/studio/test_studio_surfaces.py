@@ -108,9 +108,11 @@ def test_a_chosen_mappings_faders_follow_the_script_with_no_rig(studio):
 def test_the_chosen_surfaces_close_for_a_rig_and_open_again_after_it(studio):
     act(studio, action="surfaces", mapping="rig.toml")
     first = next(iter(studio.surfaces.feedback.surfaces.values())).device
-    act(studio, action="rig_start", mapping="rig.toml")
-    assert first.closed and studio.surfaces.feedback is None   # the show opens the port itself
-    wait_for(lambda: studio.live.feedback() is not None)
+    act(studio, action="rig_start", mapping="plain.toml")      # a show of its own, no surfaces
+    assert first.closed and studio.surfaces.feedback is None   # a show opens the ports itself
+    wait_for(lambda: studio.live.status().get("devices"))
+    played(studio)
+    assert studio.surfaces.feedback is None                    # nothing opened while the show runs
     act(studio, action="rig_stop")
     wait_for(lambda: not studio.live.running)
     script = played(studio)
