@@ -5,9 +5,12 @@ with hidapi (PyPI ``hidapi``, imported as ``hid``; reads with ``read(size, timeo
 The report descriptor the device gives (devices.hid_descriptor) says how its reports
 decode (devices.hid_reports). When the operating system gives hidapi no descriptor, a
 profile (devices.hid_profiles) supplies it (``?profile=spacenavigator``, or matched by ID).
+Output reports (motorised faders, LEDs) are written with hidapi's ``write`` (`write_report`),
+in a layout the mapping declares (rig.show.feedback).
 """
 from __future__ import annotations
 
+import logging
 import time as _time
 from collections.abc import Callable
 from typing import Protocol
@@ -25,11 +28,14 @@ class HidHandle(Protocol):
     """What the driver uses of ``hid.device()`` (and what the simulator provides)."""
 
     def read(self, max_length: int, timeout_ms: int = 0) -> list[int]: ...
+    def write(self, buffer: list[int]) -> int: ...
     def get_report_descriptor(self, max_length: int = 4096) -> list[int]: ...
     def close(self) -> None: ...
 
 
 HandleOpener = Callable[[], HidHandle]
+
+log = logging.getLogger(__name__)
 
 
 #: how many of a device's controls `describe` names (a keyboard has a hundred)
@@ -52,6 +58,7 @@ class HidDevice(Device):
         self._read_size = 64
         self._product = ""
         self._descriptor_source = ""
+        self._write_warned = False
 
     def describe(self) -> str:
         if self.layout is None:
@@ -94,9 +101,33 @@ class HidDevice(Device):
             return []
         return self._decode_raw(bytes(data), _time.monotonic())
 
+    def write_report(self, report: bytes) -> bool:
+        """Write one output report, its report ID first (0 when the device numbers none), as
+        hidapi's ``write`` takes it; False when it was not written (the device not open, lost
+        and not yet back, or refusing the report: said once in the log until a write succeeds)."""
+        if self.closed:
+            return False
+        handle = self._handle
+        if handle is None:
+            return False                # not open, or lost: the reader opens it again
+        try:
+            written = handle.write(list(report))
+            reason = "hidapi wrote nothing"
+        except (OSError, ValueError) as exc:
+            written, reason = -1, str(exc)
+        if written is None or written < 0:
+            if not self._write_warned:
+                self._write_warned = True
+                log.warning("%s: an output report was not written (%s): its faders and LEDs may not follow",
+                            self.name, reason)
+            return False
+        self._write_warned = False
+        return True
+
     def _close(self) -> None:
         handle, self._handle = self._handle, None
         close_quietly(handle)
+
 
 
 def _string(handle: HidHandle, method: str) -> str:
@@ -129,12 +160,18 @@ def decoder_for(url: DeviceURL, notes: dict[str, str] | None = None) -> HidDecod
             return HidDecoder(parse_report_descriptor(bytes.fromhex(notes["descriptor"])), url.text)
         except (ValueError, DescriptorError) as exc:
             raise UserError(f"raw log note 'descriptor': not a usable report descriptor ({exc})") from None
-    ids = _parse_ids(url.target.strip())
-    profile = load_hid_profile(url.get_str("profile")) if url.has("profile") else (
-        profile_for_ids(*ids) if ids else None)
+    profile = url_profile(url)
     if profile is None:
         raise UserError(f"cannot decode a raw log of {url.text}: it notes no descriptor; name a profile with ?profile=")
     return HidDecoder(parse_report_descriptor(profile.descriptor), url.text)
+
+
+def url_profile(url: DeviceURL) -> HidProfile | None:
+    """The profile a HID URL names (``?profile=``), else the one matching its VID:PID, else None."""
+    if url.has("profile"):
+        return load_hid_profile(url.get_str("profile"))
+    ids = _parse_ids(url.target.strip())
+    return profile_for_ids(*ids) if ids else None
 
 
 def _parse_ids(target: str) -> tuple[int, int] | None:
@@ -161,8 +198,7 @@ def open_url(url: DeviceURL) -> HidDevice:
     ids = _parse_ids(target)
     if ids is None and (not target or (":" in target and not target.startswith("/"))):
         raise UserError(f"device URL {url.text!r}: expected hid://VID:PID (hex, e.g. 046d:c626) or hid://PATH")
-    profile = load_hid_profile(url.get_str("profile")) if url.has("profile") else (
-        profile_for_ids(*ids) if ids else None)
+    profile = url_profile(url)
     serial = url.get_str("serial")
 
     def open_handle() -> HidHandle:

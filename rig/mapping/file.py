@@ -12,6 +12,8 @@ import re
 from pathlib import Path
 
 from devices.base import CONNECTION, PROXIMITY
+from devices.hid_descriptor import HidLayout
+from devices.hid_outputs import OutputError, output_layout
 from devices.url import parse_url
 from faces_base.errors import FileFormatError, UserError
 from faces_base.fields import FieldError, NumberPair, shown, unknown_key
@@ -172,7 +174,7 @@ def parse_mapping(path: Path, text: str, data: dict) -> Mapping:
     if not isinstance(devices, dict) or not devices:
         raise r.fail("devices", 0, "devices", "missing or empty; expected a table [devices] of "
                      "NAME = \"DEVICE URL\"")
-    devices, feedback = _devices(r, devices)
+    devices, feedback, outputs = _devices(r, devices)
     protocols = {dname: _protocol(url) for dname, url in devices.items()}
 
     rows = {}
@@ -196,7 +198,8 @@ def parse_mapping(path: Path, text: str, data: dict) -> Mapping:
     controls = [_calibrated(c, calibration) for c in controls]
     controls = [dataclasses.replace(c, motorised=True) if c.device in feedback else c for c in controls]
     return Mapping(path, name, fps, rest, dict(devices), controls, buttons, text, frozenset(combined),
-                   calibration, device_lines={d: _device_line(r, d) for d in devices}, feedback=feedback)
+                   calibration, device_lines={d: _device_line(r, d) for d in devices}, feedback=feedback,
+                   outputs=outputs)
 
 
 def _device_line(r: _Reader, name: str) -> int | None:
@@ -204,16 +207,18 @@ def _device_line(r: _Reader, name: str) -> int | None:
     return r.lines.line(table, 0) if table in r.lines.headers else r.lines.line("devices", 0, name)
 
 
-def _devices(r: _Reader, devices: dict) -> tuple[dict[str, str], frozenset[str]]:
-    """[devices]: NAME = URL, or NAME = { url = URL, feedback = true } ([devices.NAME])."""
+def _devices(r: _Reader, devices: dict) -> tuple[dict[str, str], frozenset[str], dict[str, HidLayout]]:
+    """[devices]: NAME = URL, or NAME = { url = URL, feedback = true } ([devices.NAME]), a HID
+    device's output report fields in [[devices.NAME.output]]."""
     urls: dict[str, str] = {}
     feedback: set[str] = set()
+    outputs: dict[str, HidLayout] = {}
     table = "devices.NAME"
     for dname, value in devices.items():
         if not _DEVICE_NAME.fullmatch(dname):
             raise r.fail("devices", 0, dname, "a device name is a word (letters, digits, _ and -)")
         where = f"devices.{dname}" if f"devices.{dname}" in r.lines.headers else "devices"
-        url, on = value, False
+        url, on, declared = value, False, None
         if isinstance(value, dict):
             for key in value:
                 if key not in sc.TABLES[table]:
@@ -225,16 +230,62 @@ def _devices(r: _Reader, devices: dict) -> tuple[dict[str, str], frozenset[str]]
             except FieldError as exc:
                 raise r.fail(where, 0, "feedback" if where != "devices" else dname,
                              f"feedback: {exc}") from None
+            declared = value.get("output")
         if not isinstance(url, str) or "://" not in url:
             raise r.fail(where, 0, "url" if where != "devices" else dname,
                          f"expected a device URL like \"midi://NAME?profile=generic\", got {shown(url)}")
+        protocol = _protocol(url)
+        shown_as = {k: k if where != "devices" else dname for k in ("output", "feedback")}
+        if declared is not None:
+            header = f"devices.{dname}.output"
+            at = (header, 0, None) if header in r.lines.headers else (where, 0, shown_as["output"])
+            if protocol != "hid":
+                raise r.fail(*at, f"output reports are for HID devices (hid://, sim+hid://), not "
+                             f"{url.split('://')[0]}://")
+            if not on:
+                raise r.fail(*at, "output reports are written only with feedback = true")
+            outputs[dname] = _output_layout(r, dname, where, declared)
+        if on and protocol == "hid" and dname not in outputs:
+            profiled = _profile_output(r, where, shown_as, url)
+            if profiled is None:
+                raise r.fail(where, 0, shown_as["feedback"], "feedback = true on a HID device needs its output "
+                             f"report declared: [[devices.{dname}.output]] with control, report, byte, width, "
+                             "range (or output tables in its HID profile)")
+            outputs[dname] = profiled
         if on:
-            if _protocol(url) != "midi":
-                raise r.fail(where, 0, "feedback" if where != "devices" else dname,
-                             f"feedback = true is for MIDI surfaces (midi://, sim+midi://), not {url.split('://')[0]}://")
+            if protocol not in ("midi", "hid"):
+                raise r.fail(where, 0, shown_as["feedback"], "feedback = true is for MIDI surfaces (midi://, "
+                             f"sim+midi://) and HID devices (hid://, sim+hid://), not {url.split('://')[0]}://")
             feedback.add(dname)
         urls[dname] = url
-    return urls, frozenset(feedback)
+    return urls, frozenset(feedback), outputs
+
+
+def _profile_output(r: _Reader, where: str, shown_as: dict[str, str], url: str) -> HidLayout | None:
+    """The output fields the HID profile of `url` declares (its ``output`` tables), or None."""
+    from devices.hid import url_profile
+
+    try:
+        profile = url_profile(parse_url(url))
+    except FileFormatError:
+        raise                                   # the profile's own file and line
+    except UserError as exc:
+        raise r.fail(where, 0, "url" if where != "devices" else shown_as["feedback"], str(exc)) from None
+    return profile.output if profile is not None else None
+
+
+def _output_layout(r: _Reader, dname: str, where: str, declared: object) -> HidLayout:
+    """A HID device's [[devices.NAME.output]] fields as the layout its output reports are built
+    with (devices.hid_outputs: the terms a report descriptor places input fields in)."""
+    header = f"devices.{dname}.output"
+    try:
+        return output_layout(declared, f"[[{header}]]")
+    except OutputError as exc:
+        if header in r.lines.headers:
+            raise r.fail(header, exc.index, exc.key, exc.message) from None
+        named = f" {exc.key!r}" if exc.key else ""
+        raise r.fail(where, 0, "output" if where != "devices" else dname,
+                     f"output {exc.index + 1}{named}: {exc.message}") from None
 
 
 def _entry_table(r: _Reader, table: str, i: int, row: object) -> dict:

@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from devices import hid_outputs
 from faces_base.fields import Choice, Field, FieldError, Flag, Number, NumberPair, Text, Whole
 from faces_core.animate.laws import LAW_NAMES
 from rig.mapping import targets as tg
@@ -123,8 +124,14 @@ TABLES: dict[str, dict[str, Key]] = {
         "url": Key(None, REQUIRED, "the device by URL, as `NAME = URL` gives it",
                    kind='a device URL like "midi://X-Touch?profile=mackie"'),
         "feedback": Key(Flag(), False, "send the face back to the surface: its motorised faders move and its "
-                        "LEDs light with the targets they drive (MIDI surfaces; docs/motor-faders.md)"),
+                        "LEDs light with the targets they drive (MIDI surfaces, and HID devices whose output "
+                        "reports are declared; docs/motor-faders.md)"),
+        "output": Key(None, (), "a HID device's output report fields: where each control's position is "
+                      "written (with feedback = true)", kind="[[devices.NAME.output]] tables"),
     },
+    "devices.NAME.output": {name: Key(k.field, REQUIRED if k.default is hid_outputs.REQUIRED else k.default,
+                                      k.doc, kind=k.kind, default_text=k.default_text)
+                            for name, k in hid_outputs.KEYS.items()},
     "control": {
         "input": Key(None, REQUIRED, "the control: a device of [devices], then the control as its events name it",
                      kind='"DEVICE/CONTROL"'),
@@ -241,6 +248,7 @@ def check_midi_control(control: str) -> None:
 
 # ------------------------------------------------------------------ the reference page
 TABLE_TITLES = {"mapping": "[mapping]", "devices": "[devices]", "devices.NAME": "[devices.NAME]",
+                "devices.NAME.output": "[[devices.NAME.output]]",
                 "control": "[[control]]", "button": "[[button]]",
                 "tracker": "[[tracker]]", "calibration.DEVICE": "[calibration.DEVICE]"}
 

@@ -57,7 +57,7 @@ WIRE_LIMIT = 4 * MAX_MESSAGE     # aiohttp closes on larger; below it, the proto
 #: messages that read or write files: run on a worker thread, refused after this many seconds
 FILE_ACTIONS = frozenset({"library_save", "head_save", "recipe_save", "script_open", "script_save",
                           "rig_start", "rig_overdub", "recipe_open", "photo_show", "digitise",
-                          "digitise_tablet", "digitise_fit"})
+                          "digitise_tablet", "digitise_fit", "surfaces"})
 FILE_SECONDS = 20.0
 #: file messages that may take longer: fitting a whole head (its rig made anew)
 SLOW_SECONDS = {"digitise_fit": 300.0}

@@ -310,6 +310,7 @@ function applyState(changed) {
   showRig(state.rig, state.takes);
   backdrop.showState(state.backdrop);
   if (changed.digitise) digitise.show(state.digitise);
+  showSurfaces(state.surfaces);
   requestDraw();
 }
 
@@ -605,6 +606,12 @@ function startRig() {
     if ($("#rig-take").value.trim()) msg.take = $("#rig-take").value.trim();
   }
   send(msg);
+}
+$("#surfaces-on").onclick = () => send({action: "surfaces", mapping: $("#rig-mapping").value.trim()});
+$("#surfaces-off").onclick = () => send({action: "surfaces", off: true});
+function showSurfaces(s) {
+  const sent = s && s.sent ? Object.entries(s.sent).map(([d, n]) => `${d}: ${n} sent`).join(", ") : "";
+  $("#surfaces-status").textContent = !s ? "" : [s.mapping, sent, ...(s.warnings || [])].filter(Boolean).join(" · ");
 }
 function showRig(rig, takes) {
   studio.rig = rig;
