@@ -8,6 +8,12 @@ A second pass lets every disc occlude only as much as it is itself lit, so stack
 `OCCLUSION_REACH` count: the bake darkens nostrils, mouth corners, eye sockets, the eyes
 under the lids and ear folds, not the face as a whole.
 
+The teeth and tongue are baked apart, against each other only: at rest the lips close in
+front of them, but whenever they are seen the lips have parted, so the lips' shadow at
+rest would paint the enamel grey in every open mouth (the mouth's dark lining behind
+them is a cavity, lit evenly by `MOUTH_LINING` whatever the bake at rest says, so its
+stretched walls read as one soft dark, not lit stripes).
+
 The result depends only on the head's rest geometry and is kept per head (by a digest
 of its positions and triangles), so every renderer and export of one head bakes it once.
 """
@@ -24,6 +30,8 @@ from faces_core.geometry import vertex_normals
 from faces_core.head.head import Head
 
 OCCLUSION_REACH = 0.09        # head units (a head is about 1 unit tall): about 2.5 cm
+MOUTH_PARTS = ("teeth", "tongue")   # materials baked against each other only
+MOUTH_LINING = 0.3            # the mouth's lining, evenly: a cavity the light barely enters
 _CACHE: OrderedDict[bytes, np.ndarray] = OrderedDict()
 _CACHE_SIZE = 8
 
@@ -73,6 +81,15 @@ def bake_occlusion(positions: np.ndarray, triangles: np.ndarray, reach: float = 
     return (0.5 * (first + second)).astype(np.float32)
 
 
+def mouth_parts(head: Head) -> np.ndarray:
+    """(N,) bool: the teeth and tongue, which are baked against each other only."""
+    mask = np.zeros(head.vertex_count, dtype=bool)
+    for name in MOUTH_PARTS:
+        if name in head.material_names:
+            mask |= head.material_mask(name)
+    return mask
+
+
 def head_occlusion(head: Head) -> np.ndarray:
     """(N,) float32 accessibility of the head's vertices at rest, baked once per head."""
     key = head_digest(head)
@@ -80,6 +97,16 @@ def head_occlusion(head: Head) -> np.ndarray:
         _CACHE.move_to_end(key)
         return _CACHE[key]
     ao = bake_occlusion(head.positions, head.triangles)
+    parts = mouth_parts(head)
+    if parts.any():
+        tri = np.asarray(head.triangles, dtype=np.int64).reshape(-1, 3)
+        own = tri[parts[tri].all(axis=1)]
+        ids, local = np.unique(own, return_inverse=True)
+        if len(ids):
+            ao[ids] = bake_occlusion(np.asarray(head.positions)[ids], local.reshape(-1, 3))
+    if "mouth" in head.material_names:
+        lining = head.material_mask("mouth")
+        ao[lining] = MOUTH_LINING
     _CACHE[key] = ao
     if len(_CACHE) > _CACHE_SIZE:
         _CACHE.popitem(last=False)
