@@ -1,0 +1,64 @@
+"""The realistic head's open mouth in the natural look: the teeth read as off-white enamel
+in front of a darker mouth, not grey under the shadow the lips cast at rest."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.ndimage import binary_erosion
+
+from faces_core import Engine, load_head
+from faces_core.render import Renderer
+
+SIZE = (384, 384)
+MARKS = {"teeth": (0.0, 1.0, 0.0), "mouth": (0.0, 0.0, 1.0), "tongue": (1.0, 0.0, 0.0)}
+
+
+@pytest.fixture(scope="module")
+def engine():
+    return Engine(load_head("realistic"))
+
+
+def _parts(engine, frame, ctx) -> dict[str, np.ndarray]:
+    """Where the teeth, the mouth's lining and the tongue are seen: each painted a colour
+    of its own, flat, without anti-aliasing, the edges eroded away."""
+    with Renderer(engine.head, SIZE, mode="flat", look="faces", colors=MARKS, samples=0, ctx=ctx) as r:
+        flat = r.render(frame).astype(int)
+    out = {}
+    for name, rgb in MARKS.items():
+        on = np.array(rgb) > 0.5
+        mask = (flat[..., on] > 60).all(axis=-1) & (flat[..., ~on] < 30).all(axis=-1)
+        out[name] = binary_erosion(mask, iterations=1)
+    return out
+
+
+# (expression, the teeth's least median luma, their most saturation): disgust bares the
+# upper teeth's front; surprise and fear show the incisors' edges under the upper lip,
+# which face down, away from the key light (before the teeth were baked apart: 100, 31, 51)
+TEETH = [("disgust", 140.0, 0.15), ("surprise", 55.0, 0.4), ("fear", 70.0, 0.45)]
+
+
+@pytest.mark.parametrize("expression,least,saturation", TEETH)
+def test_teeth_in_an_open_mouth_are_off_white_and_brighter_than_the_mouth(engine, gl_context, expression,
+                                                                          least, saturation):
+    frame = engine.evaluate({expression: 1.0})
+    parts = _parts(engine, frame, gl_context)
+    with Renderer(engine.head, SIZE, ctx=gl_context) as r:
+        image = r.render(frame).astype(float)
+    teeth, mouth = image[parts["teeth"]], image[parts["mouth"]]
+    assert len(teeth) >= 15, f"{expression}: only {len(teeth)} teeth pixels seen"
+    assert len(mouth) >= 15
+    luma = np.array([0.299, 0.587, 0.114])
+    enamel = np.median(teeth, axis=0)
+    assert enamel @ luma > least, f"{expression}: teeth median {enamel} is too dark"
+    assert enamel.max() - enamel.min() < saturation * enamel.max(), f"{expression}: teeth {enamel} are not off-white"
+    assert enamel @ luma > 3 * (np.median(mouth, axis=0) @ luma) + 20
+
+
+def test_the_tongue_is_pink_red_when_the_mouth_opens_wide(engine, gl_context):
+    frame = engine.evaluate({"AU27": 1.0})
+    parts = _parts(engine, frame, gl_context)
+    with Renderer(engine.head, SIZE, ctx=gl_context) as r:
+        tongue = r.render(frame).astype(float)[parts["tongue"]]
+    assert len(tongue) >= 15
+    red, green, blue = np.median(tongue, axis=0)
+    assert red > 1.3 * green and red > 1.3 * blue and red > 60
