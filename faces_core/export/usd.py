@@ -4,6 +4,10 @@ time-sampled, one sample per frame at its frame number, timeCodesPerSecond = fps
 Blender's Mesh Sequence Cache modifier (added by its USD import) plays such points.
 The mesh is not subdivided (USD's default scheme is Catmull-Clark), carries each vertex's
 material colour as displayColor, and the stage says Y is up and one unit is 0.25 m.
+The natural look's brows and lashes (faces_core/render/hair.py) are a second mesh,
+"brows_and_lashes", of flat double-sided ribbons in the hair colour, as in the glTF
+export: their points time-sampled with the face's, or with morphs one blend shape per
+target, driven by the same animation.
 """
 from __future__ import annotations
 
@@ -54,8 +58,9 @@ def write_usd(baked: BakedFrames, path: str | Path, colors: dict | None = None,
         mesh.CreateOrientationAttr(UsdGeom.Tokens.rightHanded)
         color = mesh.CreateDisplayColorPrimvar(UsdGeom.Tokens.vertex)
         color.Set(Vt.Vec3fArray.FromNumpy(vertex_rgb))
+        strands = _strand_mesh(stage, head, palette)
         if morphs is not None:
-            _blend_shapes(stage, mesh, morphs)
+            _blend_shapes(stage, mesh, morphs, strands)
             stage.GetRootLayer().Save()
             return
         points = mesh.CreatePointsAttr()
@@ -65,12 +70,47 @@ def write_usd(baked: BakedFrames, path: str | Path, colors: dict | None = None,
             points.Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(frame, dtype=np.float32)), code)
             extent.Set(Vt.Vec3fArray([Gf.Vec3f(*map(float, frame.min(axis=0))),
                                       Gf.Vec3f(*map(float, frame.max(axis=0)))]), code)
+        if strands is not None:
+            _time_sampled(strands[0], [strands[1](frame) for frame in baked.positions], baked.frames)
         stage.GetRootLayer().Save()
 
     write_atomically(path, write, "USD file")
 
 
-def _blend_shapes(stage, mesh, morphs: MorphAnimation) -> None:
+def _strand_mesh(stage, head, palette: dict):
+    """(the brows-and-lashes mesh, positions -> its ribbon corners, the strands), or None
+    when the head grows no strands."""
+    from pxr import Sdf, UsdGeom, Vt
+
+    from faces_core.render.hair import flat_ribbons, head_strands, ribbon_indices
+
+    strands = head_strands(head)
+    if strands is None:
+        return None
+    mesh = UsdGeom.Mesh.Define(stage, Sdf.Path("/Face/brows_and_lashes"))
+    index = ribbon_indices(strands.count)
+    mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(index) // 3, 3, dtype=np.int32)))
+    mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(index.astype(np.int32)))
+    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    mesh.CreateDoubleSidedAttr(True)
+    hair = np.asarray(palette.get("hair", (0.22, 0.13, 0.08)), dtype=np.float32)
+    mesh.CreateDisplayColorPrimvar(UsdGeom.Tokens.constant).Set(Vt.Vec3fArray.FromNumpy(hair[None, :]))
+    return mesh, (lambda positions: flat_ribbons(strands, positions)), strands
+
+
+def _time_sampled(mesh, frames: list[np.ndarray], times) -> None:
+    """A mesh's points and extent, one time sample per frame."""
+    from pxr import Gf, Usd, Vt
+
+    points, extent = mesh.CreatePointsAttr(), mesh.CreateExtentAttr()
+    for t, frame in zip(times, frames):
+        code = Usd.TimeCode(float(t))
+        points.Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(frame, dtype=np.float32)), code)
+        extent.Set(Vt.Vec3fArray([Gf.Vec3f(*map(float, frame.min(axis=0))),
+                                  Gf.Vec3f(*map(float, frame.max(axis=0)))]), code)
+
+
+def _blend_shapes(stage, mesh, morphs: MorphAnimation, strands=None) -> None:
     """UsdSkel: one BlendShape per target (sparse: pointIndices of the moved vertices), a
     two-joint skeleton at the neck pivot (a still base, a turning neck; each vertex weighted
     as the engine bends the neck) that carries the head's rotation, and a SkelAnimation
@@ -127,3 +167,40 @@ def _blend_shapes(stage, mesh, morphs: MorphAnimation) -> None:
         rotations.Set(Vt.QuatfArray([Gf.Quatf(1.0), Gf.Quatf(float(w), float(x), float(y), float(z))]), code)
     UsdSkel.BindingAPI.Apply(skeleton.GetPrim()).CreateAnimationSourceRel().SetTargets(
         [Sdf.Path(animation.GetPath())])
+    if strands is not None:
+        _strand_blend_shapes(stage, strands, morphs, tokens, skeleton, share)
+
+
+def _strand_blend_shapes(stage, strands, morphs: MorphAnimation, tokens: list[str], skeleton,
+                         share: np.ndarray) -> None:
+    """The brows and lashes under the face's skeleton: one blend shape per target (the
+    ribbons rebuilt on the skin the target moves), each ribbon turning with the neck as
+    the skin it grows on does."""
+    from pxr import Gf, UsdSkel, Vt
+
+    mesh, ribbons, grown = strands
+    rest_skin = np.asarray(morphs.head.positions, dtype=np.float64)
+    rest = ribbons(rest_skin)
+    mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(rest))
+    mesh.CreateExtentAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, rest.min(axis=0))),
+                                         Gf.Vec3f(*map(float, rest.max(axis=0)))]))
+    paths = []
+    for token, delta in zip(tokens, morphs.deltas):
+        moved = ribbons(rest_skin + delta) - rest
+        keep = np.flatnonzero(np.abs(moved).max(axis=1) > 1e-6)
+        keep = keep if len(keep) else np.array([0])
+        shape = UsdSkel.BlendShape.Define(stage, mesh.GetPath().AppendChild(token))
+        shape.CreateOffsetsAttr(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(moved[keep], dtype=np.float32)))
+        shape.CreatePointIndicesAttr(Vt.IntArray.FromNumpy(keep.astype(np.int32)))
+        paths.append(shape.GetPath())
+    binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
+    binding.CreateSkeletonRel().SetTargets([skeleton.GetPath()])
+    binding.CreateBlendShapesAttr(Vt.TokenArray(tokens))
+    binding.CreateBlendShapeTargetsRel().SetTargets(paths)
+    per_strand = share[grown.triangles].mean(axis=1).astype(np.float32)
+    neck = np.repeat(per_strand, len(rest) // grown.count)
+    binding.CreateJointIndicesPrimvar(constant=False, elementSize=2).Set(
+        Vt.IntArray.FromNumpy(np.tile(np.array([0, 1], dtype=np.int32), len(rest))))
+    binding.CreateJointWeightsPrimvar(constant=False, elementSize=2).Set(
+        Vt.FloatArray.FromNumpy(np.ascontiguousarray(np.c_[1.0 - neck, neck].reshape(-1))))
+    binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0))

@@ -216,6 +216,33 @@ def test_the_glb_carries_brows_and_lashes_that_follow_a_blink(tmp_path):
     assert np.abs(delta(prim.targets[0]["POSITION"])).max() < 1e-3   # at rest they are where they grew
 
 
+def test_usd_export_carries_the_brows_and_lashes_following_a_blink(tmp_path):
+    from pxr import Usd, UsdGeom
+
+    from faces_core.animate.animation import load_animation
+    from faces_core.export import bake, write_baked
+    from faces_core.render.hair import flat_ribbons
+
+    script = tmp_path / "blink.txt"
+    script.write_text("AU 45 Blink\nSTART_FRAME 0\nEND_FRAME 2\nSTART_TENSION 0.0\nEND_TENSION 1.0\n"
+                      "SIDE both\nLAW linear\n")
+    baked = bake(load_animation(script))
+    path = tmp_path / "blink.usda"
+    write_baked(baked, path)
+    stage = Usd.Stage.Open(str(path))
+    mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/Face/brows_and_lashes"))
+    assert mesh and mesh.GetDoubleSidedAttr().Get()
+    points = mesh.GetPointsAttr()
+    assert points.GetTimeSamples() == [0.0, 1.0, 2.0]
+    strands = head_strands(baked.head)
+    for t in (0, 2):
+        np.testing.assert_allclose(np.asarray(points.Get(Usd.TimeCode(t))),
+                                   flat_ribbons(strands, baked.positions[t]), atol=1e-6)
+    shut = np.asarray(points.Get(Usd.TimeCode(2))) - np.asarray(points.Get(Usd.TimeCode(0)))
+    assert (shut[:, 1] < -0.005).sum() > 100        # the lashes come down with the lids
+    assert len(mesh.GetFaceVertexIndicesAttr().Get()) == 3 * len(mesh.GetFaceVertexCountsAttr().Get())
+
+
 def test_the_realistic_heads_lashes_root_on_its_own_lids_and_it_renders(gl_context):
     """The realistic head's lid margins include vertices on no skin triangle (its lids and
     lashes are parts of their own): every strand still finds a root, and the face renders."""

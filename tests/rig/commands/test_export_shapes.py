@@ -210,7 +210,7 @@ def test_usd_blend_shapes_and_weights(tmp_path, capsys):
     root = UsdSkel.Root(stage.GetPrimAtPath("/Face"))
     cache.Populate(root, Usd.PrimDefaultPredicate)
     assert [t.HasBlendShapes() for b in cache.ComputeSkelBindings(root, Usd.PrimDefaultPredicate)
-            for t in b.GetSkinningTargets()] == [True]
+            for t in b.GetSkinningTargets()] == [True, True]      # the face, its brows and lashes
     # the skeleton turns the head about the neck pivot as the engine does, the neck blended
     from pxr import UsdGeom
 
