@@ -123,6 +123,27 @@ def render_look_sheet(head, out: Path, size: tuple[int, int]) -> list[Path]:
     return [write_png(out / "look_before_after.png", look_sheet(head, size))]
 
 
+HEAD_POSES = (("neutral", {}, None, 0.0), ("happiness", {"happiness": 1.0}, None, 0.0),
+              ("surprise", {"surprise": 1.0}, None, 0.0), ("blink", {"AU45": 1.0}, None, 0.0),
+              ("near gaze", {}, (0.1, 0.05, 0.6), 0.0), ("disgust", {"disgust": 1.0}, None, 0.0),
+              ("turned 40", {}, None, 40.0), ("fear, turned 40", {"fear": 1.0}, None, 40.0))
+
+
+def head_page(head, size: tuple[int, int]) -> np.ndarray:
+    """A head at a glance, in the natural look: neutral, happiness, surprise, a blink, a
+    near gaze, disgust, then neutral and fear turned 40 degrees; two rows, unlabelled."""
+    from faces_core.engine.engine import Engine
+
+    engine = Engine(head)
+    images = []
+    with Renderer(head, size=size) as renderer:
+        for _, actions, gaze, orbit in HEAD_POSES:
+            renderer.set_view(orbit_deg=orbit)
+            images.append(renderer.render(engine.evaluate(actions, gaze=gaze)))
+    half = len(images) // 2
+    return np.concatenate([np.concatenate(images[:half], axis=1), np.concatenate(images[half:], axis=1)], axis=0)
+
+
 def render_animation(head, out: Path, size: tuple[int, int], script: Path | None = None) -> list[Path]:
     """The demo script as an MP4, a half-size GIF and a storyboard; returns the paths."""
     from faces_core.animate.animation import load_animation

@@ -13,6 +13,7 @@ EPILOG = """examples:
   faces head default fine.obj --subdivide 1       # about 16,800 vertices, as Wavefront OBJ
   faces head realistic realistic.head             # the realistic head, rigged (docs/realistic-head.md)
   faces head arkit-sheet sheet.png                # its muscles beside its own ARKit blendshapes
+  faces head picture realistic_head.png           # a head at a glance: eight poses and views
   faces head info scan.head
   faces head convert mask.pts mask.head           # the thesis data file to the project's format
   faces head convert mask.head mask.obj --subdivide 2
@@ -79,6 +80,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     sheet.add_argument("out", help="the PNG to write")
     sheet.add_argument("--size", default="320x320", metavar="WxH", help="each image's size (default 320x320)")
     sheet.set_defaults(func=_arkit_sheet)
+
+    picture = what.add_parser("picture", help="a head at a glance: expressions, a blink, a gaze, turned",
+                              description="Render a head in the natural look: neutral, happiness, surprise, "
+                                          "a blink, a near gaze, disgust, then neutral and fear turned 40 "
+                                          "degrees; one PNG of two rows.",
+                              epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    picture.add_argument("out", help="the PNG to write")
+    picture.add_argument("--head", default="realistic", metavar="HEAD",
+                         help="'realistic' (default), 'default' or a head file")
+    picture.add_argument("--size", default="250x250", metavar="WxH", help="each image's size (default 250x250)")
+    picture.set_defaults(func=_picture)
 
     info = what.add_parser("info", help="describe a head file",
                            epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -177,6 +189,25 @@ def _arkit_sheet(args: argparse.Namespace) -> int:
         raise UserError(f"{args.out}: expected a .png file to write")
     path = write_arkit_vs_muscles(args.out, parse_size(args.size))
     print(f"wrote {path}: the realistic head by its muscles (above) and its ARKit blendshapes (below)")
+    return 0
+
+
+def _picture(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from faces_base.errors import UserError
+    from faces_core.head.load import BUILT_IN_HEADS, is_built_in_head, load_head
+    from faces_core.render.demo import head_page
+    from faces_core.render.frames import parse_size
+    from faces_core.render.images import write_png
+
+    if not str(args.out).lower().endswith(".png"):
+        raise UserError(f"{args.out}: expected a .png file to write")
+    if not is_built_in_head(args.head) and not Path(args.head).is_file():
+        raise UserError(f"--head {args.head}: unknown head; expected {' or '.join(BUILT_IN_HEADS)} or a head file")
+    head = load_head(args.head)
+    path = write_png(args.out, head_page(head, parse_size(args.size)))
+    print(f"wrote {path}: {head.name} at a glance (eight poses and views)")
     return 0
 
 
