@@ -672,6 +672,16 @@ def _jaw_and_neck_anchors(face: _Face, cfg: dict[str, Any], anchors: dict) -> No
                                       pivot[2] - float(cfg["neck_back"]) * face.span])
 
 
+def _still_middles(head: Head, cfg: dict[str, Any]) -> None:
+    """Ring muscles' still middles (their `hole`) as an imported head needs them: its lids
+    are weighted over the mesh's own lid skin and kept out of the ring's reach, so the
+    ring may pull from nearer in; in place."""
+    for muscle in head.muscles:
+        base = muscle.name.removesuffix(f"_{muscle.side}") if muscle.side else muscle.name
+        if base in cfg and "hole" in muscle.params:
+            muscle.params["hole"] = float(cfg[base])
+
+
 @dataclass
 class ImportReport:
     """What an import found: the seconds it took, each part's vertex count, how each
@@ -897,6 +907,7 @@ def import_mesh(raw: np.ndarray, tris: np.ndarray, lm: dict[str, int], head_name
 
     head.groups[IBUG_GROUP] = carry_ibug(head)       # the iBUG 68 and pupils, carried here
     head = rig_head(head)
+    _still_middles(head, cfg["rings"])
     if cfg.get("magnitudes", {}).get("calibrate", False):
         from faces_core.head.magnitudes import calibrate_magnitudes
 

@@ -62,3 +62,32 @@ def test_the_tongue_is_pink_red_when_the_mouth_opens_wide(engine, gl_context):
     assert len(tongue) >= 15
     red, green, blue = np.median(tongue, axis=0)
     assert red > 1.3 * green and red > 1.3 * blue and red > 60
+
+
+def test_a_smile_leaves_no_crescent_under_the_eyes(engine, gl_context):
+    """Happiness (AU6 with AU12) on the realistic head: the skin from 3 to 14 mm under each
+    lower lid stays about as smooth in the image as at rest. (With the default head's
+    still middle for the orbital ring the cheek piled a ridge against a still crescent
+    there: a pale smear with a sharp lower edge, the mean step 5.4 against 2.6 at rest.)"""
+    from faces_core.head.magnitudes import eye_span
+
+    head = engine.head
+    mm = eye_span(head) / 56.0
+
+    def pixel(r, point):
+        x, y = r.camera.project(np.asarray(point)[None], SIZE)[0]
+        return int(round(y)), int(round(x))
+
+    luma = np.array([0.299, 0.587, 0.114])
+    with Renderer(head, SIZE, ctx=gl_context) as r:
+        rest = r.render(engine.evaluate({})).astype(float) @ luma
+        smile = r.render(engine.evaluate({"happiness": 1.0})).astype(float) @ luma
+        for side in ("l", "r"):
+            lid = head.positions[head.landmarks[f"lower_lid_mid_{side}"]]
+            top, left = pixel(r, lid + [-9 * mm, -3 * mm, 0.0])
+            bottom, right = pixel(r, lid + [9 * mm, -14 * mm, 0.0])
+            rows, cols = slice(top, bottom), slice(min(left, right), max(left, right))
+
+            def step(image):
+                return float(np.abs(image[2:] - image[:-2])[rows, cols].mean())
+            assert step(smile) <= 1.3 * step(rest) + 1.0, f"side {side}: {step(smile):.2f} against {step(rest):.2f}"
