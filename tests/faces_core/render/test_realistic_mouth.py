@@ -86,8 +86,11 @@ def test_a_smile_leaves_no_crescent_under_the_eyes(engine, gl_context):
             lid = head.positions[head.landmarks[f"lower_lid_mid_{side}"]]
             top, left = pixel(r, lid + [-9 * mm, -3 * mm, 0.0])
             bottom, right = pixel(r, lid + [9 * mm, -14 * mm, 0.0])
-            rows, cols = slice(top, bottom), slice(min(left, right), max(left, right))
+            box = (slice(top, bottom), slice(min(left, right), max(left, right)))
+            now, before = _step(smile, box), _step(rest, box)
+            assert now <= 1.3 * before + 1.0, f"side {side}: {now:.2f} against {before:.2f}"
 
-            def step(image):
-                return float(np.abs(image[2:] - image[:-2])[rows, cols].mean())
-            assert step(smile) <= 1.3 * step(rest) + 1.0, f"side {side}: {step(smile):.2f} against {step(rest):.2f}"
+
+def _step(image: np.ndarray, box: tuple[slice, slice]) -> float:
+    """The mean luma step between rows two apart, in the box: how much edge it holds."""
+    return float(np.abs(image[2:] - image[:-2])[box].mean())
