@@ -301,6 +301,11 @@ def fit_head_with_report(head: Head, points: dict[str, np.ndarray], *, name: str
         out.muscles = [_muscle(m, warp) for m in head.muscles]
     else:
         out = rig_head(out)
+        # the head's own still middles of its rings (an imported head's differ from the data's)
+        holes = {m.name: m.params["hole"] for m in head.muscles if "hole" in m.params}
+        for muscle in out.muscles:
+            if muscle.name in holes and "hole" in muscle.params:
+                muscle.params["hole"] = holes[muscle.name]
     out = calibrate_magnitudes(out)
     return out, fit_report(out, points, warp.similarity.scale)
 

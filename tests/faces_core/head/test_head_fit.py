@@ -123,6 +123,15 @@ def fitted_measures(which: str, muscles: str):
     return measures(Engine(fitted(which, muscles)))
 
 
+def test_muscles_placed_afresh_keep_the_heads_own_still_middles():
+    """The realistic head's orbital rings keep its smaller still middle (importer.toml
+    [rings]) when the fit places its muscles again from the data."""
+    head = load_head("realistic")
+    holes = {m.name: m.params["hole"] for m in fitted("realistic", "place").muscles if "hole" in m.params}
+    assert holes and holes == {m.name: m.params["hole"] for m in head.muscles if "hole" in m.params}
+    assert holes["orbicularis_oculi_orbital_l"] < 0.25
+
+
 @pytest.mark.parametrize("which,muscles", [("default", "place"), ("default", "carry"), ("realistic", "place")])
 @pytest.mark.parametrize("au,name", list(FLOORS), ids=FLOOR_IDS)
 def test_the_fitted_head_passes_the_action_unit_floors(au, name, which, muscles):
