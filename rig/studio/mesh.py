@@ -32,7 +32,10 @@ FRAME_HEADER = struct.Struct("<IIIIffIII")  # magic, seq, head_version, vertex c
 def natural_look(head: Head, palette: Palette) -> tuple[dict[str, Any], list[bytes]]:
     """The natural look's per-head data for the page (faces_core/render/natural.py): its
     uniforms, the light's directions (head coordinates) and SH, the lid margins, and the
-    arrays albedo (rgb), skin (occlusion, roughness, wet, skin) and eye (direction, 1)."""
+    arrays albedo (rgb), skin (occlusion, roughness, wet, skin) and eye (direction, 1),
+    then the brows' and lashes' ribbon vertices (hair.py, 16 float32 each) and their
+    triangles (uint32), both empty when the head grows no strands."""
+    from faces_core.render.hair import head_strands, ribbon_indices, ribbon_vertices
     from faces_core.render.ao import head_occlusion
     from faces_core.render.eye_surface import eye_surface
     from faces_core.render.lighting import look_settings, studio_light
@@ -54,7 +57,11 @@ def natural_look(head: Head, palette: Palette) -> tuple[dict[str, Any], list[byt
         "upper_lid": _at_most(np.flatnonzero(upper > 0), LID_POINTS).tolist(),
         "lower_lid": _at_most(np.flatnonzero(lower > 0), LID_POINTS).tolist(),
     }
-    return info, [albedo.tobytes(), skin.tobytes(), eye.tobytes()]
+    strands = head_strands(head)
+    ribbons = np.zeros((0, 16), dtype=np.float32) if strands is None else ribbon_vertices(strands)
+    indices = np.zeros(0, dtype=np.uint32) if strands is None else ribbon_indices(strands.count).astype(np.uint32)
+    info["strand_indices"] = int(len(indices))
+    return info, [albedo.tobytes(), skin.tobytes(), eye.tobytes(), ribbons.tobytes(), indices.tobytes()]
 
 
 def mesh_arrays(head: Head, palette: Palette) -> tuple[dict[str, Any], bytes]:

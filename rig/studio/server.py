@@ -47,7 +47,7 @@ log = logging.getLogger(__name__)
 STATIC = Path(str(resources.files("rig.studio").joinpath("static")))
 STATIC_TYPES = {".html": "text/html", ".js": "text/javascript", ".css": "text/css", ".png": "image/png"}
 SHADERS = ("face.vert", "gouraud.frag", "flat.frag", "cornea.frag", "wire.vert", "wire.frag",
-           "natural.vert", "skin.frag", "eye.frag")
+           "natural.vert", "skin.frag", "eye.frag", "hair.vert", "hair.frag")
 COOKIE = "studio_token"
 LOOPBACK_NAMES = {"127.0.0.1", "localhost", "[::1]"}
 WIRE_LIMIT = 4 * MAX_MESSAGE     # aiohttp closes on larger; below it, the protocol replies an error
@@ -63,7 +63,7 @@ def webgl_shader(name: str) -> str:
     from faces_core.render.renderer import shader_source
 
     text = shader_source(name)
-    header = "#version 300 es\nprecision highp float;\nprecision highp int;\n"
+    header = "#version 300 es\nprecision highp float;\nprecision highp int;\nprecision highp sampler2D;\n"
     return text.replace("#version 330", header, 1)
 
 

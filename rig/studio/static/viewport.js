@@ -5,8 +5,9 @@
 // "plain" programs (compiled with CREASES 0: a cheaper fragment shader, the same image),
 // the creased facets first with the normal ones.
 // In "shaded" mode the page draws the natural look (faces_core/render/natural.py) with its
-// shaders: skin per pixel with folds, the eyes by their own shader with the lids' shadow;
-// brows and lashes as strands are left to `faces render`. "faces" draws the thesis look.
+// shaders: skin per pixel with folds, the eyes by their own shader with the lids' shadow,
+// then the brows and lashes as strands (hair.vert poses them from this frame's positions,
+// read from a texture). "faces" draws the thesis look.
 
 const HALF_EXTENT = 0.5, DEPTH_RANGE = 2.0, PERSPECTIVE_DISTANCE = 3.0;
 const ATTRIBUTES = ["in_position", "in_normal", "in_color", "in_surface", "in_crease", "in_rest",
@@ -76,7 +77,7 @@ export class Viewport {
       return r.text();
     };
     const names = ["face.vert", "gouraud.frag", "flat.frag", "cornea.frag", "wire.vert", "wire.frag",
-                   "natural.vert", "skin.frag", "eye.frag"];
+                   "natural.vert", "skin.frag", "eye.frag", "hair.vert", "hair.frag"];
     const src = Object.fromEntries(await Promise.all(names.map(async (n) => [n, await load(n)])));
     this.programs = {
       face: this.program(src["face.vert"], src["gouraud.frag"]),
@@ -89,6 +90,7 @@ export class Viewport {
       plainSkin: this.program(withoutCreases(src["natural.vert"]), withoutCreases(src["skin.frag"])),
       eye: this.program(withoutCreases(src["natural.vert"]).replace("#define CREASES 0", "#define CREASES 0\n#define LID_SHADOW 1"),
                         src["eye.frag"]),
+      hair: this.program(src["hair.vert"], src["hair.frag"]),
     };
   }
 
@@ -132,6 +134,7 @@ export class Viewport {
     let triangles = part(0, Uint32Array), edges = part(1, Uint32Array);
     const colors = part(2, Float32Array), flags = part(3, Float32Array), rest = part(4, Float32Array);
     const albedo = part(5, Float32Array), skinData = part(6, Float32Array), eyeData = part(7, Float32Array);
+    const ribbons = part(8, Float32Array), ribbonIndices = part(9, Uint32Array);
     if (this.mesh) this.release();
     const buf = (target, data, usage) => {
       const b = gl.createBuffer();
@@ -173,6 +176,7 @@ export class Viewport {
     };
     [m.faceVao, m.triangleBuffer] = vao(triangles);
     [m.wireVao, m.edgeBuffer] = vao(edges);
+    if (ribbonIndices.length) this.setStrands(m, ribbons, ribbonIndices, buf);
     // The skin's facets in front-to-back order; each creased frame puts those touching
     // compressed skin first (`orderSkin`), the cornea's stay last.
     m.skinTriangles = triangles.slice(0, info.skin_indices);
@@ -181,8 +185,50 @@ export class Viewport {
     this.headVersion = info.head_version;
   }
 
+  // The brows and lashes (hair.py): ribbon vertices (the skin triangle's corners as int32,
+  // the root in it, the point's offset and tangent in its frame, side, along, width,
+  // kind) and their triangles; the positions texture hair.vert reads, one texel a vertex.
+  setStrands(m, ribbons, indices, buf) {
+    const gl = this.gl, prog = this.programs.hair.p;
+    m.hairVao = gl.createVertexArray();
+    gl.bindVertexArray(m.hairVao);
+    m.hairBuffer = buf(gl.ARRAY_BUFFER, ribbons, gl.STATIC_DRAW);
+    const stride = 64;
+    const attrib = (name, size, offset, integer) => {
+      const loc = gl.getAttribLocation(prog, name);
+      if (loc < 0) return;
+      gl.enableVertexAttribArray(loc);
+      if (integer) gl.vertexAttribIPointer(loc, size, gl.INT, stride, offset);
+      else gl.vertexAttribPointer(loc, size, gl.FLOAT, false, stride, offset);
+    };
+    attrib("in_triangle", 3, 0, true);
+    attrib("in_bary", 3, 12, false);
+    attrib("in_offset", 3, 24, false);
+    attrib("in_local_tangent", 3, 36, false);
+    attrib("in_strand", 4, 48, false);
+    m.hairIndexBuffer = buf(gl.ELEMENT_ARRAY_BUFFER, indices, gl.STATIC_DRAW);
+    gl.bindVertexArray(null);
+    m.hairCount = indices.length;
+    m.texWidth = Math.min(m.n, 2048);
+    const rows = Math.ceil(m.n / m.texWidth);
+    m.texData = new Float32Array(m.texWidth * rows * 3);
+    m.hairTexture = gl.createTexture();
+    gl.bindTexture(gl.TEXTURE_2D, m.hairTexture);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.NEAREST);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.NEAREST);
+    gl.pixelStorei(gl.UNPACK_ALIGNMENT, 1);
+    gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGB32F, m.texWidth, rows, 0, gl.RGB, gl.FLOAT, m.texData);
+    gl.bindTexture(gl.TEXTURE_2D, null);
+  }
+
   release() {
     const gl = this.gl, m = this.mesh;
+    if (m.hairVao) {
+      gl.deleteBuffer(m.hairBuffer);
+      gl.deleteBuffer(m.hairIndexBuffer);
+      gl.deleteTexture(m.hairTexture);
+      gl.deleteVertexArray(m.hairVao);
+    }
     [m.position, m.normal, m.color, m.surface, m.crease, m.rest, m.albedo, m.skin, m.eye, m.triangleBuffer,
      m.edgeBuffer]
       .forEach((b) => gl.deleteBuffer(b));
@@ -221,6 +267,14 @@ export class Viewport {
     gl.bufferSubData(gl.ARRAY_BUFFER, 0, m.positions);
     gl.bindBuffer(gl.ARRAY_BUFFER, m.normal);
     gl.bufferSubData(gl.ARRAY_BUFFER, 0, m.normals);
+    if (m.hairTexture) {       // the strands ride on this frame's skin
+      m.texData.set(m.positions);
+      gl.bindTexture(gl.TEXTURE_2D, m.hairTexture);
+      gl.pixelStorei(gl.UNPACK_ALIGNMENT, 1);
+      gl.texSubImage2D(gl.TEXTURE_2D, 0, 0, 0, m.texWidth, m.texData.length / (3 * m.texWidth), gl.RGB, gl.FLOAT,
+                       m.texData);
+      gl.bindTexture(gl.TEXTURE_2D, null);
+    }
     if (creased || m.creased) {    // zeros once after a creased frame, as the renderer does
       let compression = null;
       if (creased) {
@@ -294,6 +348,8 @@ export class Viewport {
       u_perspective: this.projection === "perspective" ? 1 : 0,
       u_blush: Math.min(Math.max(this.tint.blush, 0), 1), u_pallor: Math.min(Math.max(this.tint.pallor, 0), 1),
       u_flat: this.mode === "flat" ? 1 : 0,
+      u_pixel: 2.0 / (proj[5] * this.canvas.height), u_positions: 1, u_positions_width: m.texWidth || 1,
+      u_width_scale: 1.0,
     });
     for (const [name, u] of Object.entries(prog.uniforms)) {
       const v = values[name];
@@ -301,7 +357,7 @@ export class Viewport {
       if (u.type === gl.FLOAT_MAT4) gl.uniformMatrix4fv(u.loc, false, v);
       else if (u.type === gl.FLOAT_VEC3) gl.uniform3fv(u.loc, v);
       else if (u.type === gl.FLOAT_VEC2) gl.uniform2fv(u.loc, v);
-      else if (u.type === gl.INT || u.type === gl.BOOL) gl.uniform1i(u.loc, v);
+      else if (u.type === gl.INT || u.type === gl.BOOL || u.type === gl.SAMPLER_2D) gl.uniform1i(u.loc, v);
       else gl.uniform1f(u.loc, v);
     }
   }
@@ -400,6 +456,20 @@ export class Viewport {
       if (sclera + cornea) {
         this.setUniforms(this.programs.eye);
         gl.drawElements(gl.TRIANGLES, sclera + cornea, m.indexType, (skin - sclera) * m.indexSize);
+      }
+      if (m.hairCount) {      // as natural.py: blended over the face, not writing depth
+        gl.enable(gl.BLEND);
+        gl.blendFuncSeparate(gl.SRC_ALPHA, gl.ONE_MINUS_SRC_ALPHA, gl.ZERO, gl.ONE);
+        gl.depthMask(false);
+        gl.activeTexture(gl.TEXTURE1);
+        gl.bindTexture(gl.TEXTURE_2D, m.hairTexture);
+        this.setUniforms(this.programs.hair);
+        gl.bindVertexArray(m.hairVao);
+        gl.drawElements(gl.TRIANGLES, m.hairCount, gl.UNSIGNED_INT, 0);
+        gl.bindTexture(gl.TEXTURE_2D, null);
+        gl.activeTexture(gl.TEXTURE0);
+        gl.depthMask(true);
+        gl.disable(gl.BLEND);
       }
       gl.colorMask(true, true, true, true);
     } else {

@@ -89,9 +89,7 @@ def renderer_image(server, mode, look="faces"):
     studio = server.server.studio
     frame, tint = server.call(studio.frame)
     with Renderer(studio.head, size=(512, 512), mode=mode, samples=4, look=look) as renderer:
-        if renderer.natural is not None:
-            renderer.natural.strands = None     # the page draws no strands
-        return renderer.render(frame, tint=tint)
+        return renderer.render(frame, tint=tint)      # the page draws the strands too
 
 
 def test_page_loads_without_console_errors(page):
@@ -130,6 +128,35 @@ def test_viewport_matches_faces_render(page, mode, look):
     difference = np.abs(shown - rendered).mean()
     assert difference < {"shaded": 2.0, "flat": 2.0, "wire": 3.0}[mode], difference
     assert np.abs(shown - rendered.mean()).mean() > 5 * difference   # not a blank match
+
+
+def test_viewport_draws_the_brows_and_lashes_as_faces_render_does(page):
+    """The natural viewport's strands: the brows read as dark as the renderer's, far darker
+    than the renderer's face without them."""
+    from faces_core.render.camera import Camera
+    from faces_core.render.renderer import Renderer
+
+    page.settle()
+    shown = page.canvas().astype(float)
+    studio = page.server.server.studio
+    frame, tint = page.server.call(studio.frame)
+    with Renderer(studio.head, size=(512, 512), samples=4) as renderer:
+        with_strands = renderer.render(frame, tint=tint).astype(float)
+        renderer.natural.strands = None
+        bare = renderer.render(frame, tint=tint).astype(float)
+    head = studio.head
+    brows = []
+    for side in ("l", "r"):
+        ends = head.positions[[head.landmarks[f"inner_brow_{side}"], head.landmarks[f"outer_brow_{side}"]]]
+        (x0, y0), (x1, y1) = Camera().project(ends, (512, 512)).round().astype(int)
+        brows.append((slice(min(y0, y1) - 6, max(y0, y1) + 6), slice(min(x0, x1), max(x0, x1))))
+
+    def darkness(image):
+        return float(np.mean([(bare[b] - image[b]).mean() for b in brows]))
+    assert darkness(with_strands) > 4.0
+    assert 0.6 * darkness(with_strands) < darkness(shown) < 1.6 * darkness(with_strands), \
+        (darkness(shown), darkness(with_strands))
+    assert page.console_errors == []
 
 
 def test_viewport_draws_creased_facets_only_where_the_skin_is_compressed(page):
