@@ -654,14 +654,9 @@ def _add_regions(face: _Face, cfg: dict[str, Any], groups: dict) -> None:
 
 
 def _jaw_and_neck_anchors(face: _Face, cfg: dict[str, Any], anchors: dict) -> None:
-    """Jaw pivots at the jaw joints (landmarks jaw_joint_l/r, the skin in front of each
-    ear) set in under the skin, else above and behind the jaw angles; the neck pivot in
-    the neck under the jaw when there is one, else below and behind the jaw pivots."""
+    """Jaw pivots above and behind the jaw angles; the neck pivot in the neck under the
+    jaw when there is one, else below and behind the jaw pivots."""
     for s in SIDES:
-        if f"jaw_joint_{s}" in face.P:
-            inward = -float(cfg["joint_depth"]) * face.span * np.sign(face.P[f"jaw_joint_{s}"][0])
-            anchors[f"jaw_pivot_{s}"] = face.P[f"jaw_joint_{s}"] + np.array([inward, 0.0, 0.0])
-            continue
         anchors[f"jaw_pivot_{s}"] = face.P[f"jaw_angle_{s}"] + np.array(
             [0.0, float(cfg["pivot_up"]) * face.height, -float(cfg["pivot_back"]) * face.span])
     pivot = 0.5 * (anchors["jaw_pivot_l"] + anchors["jaw_pivot_r"])

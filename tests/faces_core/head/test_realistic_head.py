@@ -240,25 +240,3 @@ def test_the_rigged_head_is_cached_between_runs_and_a_bad_cache_is_rebuilt(tmp_p
         assert realistic.cache_path() is None
     finally:
         realistic._rigged.cache_clear()
-
-
-def test_the_jaw_hinges_at_its_joints_in_front_of_the_ears():
-    """The pivots lie at the jaw_joint landmarks (the skin before each ear, set in), well
-    behind the jaw angles, so the jaw drop (AU26) moves the lower lip as far as on the
-    default head, and mouth stretch (AU27) as far as the head's own jawOpen."""
-    from faces_core.head.magnitudes import eye_span
-
-    head = _built()[0]
-    p, lm = head.positions, head.landmarks
-    mm = 56.0 / eye_span(head)
-    for s in ("l", "r"):
-        pivot, joint, angle = head.anchors[f"jaw_pivot_{s}"], p[lm[f"jaw_joint_{s}"]], p[lm[f"jaw_angle_{s}"]]
-        assert np.allclose(pivot[1:], joint[1:]) and abs(pivot[0]) < abs(joint[0])
-        assert (angle[2] - pivot[2]) * mm > 12.0         # behind the jaw's angle, by more than 12 mm
-    lip = lm["lower_lip_mid"]
-    engine = Engine(head)
-
-    def drop(positions) -> float:
-        return float(np.linalg.norm(np.asarray(positions)[lip] - p[lip]) * mm)
-    assert drop(engine.evaluate({"AU26": 1.0}).positions) > 21.0
-    assert drop(engine.evaluate({"AU27": 1.0}).positions) >= drop(arkit_rig(head).pose({"jawOpen": 1.0}))

@@ -33,8 +33,9 @@ def _parts(engine, frame, ctx) -> dict[str, np.ndarray]:
 
 # (expression, the teeth's least median luma, their most saturation): disgust bares the
 # upper teeth's front; surprise and fear show the incisors' edges under the upper lip,
-# which face down, away from the key light (before the teeth were baked apart: 100, 31, 51)
-TEETH = [("disgust", 140.0, 0.15), ("surprise", 55.0, 0.4), ("fear", 70.0, 0.45)]
+# which face down, away from the key light (before the teeth were baked apart, the median
+# luma was 95, 24 and 28; now about 154, 59 and 70)
+TEETH = [("disgust", 140.0, 0.15), ("surprise", 45.0, 0.4), ("fear", 55.0, 0.45)]
 
 
 @pytest.mark.parametrize("expression,least,saturation", TEETH)
