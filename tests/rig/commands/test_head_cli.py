@@ -73,3 +73,20 @@ def test_head_realistic_writes_the_rigged_realistic_head(tmp_path, capsys):
     assert main(["render", str(script), "--head", "realistic", "--out", str(tmp_path / "frames"),
                  "--size", "64x64"]) == 0
     assert len(list((tmp_path / "frames").glob("*.png"))) == 2
+
+
+def test_picture_draws_a_head_in_eight_poses_and_refuses_a_bad_file(tmp_path, capsys):
+    from PIL import Image
+
+    out = tmp_path / "head.png"
+    assert main(["head", "picture", str(out), "--head", "default", "--size", "64x48"]) == 0
+    image = np.asarray(Image.open(out).convert("RGB"))
+    assert image.shape == (2 * 48, 4 * 64, 3)
+    tiles = [image[r * 48:(r + 1) * 48, c * 64:(c + 1) * 64].astype(float) for r in range(2) for c in range(4)]
+    differences = [float(np.abs(t - tiles[0]).mean()) for t in tiles[1:]]
+    assert min(differences) > 0.05, differences       # each pose differs from neutral
+    assert "wrote" in capsys.readouterr().out
+    assert main(["head", "picture", str(tmp_path / "head.jpg"), "--head", "default"]) == 2
+    assert main(["head", "picture", str(out), "--head", "nobody"]) == 2
+    err = capsys.readouterr().err
+    assert "expected a .png" in err and "unknown head" in err
