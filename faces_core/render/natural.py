@@ -28,6 +28,7 @@ from faces_core.render.hair import RIBBON_INDICES, head_strands, ribbon_indices,
 from faces_core.render.lighting import look_settings, studio_light
 from faces_core.render.palette import Palette
 from faces_core.render.regions import BLENDED_MATERIALS, eye_vertices, lid_margins, skin_regions
+from faces_core.render.sides import two_sided_facets
 from faces_core.render.renderer import program_vertex_array
 
 if TYPE_CHECKING:
@@ -147,6 +148,11 @@ class NaturalLook:
                                                fragment_shader=without_creases(shader_source("skin_vertex.frag")))
         self.vertex_fold_program = ctx.program(vertex_shader=shader_source("skin_vertex.vert"),
                                                fragment_shader=shader_source("skin_vertex.frag"))
+        # the back of the facets whose inside can show, drawn again culling their front
+        back_side = without_creases(shader_source("skin_vertex.vert")).replace(
+            "#define CREASES 0", "#define CREASES 0\n#define SIDE -1", 1)
+        self.vertex_back_program = ctx.program(vertex_shader=back_side,
+                                               fragment_shader=without_creases(shader_source("skin_vertex.frag")))
         eye_vert = without_creases(vert).replace("#define CREASES 0", "#define CREASES 0\n#define LID_SHADOW 1", 1)
         self.eye_program = ctx.program(vertex_shader=eye_vert,
                                        fragment_shader=shader_source("eye.frag"))
@@ -155,7 +161,7 @@ class NaturalLook:
         self.fxaa_program = ctx.program(vertex_shader=shader_source("edge_aa.vert"),
                                         fragment_shader=shader_source("fxaa.frag"))
         self.programs = (self.skin_program, self.plain_skin_program, self.vertex_skin_program,
-                         self.vertex_fold_program, self.eye_program, self.hair_program)
+                         self.vertex_fold_program, self.vertex_back_program, self.eye_program, self.hair_program)
         n = head.vertex_count
         self.regions = skin_regions(head)
         self.eyes = eye_surface(head)
@@ -190,6 +196,12 @@ class NaturalLook:
         self.eye_vao = program_vertex_array(ctx, self.eye_program, attributes, self.eye_index_buffer)
         self.vertex_skin_vao = vao(self.vertex_skin_program)
         self.vertex_fold_vao = vao(self.vertex_fold_program)
+        all_tris = np.asarray(head.triangles, dtype=np.int32).reshape(-1, 3)
+        skin_tris = ~eye_vertices(head)[all_tris].any(axis=1)
+        back_tris = np.ascontiguousarray(all_tris[skin_tris & two_sided_facets(ctx, head)])
+        self._back_index_count = back_tris.size
+        self.back_index_buffer = ctx.buffer(back_tris.tobytes() if back_tris.size else b"\0" * 12)
+        self.vertex_back_vao = program_vertex_array(ctx, self.vertex_back_program, attributes, self.back_index_buffer)
         # Strands
         self.strands = head_strands(head)
         self.hair_objects: tuple = ()
@@ -298,11 +310,25 @@ class NaturalLook:
         """The surfaces and strands into `framebuffer` (already cleared and bound)."""
         r, ctx = self.r, self.r.ctx
         skin, eyes, creased = r._skin_index_count, r._cornea_index_count, r._creased_index_count
-        if creased:
-            (self.skin_vao if self.per_pixel else self.vertex_fold_vao).render(moderngl.TRIANGLES, vertices=creased)
-        if skin - creased:
-            plain = self.plain_skin_vao if self.per_pixel else self.vertex_skin_vao
-            plain.render(moderngl.TRIANGLES, vertices=skin - creased, first=creased)
+        if self.per_pixel:
+            if creased:
+                self.skin_vao.render(moderngl.TRIANGLES, vertices=creased)
+            if skin - creased:
+                self.plain_skin_vao.render(moderngl.TRIANGLES, vertices=skin - creased, first=creased)
+        else:
+            # the live tier culls back faces (sides.py), then draws the back of the
+            # facets whose inside can show
+            ctx.enable(moderngl.CULL_FACE)
+            ctx.cull_face = "back"
+            if creased:
+                self.vertex_fold_vao.render(moderngl.TRIANGLES, vertices=creased)
+            if skin - creased:
+                self.vertex_skin_vao.render(moderngl.TRIANGLES, vertices=skin - creased, first=creased)
+            if self._back_index_count:
+                ctx.cull_face = "front"
+                self.vertex_back_vao.render(moderngl.TRIANGLES, vertices=self._back_index_count)
+            ctx.cull_face = "back"
+            ctx.disable(moderngl.CULL_FACE)
         if eyes and self._eye_index_count:
             self.eye_vao.render(moderngl.TRIANGLES, vertices=self._eye_index_count)
         if self.strands is not None:
@@ -352,7 +378,7 @@ class NaturalLook:
 
     def release(self) -> None:
         for obj in (self.skin_vao, self.plain_skin_vao, self.vertex_skin_vao, self.vertex_fold_vao, self.eye_vao,
-                    self.eye_index_buffer,
+                    self.eye_index_buffer, self.vertex_back_vao, self.back_index_buffer,
                     self.fxaa_vao, self.outline_buffer, self.aa_framebuffer, *self.hair_objects,
                     self.albedo_buffer, self.skin_buffer, self.eye_buffer, self.framebuffer,
                     self.color_texture, self.depth, *self.programs, self.fxaa_program):

@@ -1,5 +1,5 @@
 #version 330
-// The live tier's skin: the colour skin_vertex.vert lit, on the side the viewer sees.
+// The live tier's skin: the colour skin_vertex.vert lit, on the side being drawn.
 // On compressed skin (CREASES 1) the furrows (fold.glsl) bend the normal here, and the
 // colour is scaled by how that changes the key and fill light's diffuse share.
 
@@ -9,8 +9,7 @@
 uniform vec3 u_key_dir;
 uniform vec3 u_fill_dir;
 
-in vec4 v_front;
-in vec4 v_back;
+in vec4 v_color;
 in vec3 v_eye_pos;
 in vec3 v_normal;
 in vec4 v_crease;
@@ -22,11 +21,11 @@ float light_share(vec3 n) {
 }
 
 void main() {
-    vec4 color = gl_FrontFacing ? v_front : v_back;
+    vec4 color = v_color;
 #if CREASES == 1
     float height = fold_height(v_crease, v_along);
     if (height != 0.0) {
-        vec3 n = normalize(gl_FrontFacing ? v_normal : -v_normal);
+        vec3 n = normalize(v_normal);
         vec3 dpdx = dFdx(v_eye_pos), dpdy = dFdy(v_eye_pos);
         vec3 r1 = cross(dpdy, n), r2 = cross(n, dpdx);
         float det = dot(dpdx, r1);
