@@ -10,8 +10,8 @@ against their neighbours. Those facets are drawn a second time for their back si
 Which they are is found once per head by drawing its rest shape from the views the
 camera takes (orbits about the vertical from one side to the other, orthographic and in
 perspective) and keeping the facets whose back side is visible in any of them, grown by
-a few rings of neighbours for the face's movement, with every facet near an open
-boundary that is not the eyeballs' own (a mouth or lids that open show more).
+a ring of neighbours for the face's movement, with every facet near the mouth's open
+boundaries (an open mouth shows the inside of the lips).
 """
 from __future__ import annotations
 
@@ -19,6 +19,8 @@ from collections import OrderedDict
 
 import moderngl
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from faces_core.geometry import vertex_normals
@@ -27,7 +29,9 @@ from faces_core.render.ao import head_digest
 from faces_core.render.camera import Camera
 from faces_core.render.regions import edge_matrix, eye_vertices
 
-OPEN_REACH = 0.04     # head units (1 cm) from an open boundary within which the inside may show
+OPEN_REACH = 0.04     # head units (1 cm) from the mouth's open boundaries within which its inside may show
+MOUTH_LANDMARKS = ("upper_lip_inner", "lower_lip_inner", "mouth_corner_l", "mouth_corner_r")
+MOUTH_SIZE = 0.05     # head units from the mouth's centre within which a boundary loop is the mouth's
 RINGS = 1             # rings of neighbours added around the facets seen from behind at rest
 MIN_PIXELS = 4        # a facet counts as seen from behind with this many pixels in one view (not
                       # the odd pixel where a silhouette ends on a dense mesh)
@@ -48,16 +52,31 @@ void main() { f_id = gl_FrontFacing ? 0 : gl_PrimitiveID + 1; }
 """
 
 
-def open_boundary_vertices(head: Head) -> np.ndarray:
-    """(N,) bool: vertices on an edge with one facet, but not the eyeballs' own edges."""
+def open_boundaries(head: Head) -> list[np.ndarray]:
+    """The loops of edges with one facet (vertex indices of each), but not the eyeballs'
+    own edges."""
     tri = np.asarray(head.triangles, dtype=np.int64).reshape(-1, 3)
     edges = np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1)
     unique, counts = np.unique(edges, axis=0, return_counts=True)
     eye = eye_vertices(head)
     open_ = unique[(counts == 1) & ~(eye[unique[:, 0]] & eye[unique[:, 1]])]
-    out = np.zeros(head.vertex_count, dtype=bool)
-    out[open_.ravel()] = True
-    return out
+    n = head.vertex_count
+    graph = coo_matrix((np.ones(len(open_)), (open_[:, 0], open_[:, 1])), shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    on_loop = np.unique(open_)
+    return [on_loop[label[on_loop] == k] for k in np.unique(label[on_loop])]
+
+
+def mouth_boundary(head: Head) -> np.ndarray:
+    """Vertex indices of the open boundaries that pass near the mouth (all of them, on a
+    head without the mouth's landmarks)."""
+    loops = open_boundaries(head)
+    pos = np.asarray(head.positions, dtype=np.float64)
+    mouth = [head.landmarks[name] for name in MOUTH_LANDMARKS if name in head.landmarks]
+    if mouth:
+        centre = pos[mouth].mean(axis=0)
+        loops = [loop for loop in loops if np.linalg.norm(pos[loop] - centre, axis=1).min() < MOUTH_SIZE]
+    return np.concatenate(loops) if loops else np.zeros(0, dtype=np.int64)
 
 
 def seen_from_behind(ctx: moderngl.Context, head: Head) -> np.ndarray:
@@ -106,7 +125,7 @@ def two_sided_facets(ctx: moderngl.Context, head: Head) -> np.ndarray:
     step = edge_matrix(head)
     for _ in range(RINGS):
         corners |= (step @ corners.astype(np.float32)) > 0
-    boundary = pos[open_boundary_vertices(head)]
+    boundary = pos[mouth_boundary(head)]   # the lids and the neck show no more when they move
     if len(boundary):
         distance, _ = cKDTree(boundary).query(pos, distance_upper_bound=OPEN_REACH)
         corners |= np.isfinite(distance)
