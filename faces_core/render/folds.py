@@ -8,6 +8,10 @@ is smoothed first: the direction as a doubled angle in the face's plane (a squee
 d and along -d are one), averaged with the strength over the mesh's edges for a few
 rounds reaching about `radius` (head units). Where the directions agree the average
 keeps its strength; where they disagree it shrinks, so no fold shows there.
+
+Per frame only the vertices within that many rounds of skin that has been compressed are
+smoothed (the rest stay zero), and a frame with the same compression as the last gets
+the last result back: a held face costs nothing.
 """
 from __future__ import annotations
 
@@ -35,6 +39,19 @@ class FoldField:
         step = adjacency + identity(head.vertex_count, format="csr")
         step = diags(1.0 / np.asarray(step.sum(axis=1)).ravel()) @ step
         self.step: csr_matrix = step.astype(np.float32).tocsr()
+        self._compressed = np.zeros(head.vertex_count, dtype=bool)   # ever compressed so far
+        self._reach = np.zeros(head.vertex_count, dtype=bool)        # within `rounds` of those
+        self._sub: csr_matrix = self.step[self._reach][:, self._reach]
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _grow(self, compressed: np.ndarray) -> None:
+        """Widen the smoothed vertices to cover newly compressed skin."""
+        self._compressed |= compressed
+        reach = self._compressed.astype(np.float32)
+        for _ in range(self.rounds):
+            reach = self.step @ reach
+        self._reach = reach > 0
+        self._sub = self.step[self._reach][:, self._reach]
 
     @classmethod
     def of_look(cls, head: Head) -> FoldField:
@@ -46,12 +63,18 @@ class FoldField:
     def smooth(self, compression: np.ndarray) -> np.ndarray:
         """(N, 3) float32 smoothed compression: strength times a direction in the x-y
         plane, weakened where the neighbourhood's directions disagree."""
-        c = np.asarray(compression, dtype=np.float32)
-        strength = np.sqrt(np.einsum("ij,ij->i", c, c))
+        full = np.asarray(compression, dtype=np.float32)
+        if self._last is not None and np.array_equal(full, self._last[0]):
+            return self._last[1].copy()
+        squared = np.einsum("ij,ij->i", full, full)
+        if (squared[~self._compressed] > 0).any():
+            self._grow(squared > 0)
+        c = full[self._reach]
+        strength = np.sqrt(squared[self._reach])
         safe = np.maximum(strength, 1e-12)
         field = np.stack([(c[:, 0] ** 2 - c[:, 1] ** 2) / safe, 2.0 * c[:, 0] * c[:, 1] / safe, strength], axis=1)
         for _ in range(self.rounds):
-            field = self.step @ field
+            field = self._sub @ field
         doubled = np.maximum(np.hypot(field[:, 0], field[:, 1]), 1e-12)
         amount = np.minimum(doubled, field[:, 2])            # strength times agreement
         # the direction from its doubled angle, by the half-angle formulas
@@ -61,7 +84,8 @@ class FoldField:
         # the faint tails smoothing spreads would show no fold: they fade out before
         # `FAINT`, so the renderer draws those facets with the plain programs
         amount *= np.clip(amount / FAINT - 1.0, 0.0, 1.0)
-        out = np.zeros_like(c)
-        out[:, 0] = amount * cos
-        out[:, 1] = amount * sin
-        return out
+        out = np.zeros_like(full)
+        out[self._reach, 0] = amount * cos
+        out[self._reach, 1] = amount * sin
+        self._last = (full.copy(), out)
+        return out.copy()
