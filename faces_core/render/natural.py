@@ -153,7 +153,8 @@ class NaturalLook:
             "#define CREASES 0", "#define CREASES 0\n#define SIDE -1", 1)
         self.vertex_back_program = ctx.program(vertex_shader=back_side,
                                                fragment_shader=without_creases(shader_source("skin_vertex.frag")))
-        eye_vert = without_creases(vert).replace("#define CREASES 0", "#define CREASES 0\n#define LID_SHADOW 1", 1)
+        eye_vert = without_creases(vert).replace("#define CREASES 0",
+                                                 "#define CREASES 0\n#define LID_SHADOW 1\n#define LID_SPLIT 1", 1)
         self.eye_program = ctx.program(vertex_shader=eye_vert,
                                        fragment_shader=shader_source("eye.frag"))
         self.hair_program = ctx.program(vertex_shader=shader_source("hair.vert"),
@@ -174,7 +175,14 @@ class NaturalLook:
         eye[:, 3] = eye_vertices(head)
         self.eye_buffer = ctx.buffer(eye.tobytes())
         upper, lower = lid_margins(head, reach=0.008)
-        self._upper_lid, self._lower_lid = (_at_most(np.flatnonzero(m > 0), LID_POINTS) for m in (upper, lower))
+        rest = np.asarray(head.positions)
+        # each lid's points sorted by x, so that a vertex of one eye reads its own (natural.vert)
+        split_x = float(rest[eye[:, 3] > 0, 0].mean()) if eye[:, 3].any() else 0.0
+        lids = [_at_most(np.flatnonzero(m > 0), LID_POINTS) for m in (upper, lower)]
+        self._upper_lid, self._lower_lid = (lid[np.argsort(rest[lid, 0], kind="stable")] for lid in lids)
+        self.eye_program["u_eye_split_x"].value = split_x
+        self.eye_program["u_upper_split"].value = int((rest[self._upper_lid, 0] < split_x).sum())
+        self.eye_program["u_lower_split"].value = int((rest[self._lower_lid, 0] < split_x).sum())
         attributes = [(renderer.position_buffer, "3f", "in_position"), (renderer.normal_buffer, "3f", "in_normal"),
                       (self.albedo_buffer, "3f", "in_albedo"), (self.skin_buffer, "4f", "in_skin"),
                       (renderer.surface_buffer, "3f", "in_surface"), (self.eye_buffer, "4f", "in_eye"),

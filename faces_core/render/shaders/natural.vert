@@ -22,16 +22,32 @@ in vec3 in_rest;
 #ifdef LID_SHADOW
 // The eye program: the lids' shadow on the eyeball, from where the lid margins are this
 // frame (so it follows a blink), most under the upper lid, which the light comes over.
+// With LID_SPLIT the points come sorted by x, those of the eye on the -x side first
+// (u_*_split of them): a vertex looks only at its own eye's lids.
 #define LID_POINTS 96
 uniform vec3 u_upper_lid[LID_POINTS];
 uniform vec3 u_lower_lid[LID_POINTS];
 uniform int u_upper_count;
 uniform int u_lower_count;
+#ifdef LID_SPLIT
+uniform int u_upper_split;
+uniform int u_lower_split;
+uniform float u_eye_split_x;   // between the eyes
+#endif
 
 float nearest(vec3 p, int lower) {
     float d2 = 1e9;
+    int first = 0;
     int count = lower == 1 ? u_lower_count : u_upper_count;
-    for (int i = 0; i < count; i++) {
+#ifdef LID_SPLIT
+    int split = lower == 1 ? u_lower_split : u_upper_split;
+    if (p.x < u_eye_split_x) {
+        count = split;
+    } else {
+        first = split;
+    }
+#endif
+    for (int i = first; i < count; i++) {
         vec3 d = p - (lower == 1 ? u_lower_lid[i] : u_upper_lid[i]);
         d2 = min(d2, dot(d, d));
     }
