@@ -16,6 +16,7 @@ the post-process anti-aliasing a frame gets when it is drawn without multisampli
 """
 from __future__ import annotations
 
+import dataclasses
 from typing import TYPE_CHECKING
 
 import moderngl
@@ -214,18 +215,23 @@ class NaturalLook:
         self.strands = head_strands(head)
         self.hair_objects: tuple = ()
         if self.strands is not None:
-            # this frame's positions as a texture, one texel per vertex, for hair.vert
-            width = min(n, 2048)
-            rows = -(-n // width)
-            self._positions = np.zeros((rows * width, 3), dtype=np.float32)
-            self.positions_texture = ctx.texture((width, rows), 3, dtype="f4")
-            self.positions_texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
             # every third strand first: the live tier draws that third, three times as wide,
             # which keeps the brows' and lashes' coverage at a third of the cost
             order = np.r_[tuple(np.arange(k, self.strands.count, LIVE_STRANDS) for k in range(LIVE_STRANDS))]
             self.strands = self.strands.subset(order)
             self._live_strands = len(np.arange(0, self.strands.count, LIVE_STRANDS))
-            self.hair_buffer = ctx.buffer(ribbon_vertices(self.strands).tobytes())
+            # this frame's positions of the strands' triangles' corners as a texture, one
+            # texel per corner, for hair.vert (a few hundred texels written per frame, not
+            # the whole head)
+            self._strand_corners, compact = np.unique(self.strands.triangles, return_inverse=True)
+            corners = len(self._strand_corners)
+            width = min(corners, 2048)
+            rows = -(-corners // width)
+            self._positions = np.zeros((rows * width, 3), dtype=np.float32)
+            self.positions_texture = ctx.texture((width, rows), 3, dtype="f4")
+            self.positions_texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            posed = dataclasses.replace(self.strands, triangles=compact.reshape(self.strands.triangles.shape))
+            self.hair_buffer = ctx.buffer(ribbon_vertices(posed).tobytes())
             self.hair_index_buffer = ctx.buffer(ribbon_indices(self.strands.count).tobytes())
             self.hair_vao = ctx.vertex_array(
                 self.hair_program, [(self.hair_buffer, "3i 3f 3f 3f 4f", "in_triangle", "in_bary", "in_offset",
@@ -311,7 +317,7 @@ class NaturalLook:
 
     def pose_strands(self, positions: np.ndarray) -> None:
         if self.strands is not None:
-            self._positions[:len(positions)] = positions
+            self._positions[:len(self._strand_corners)] = positions[self._strand_corners]
             self.positions_texture.write(self._positions.tobytes())
 
     def draw(self, framebuffer: moderngl.Framebuffer) -> None:

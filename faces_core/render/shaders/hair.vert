@@ -1,7 +1,7 @@
 #version 330
 // Brow and lash strands as ribbons facing the viewer. Each strand point is posed here
 // from the skin triangle it rides on (hair.py): the triangle's corners are read from
-// this frame's positions (u_positions, one texel per vertex), its frame built, and the
+// this frame's positions (u_positions, one texel per corner), its frame built, and the
 // point's stored offset and tangent taken into it. Each point comes twice
 // (in_side -1, +1) and is pushed sideways, across the strand and the view, by half its
 // width, or by half a pixel at least, with the coverage it lost kept for the alpha.
@@ -19,10 +19,10 @@ uniform float u_width_scale;  // 2 when only every other strand is drawn (the li
 uniform vec3 u_hair_color;    // linear
 uniform vec3 u_lash_color;
 
-uniform sampler2D u_positions;  // this frame's vertex positions, row by row
+uniform sampler2D u_positions;  // this frame's positions of the strands' triangle corners, row by row
 uniform int u_positions_width;
 
-in ivec3 in_triangle;         // the skin triangle's corners
+in ivec3 in_triangle;         // the skin triangle's corners (texels of u_positions)
 in vec3 in_bary;              // the root in it
 in vec3 in_offset;            // the point in the triangle's frame (edge, in-plane normal, normal)
 in vec3 in_local_tangent;     // the strand's direction there, in the same frame
