@@ -2,6 +2,8 @@
 // Post-process anti-aliasing in the manner of FXAA (Lottes): where the luma (kept in
 // alpha) has an edge, blend along it with two taps on the filtered image.
 // Run over the whole screen, or only over the pixels along the outline (edge_aa.vert).
+// The centre and the four lumas are fetched unfiltered (they sit on texel centres, and
+// a fetch is much cheaper than a filtered read on a software rasteriser).
 
 uniform sampler2D u_image;
 uniform vec2 u_texel;          // 1 / size
@@ -14,11 +16,13 @@ const float SPAN_MAX = 8.0;
 
 void main() {
     vec2 v_uv = gl_FragCoord.xy * u_texel;
-    vec4 m = texture(u_image, v_uv);
-    float nw = textureOffset(u_image, v_uv, ivec2(-1, -1)).a;
-    float ne = textureOffset(u_image, v_uv, ivec2(1, -1)).a;
-    float sw = textureOffset(u_image, v_uv, ivec2(-1, 1)).a;
-    float se = textureOffset(u_image, v_uv, ivec2(1, 1)).a;
+    ivec2 p = ivec2(gl_FragCoord.xy);
+    ivec2 last = textureSize(u_image, 0) - 1;
+    vec4 m = texelFetch(u_image, p, 0);
+    float nw = texelFetch(u_image, clamp(p + ivec2(-1, -1), ivec2(0), last), 0).a;
+    float ne = texelFetch(u_image, clamp(p + ivec2(1, -1), ivec2(0), last), 0).a;
+    float sw = texelFetch(u_image, clamp(p + ivec2(-1, 1), ivec2(0), last), 0).a;
+    float se = texelFetch(u_image, clamp(p + ivec2(1, 1), ivec2(0), last), 0).a;
     float lo = min(m.a, min(min(nw, ne), min(sw, se)));
     float hi = max(m.a, max(max(nw, ne), max(sw, se)));
     if (hi - lo < max(0.0312, hi * 0.125)) {
