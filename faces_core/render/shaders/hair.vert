@@ -30,11 +30,6 @@ in vec4 in_strand;            // side (-1, +1), along (0 root .. 1 tip), width, 
 
 out vec4 v_color;
 
-float strand_spec(vec3 t, vec3 h, float e) {
-    float th = dot(t, h);
-    return smoothstep(-1.0, 0.0, th) * pow(sqrt(max(1.0 - th * th, 0.0)), e);
-}
-
 vec3 strand_light(vec3 t, vec3 v, vec3 base) {
     vec3 color = vec3(0.0);
     vec3 dirs[3] = vec3[3](u_key_dir, u_fill_dir, u_rim_dir);
@@ -43,8 +38,13 @@ vec3 strand_light(vec3 t, vec3 v, vec3 base) {
         float tl = dot(t, dirs[i]);
         float diffuse = sqrt(max(1.0 - tl * tl, 0.0));
         vec3 h = normalize(dirs[i] + v);
-        color += cols[i] * (base * diffuse * 0.6 + vec3(0.02 * strand_spec(t, h, 80.0))
-                            + base * 0.6 * strand_spec(t, h, 20.0));
+        // the two lobes, sin(t, h) to the 20th and 80th power, from one pow
+        float th = dot(t, h);
+        float side = smoothstep(-1.0, 0.0, th);
+        float broad = pow(sqrt(max(1.0 - th * th, 0.0)), 20.0);
+        float sharp = broad * broad;
+        sharp *= sharp;
+        color += cols[i] * (base * diffuse * 0.6 + vec3(0.02 * side * sharp) + base * 0.6 * side * broad);
     }
     return color + base * sh_irradiance(normalize(cross(t, cross(v, t)) + 1e-4) * mat3(u_view)) * (0.8 / PI);
 }
