@@ -49,17 +49,3 @@ float fold_height(vec4 weights, vec4 along) {
     return -u_fold_depth * dot(weights, valley);
 #endif
 }
-
-// The live tier's fold, in a cheaper form: the slope of the height profile along each
-// of the four furrow directions (in furrow spacings), for skin_vertex.frag, which has
-// the light's response to a slope along each direction from the vertex shader.
-vec4 fold_slopes(vec4 along) {
-    vec4 u = (fract(along + 0.5) - 0.5) / u_fold_width;
-    vec4 u2 = u * u;
-    vec4 core = max(1.0 - u2 * (1.0 / 8.0), 0.0);
-    vec4 bank = max(1.0 - u2 * (1.0 / 32.0), 0.0);
-    vec4 core2 = core * core, bank2 = bank * bank;
-    vec4 core7 = core2 * core2 * core2 * core;             // d/du (1 - u^2/8)^8 = -2u (1 - u^2/8)^7
-    vec4 bank7 = bank2 * bank2 * bank2 * bank;
-    return u * (0.09 * bank7 - 2.0 * core7) * (-u_fold_depth / u_fold_width);
-}
