@@ -29,7 +29,7 @@ from faces_core.render.hair import RIBBON_INDICES, head_strands, ribbon_indices,
 from faces_core.render.lighting import look_settings, studio_light
 from faces_core.render.palette import Palette
 from faces_core.render.regions import BLENDED_MATERIALS, eye_vertices, lid_margins, skin_regions
-from faces_core.render.sides import two_sided_facets
+from faces_core.render.sides import flipped_facets, two_sided_facets
 from faces_core.render.renderer import program_vertex_array
 
 if TYPE_CHECKING:
@@ -197,8 +197,10 @@ class NaturalLook:
         # the eye shader only on the eyeballs' front: the back lies inside the head
         # whatever the gaze, and would cost the lids' shadow per vertex for nothing
         eye_tris = np.asarray(head.triangles, dtype=np.int32).reshape(-1, 3)
-        eye_tris = eye_tris[eye[eye_tris, 3].astype(bool).any(axis=1)
-                            & (eye[eye_tris, 2].max(axis=1) >= EYE_FRONT)]
+        on_eye = eye[eye_tris, 3].astype(bool).any(axis=1) & (eye[eye_tris, 2].max(axis=1) >= EYE_FRONT)
+        # an eyeball is closed: the live tier culls its back faces unless one is wound the wrong way
+        self._cull_eyes = not flipped_facets(head)[on_eye].any()
+        eye_tris = eye_tris[on_eye]
         eye_tris = eye_tris[np.argsort(-np.asarray(head.positions)[eye_tris][:, :, 2].mean(axis=1), kind="stable")]
         self._eye_index_count = eye_tris.size
         self.eye_index_buffer = ctx.buffer(np.ascontiguousarray(eye_tris).tobytes())
@@ -344,7 +346,10 @@ class NaturalLook:
             ctx.cull_face = "back"
             ctx.disable(moderngl.CULL_FACE)
         if eyes and self._eye_index_count:
+            if self._cull_eyes and not self.per_pixel:
+                ctx.enable(moderngl.CULL_FACE)
             self.eye_vao.render(moderngl.TRIANGLES, vertices=self._eye_index_count)
+            ctx.disable(moderngl.CULL_FACE)
         if self.strands is not None:
             ctx.enable(moderngl.BLEND)
             ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ZERO, moderngl.ONE)

@@ -79,6 +79,15 @@ def mouth_boundary(head: Head) -> np.ndarray:
     return np.concatenate(loops) if loops else np.zeros(0, dtype=np.int64)
 
 
+def flipped_facets(head: Head) -> np.ndarray:
+    """(F,) bool: facets wound against the vertex normals around them."""
+    pos = np.asarray(head.positions, dtype=np.float64)
+    tri = np.asarray(head.triangles, dtype=np.int64).reshape(-1, 3)
+    normals = vertex_normals(pos, tri)
+    facet = np.cross(pos[tri[:, 1]] - pos[tri[:, 0]], pos[tri[:, 2]] - pos[tri[:, 0]])
+    return np.einsum("ij,ij->i", facet, normals[tri].sum(axis=1)) < 0
+
+
 def seen_from_behind(ctx: moderngl.Context, head: Head) -> np.ndarray:
     """(F,) bool: facets whose back side covers MIN_PIXELS at rest in some camera view."""
     tri = np.ascontiguousarray(head.triangles, dtype=np.int32).reshape(-1, 3)
@@ -129,10 +138,7 @@ def two_sided_facets(ctx: moderngl.Context, head: Head) -> np.ndarray:
     if len(boundary):
         distance, _ = cKDTree(boundary).query(pos, distance_upper_bound=OPEN_REACH)
         corners |= np.isfinite(distance)
-    normals = vertex_normals(pos, tri)
-    facet = np.cross(pos[tri[:, 1]] - pos[tri[:, 0]], pos[tri[:, 2]] - pos[tri[:, 0]])
-    flipped = np.einsum("ij,ij->i", facet, normals[tri].sum(axis=1)) < 0
-    result = corners[tri].any(axis=1) | flipped
+    result = corners[tri].any(axis=1) | flipped_facets(head)
     _CACHE[key] = result
     while len(_CACHE) > _CACHE_SIZE:
         _CACHE.popitem(last=False)
