@@ -428,6 +428,11 @@ class Outline:
         self.pairs = counts >= 2
         self.unique = unique.astype(np.int32)
         self.edge_count = len(unique)
+        # per frame only the edges between two facets that are not outline anyway are tested
+        self._fixed_edges = np.ascontiguousarray(self.unique[self.fixed])
+        self._candidates = np.ascontiguousarray(self.unique[self.pairs & ~self.fixed])
+        self._candidate_ends = (np.ascontiguousarray(self._candidates[:, 0]),
+                                np.ascontiguousarray(self._candidates[:, 1]))
 
     def edges(self, positions: np.ndarray, normals: np.ndarray, towards_viewer: np.ndarray,
               eye: np.ndarray | None) -> np.ndarray:
@@ -437,5 +442,5 @@ class Outline:
             facing = normals @ towards_viewer.astype(np.float32) > 0
         else:
             facing = np.einsum("ij,ij->i", normals, eye.astype(np.float32) - positions) > 0
-        silhouette = self.pairs & (facing[self.unique[:, 0]] != facing[self.unique[:, 1]])
-        return np.ascontiguousarray(self.unique[silhouette | self.fixed])
+        first, second = self._candidate_ends
+        return np.concatenate([self._fixed_edges, self._candidates[facing[first] != facing[second]]])

@@ -9,9 +9,8 @@ against their neighbours. Those facets are drawn a second time for their back si
 
 Which they are is found once per head by drawing its rest shape from the views the
 camera takes (orbits about the vertical from one side to the other, orthographic and in
-perspective) and keeping the facets whose back side is visible in any of them, grown by
-a ring of neighbours for the face's movement, with every facet near the mouth's open
-boundaries (an open mouth shows the inside of the lips).
+perspective) and keeping the facets whose back side is visible in any of them, with every
+facet near the mouth's open boundaries (an open mouth shows the inside of the lips).
 """
 from __future__ import annotations
 
@@ -32,7 +31,7 @@ from faces_core.render.regions import edge_matrix, eye_vertices
 OPEN_REACH = 0.04     # head units (1 cm) from the mouth's open boundaries within which its inside may show
 MOUTH_LANDMARKS = ("upper_lip_inner", "lower_lip_inner", "mouth_corner_l", "mouth_corner_r")
 MOUTH_SIZE = 0.05     # head units from the mouth's centre within which a boundary loop is the mouth's
-RINGS = 1             # rings of neighbours added around the facets seen from behind at rest
+RINGS = 0             # rings of neighbours added around the facets seen from behind at rest
 MIN_PIXELS = 4        # a facet counts as seen from behind with this many pixels in one view (not
                       # the odd pixel where a silhouette ends on a dense mesh)
 ORBITS = np.arange(-90, 91, 10)
