@@ -16,6 +16,7 @@ the post-process anti-aliasing a frame gets when it is drawn without multisampli
 """
 from __future__ import annotations
 
+import dataclasses
 from typing import TYPE_CHECKING
 
 import moderngl
@@ -28,6 +29,7 @@ from faces_core.render.hair import RIBBON_INDICES, head_strands, ribbon_indices,
 from faces_core.render.lighting import look_settings, studio_light
 from faces_core.render.palette import Palette
 from faces_core.render.regions import BLENDED_MATERIALS, eye_vertices, lid_margins, skin_regions
+from faces_core.render.sides import flipped_facets, two_sided_facets
 from faces_core.render.renderer import program_vertex_array
 
 if TYPE_CHECKING:
@@ -147,7 +149,13 @@ class NaturalLook:
                                                fragment_shader=without_creases(shader_source("skin_vertex.frag")))
         self.vertex_fold_program = ctx.program(vertex_shader=shader_source("skin_vertex.vert"),
                                                fragment_shader=shader_source("skin_vertex.frag"))
-        eye_vert = without_creases(vert).replace("#define CREASES 0", "#define CREASES 0\n#define LID_SHADOW 1", 1)
+        # the back of the facets whose inside can show, drawn again culling their front
+        back_side = without_creases(shader_source("skin_vertex.vert")).replace(
+            "#define CREASES 0", "#define CREASES 0\n#define SIDE -1", 1)
+        self.vertex_back_program = ctx.program(vertex_shader=back_side,
+                                               fragment_shader=without_creases(shader_source("skin_vertex.frag")))
+        eye_vert = without_creases(vert).replace("#define CREASES 0",
+                                                 "#define CREASES 0\n#define LID_SHADOW 1\n#define LID_SPLIT 1", 1)
         self.eye_program = ctx.program(vertex_shader=eye_vert,
                                        fragment_shader=shader_source("eye.frag"))
         self.hair_program = ctx.program(vertex_shader=shader_source("hair.vert"),
@@ -155,7 +163,7 @@ class NaturalLook:
         self.fxaa_program = ctx.program(vertex_shader=shader_source("edge_aa.vert"),
                                         fragment_shader=shader_source("fxaa.frag"))
         self.programs = (self.skin_program, self.plain_skin_program, self.vertex_skin_program,
-                         self.vertex_fold_program, self.eye_program, self.hair_program)
+                         self.vertex_fold_program, self.vertex_back_program, self.eye_program, self.hair_program)
         n = head.vertex_count
         self.regions = skin_regions(head)
         self.eyes = eye_surface(head)
@@ -168,7 +176,14 @@ class NaturalLook:
         eye[:, 3] = eye_vertices(head)
         self.eye_buffer = ctx.buffer(eye.tobytes())
         upper, lower = lid_margins(head, reach=0.008)
-        self._upper_lid, self._lower_lid = (_at_most(np.flatnonzero(m > 0), LID_POINTS) for m in (upper, lower))
+        rest = np.asarray(head.positions)
+        # each lid's points sorted by x, so that a vertex of one eye reads its own (natural.vert)
+        split_x = float(rest[eye[:, 3] > 0, 0].mean()) if eye[:, 3].any() else 0.0
+        lids = [_at_most(np.flatnonzero(m > 0), LID_POINTS) for m in (upper, lower)]
+        self._upper_lid, self._lower_lid = (lid[np.argsort(rest[lid, 0], kind="stable")] for lid in lids)
+        self.eye_program["u_eye_split_x"].value = split_x
+        self.eye_program["u_upper_split"].value = int((rest[self._upper_lid, 0] < split_x).sum())
+        self.eye_program["u_lower_split"].value = int((rest[self._lower_lid, 0] < split_x).sum())
         attributes = [(renderer.position_buffer, "3f", "in_position"), (renderer.normal_buffer, "3f", "in_normal"),
                       (self.albedo_buffer, "3f", "in_albedo"), (self.skin_buffer, "4f", "in_skin"),
                       (renderer.surface_buffer, "3f", "in_surface"), (self.eye_buffer, "4f", "in_eye"),
@@ -182,30 +197,43 @@ class NaturalLook:
         # the eye shader only on the eyeballs' front: the back lies inside the head
         # whatever the gaze, and would cost the lids' shadow per vertex for nothing
         eye_tris = np.asarray(head.triangles, dtype=np.int32).reshape(-1, 3)
-        eye_tris = eye_tris[eye[eye_tris, 3].astype(bool).any(axis=1)
-                            & (eye[eye_tris, 2].max(axis=1) >= EYE_FRONT)]
+        on_eye = eye[eye_tris, 3].astype(bool).any(axis=1) & (eye[eye_tris, 2].max(axis=1) >= EYE_FRONT)
+        # an eyeball is closed: the live tier culls its back faces unless one is wound the wrong way
+        self._cull_eyes = not flipped_facets(head)[on_eye].any()
+        eye_tris = eye_tris[on_eye]
         eye_tris = eye_tris[np.argsort(-np.asarray(head.positions)[eye_tris][:, :, 2].mean(axis=1), kind="stable")]
         self._eye_index_count = eye_tris.size
         self.eye_index_buffer = ctx.buffer(np.ascontiguousarray(eye_tris).tobytes())
         self.eye_vao = program_vertex_array(ctx, self.eye_program, attributes, self.eye_index_buffer)
         self.vertex_skin_vao = vao(self.vertex_skin_program)
         self.vertex_fold_vao = vao(self.vertex_fold_program)
+        all_tris = np.asarray(head.triangles, dtype=np.int32).reshape(-1, 3)
+        skin_tris = ~eye_vertices(head)[all_tris].any(axis=1)
+        back_tris = np.ascontiguousarray(all_tris[skin_tris & two_sided_facets(ctx, head)])
+        self._back_index_count = back_tris.size
+        self.back_index_buffer = ctx.buffer(back_tris.tobytes() if back_tris.size else b"\0" * 12)
+        self.vertex_back_vao = program_vertex_array(ctx, self.vertex_back_program, attributes, self.back_index_buffer)
         # Strands
         self.strands = head_strands(head)
         self.hair_objects: tuple = ()
         if self.strands is not None:
-            # this frame's positions as a texture, one texel per vertex, for hair.vert
-            width = min(n, 2048)
-            rows = -(-n // width)
-            self._positions = np.zeros((rows * width, 3), dtype=np.float32)
-            self.positions_texture = ctx.texture((width, rows), 3, dtype="f4")
-            self.positions_texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
             # every third strand first: the live tier draws that third, three times as wide,
             # which keeps the brows' and lashes' coverage at a third of the cost
             order = np.r_[tuple(np.arange(k, self.strands.count, LIVE_STRANDS) for k in range(LIVE_STRANDS))]
             self.strands = self.strands.subset(order)
             self._live_strands = len(np.arange(0, self.strands.count, LIVE_STRANDS))
-            self.hair_buffer = ctx.buffer(ribbon_vertices(self.strands).tobytes())
+            # this frame's positions of the strands' triangles' corners as a texture, one
+            # texel per corner, for hair.vert (a few hundred texels written per frame, not
+            # the whole head)
+            self._strand_corners, compact = np.unique(self.strands.triangles, return_inverse=True)
+            corners = len(self._strand_corners)
+            width = min(corners, 2048)
+            rows = -(-corners // width)
+            self._positions = np.zeros((rows * width, 3), dtype=np.float32)
+            self.positions_texture = ctx.texture((width, rows), 3, dtype="f4")
+            self.positions_texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            posed = dataclasses.replace(self.strands, triangles=compact.reshape(self.strands.triangles.shape))
+            self.hair_buffer = ctx.buffer(ribbon_vertices(posed).tobytes())
             self.hair_index_buffer = ctx.buffer(ribbon_indices(self.strands.count).tobytes())
             self.hair_vao = ctx.vertex_array(
                 self.hair_program, [(self.hair_buffer, "3i 3f 3f 3f 4f", "in_triangle", "in_bary", "in_offset",
@@ -292,20 +320,37 @@ class NaturalLook:
 
     def pose_strands(self, positions: np.ndarray) -> None:
         if self.strands is not None:
-            self._positions[:len(positions)] = positions
+            self._positions[:len(self._strand_corners)] = positions[self._strand_corners]
             self.positions_texture.write(self._positions.tobytes())
 
     def draw(self, framebuffer: moderngl.Framebuffer) -> None:
         """The surfaces and strands into `framebuffer` (already cleared and bound)."""
         r, ctx = self.r, self.r.ctx
         skin, eyes, creased = r._skin_index_count, r._cornea_index_count, r._creased_index_count
-        if creased:
-            (self.skin_vao if self.per_pixel else self.vertex_fold_vao).render(moderngl.TRIANGLES, vertices=creased)
-        if skin - creased:
-            plain = self.plain_skin_vao if self.per_pixel else self.vertex_skin_vao
-            plain.render(moderngl.TRIANGLES, vertices=skin - creased, first=creased)
+        if self.per_pixel:
+            if creased:
+                self.skin_vao.render(moderngl.TRIANGLES, vertices=creased)
+            if skin - creased:
+                self.plain_skin_vao.render(moderngl.TRIANGLES, vertices=skin - creased, first=creased)
+        else:
+            # the live tier culls back faces (sides.py), then draws the back of the
+            # facets whose inside can show
+            ctx.enable(moderngl.CULL_FACE)
+            ctx.cull_face = "back"
+            if creased:
+                self.vertex_fold_vao.render(moderngl.TRIANGLES, vertices=creased)
+            if skin - creased:
+                self.vertex_skin_vao.render(moderngl.TRIANGLES, vertices=skin - creased, first=creased)
+            if self._back_index_count:
+                ctx.cull_face = "front"
+                self.vertex_back_vao.render(moderngl.TRIANGLES, vertices=self._back_index_count)
+            ctx.cull_face = "back"
+            ctx.disable(moderngl.CULL_FACE)
         if eyes and self._eye_index_count:
+            if self._cull_eyes and not self.per_pixel:
+                ctx.enable(moderngl.CULL_FACE)
             self.eye_vao.render(moderngl.TRIANGLES, vertices=self._eye_index_count)
+            ctx.disable(moderngl.CULL_FACE)
         if self.strands is not None:
             ctx.enable(moderngl.BLEND)
             ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ZERO, moderngl.ONE)
@@ -353,7 +398,7 @@ class NaturalLook:
 
     def release(self) -> None:
         for obj in (self.skin_vao, self.plain_skin_vao, self.vertex_skin_vao, self.vertex_fold_vao, self.eye_vao,
-                    self.eye_index_buffer,
+                    self.eye_index_buffer, self.vertex_back_vao, self.back_index_buffer,
                     self.fxaa_vao, self.outline_buffer, self.aa_framebuffer, *self.hair_objects,
                     self.albedo_buffer, self.skin_buffer, self.eye_buffer, self.framebuffer,
                     self.color_texture, self.depth, *self.programs, self.fxaa_program):
@@ -384,6 +429,11 @@ class Outline:
         self.pairs = counts >= 2
         self.unique = unique.astype(np.int32)
         self.edge_count = len(unique)
+        # per frame only the edges between two facets that are not outline anyway are tested
+        self._fixed_edges = np.ascontiguousarray(self.unique[self.fixed])
+        self._candidates = np.ascontiguousarray(self.unique[self.pairs & ~self.fixed])
+        self._candidate_ends = (np.ascontiguousarray(self._candidates[:, 0]),
+                                np.ascontiguousarray(self._candidates[:, 1]))
 
     def edges(self, positions: np.ndarray, normals: np.ndarray, towards_viewer: np.ndarray,
               eye: np.ndarray | None) -> np.ndarray:
@@ -393,5 +443,5 @@ class Outline:
             facing = normals @ towards_viewer.astype(np.float32) > 0
         else:
             facing = np.einsum("ij,ij->i", normals, eye.astype(np.float32) - positions) > 0
-        silhouette = self.pairs & (facing[self.unique[:, 0]] != facing[self.unique[:, 1]])
-        return np.ascontiguousarray(self.unique[silhouette | self.fixed])
+        first, second = self._candidate_ends
+        return np.concatenate([self._fixed_edges, self._candidates[facing[first] != facing[second]]])

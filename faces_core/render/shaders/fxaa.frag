@@ -4,6 +4,8 @@
 // ways to the ends of its step, and move the sample across the edge by how far this
 // pixel is from the nearer end, so a long shallow step becomes a ramp of coverage.
 // Run over the whole screen, or only over the pixels along the outline (edge_aa.vert).
+// The centre and the four lumas are fetched unfiltered (they sit on texel centres, and
+// a fetch is much cheaper than a filtered read on a software rasteriser).
 
 uniform sampler2D u_image;
 uniform vec2 u_texel;          // 1 / size
@@ -17,14 +19,16 @@ const int STEPS = 6;
 const float STEP[STEPS] = float[](1.0, 1.5, 2.0, 4.0, 8.0, 8.0);
 
 float luma(vec2 uv) { return texture(u_image, uv).a; }
-#define LUMA_AT(uv, dx, dy) textureOffset(u_image, uv, ivec2(dx, dy)).a
+#define LUMA_AT(dx, dy) texelFetch(u_image, clamp(p + ivec2(dx, dy), ivec2(0), last), 0).a
 
 void main() {
     vec2 uv = gl_FragCoord.xy * u_texel;
-    vec4 m = texture(u_image, uv);
+    ivec2 p = ivec2(gl_FragCoord.xy);
+    ivec2 last = textureSize(u_image, 0) - 1;
+    vec4 m = texelFetch(u_image, p, 0);
     float lm = m.a;
-    float ln = LUMA_AT(uv, 0, 1), ls = LUMA_AT(uv, 0, -1);
-    float le = LUMA_AT(uv, 1, 0), lw = LUMA_AT(uv, -1, 0);
+    float ln = LUMA_AT(0, 1), ls = LUMA_AT(0, -1);
+    float le = LUMA_AT(1, 0), lw = LUMA_AT(-1, 0);
     float hi = max(max(max(ln, ls), max(le, lw)), lm);
     float lo = min(min(min(ln, ls), min(le, lw)), lm);
     float range = hi - lo;
@@ -32,8 +36,8 @@ void main() {
         f_color = vec4(m.rgb, 1.0);
         return;
     }
-    float lnw = LUMA_AT(uv, -1, 1), lne = LUMA_AT(uv, 1, 1);
-    float lsw = LUMA_AT(uv, -1, -1), lse = LUMA_AT(uv, 1, -1);
+    float lnw = LUMA_AT(-1, 1), lne = LUMA_AT(1, 1);
+    float lsw = LUMA_AT(-1, -1), lse = LUMA_AT(1, -1);
     // a horizontal edge (luma changing across rows) or a vertical one
     float across_rows = abs(lnw - 2.0 * lw + lsw) + 2.0 * abs(ln - 2.0 * lm + ls) + abs(lne - 2.0 * le + lse);
     float across_cols = abs(lnw - 2.0 * ln + lne) + 2.0 * abs(lw - 2.0 * lm + le) + abs(lsw - 2.0 * ls + lse);

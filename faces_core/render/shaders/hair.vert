@@ -1,7 +1,7 @@
 #version 330
 // Brow and lash strands as ribbons facing the viewer. Each strand point is posed here
 // from the skin triangle it rides on (hair.py): the triangle's corners are read from
-// this frame's positions (u_positions, one texel per vertex), its frame built, and the
+// this frame's positions (u_positions, one texel per corner), its frame built, and the
 // point's stored offset and tangent taken into it. Each point comes twice
 // (in_side -1, +1) and is pushed sideways, across the strand and the view, by half its
 // width, or by half a pixel at least, with the coverage it lost kept for the alpha.
@@ -19,21 +19,16 @@ uniform float u_width_scale;  // 2 when only every other strand is drawn (the li
 uniform vec3 u_hair_color;    // linear
 uniform vec3 u_lash_color;
 
-uniform sampler2D u_positions;  // this frame's vertex positions, row by row
+uniform sampler2D u_positions;  // this frame's positions of the strands' triangle corners, row by row
 uniform int u_positions_width;
 
-in ivec3 in_triangle;         // the skin triangle's corners
+in ivec3 in_triangle;         // the skin triangle's corners (texels of u_positions)
 in vec3 in_bary;              // the root in it
 in vec3 in_offset;            // the point in the triangle's frame (edge, in-plane normal, normal)
 in vec3 in_local_tangent;     // the strand's direction there, in the same frame
 in vec4 in_strand;            // side (-1, +1), along (0 root .. 1 tip), width, kind (0 brow, 1 lash)
 
 out vec4 v_color;
-
-float strand_spec(vec3 t, vec3 h, float e) {
-    float th = dot(t, h);
-    return smoothstep(-1.0, 0.0, th) * pow(sqrt(max(1.0 - th * th, 0.0)), e);
-}
 
 vec3 strand_light(vec3 t, vec3 v, vec3 base) {
     vec3 color = vec3(0.0);
@@ -43,8 +38,13 @@ vec3 strand_light(vec3 t, vec3 v, vec3 base) {
         float tl = dot(t, dirs[i]);
         float diffuse = sqrt(max(1.0 - tl * tl, 0.0));
         vec3 h = normalize(dirs[i] + v);
-        color += cols[i] * (base * diffuse * 0.6 + vec3(0.02 * strand_spec(t, h, 80.0))
-                            + base * 0.6 * strand_spec(t, h, 20.0));
+        // the two lobes, sin(t, h) to the 20th and 80th power, from one pow
+        float th = dot(t, h);
+        float side = smoothstep(-1.0, 0.0, th);
+        float broad = pow(sqrt(max(1.0 - th * th, 0.0)), 20.0);
+        float sharp = broad * broad;
+        sharp *= sharp;
+        color += cols[i] * (base * diffuse * 0.6 + vec3(0.02 * side * sharp) + base * 0.6 * side * broad);
     }
     return color + base * sh_irradiance(normalize(cross(t, cross(v, t)) + 1e-4) * mat3(u_view)) * (0.8 / PI);
 }
