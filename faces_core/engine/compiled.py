@@ -42,12 +42,36 @@ except ImportError:  # the engine then uses the numpy kernels of faces_core.engi
 HALF_PI = math.pi / 2.0
 LINEAR, SPHINCTER, SHEET = 0, 1, 2
 AGREEMENT = 1e-9  # head units: largest difference from the numpy kernel accepted
+PARAMETERS = 7    # numbers per muscle in a compiled pull's parameter row
 
 
 # cos(x pi/2) for |x| <= 1 by its Taylor series in (x pi/2)^2 to the 18th power: the first
 # term left out is below 4e-15, so this is cos to double precision, at a tenth of the cost
-# of math.cos (the muscle zones call it two or three times per moving vertex).
+# of math.cos (the muscle zones call it two or three times per moving vertex). It is
+# summed by Estrin's scheme (pairs of terms, then pairs of pairs) rather than Horner's, so
+# the multiplications do not wait one on the next: about twice as fast again, and equal to
+# Horner's sum to within a few units in the last place.
 COS_TAYLOR = np.array([(-1.0) ** k / math.factorial(2 * k) for k in range(10)])
+_C0, _C1, _C2, _C3, _C4, _C5, _C6, _C7, _C8, _C9 = (float(c) for c in COS_TAYLOR)
+
+
+def _acos_series(degree: int = 12) -> np.ndarray:
+    """Power-series coefficients in w of asin(sqrt(w)) / sqrt(w) for w in [0, 1/4]: a
+    Chebyshev fit, to about 7e-16 (fitted once at import, from numpy alone)."""
+    from numpy.polynomial import Chebyshev, Polynomial
+
+    k = np.arange(200)
+    w = 0.125 * (1.0 + np.cos(np.pi * (k + 0.5) / len(k)))
+    y = np.sqrt(w)
+    fit = Chebyshev.fit(w, np.arcsin(y) / y, degree, domain=[0.0, 0.25])
+    return fit.convert(kind=Polynomial, domain=[-1.0, 1.0], window=[-1.0, 1.0]).coef
+
+
+# acos(c) = 2 asin(y), y = sqrt((1 - c) / 2): for c >= 1/2 (angles to 60 degrees, where
+# every linear muscle's cone lies) a polynomial in y^2, 5 to 8 times cheaper than math.acos
+# and within 1e-15 of it (faces_core.engine.compiled.acos_near); math.acos beyond.
+_A = _acos_series()
+_A0, _A1, _A2, _A3, _A4, _A5, _A6, _A7, _A8, _A9, _A10, _A11, _A12 = (float(c) for c in _A)
 
 
 @njit(cache=True)
@@ -55,10 +79,25 @@ def _cos_half_pi(x: float) -> float:
     """cos(x pi/2) for x in [-1, 1], to about 4e-15."""
     t = x * HALF_PI
     z = t * t
-    s = COS_TAYLOR[9]
-    for k in range(8, -1, -1):
-        s = s * z + COS_TAYLOR[k]
-    return s
+    z2 = z * z
+    z4 = z2 * z2
+    low = (_C0 + _C1 * z) + (_C2 + _C3 * z) * z2
+    high = (_C4 + _C5 * z) + (_C6 + _C7 * z) * z2
+    return low + high * z4 + (_C8 + _C9 * z) * (z4 * z4)
+
+
+@njit(cache=True)
+def acos_near(c: float) -> float:
+    """acos(c) for c in [-1, 1]; by the polynomial for c >= 1/2, to about 1e-15."""
+    if c < 0.5:
+        return math.acos(c)
+    w = 0.5 * (1.0 - c)
+    w2 = w * w
+    w4 = w2 * w2
+    w8 = w4 * w4
+    low = (_A0 + _A1 * w) + (_A2 + _A3 * w) * w2 + ((_A4 + _A5 * w) + (_A6 + _A7 * w) * w2) * w4
+    high = (_A8 + _A9 * w) + (_A10 + _A11 * w) * w2 + _A12 * w4
+    return 2.0 * math.sqrt(w) * (low + high * w8)
 
 
 @njit(cache=True)
@@ -103,7 +142,7 @@ def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: 
         rx = pos[j, 0] - o[0]
         ry = pos[j, 1] - o[1]
         rz = pos[j, 2] - o[2]
-        if kind == LINEAR:          # prm: omega (rad), rs, rf, cos(omega)
+        if kind == LINEAR:          # prm: omega (rad), rs, rf, cos(omega), 1/omega, 1/rs, 1/(rf - rs)
             d2 = rx * rx + ry * ry + rz * rz
             if d2 > prm[2] * prm[2] or d2 <= 1e-24:
                 continue
@@ -111,14 +150,14 @@ def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: 
             cosmu = (rx * a[0] + ry * a[1] + rz * a[2]) / dist
             if cosmu < prm[3] or dist > prm[2]:
                 continue
-            mu = math.acos(min(max(cosmu, -1.0), 1.0))
+            mu = acos_near(min(max(cosmu, -1.0), 1.0))
             if mu > prm[0]:
                 continue
-            angular = _fall_off(mu / prm[0])
+            angular = _fall_off(mu * prm[4])
             if dist <= prm[1]:
-                radial = _cos_half_pi(1.0 - dist / prm[1])
+                radial = _cos_half_pi(1.0 - dist * prm[5])
             else:
-                radial = _fall_off((dist - prm[1]) / (prm[2] - prm[1]))
+                radial = _fall_off((dist - prm[1]) * prm[6])
             s = -frac * angular * radial * factor[i]
             _emit(pos, out, i, j, direct, s * rx, s * ry, s * rz)
         elif kind == SPHINCTER:     # a, b: in-plane axes; n: normal; prm: lx, ly, depth, hole (0 = none)
@@ -439,14 +478,17 @@ class CompiledPull:
             omega = math.radians(float(prm["omega"]))
             # cos(omega) a hair below its value, so the cheap cone test never rejects a
             # vertex the exact test mu <= omega keeps (the pull there is 0 anyway)
-            self.prm = np.array([omega, float(prm["rs"]), float(prm["rf"]), math.cos(omega) - 1e-12, 0.0])
+            rs, rf = float(prm["rs"]), float(prm["rf"])
+            # with the reciprocals the pull multiplies by instead of dividing
+            self.prm = np.array([omega, rs, rf, math.cos(omega) - 1e-12, 1.0 / omega, 1.0 / rs,
+                                 1.0 / (rf - rs) if rf > rs else math.inf])
             self.c = float(prm["c"])
         elif muscle.kind == "sphincter":
             self.kind = SPHINCTER
             self.a, self.b, self.n = (np.ascontiguousarray(v, dtype=np.float64) for v in sphincter_frame(muscle))
             depth, hole = prm.get("depth"), prm.get("hole")
             self.prm = np.array([float(prm["lx"]), float(prm["ly"]), float(depth) if depth is not None else 0.0,
-                                 float(hole) if hole is not None else 0.0, 0.0])
+                                 float(hole) if hole is not None else 0.0, 0.0, 0.0, 0.0])
             self.c = None
         else:
             self.kind = SHEET
@@ -458,7 +500,7 @@ class CompiledPull:
             self.n = np.cross(u, lateral) if has_lateral else zero
             depth = prm.get("depth")
             self.prm = np.array([rf, float(prm["width"]), float(prm["xt"]) * rf, 1.0 if has_lateral else 0.0,
-                                 float(depth) if depth is not None else 0.0])
+                                 float(depth) if depth is not None else 0.0, 0.0, 0.0])
             self.c = float(prm.get("c", 1.0))
 
     def fraction(self, tension: float, elasticity: float) -> float:
@@ -573,7 +615,7 @@ class CompiledStage:
         self.a = np.array([pull.a for pull in pulls]).reshape(-1, 3)
         self.b = np.array([pull.b for pull in pulls]).reshape(-1, 3)
         self.n = np.array([pull.n for pull in pulls]).reshape(-1, 3)
-        self.prm = np.array([pull.prm for pull in pulls]).reshape(-1, 5)
+        self.prm = np.array([pull.prm for pull in pulls]).reshape(-1, PARAMETERS)
         self.k = np.array([float(pull.muscle.params["k"]) for pull in pulls])
         self.c = np.array([pull.c if pull.c is not None else 1.0 for pull in pulls])
         self.steps = np.concatenate([[0], np.cumsum([len(step) for step in steps])]).astype(np.int64)

@@ -53,7 +53,8 @@ def test_a_pull_that_disagrees_with_its_kernel_is_not_used(engine):
     prepared = next(p for p in engine._prepared if p.muscle.kind == "linear")
     pull = CompiledPull(prepared.muscle)
     pull.prm = pull.prm.copy()
-    pull.prm[2] *= 1.5                      # a different fall-off radius
+    pull.prm[2] *= 1.5                      # a different fall-off radius (and its reciprocal span)
+    pull.prm[6] = 1.0 / (pull.prm[2] - pull.prm[1])
     assert not pull.matches_kernel(engine._rest, prepared.indices, 1.0)
 
 
