@@ -74,16 +74,41 @@ _A = _acos_series()
 _A0, _A1, _A2, _A3, _A4, _A5, _A6, _A7, _A8, _A9, _A10, _A11, _A12 = (float(c) for c in _A)
 
 
+# sin t likewise: t times a series in t^2 to the 19th power of t (first term left out
+# below 3e-16 for |t| <= pi/2).
+SIN_TAYLOR = np.array([(-1.0) ** k / math.factorial(2 * k + 1) for k in range(10)])
+_S0, _S1, _S2, _S3, _S4, _S5, _S6, _S7, _S8, _S9 = (float(c) for c in SIN_TAYLOR)
+
+
 @njit(cache=True)
-def _cos_half_pi(x: float) -> float:
-    """cos(x pi/2) for x in [-1, 1], to about 4e-15."""
-    t = x * HALF_PI
+def _cos_small(t: float) -> float:
+    """cos t for |t| <= pi/2, to about 4e-15."""
     z = t * t
     z2 = z * z
     z4 = z2 * z2
     low = (_C0 + _C1 * z) + (_C2 + _C3 * z) * z2
     high = (_C4 + _C5 * z) + (_C6 + _C7 * z) * z2
     return low + high * z4 + (_C8 + _C9 * z) * (z4 * z4)
+
+
+@njit(cache=True)
+def _cos_half_pi(x: float) -> float:
+    """cos(x pi/2) for x in [-1, 1], to about 4e-15."""
+    return _cos_small(x * HALF_PI)
+
+
+@njit(cache=True)
+def cos_sin(t: float) -> tuple[float, float]:
+    """(cos t, sin t): by the series for |t| <= pi/2 (a jaw's or a lid's turn), within
+    4e-15 of math.cos and math.sin and several times cheaper; by those beyond."""
+    if abs(t) > HALF_PI:
+        return math.cos(t), math.sin(t)
+    z = t * t
+    z2 = z * z
+    z4 = z2 * z2
+    low = (_S0 + _S1 * z) + (_S2 + _S3 * z) * z2
+    high = (_S4 + _S5 * z) + (_S6 + _S7 * z) * z2
+    return _cos_small(t), t * (low + high * z4 + (_S8 + _S9 * z) * (z4 * z4))
 
 
 @njit(cache=True)
@@ -320,8 +345,7 @@ def rotate_weighted_into(pos: np.ndarray, idx: np.ndarray, pivot: np.ndarray, ax
     for i in range(idx.shape[0]):
         j = idx[i]
         vx, vy, vz = pos[j, 0] - pivot[0], pos[j, 1] - pivot[1], pos[j, 2] - pivot[2]
-        c = math.cos(angles[i])
-        s = math.sin(angles[i])
+        c, s = cos_sin(angles[i])
         d = (kx * vx + ky * vy + kz * vz) * (1.0 - c)
         pos[j, 0] = pivot[0] + vx * c + (ky * vz - kz * vy) * s + kx * d
         pos[j, 1] = pivot[1] + vy * c + (kz * vx - kx * vz) * s + ky * d
@@ -388,13 +412,30 @@ def hold_seam_into(pos: np.ndarray, center: np.ndarray, skin: np.ndarray, skin_r
 
 
 @njit(cache=True)
-def rigid_into(pos: np.ndarray, r: np.ndarray, offset: np.ndarray) -> None:
-    """pos = pos @ r.T + offset for every vertex, in place."""
+def pose_into(pos: np.ndarray, kind: np.ndarray, weight: np.ndarray, r: np.ndarray, offset: np.ndarray,
+              pivot: np.ndarray, axis: np.ndarray, angle: float, shift: np.ndarray) -> None:
+    """faces_core.engine.pose.HeadPose.apply in one pass, in place: vertices of kind 1 turned
+    by r and moved by offset (the head), of kind 2 turned about (pivot, unit axis) by
+    angle times their weight and shifted by that share of shift (the neck), of kind 0 kept."""
+    kx, ky, kz = axis[0], axis[1], axis[2]
     for j in range(pos.shape[0]):
         x, y, z = pos[j, 0], pos[j, 1], pos[j, 2]
-        pos[j, 0] = r[0, 0] * x + r[0, 1] * y + r[0, 2] * z + offset[0]
-        pos[j, 1] = r[1, 0] * x + r[1, 1] * y + r[1, 2] * z + offset[1]
-        pos[j, 2] = r[2, 0] * x + r[2, 1] * y + r[2, 2] * z + offset[2]
+        if kind[j] == 1:
+            pos[j, 0] = r[0, 0] * x + r[0, 1] * y + r[0, 2] * z + offset[0]
+            pos[j, 1] = r[1, 0] * x + r[1, 1] * y + r[1, 2] * z + offset[1]
+            pos[j, 2] = r[2, 0] * x + r[2, 1] * y + r[2, 2] * z + offset[2]
+        elif kind[j] == 2:
+            w = weight[j]
+            if angle != 0.0:
+                vx, vy, vz = x - pivot[0], y - pivot[1], z - pivot[2]
+                c, s = cos_sin(angle * w)
+                d = (kx * vx + ky * vy + kz * vz) * (1.0 - c)
+                x = pivot[0] + vx * c + (ky * vz - kz * vy) * s + kx * d
+                y = pivot[1] + vy * c + (kz * vx - kx * vz) * s + ky * d
+                z = pivot[2] + vz * c + (kx * vy - ky * vx) * s + kz * d
+            pos[j, 0] = x + w * shift[0]
+            pos[j, 1] = y + w * shift[1]
+            pos[j, 2] = z + w * shift[2]
 
 
 @njit(cache=True)

@@ -105,6 +105,10 @@ class Engine:
         # ((intensities as bytes, elasticity, muscle set-up), positions after the soft
         # tissue, compression) of the last frame
         self._held: tuple[tuple, np.ndarray, np.ndarray] | None = None
+        # (key, positions, normals, compression) of the last frame evaluated
+        self._last_frame: tuple[tuple, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._last_key: tuple | None = None        # of the last frame, kept or not
+        self._last_soft_key: tuple | None = None   # of the last soft tissue, kept or not
         self._normals = SurfaceNormals(head.triangles, head.vertex_count)
         self._rest_normals = self._normals.compute(self._rest32)
         self._resolved: dict[str, list[tuple[int, tuple[int, ...], float]]] = {}
@@ -399,16 +403,19 @@ class Engine:
                     pos[idx] += offset
 
     def _soft_tissue(self, pos: np.ndarray, level: np.ndarray) -> np.ndarray:
-        """Muscles, surface drives, compression and bulges of `level` into pos; returns the
-        compression (a new array).
+        """Muscles, surface drives, compression and bulges, then the jaw, of `level` into
+        pos; returns the compression (a new array).
 
         They depend on the intensities alone, and a held expression (a performer keeping a
-        smile, a take's plateau) repeats them frame after frame: the last frame's result is
-        kept, and the same intensities again copy it back, the same numbers bit for bit.
-        The jaw, eyes and pose, which also follow the gaze and pupil, always run.
+        smile, a take's plateau) repeats them frame after frame: once a frame's intensities
+        equal the last frame's, its result is kept, and the same intensities again copy it
+        back, the same numbers bit for bit (frames whose intensities change keep nothing,
+        so they pay no copy). The eyes and pose, which also follow the gaze and pupil,
+        always run.
         """
         held = self._held
         key = (level.tobytes(), float(self.head.elasticity), id(self._segments))
+        repeated, self._last_soft_key = key == self._last_soft_key, key
         if held is not None and held[0] == key:
             np.copyto(pos, held[1])
             return held[2].copy()
@@ -426,6 +433,11 @@ class Engine:
         # piling up beside them; before the jaw and the pose, which turn parts of the head
         # rigidly, and the lids, which follow the skin over them.
         compression = self._compression.apply(pos)
+        either = np.maximum(level[0], level[1])   # drives of the whole head follow the stronger side
+        self.jaw.apply(pos, float(self._whole[0] @ either), float(self._thrust @ either),
+                       float(self._sideways @ (level[0] - level[1])))
+        if not repeated:
+            return compression
         if held is None:
             held = (key, pos.copy(), compression.copy())
         else:
@@ -452,13 +464,16 @@ class Engine:
             return Frame(self._rest32.copy(), self._rest_normals.copy(),
                          np.zeros((self.head.vertex_count, 3), dtype=np.float32))
 
-        pos = self._work
-        either = np.maximum(level[0], level[1])   # drives of the whole head follow the stronger side
-        compression = self._soft_tissue(pos, level)
+        # The same intensities, gaze and pupil as the last frame (a paused show, a held
+        # pose with the eyes still): the same frame again, copied.
+        key = (level.tobytes(), targets, pupil, float(self.head.elasticity), id(self._segments))
+        last = self._last_frame
+        if last is not None and last[0] == key:
+            return Frame(last[1].copy(), last[2].copy(), last[3].copy())
 
-        whole = self._whole @ either
-        self.jaw.apply(pos, float(whole[0]), float(self._thrust @ either),
-                       float(self._sideways @ (level[0] - level[1])))
+        pos = self._work
+        compression = self._soft_tissue(pos, level)
+        whole = self._whole @ np.maximum(level[0], level[1])   # the whole head follows the stronger side
 
         outward = float(whole[1])
         rotation, shift = whole[2:5], whole[5:8]
@@ -475,7 +490,11 @@ class Engine:
 
         self.pose.apply(pos, rotation, shift)
         positions = pos.astype(np.float32)
-        return Frame(positions, self._normals.compute(positions), compression)
+        frame = Frame(positions, self._normals.compute(positions), compression)
+        if key == self._last_key:    # the same frame twice running: keep it for the next ones
+            self._last_frame = (key, positions.copy(), frame.normals.copy(), compression.copy())
+        self._last_key = key
+        return frame
 
 
 def _side_fade(x: np.ndarray, side: str) -> np.ndarray:

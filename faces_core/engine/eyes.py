@@ -206,7 +206,7 @@ class Eye:
 
     def pupil_angle(self, amount: float) -> float:
         """Angle of the pupil's edge from the eye's axis at dilation `amount` in [0, 1]."""
-        return self.theta_min + float(np.clip(amount, 0.0, 1.0)) * (self.theta_max - self.theta_min)
+        return self.theta_min + min(max(float(amount), 0.0), 1.0) * (self.theta_max - self.theta_min)
 
     def _dilated(self, edge: float) -> np.ndarray:
         """The eyeball in its own frame with the pupil's edge at angle `edge`."""
@@ -353,8 +353,8 @@ class Eye:
     def lid_angles(self, upper: float, lower: float, beta: float) -> tuple[float, float]:
         """Closing rotations (upper down, lower up; radians) for amounts and eye pitch."""
         s = eye_settings()
-        upper = float(np.clip(upper, -s.max_lid_raise, 1.0))
-        lower = float(np.clip(lower, -1.0, 1.0))
+        upper = min(max(float(upper), -s.max_lid_raise), 1.0)   # plain floats: a frame calls this twice
+        lower = min(max(float(lower), -1.0), 1.0)
         follow = 1.0 - max(upper, 0.0)
         up = upper * self.upper.close - s.upper_lid_follow * beta * follow
         low = lower * self.lower.close + s.lower_lid_follow * beta * follow

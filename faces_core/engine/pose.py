@@ -93,6 +93,11 @@ class HeadPose:
         self.fixed = np.flatnonzero(w <= 0.0)              # the lower neck row
         self.bending = np.flatnonzero((w > 0.0) & (w < 1.0))
         self.bending_weights = w[self.bending]
+        # per vertex for the compiled pose: 0 kept, 1 rigid, 2 bending (by its weight)
+        self._kind = np.ones(len(w), dtype=np.int8)
+        self._kind[self.fixed] = 0
+        self._kind[self.bending] = 2
+        self._weight = np.ascontiguousarray(w)
 
     @staticmethod
     def rotation(rotation_vector: np.ndarray) -> np.ndarray:
@@ -112,14 +117,18 @@ class HeadPose:
         angle = float(np.linalg.norm(rotation_vector))
         if angle < 1e-12 and not np.any(shift):
             return
-        fixed = positions[self.fixed]
-        bending = positions[self.bending]
         r = self.rotation(rotation_vector)
         offset = self.pivot - r @ self.pivot + shift
         if compiled.AVAILABLE and positions.dtype == np.float64 and positions.flags.c_contiguous:
-            compiled.rigid_into(positions, np.ascontiguousarray(r), offset)
-        else:
-            positions[:] = positions @ r.T + offset
+            # one pass: the head turned rigidly, the neck bending by its weights, its lowest row kept
+            axis = rotation_vector / angle if angle >= 1e-12 else np.zeros(3)
+            compiled.pose_into(positions, self._kind, self._weight, np.ascontiguousarray(r), offset, self.pivot,
+                               np.ascontiguousarray(axis, dtype=np.float64), angle if angle >= 1e-12 else 0.0,
+                               np.ascontiguousarray(shift, dtype=np.float64))
+            return
+        fixed = positions[self.fixed]
+        bending = positions[self.bending]
+        positions[:] = positions @ r.T + offset
         if angle >= 1e-12 and len(self.bending):
             bending = rotate_weighted(bending, self.pivot, rotation_vector / angle, angle * self.bending_weights)
         positions[self.fixed] = fixed
