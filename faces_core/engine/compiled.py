@@ -42,7 +42,7 @@ except ImportError:  # the engine then uses the numpy kernels of faces_core.engi
 HALF_PI = math.pi / 2.0
 LINEAR, SPHINCTER, SHEET = 0, 1, 2
 AGREEMENT = 1e-9  # head units: largest difference from the numpy kernel accepted
-PARAMETERS = 7    # numbers per muscle in a compiled pull's parameter row
+PARAMETERS = 9    # numbers per muscle in a compiled pull's parameter row
 
 
 # cos(x pi/2) for |x| <= 1 by its Taylor series in (x pi/2)^2 to the 18th power: the first
@@ -185,7 +185,8 @@ def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: 
                 radial = _fall_off((dist - prm[1]) * prm[6])
             s = -frac * angular * radial * factor[i]
             _emit(pos, out, i, j, direct, s * rx, s * ry, s * rz)
-        elif kind == SPHINCTER:     # a, b: in-plane axes; n: normal; prm: lx, ly, depth, hole (0 = none)
+        elif kind == SPHINCTER:     # a, b: in-plane axes; n: normal; prm: lx, ly, depth, hole (0 = none),
+                                    # 1/(lx ly), 1/depth, 1/hole
             x = rx * a[0] + ry * a[1] + rz * a[2]
             y = rx * b[0] + ry * b[1] + rz * b[2]
             lx, ly = prm[0], prm[1]
@@ -193,20 +194,21 @@ def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: 
             lxly = lx * ly
             if q >= lxly * lxly:
                 continue
-            rho = math.sqrt(q) / lxly
+            rho = math.sqrt(q) * prm[4]
             f = 1.0 - rho
             if f <= 0.0:
                 continue
             if prm[2] > 0.0:
-                z = abs(rx * n[0] + ry * n[1] + rz * n[2]) / prm[2]
+                z = abs(rx * n[0] + ry * n[1] + rz * n[2]) * prm[5]
                 if z >= 1.0:
                     continue
                 f *= _cos_half_pi(z)
             if prm[3] > 0.0:
-                f *= 1.0 - _fall_off(max(rho / prm[3] - 1.0, 0.0))
+                f *= 1.0 - _fall_off(max(rho * prm[6] - 1.0, 0.0))
             s = -frac * f * factor[i]
             _emit(pos, out, i, j, direct, s * rx, s * ry, s * rz)
-        else:                       # sheet; a: u, b: lateral, n: u x lateral; prm: rf, width, ext, has_lateral, depth
+        else:                       # sheet; a: u, b: lateral, n: u x lateral; prm: rf, width, ext, has_lateral, depth,
+                                    # 1/rf, 1/width, 1/ext, 1/depth
             rf, width, ext = prm[0], prm[1], prm[2]
             along = rx * a[0] + ry * a[1] + rz * a[2]
             if along <= 0.0 or along > rf + ext:
@@ -224,14 +226,14 @@ def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: 
                 if side > width:
                     continue
             if along <= rf:
-                fall = _cos_half_pi(1.0 - along / rf)
+                fall = _cos_half_pi(1.0 - along * prm[5])
             elif ext > 0.0:
-                fall = _fall_off((along - rf) / ext)
+                fall = _fall_off((along - rf) * prm[7])
             else:
                 fall = 0.0
-            band = _fall_off(side / width)
+            band = _fall_off(side * prm[6])
             if prm[3] > 0.0 and prm[4] > 0.0:
-                band *= _fall_off(abs(rx * n[0] + ry * n[1] + rz * n[2]) / prm[4])
+                band *= _fall_off(abs(rx * n[0] + ry * n[1] + rz * n[2]) * prm[8])
             s = -frac * fall * band * along * factor[i]
             _emit(pos, out, i, j, direct, s * a[0], s * a[1], s * a[2])
 
@@ -353,6 +355,21 @@ def rotate_weighted_into(pos: np.ndarray, idx: np.ndarray, pivot: np.ndarray, ax
 
 
 @njit(cache=True)
+def rotate_scaled_into(pos: np.ndarray, idx: np.ndarray, pivot: np.ndarray, axis: np.ndarray,
+                       weights: np.ndarray, scale: float) -> None:
+    """rotate_weighted_into with the angles scale * weights, without making them."""
+    kx, ky, kz = axis[0], axis[1], axis[2]
+    for i in range(idx.shape[0]):
+        j = idx[i]
+        vx, vy, vz = pos[j, 0] - pivot[0], pos[j, 1] - pivot[1], pos[j, 2] - pivot[2]
+        c, s = cos_sin(scale * weights[i])
+        d = (kx * vx + ky * vy + kz * vz) * (1.0 - c)
+        pos[j, 0] = pivot[0] + vx * c + (ky * vz - kz * vy) * s + kx * d
+        pos[j, 1] = pivot[1] + vy * c + (kz * vx - kx * vz) * s + ky * d
+        pos[j, 2] = pivot[2] + vz * c + (kx * vy - ky * vx) * s + kz * d
+
+
+@njit(cache=True)
 def _push_out(pos: np.ndarray, v: int, center: np.ndarray, x: float, y: float, z: float, floor: float) -> None:
     """pos[v] = center + (x, y, z), pushed out along its ray to at least `floor` from center."""
     r = math.sqrt(x * x + y * y + z * z)
@@ -439,6 +456,27 @@ def pose_into(pos: np.ndarray, kind: np.ndarray, weight: np.ndarray, r: np.ndarr
 
 
 @njit(cache=True)
+def eye_into(pos: np.ndarray, ball: np.ndarray, local: np.ndarray, iris: np.ndarray, rho: np.ndarray,
+             theta: np.ndarray, radial: np.ndarray, axis: np.ndarray, theta_pupil: float, theta_iris: float,
+             edge: float, r: np.ndarray, center: np.ndarray, seam: tuple, upper: np.ndarray,
+             upper_weights: np.ndarray, up: float, lower: np.ndarray, lower_weights: np.ndarray,
+             low: float, x_axis: np.ndarray) -> None:
+    """faces_core.engine.eyes.Eye.apply after its angles, in one call: the eyeball placed,
+    the seam held (`seam`: the arguments of hold_seam_into after pos, or an empty skin),
+    then the upper lid turned down by `up` and the lower one up by `low` (each vertex by
+    its closing weight) about the x axis through the centre."""
+    place_eyeball_into(pos, ball, local, iris, rho, theta, radial, axis, theta_pupil, theta_iris, edge, r,
+                       center)
+    if seam[1].shape[0]:
+        hold_seam_into(pos, seam[0], seam[1], seam[2], seam[3], seam[4], seam[5], seam[6], seam[7], seam[8],
+                       seam[9], seam[10])
+    if up != 0.0:
+        rotate_scaled_into(pos, upper, center, x_axis, upper_weights, up)
+    if low != 0.0:
+        rotate_scaled_into(pos, lower, center, x_axis, lower_weights, -low)
+
+
+@njit(cache=True)
 def place_eyeball_into(pos: np.ndarray, ball: np.ndarray, local: np.ndarray, iris: np.ndarray,
                        rho: np.ndarray, theta: np.ndarray, radial: np.ndarray, axis: np.ndarray,
                        theta_pupil: float, theta_iris: float, edge: float, r: np.ndarray,
@@ -504,6 +542,11 @@ def vertex_normals_into(pos: np.ndarray, tri: np.ndarray, out: np.ndarray) -> No
             out[v, 2] /= length
 
 
+def _inverse(value: float) -> float:
+    """1 / value, or 0 for a parameter that is 0 (not used then)."""
+    return 1.0 / value if value != 0.0 else 0.0
+
+
 class CompiledPull:
     """One muscle's constants laid out for the compiled pull."""
 
@@ -522,14 +565,16 @@ class CompiledPull:
             rs, rf = float(prm["rs"]), float(prm["rf"])
             # with the reciprocals the pull multiplies by instead of dividing
             self.prm = np.array([omega, rs, rf, math.cos(omega) - 1e-12, 1.0 / omega, 1.0 / rs,
-                                 1.0 / (rf - rs) if rf > rs else math.inf])
+                                 1.0 / (rf - rs) if rf > rs else math.inf, 0.0, 0.0])
             self.c = float(prm["c"])
         elif muscle.kind == "sphincter":
             self.kind = SPHINCTER
             self.a, self.b, self.n = (np.ascontiguousarray(v, dtype=np.float64) for v in sphincter_frame(muscle))
             depth, hole = prm.get("depth"), prm.get("hole")
-            self.prm = np.array([float(prm["lx"]), float(prm["ly"]), float(depth) if depth is not None else 0.0,
-                                 float(hole) if hole is not None else 0.0, 0.0, 0.0, 0.0])
+            lx, ly = float(prm["lx"]), float(prm["ly"])
+            depth = float(depth) if depth is not None else 0.0
+            hole = float(hole) if hole is not None else 0.0
+            self.prm = np.array([lx, ly, depth, hole, 1.0 / (lx * ly), _inverse(depth), _inverse(hole), 0.0, 0.0])
             self.c = None
         else:
             self.kind = SHEET
@@ -540,8 +585,10 @@ class CompiledPull:
             self.b = np.ascontiguousarray(lateral, dtype=np.float64) if has_lateral else zero
             self.n = np.cross(u, lateral) if has_lateral else zero
             depth = prm.get("depth")
-            self.prm = np.array([rf, float(prm["width"]), float(prm["xt"]) * rf, 1.0 if has_lateral else 0.0,
-                                 float(depth) if depth is not None else 0.0, 0.0, 0.0])
+            width, ext = float(prm["width"]), float(prm["xt"]) * rf
+            depth = float(depth) if depth is not None else 0.0
+            self.prm = np.array([rf, width, ext, 1.0 if has_lateral else 0.0, depth, 1.0 / rf, 1.0 / width,
+                                 _inverse(ext), _inverse(depth)])
             self.c = float(prm.get("c", 1.0))
 
     def fraction(self, tension: float, elasticity: float) -> float:

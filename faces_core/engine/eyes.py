@@ -378,12 +378,17 @@ class Eye:
         edge = self.pupil_angle(pupil)
         rotation = eye_rotation(alpha, beta)
         if compiled.AVAILABLE and positions.dtype == np.float64 and positions.flags.c_contiguous:
-            compiled.place_eyeball_into(positions, self.ball, self.ball_local, self.iris_sel, self.rho,
-                                        self.theta, self.radial, self.axis, self.theta_pupil,
-                                        self.theta_iris, edge, rotation, self.center)
-        else:
-            positions[self.ball] = self._dilated(edge) @ rotation.T + self.center
-
+            up, low = self.lid_angles(upper, lower, beta)
+            seam = (self.center, self.seam_skin, self.seam_skin_rest, self.seam_band, self.seam_band_cols,
+                    self.seam_band_weights, self.seam_skin_floor, self.seam_lids, self.seam_near,
+                    self.seam_near_weight, self.seam_lid_radius)
+            # the same steps as below, in one compiled call
+            compiled.eye_into(positions, self.ball, self.ball_local, self.iris_sel, self.rho, self.theta,
+                              self.radial, self.axis, self.theta_pupil, self.theta_iris, edge, rotation,
+                              self.center, seam, self.upper.indices, self.upper.weights, float(up),
+                              self.lower.indices, self.lower.weights, float(low), _X_AXIS)
+            return
+        positions[self.ball] = self._dilated(edge) @ rotation.T + self.center
         self._hold_seam(positions)
         up, low = self.lid_angles(upper, lower, beta)
         if up:
