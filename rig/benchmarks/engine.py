@@ -13,10 +13,12 @@ ratio_muscle_to_blendshape divides by the first, ratio_muscle_to_blendshape_norm
 second. The per-vertex reference muscles (rig.benchmarks.muscle_reference) are timed for one
 frame at the default head only, and so is inbetween_frame_ms: one frame of a
 conformation sequence's in-between head from scratch (interpolation, Engine, frame).
-held_ms is a frame whose intensities equal the frame before's (a held expression): the
-engine then reuses its muscles, surface drives and compression (faces_core.engine.engine,
-Engine._soft_tissue) and runs only the jaw, eyes, pose and normals; muscle_ms changes the
-intensities every frame, so it never does.
+held_ms is a frame the same as the two before it (intensities, gaze and pupil: a paused
+show, a held expression with the eyes still): the engine copies that frame back.
+held_gaze_ms holds the intensities while the gaze moves every frame: the engine then reuses
+its muscles, surface drives, compression and jaw (faces_core.engine.engine,
+Engine._soft_tissue) and runs only the eyes, pose and normals; muscle_ms changes the
+intensities every frame, so it reuses nothing.
 threaded_ms (heads of 17k vertices and more) is muscle_ms with the engine's muscles split
 over every core numba uses (Engine(head, threads=...)); on a machine whose cores are busy
 with other work it is slower, not faster.
@@ -97,6 +99,7 @@ def _figures(head, min_time: float) -> tuple[dict, object]:
     ms, engine = _engine_ms(head, min_time)
     base, base_normals = _blendshape_ms(head, min_time)
     held = _held_ms(engine, min_time)
+    held_gaze = _held_gaze_ms(engine, min_time)
     parts = frame_parts_ms(engine, min_time)
     threads = _threads()
     threaded = _engine_ms(head, min_time, threads)[0] if threads > 1 and head.vertex_count >= 17_000 else None
@@ -106,6 +109,7 @@ def _figures(head, min_time: float) -> tuple[dict, object]:
             "blendshape_normals_ms": base_normals,
             "ratio_muscle_to_blendshape_normals": ms / base_normals,
             "held_ms": held, "ratio_held_to_blendshape_normals": held / base_normals,
+            "held_gaze_ms": held_gaze, "ratio_held_gaze_to_blendshape_normals": held_gaze / base_normals,
             "threaded_ms": threaded if threaded is not None else "skipped (one thread, or under 17k vertices)",
             "threads": threads, "parts": parts,
             **({"ratio_threaded_to_blendshape_normals": threaded / base_normals} if threaded else {})}, engine
@@ -206,6 +210,16 @@ def _held_ms(engine, min_time: float) -> float:
     pupil still applied): the engine copies its soft tissue back instead of recomputing it."""
     values = every_action(engine)
     return 1e3 * time_per_call(lambda: engine.evaluate(values, gaze=(0.1, 0.05, 1.5), pupil=0.6),
+                               min_time=min_time)
+
+
+def _held_gaze_ms(engine, min_time: float) -> float:
+    """One frame of the same intensities as the frame before with the gaze moved: the
+    engine copies its soft tissue and jaw back and runs the eyes, pose and normals."""
+    values = every_action(engine)
+    gazes = [(0.1, 0.05, 1.5), (0.12, 0.04, 1.5)]
+    turn = iter(range(1, 10**12))
+    return 1e3 * time_per_call(lambda: engine.evaluate(values, gaze=gazes[next(turn) % 2], pupil=0.6),
                                min_time=min_time)
 
 
