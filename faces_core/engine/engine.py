@@ -315,10 +315,9 @@ class Engine:
             return self._intensities_checked(values)
         if not np.isfinite(v).all():
             return self._intensities_checked(values)
-        np.clip(v, 0.0, 1.0, out=v)
+        _clip_unit(v)
         out = (v @ matrix).reshape(2, len(self.codes))
-        np.clip(out, 0.0, 1.0, out=out)
-        return out
+        return _clip_unit(out)
 
     def _forget_stale_drives(self) -> None:
         """Drop the drive matrices and resolved names made from another library (one put in
@@ -495,6 +494,12 @@ class Engine:
             self._last_frame = (key, positions.copy(), frame.normals.copy(), compression.copy())
         self._last_key = key
         return frame
+
+
+def _clip_unit(values: np.ndarray) -> np.ndarray:
+    """values clipped to [0, 1] in place (finite values; two ufuncs, cheaper than np.clip)."""
+    np.maximum(values, 0.0, out=values)
+    return np.minimum(values, 1.0, out=values)
 
 
 def _side_fade(x: np.ndarray, side: str) -> np.ndarray:

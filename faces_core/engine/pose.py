@@ -8,6 +8,8 @@ tilts about the anchor neck_pivot, each vertex by its `neck` weight: the lower n
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from faces_core.engine import compiled
@@ -98,6 +100,7 @@ class HeadPose:
         self._kind[self.fixed] = 0
         self._kind[self.bending] = 2
         self._weight = np.ascontiguousarray(w)
+        self._last_rotation: tuple[bytes, np.ndarray] = (b"", np.eye(3))   # a frame asks up to three times
 
     @staticmethod
     def rotation(rotation_vector: np.ndarray) -> np.ndarray:
@@ -107,17 +110,27 @@ class HeadPose:
             return np.eye(3)
         return rotation_matrix(rotation_vector / angle, angle)
 
+    def _rotation(self, rotation_vector: np.ndarray) -> np.ndarray:
+        """rotation(), remembered for the last rotation vector (both eyes' targets and the
+        pose of one frame use the same one)."""
+        key = np.asarray(rotation_vector, dtype=np.float64).tobytes()
+        if self._last_rotation[0] != key:
+            self._last_rotation = (key, self.rotation(rotation_vector))
+        return self._last_rotation[1]
+
     def to_head(self, point: np.ndarray, rotation_vector: np.ndarray, shift: np.ndarray) -> np.ndarray:
         """A world point expressed in the posed head's rest frame (for gaze targets)."""
-        r = self.rotation(rotation_vector)
+        r = self._rotation(rotation_vector)
         return r.T @ (np.asarray(point, dtype=np.float64) - self.pivot - shift) + self.pivot
 
     def apply(self, positions: np.ndarray, rotation_vector: np.ndarray, shift: np.ndarray) -> None:
         """Pose the head in place: rotation (axis * angle) about the pivot, then shift."""
-        angle = float(np.linalg.norm(rotation_vector))
-        if angle < 1e-12 and not np.any(shift):
+        rotation_vector = np.asarray(rotation_vector, dtype=np.float64)
+        shift = np.asarray(shift, dtype=np.float64)
+        angle = math.sqrt(float(rotation_vector @ rotation_vector))   # its norm, as np.linalg.norm makes it
+        if angle < 1e-12 and not shift.any():
             return
-        r = self.rotation(rotation_vector)
+        r = self._rotation(rotation_vector)
         offset = self.pivot - r @ self.pivot + shift
         if compiled.AVAILABLE and positions.dtype == np.float64 and positions.flags.c_contiguous:
             # one pass: the head turned rigidly, the neck bending by its weights, its lowest row kept
