@@ -15,6 +15,7 @@ numba, a CompiledFallbackWarning says which muscle and by how much.
 """
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 
@@ -42,7 +43,7 @@ except ImportError:  # the engine then uses the numpy kernels of faces_core.engi
 HALF_PI = math.pi / 2.0
 LINEAR, SPHINCTER, SHEET = 0, 1, 2
 AGREEMENT = 1e-9  # head units: largest difference from the numpy kernel accepted
-PARAMETERS = 9    # numbers per muscle in a compiled pull's parameter row
+PARAMETERS = 20   # numbers per muscle in a compiled pull's parameter row
 
 
 # cos(x pi/2) for |x| <= 1 by its Taylor series in (x pi/2)^2 to the 18th power: the first
@@ -167,7 +168,8 @@ def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: 
         rx = pos[j, 0] - o[0]
         ry = pos[j, 1] - o[1]
         rz = pos[j, 2] - o[2]
-        if kind == LINEAR:          # prm: omega (rad), rs, rf, cos(omega), 1/omega, 1/rs, 1/(rf - rs)
+        if kind == LINEAR:          # prm: omega (rad), rs, rf, cos(omega), 1/omega, 1/rs, 1/(rf - rs),
+            # 1/(1 - cos omega), 1 where the angular fall-off is a polynomial, its coefficients
             d2 = rx * rx + ry * ry + rz * rz
             if d2 > prm[2] * prm[2] or d2 <= 1e-24:
                 continue
@@ -175,10 +177,20 @@ def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: 
             cosmu = (rx * a[0] + ry * a[1] + rz * a[2]) / dist
             if cosmu < prm[3] or dist > prm[2]:
                 continue
-            mu = acos_near(min(max(cosmu, -1.0), 1.0))
-            if mu > prm[0]:
-                continue
-            angular = _fall_off(mu * prm[4])
+            if prm[8] > 0.0:        # cos(mu / omega pi/2) as a polynomial in (1 - cos mu) / (1 - cos omega)
+                u = (1.0 - cosmu) * prm[7]
+                if u > 1.0:
+                    continue
+                u2 = u * u
+                u4 = u2 * u2
+                angular = ((prm[9] + prm[10] * u) + (prm[11] + prm[12] * u) * u2
+                           + ((prm[13] + prm[14] * u) + (prm[15] + prm[16] * u) * u2) * u4
+                           + ((prm[17] + prm[18] * u) + prm[19] * u2) * (u4 * u4))
+            else:
+                mu = acos_near(min(max(cosmu, -1.0), 1.0))
+                if mu > prm[0]:
+                    continue
+                angular = _fall_off(mu * prm[4])
             if dist <= prm[1]:
                 radial = _cos_half_pi(1.0 - dist * prm[5])
             else:
@@ -542,6 +554,37 @@ def vertex_normals_into(pos: np.ndarray, tri: np.ndarray, out: np.ndarray) -> No
             out[v, 2] /= length
 
 
+ANGULAR_DEGREE = 10      # of the linear muscles' angular fall-off as a polynomial
+ANGULAR_AGREEMENT = 1e-13  # largest difference from cos(mu / omega pi/2) accepted for it
+
+
+@functools.lru_cache(maxsize=256)
+def angular_fall_off(omega: float) -> np.ndarray | None:
+    """Power-series coefficients in u = (1 - cos mu) / (1 - cos omega) of a linear
+    muscle's angular fall-off cos(mu / omega pi/2), mu = acos(cos mu) in [0, omega]: one
+    polynomial instead of an arccos and a cosine per vertex. The fall-off is a smooth
+    function of cos mu (mu^2 is one, and the cosine is a series in mu^2), so a Chebyshev fit
+    of degree 10 matches it to about 3e-15; checked here on a fine grid, and None (the
+    arccos way) if it does not match to ANGULAR_AGREEMENT or the cone is wider than
+    90 degrees."""
+    from numpy.polynomial import Chebyshev, Polynomial
+
+    if not 0.0 < omega <= HALF_PI:
+        return None
+    span = 1.0 - math.cos(omega)
+    k = np.arange(400)
+    u = 0.5 * (1.0 + np.cos(np.pi * (k + 0.5) / len(k)))
+    exact = np.cos(np.arccos(1.0 - u * span) / omega * HALF_PI)
+    fit = Chebyshev.fit(u, exact, ANGULAR_DEGREE, domain=[0.0, 1.0])
+    coefficients = np.zeros(ANGULAR_DEGREE + 1)   # (convert may drop a last coefficient of 0)
+    converted = fit.convert(kind=Polynomial, domain=[-1.0, 1.0], window=[-1.0, 1.0]).coef
+    coefficients[:len(converted)] = converted
+    grid = np.linspace(0.0, 1.0, 20001)
+    fitted = np.polynomial.polynomial.polyval(grid, coefficients)
+    worst = np.abs(fitted - np.cos(np.arccos(1.0 - grid * span) / omega * HALF_PI)).max()
+    return coefficients if worst <= ANGULAR_AGREEMENT else None
+
+
 def _inverse(value: float) -> float:
     """1 / value, or 0 for a parameter that is 0 (not used then)."""
     return 1.0 / value if value != 0.0 else 0.0
@@ -564,8 +607,12 @@ class CompiledPull:
             # vertex the exact test mu <= omega keeps (the pull there is 0 anyway)
             rs, rf = float(prm["rs"]), float(prm["rf"])
             # with the reciprocals the pull multiplies by instead of dividing
+            angular = angular_fall_off(omega)
             self.prm = np.array([omega, rs, rf, math.cos(omega) - 1e-12, 1.0 / omega, 1.0 / rs,
-                                 1.0 / (rf - rs) if rf > rs else math.inf, 0.0, 0.0])
+                                 1.0 / (rf - rs) if rf > rs else math.inf,
+                                 1.0 / (1.0 - math.cos(omega)) if angular is not None else 0.0,
+                                 1.0 if angular is not None else 0.0,
+                                 *(angular if angular is not None else np.zeros(ANGULAR_DEGREE + 1))])
             self.c = float(prm["c"])
         elif muscle.kind == "sphincter":
             self.kind = SPHINCTER
@@ -574,7 +621,8 @@ class CompiledPull:
             lx, ly = float(prm["lx"]), float(prm["ly"])
             depth = float(depth) if depth is not None else 0.0
             hole = float(hole) if hole is not None else 0.0
-            self.prm = np.array([lx, ly, depth, hole, 1.0 / (lx * ly), _inverse(depth), _inverse(hole), 0.0, 0.0])
+            self.prm = np.zeros(PARAMETERS)
+            self.prm[:7] = (lx, ly, depth, hole, 1.0 / (lx * ly), _inverse(depth), _inverse(hole))
             self.c = None
         else:
             self.kind = SHEET
@@ -587,8 +635,9 @@ class CompiledPull:
             depth = prm.get("depth")
             width, ext = float(prm["width"]), float(prm["xt"]) * rf
             depth = float(depth) if depth is not None else 0.0
-            self.prm = np.array([rf, width, ext, 1.0 if has_lateral else 0.0, depth, 1.0 / rf, 1.0 / width,
-                                 _inverse(ext), _inverse(depth)])
+            self.prm = np.zeros(PARAMETERS)
+            self.prm[:9] = (rf, width, ext, 1.0 if has_lateral else 0.0, depth, 1.0 / rf, 1.0 / width,
+                            _inverse(ext), _inverse(depth))
             self.c = float(prm.get("c", 1.0))
 
     def fraction(self, tension: float, elasticity: float) -> float:
