@@ -12,13 +12,15 @@ from faces_core.engine.engine import EYE_GROUPS, Engine, _side_fade
 from rig.benchmarks.muscle_reference import REFERENCE
 
 # Largest difference (head units; the head is about 0.4 wide) accepted between the engine's
-# muscles and the per-vertex reference on the default head: the compiled pulls agree with
-# the numpy kernels to 1e-9 (faces_core.engine.compiled.AGREEMENT) and the zones culled at
-# rest miss nothing the reference moves.
-REFERENCE_TOLERANCE = 1e-9
+# muscles and the per-vertex reference on the default head (docs/engine-speed.md): the
+# compiled pulls evaluate the same formulas with series and fitted polynomials within 1e-13
+# of arccos and cosine (test_engine_fast_path.py), and the zones culled at rest miss nothing
+# the reference moves. Measured: 2.8e-16.
+REFERENCE_TOLERANCE = 1e-12
 ONE_SIDE = {"AU12L": 0.9, "AU6L": 0.7, "AU4L": 0.6, "AU1L": 0.5, "AU20L": 0.6, "AU10L": 0.4,
             "AU15L": 0.5, "AU2L": 0.4, "AU13L": 0.5, "AU14L": 0.4}
 MIDLINE = {"AU23": 0.7, "AU12L": 0.5}   # the lip's sphincter (a midline muscle), after one side
+STRONG = {code: 1.0 for code in ONE_SIDE}   # one side's muscles at full pull: the widest cones reached
 
 
 @pytest.fixture(scope="module")
@@ -50,7 +52,7 @@ def reference_muscles(engine: Engine, tension: np.ndarray) -> np.ndarray:
     return out
 
 
-@pytest.mark.parametrize("values", [ONE_SIDE, MIDLINE], ids=["one side", "midline"])
+@pytest.mark.parametrize("values", [ONE_SIDE, MIDLINE, STRONG], ids=["one side", "midline", "strong"])
 def test_engine_muscles_match_the_per_vertex_reference_within_the_tolerance(engine, values):
     # One side and the midline only: no left/right pair pulls together, so the engine's
     # pairs (both from the same positions) and the reference (one after another) agree.

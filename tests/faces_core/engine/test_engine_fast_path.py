@@ -1,0 +1,95 @@
+"""The engine's fast path against what it stands for, at the tolerances of
+docs/engine-speed.md: its series and fitted polynomials against math's arccos, cosine and
+sine, the fitted angular fall-off of every linear muscle, the one-pass head pose against
+the numpy pose, and a frame copied for a repeated input against the frame computed afresh."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from faces_core import load_head
+from faces_core.engine import compiled
+from faces_core.engine.engine import Engine
+from faces_core.engine.pose import rotate_weighted
+
+pytestmark = pytest.mark.skipif(not compiled.AVAILABLE, reason="numba is not installed")
+
+SERIES_TOLERANCE = 5e-15       # acos_near and cos_sin against math (measured 6.7e-16 and 3.5e-15)
+POSE_TOLERANCE = 1e-12         # head units: the compiled pose against the numpy pose
+
+
+@pytest.fixture(scope="module")
+def engine() -> Engine:
+    return Engine(load_head())
+
+
+def test_the_arccos_series_matches_math_acos_everywhere():
+    c = np.concatenate([np.linspace(-1.0, 1.0, 40001), 1.0 - np.geomspace(1e-16, 1e-2, 400), [0.5, 0.5 - 1e-16]])
+    worst = max(abs(compiled.acos_near(float(x)) - math.acos(float(x))) for x in c)
+    assert worst <= SERIES_TOLERANCE
+
+
+def test_the_cosine_and_sine_series_match_math_on_any_turn():
+    for t in np.concatenate([np.linspace(-3.5, 3.5, 20001), [math.pi / 2, -math.pi / 2, 0.0]]):
+        c, s = compiled.cos_sin(float(t))
+        assert abs(c - math.cos(t)) <= SERIES_TOLERANCE and abs(s - math.sin(t)) <= SERIES_TOLERANCE
+
+
+def test_every_linear_muscle_has_its_angular_fall_off_as_a_polynomial_within_the_agreement(engine):
+    linear = [m for m in engine.head.muscles if m.kind == "linear"]
+    assert linear
+    for muscle in linear:
+        omega = math.radians(float(muscle.params["omega"]))
+        coefficients = compiled.angular_fall_off(omega)
+        assert coefficients is not None, muscle.name          # the default head's cones are all fitted
+        mu = np.linspace(0.0, omega, 5001)
+        u = (1.0 - np.cos(mu)) / (1.0 - math.cos(omega))
+        fitted = np.polynomial.polynomial.polyval(u, coefficients)
+        assert np.abs(fitted - np.cos(mu / omega * math.pi / 2)).max() <= compiled.ANGULAR_AGREEMENT
+
+
+def test_a_cone_the_polynomial_does_not_fit_takes_the_arccos_way(engine):
+    assert compiled.angular_fall_off(math.radians(120.0)) is None
+    prepared = next(p for p in engine._prepared if p.muscle.kind == "linear")
+    wide = dataclasses.replace(prepared.muscle, params={**prepared.muscle.params, "omega": 120.0})
+    pull = compiled.CompiledPull(wide)
+    assert pull.prm[8] == 0.0                   # no polynomial: the arccos and cosine per vertex
+    fitted = compiled.CompiledPull(prepared.muscle)
+    assert fitted.prm[8] == 1.0
+    for p in (pull, fitted):
+        assert p.disagreement(engine._rest, prepared.indices, 1.0) <= 1e-12
+
+
+def test_the_compiled_pose_turns_and_bends_the_head_as_the_numpy_pose_does(engine):
+    pose = engine.pose
+    rest = engine._rest
+    rotation, shift = np.array([0.12, -0.2, 0.05]), np.array([0.004, -0.002, 0.01])
+    fast = rest.copy()
+    pose.apply(fast, rotation, shift)
+    angle = float(np.linalg.norm(rotation))
+    r = pose.rotation(rotation)
+    slow = rest @ r.T + (pose.pivot - r @ pose.pivot + shift)
+    slow[pose.fixed] = rest[pose.fixed]
+    slow[pose.bending] = rotate_weighted(rest[pose.bending], pose.pivot, rotation / angle,
+                                         angle * pose.bending_weights) + np.outer(pose.bending_weights, shift)
+    assert len(pose.bending) and np.abs(fast - rest).max() > 0.01
+    assert np.abs(fast - slow).max() <= POSE_TOLERANCE
+
+
+def test_a_repeated_frame_is_copied_and_any_change_is_followed(engine):
+    values = {"happiness": 0.6, "AU4": 0.4, "AU26": 0.3, "AU51": 0.2}
+    frames = [engine.evaluate(values, gaze=(0.1, 0.0, 1.5), pupil=0.4) for _ in range(4)]
+    fresh = Engine(engine.head).evaluate(values, gaze=(0.1, 0.0, 1.5), pupil=0.4)
+    for frame in frames:
+        assert np.array_equal(frame.positions, fresh.positions)
+        assert np.array_equal(frame.normals, fresh.normals)
+        assert np.array_equal(frame.compression, fresh.compression)
+    frames[-1].positions[:] = 0.0           # frames are the caller's to change
+    assert np.array_equal(engine.evaluate(values, gaze=(0.1, 0.0, 1.5), pupil=0.4).positions, fresh.positions)
+    for gaze, pupil in (((0.1, 0.0, 1.5), 0.9), ((0.3, 0.1, 1.0), 0.4)):
+        changed = engine.evaluate(values, gaze=gaze, pupil=pupil)
+        assert np.array_equal(changed.positions, Engine(engine.head).evaluate(values, gaze=gaze, pupil=pupil).positions)
+        assert not np.array_equal(changed.positions, fresh.positions)
