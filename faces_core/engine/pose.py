@@ -76,7 +76,11 @@ class Jaw:
         if not len(self.indices):
             return
         if opening != 0.0:
-            rotate_in_place(positions, self.indices, self.pivot, self.axis, opening * self.weights)
+            if compiled.AVAILABLE and positions.dtype == np.float64 and positions.flags.c_contiguous:
+                # the same angles, opening * weight, made vertex by vertex
+                compiled.rotate_scaled_into(positions, self.indices, self.pivot, self.axis, self.weights, opening)
+            else:
+                rotate_in_place(positions, self.indices, self.pivot, self.axis, opening * self.weights)
         for amount, offsets in ((thrust, self._thrust), (sideways, self._sideways)):
             if amount == 0.0:
                 continue
