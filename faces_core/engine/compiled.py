@@ -757,6 +757,10 @@ class CompiledStage:
         self.c = np.array([pull.c if pull.c is not None else 1.0 for pull in pulls])
         self.steps = np.concatenate([[0], np.cumsum([len(step) for step in steps])]).astype(np.int64)
         self.scratch = np.zeros((len(self.idx), 3))
+        # (step, the fractions of the muscles before it, positions after them) of a frame
+        # from rest, and the last such frame's fractions
+        self._kept: tuple[int, np.ndarray, np.ndarray] | None = None
+        self._last_fracs: np.ndarray | None = None
         self.threads = 1
         self.use_threads(threads)
 
@@ -767,16 +771,50 @@ class CompiledStage:
         wanted = max(1, min(int(threads), get_num_threads()))
         self.threads = wanted if AVAILABLE and len(self.idx) >= THREADED_STAGE else 1
 
-    def apply(self, pos: np.ndarray, tensions: np.ndarray, elasticity: float) -> None:
-        """Contract every muscle at its tension (tensions in the head's muscle order), in place."""
+    def apply(self, pos: np.ndarray, tensions: np.ndarray, elasticity: float, from_rest: bool = False) -> None:
+        """Contract every muscle at its tension (tensions in the head's muscle order), in place.
+
+        With `from_rest` (pos is the rest shape, as in every frame of the engine) the steps
+        from the first whose pulls equal the last frame's need not run again: each muscle
+        pulls from what the ones before it moved, so the positions after the steps that
+        did not change are kept (where the last frame's first change was: a live source
+        changes the same few actions frame after frame) and the next frame whose earlier
+        steps are the same starts there, the same numbers bit for bit. A frame in which
+        every muscle changes keeps nothing.
+        """
         k = np.maximum(tensions[self.order], 0.0) * self.k * float(elasticity)
         fracs = np.minimum(k * self.c, 1.0)
+        last_step = len(self.steps) - 1
+        if not from_rest:
+            self._run(pos, fracs, 0, last_step)
+            return
+        start = 0
+        kept = self._kept
+        if kept is not None and np.array_equal(fracs[:self.steps[kept[0]]], kept[1]):
+            np.copyto(pos, kept[2])
+            start = kept[0]
+        last, self._last_fracs = self._last_fracs, fracs
+        changed = np.flatnonzero(fracs != last) if last is not None else np.zeros(1, dtype=np.int64)
+        first = int(np.searchsorted(self.steps, changed[0], side="right")) - 1 if len(changed) else last_step
+        if start < first:            # run to the first change, keep the positions there, run the rest
+            self._run(pos, fracs, start, first)
+            buffer = kept[2] if kept is not None else np.empty_like(pos)
+            np.copyto(buffer, pos)
+            self._kept = (first, fracs[:self.steps[first]].copy(), buffer)
+            start = first
+        self._run(pos, fracs, start, last_step)
+
+    def _run(self, pos: np.ndarray, fracs: np.ndarray, first: int, last: int) -> None:
+        """Steps first..last-1 (the members self.steps[first]:self.steps[last]), in place."""
+        if first >= last:
+            return
+        steps = self.steps[first:last + 1]
         if self.threads > 1:
             muscle_stage_threaded(pos, self.kinds, self.starts, self.shared, self.idx, self.factor, self.origins,
-                                  self.a, self.b, self.n, self.prm, fracs, self.steps, self.scratch, self.threads)
+                                  self.a, self.b, self.n, self.prm, fracs, steps, self.scratch, self.threads)
             return
         muscle_stage(pos, self.kinds, self.starts, self.shared, self.idx, self.factor, self.origins, self.a, self.b,
-                     self.n, self.prm, fracs, self.steps, self.scratch)
+                     self.n, self.prm, fracs, steps, self.scratch)
 
 
 def _shared_last(step: list[tuple[int, CompiledPull, np.ndarray, np.ndarray]]

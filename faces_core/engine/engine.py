@@ -376,12 +376,15 @@ class Engine:
         return np.minimum(tension, self._cap, out=tension)
 
     # ----------------------------------------------------------------- frames
-    def _contract_muscles(self, pos: np.ndarray, tension: np.ndarray) -> None:
-        """Every muscle at its tension, in the head's order, from the current positions."""
+    def _contract_muscles(self, pos: np.ndarray, tension: np.ndarray, from_rest: bool = False) -> None:
+        """Every muscle at its tension, in the head's order, from the current positions
+        (`from_rest`: they are the rest shape, and a compiled stage that is the whole pass
+        may start after the steps that did not change since the last such call)."""
         elasticity = self.head.elasticity
+        whole = len(self._segments) == 1
         for segment in self._segments:
             if isinstance(segment, CompiledStage):
-                segment.apply(pos, tension, elasticity)
+                segment.apply(pos, tension, elasticity, from_rest=from_rest and whole)
                 continue
             pulls = []                     # a pair's pulls, all from the same positions
             for member in segment:
@@ -419,7 +422,7 @@ class Engine:
             np.copyto(pos, held[1])
             return held[2].copy()
         np.copyto(pos, self._rest)
-        self._contract_muscles(pos, self.tensions(level))
+        self._contract_muscles(pos, self.tensions(level), from_rest=True)
         if compiled.AVAILABLE:
             compiled.add_zone_offsets(pos, self._zone_starts, self._zone_idx, self._zone_offsets,
                                       level[self._zone_side, self._zone_action])

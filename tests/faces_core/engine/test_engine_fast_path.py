@@ -93,3 +93,23 @@ def test_a_repeated_frame_is_copied_and_any_change_is_followed(engine):
         changed = engine.evaluate(values, gaze=gaze, pupil=pupil)
         assert np.array_equal(changed.positions, Engine(engine.head).evaluate(values, gaze=gaze, pupil=pupil).positions)
         assert not np.array_equal(changed.positions, fresh.positions)
+
+
+def test_muscles_that_did_not_change_are_not_run_again_and_the_frames_are_the_same():
+    engine = Engine(load_head())
+    fresh = Engine(load_head())
+    stage = engine._segments[0]
+    base = {"AU1": 0.5, "AU4": 0.4, "AU6": 0.5}
+    sequence = [{**base, "AU12": 0.3}, {**base, "AU12": 0.5}, {**base, "AU12": 0.7},   # a late muscle changes
+                {**base, "AU12": 0.7, "AU26": 0.4},                                       # no muscle changes
+                {**base, "AU1": 0.9, "AU12": 0.7},                                       # an early one changes
+                {"AU1": 0.2, "AU4": 0.1, "AU6": 0.9, "AU12": 0.1}]                       # every one changes
+    resumed = []
+    for values in sequence:
+        frame = engine.evaluate(values, gaze=(0.1, 0.0, 1.5))
+        resumed.append(stage._kept[0] if stage._kept is not None else 0)
+        expected = fresh.evaluate(values, gaze=(0.1, 0.0, 1.5))
+        fresh._segments[0]._kept = None          # the reference computes every muscle afresh
+        assert np.array_equal(frame.positions, expected.positions)
+        assert np.array_equal(frame.compression, expected.compression)
+    assert max(resumed) > 0                         # later frames started after the unchanged steps
