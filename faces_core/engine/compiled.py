@@ -1,6 +1,6 @@
 """Compiled per-frame loops for the engine's hot path: muscle pulls, surface offsets,
-weighted rotations (jaw, lids), the rigid head pose, eyeballs, vertex normals and the
-skin's compression with its bulges.
+weighted rotations (jaw, lids), the head pose, eyes (ball, seam, lids in one call),
+vertex normals and the skin's compression with its bulges.
 
 The Waters formulas live in faces_core.engine.muscles (vectorised numpy, tested against the
 per-vertex reference). This module evaluates the same formulas vertex by vertex in
@@ -12,6 +12,10 @@ compiled pull only where they agree (it falls back to the numpy kernel otherwise
 everywhere when numba is not installed: `AVAILABLE` is then False). A fallback is never
 silent: the first time a muscle's compiled pull disagrees, or an engine is built without
 numba, a CompiledFallbackWarning says which muscle and by how much.
+
+Where the formulas call arccos, cosine and sine, the loops use series and polynomials
+fitted once (acos_near, cos_sin, angular_fall_off), each within 1e-13 of the function
+it stands for (tests/faces_core/engine/test_engine_fast_path.py; docs/engine-speed.md).
 """
 from __future__ import annotations
 

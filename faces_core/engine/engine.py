@@ -103,7 +103,7 @@ class Engine:
         self._rest32 = np.ascontiguousarray(head.positions, dtype=np.float32)
         self._work = self._rest.copy()
         # ((intensities as bytes, elasticity, muscle set-up), positions after the soft
-        # tissue, compression) of the last frame
+        # tissue and jaw, compression) of the last intensities that came twice running
         self._held: tuple[tuple, np.ndarray, np.ndarray] | None = None
         # (key, positions, normals, compression) of the last frame evaluated
         self._last_frame: tuple[tuple, np.ndarray, np.ndarray, np.ndarray] | None = None
@@ -436,7 +436,7 @@ class Engine:
         # rigidly, and the lids, which follow the skin over them.
         compression = self._compression.apply(pos)
         either = np.maximum(level[0], level[1])   # drives of the whole head follow the stronger side
-        self.jaw.apply(pos, float(self._whole[0] @ either), float(self._thrust @ either),
+        self.jaw.apply(pos, float((self._whole @ either)[0]), float(self._thrust @ either),
                        float(self._sideways @ (level[0] - level[1])))
         if not repeated:
             return compression
@@ -469,7 +469,7 @@ class Engine:
         # The same intensities, gaze and pupil as the last frame (a paused show, a held
         # pose with the eyes still): the same frame again, copied.
         key = (level.tobytes(), targets, pupil, float(self.head.elasticity), id(self._segments))
-        last = self._last_frame
+        last, repeated, self._last_key = self._last_frame, key == self._last_key, key
         if last is not None and last[0] == key:
             return Frame(last[1].copy(), last[2].copy(), last[3].copy())
 
@@ -493,9 +493,8 @@ class Engine:
         self.pose.apply(pos, rotation, shift)
         positions = pos.astype(np.float32)
         frame = Frame(positions, self._normals.compute(positions), compression)
-        if key == self._last_key:    # the same frame twice running: keep it for the next ones
+        if repeated:    # the same frame twice running: keep it for the next ones
             self._last_frame = (key, positions.copy(), frame.normals.copy(), compression.copy())
-        self._last_key = key
         return frame
 
 

@@ -22,6 +22,10 @@ intensities every frame, so it reuses nothing.
 threaded_ms (heads of 17k vertices and more) is muscle_ms with the engine's muscles split
 over every core numba uses (Engine(head, threads=...)); on a machine whose cores are busy
 with other work it is slower, not faster.
+alternated holds the same two figures measured frame by frame in turn, an engine frame
+(intensities changing) then a blendshape frame with normals, for the same time: on a
+machine whose load changes from one second to the next, their ratio (of medians, and of
+10th percentiles) is the one to read, as both saw the same load.
 parts splits a frame by what it does (frame_parts_ms): muscles per kind, compression and
 bulges, jaw, eyes and their seam, pose, normals.
 compression_ms is the part of a frame that measures the skin's compression and pushes out
@@ -57,6 +61,47 @@ def register(parser: argparse.ArgumentParser) -> None:
 def every_action(engine) -> dict[str, float]:
     """Every action of the table at 0.6 (both sides), the neutral face excepted."""
     return {code: 0.6 for code in engine.codes if code != "AU0"}
+
+
+def _blendshape_frame(head):
+    """A renderable dense blendshape frame of the head's vertex count (positions, then
+    normals with the engine's normals routine), as a function to call."""
+    from faces_core.engine.normals import SurfaceNormals
+
+    rng = np.random.default_rng(0)
+    rest = np.ascontiguousarray(head.positions, dtype=np.float32).reshape(-1)
+    deltas = (0.01 * rng.standard_normal((BLENDSHAPES, head.vertex_count * 3))).astype(np.float32)
+    weights = rng.random(BLENDSHAPES).astype(np.float32)
+    normals = SurfaceNormals(head.triangles, head.vertex_count)
+    return lambda: normals.compute((rest + weights @ deltas).reshape(-1, 3))
+
+
+def _alternated(engine, head, min_time: float) -> dict[str, float]:
+    """An engine frame (intensities changing) and a blendshape frame with normals, in
+    turn, for `min_time` seconds or 20 pairs: each one's median and 10th percentile (ms)
+    and their ratios."""
+    values = every_action(engine)
+    # intensities of no frame measured before (the held ones would be copied back)
+    frames = [{code: 0.602 + 0.001 * (k % 2) for code in values} for k in range(2)]
+    blendshapes = _blendshape_frame(head)
+    engine_s: list[float] = []
+    blendshape_s: list[float] = []
+    with threadpool_limits(limits=1, user_api="blas"):
+        blendshapes()
+        start = time.perf_counter()
+        while len(engine_s) < 20 or time.perf_counter() - start < min_time:
+            t0 = time.perf_counter()
+            engine.evaluate(frames[len(engine_s) % 2], gaze=(0.1, 0.05, 1.5), pupil=0.6)
+            t1 = time.perf_counter()
+            blendshapes()
+            t2 = time.perf_counter()
+            engine_s.append(t1 - t0)
+            blendshape_s.append(t2 - t1)
+    muscle, base = np.percentile(engine_s, [50, 10]) * 1e3, np.percentile(blendshape_s, [50, 10]) * 1e3
+    return {"pairs": len(engine_s), "muscle_ms": float(muscle[0]), "blendshape_normals_ms": float(base[0]),
+            "ratio_muscle_to_blendshape_normals": float(muscle[0] / base[0]),
+            "muscle_p10_ms": float(muscle[1]), "blendshape_normals_p10_ms": float(base[1]),
+            "ratio_p10": float(muscle[1] / base[1])}
 
 
 def _blendshape_ms(head, min_time: float) -> tuple[float, float]:
@@ -111,7 +156,7 @@ def _figures(head, min_time: float) -> tuple[dict, object]:
             "held_ms": held, "ratio_held_to_blendshape_normals": held / base_normals,
             "held_gaze_ms": held_gaze, "ratio_held_gaze_to_blendshape_normals": held_gaze / base_normals,
             "threaded_ms": threaded if threaded is not None else "skipped (one thread, or under 17k vertices)",
-            "threads": threads, "parts": parts,
+            "threads": threads, "alternated": _alternated(engine, head, min_time), "parts": parts,
             **({"ratio_threaded_to_blendshape_normals": threaded / base_normals} if threaded else {})}, engine
 
 
