@@ -1,6 +1,6 @@
 """Compiled per-frame loops for the engine's hot path: muscle pulls, surface offsets,
-weighted rotations (jaw, lids), the rigid head pose, eyeballs, vertex normals and the
-skin's compression with its bulges.
+weighted rotations (jaw, lids), the head pose, eyes (ball, seam, lids in one call),
+vertex normals and the skin's compression with its bulges.
 
 The Waters formulas live in faces_core.engine.muscles (vectorised numpy, tested against the
 per-vertex reference). This module evaluates the same formulas vertex by vertex in
@@ -12,9 +12,14 @@ compiled pull only where they agree (it falls back to the numpy kernel otherwise
 everywhere when numba is not installed: `AVAILABLE` is then False). A fallback is never
 silent: the first time a muscle's compiled pull disagrees, or an engine is built without
 numba, a CompiledFallbackWarning says which muscle and by how much.
+
+Where the formulas call arccos, cosine and sine, the loops use series and polynomials
+fitted once (acos_near, cos_sin, angular_fall_off), each within 1e-13 of the function
+it stands for (tests/faces_core/engine/test_engine_fast_path.py; docs/engine-speed.md).
 """
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 
@@ -42,23 +47,87 @@ except ImportError:  # the engine then uses the numpy kernels of faces_core.engi
 HALF_PI = math.pi / 2.0
 LINEAR, SPHINCTER, SHEET = 0, 1, 2
 AGREEMENT = 1e-9  # head units: largest difference from the numpy kernel accepted
+PARAMETERS = 20   # numbers per muscle in a compiled pull's parameter row
 
 
 # cos(x pi/2) for |x| <= 1 by its Taylor series in (x pi/2)^2 to the 18th power: the first
 # term left out is below 4e-15, so this is cos to double precision, at a tenth of the cost
-# of math.cos (the muscle zones call it two or three times per moving vertex).
+# of math.cos (the muscle zones call it two or three times per moving vertex). It is
+# summed by Estrin's scheme (pairs of terms, then pairs of pairs) rather than Horner's, so
+# the multiplications do not wait one on the next: about twice as fast again, and equal to
+# Horner's sum to within a few units in the last place.
 COS_TAYLOR = np.array([(-1.0) ** k / math.factorial(2 * k) for k in range(10)])
+_C0, _C1, _C2, _C3, _C4, _C5, _C6, _C7, _C8, _C9 = (float(c) for c in COS_TAYLOR)
+
+
+def _acos_series(degree: int = 12) -> np.ndarray:
+    """Power-series coefficients in w of asin(sqrt(w)) / sqrt(w) for w in [0, 1/4]: a
+    Chebyshev fit, to about 7e-16 (fitted once at import, from numpy alone)."""
+    from numpy.polynomial import Chebyshev, Polynomial
+
+    k = np.arange(200)
+    w = 0.125 * (1.0 + np.cos(np.pi * (k + 0.5) / len(k)))
+    y = np.sqrt(w)
+    fit = Chebyshev.fit(w, np.arcsin(y) / y, degree, domain=[0.0, 0.25])
+    return fit.convert(kind=Polynomial, domain=[-1.0, 1.0], window=[-1.0, 1.0]).coef
+
+
+# acos(c) = 2 asin(y), y = sqrt((1 - c) / 2): for c >= 1/2 (angles to 60 degrees, where
+# every linear muscle's cone lies) a polynomial in y^2, 5 to 8 times cheaper than math.acos
+# and within 1e-15 of it (faces_core.engine.compiled.acos_near); math.acos beyond.
+_A = _acos_series()
+_A0, _A1, _A2, _A3, _A4, _A5, _A6, _A7, _A8, _A9, _A10, _A11, _A12 = (float(c) for c in _A)
+
+
+# sin t likewise: t times a series in t^2 to the 19th power of t (first term left out
+# below 3e-16 for |t| <= pi/2).
+SIN_TAYLOR = np.array([(-1.0) ** k / math.factorial(2 * k + 1) for k in range(10)])
+_S0, _S1, _S2, _S3, _S4, _S5, _S6, _S7, _S8, _S9 = (float(c) for c in SIN_TAYLOR)
+
+
+@njit(cache=True)
+def _cos_small(t: float) -> float:
+    """cos t for |t| <= pi/2, to about 4e-15."""
+    z = t * t
+    z2 = z * z
+    z4 = z2 * z2
+    low = (_C0 + _C1 * z) + (_C2 + _C3 * z) * z2
+    high = (_C4 + _C5 * z) + (_C6 + _C7 * z) * z2
+    return low + high * z4 + (_C8 + _C9 * z) * (z4 * z4)
 
 
 @njit(cache=True)
 def _cos_half_pi(x: float) -> float:
     """cos(x pi/2) for x in [-1, 1], to about 4e-15."""
-    t = x * HALF_PI
+    return _cos_small(x * HALF_PI)
+
+
+@njit(cache=True)
+def cos_sin(t: float) -> tuple[float, float]:
+    """(cos t, sin t): by the series for |t| <= pi/2 (a jaw's or a lid's turn), within
+    4e-15 of math.cos and math.sin and several times cheaper; by those beyond."""
+    if abs(t) > HALF_PI:
+        return math.cos(t), math.sin(t)
     z = t * t
-    s = COS_TAYLOR[9]
-    for k in range(8, -1, -1):
-        s = s * z + COS_TAYLOR[k]
-    return s
+    z2 = z * z
+    z4 = z2 * z2
+    low = (_S0 + _S1 * z) + (_S2 + _S3 * z) * z2
+    high = (_S4 + _S5 * z) + (_S6 + _S7 * z) * z2
+    return _cos_small(t), t * (low + high * z4 + (_S8 + _S9 * z) * (z4 * z4))
+
+
+@njit(cache=True)
+def acos_near(c: float) -> float:
+    """acos(c) for c in [-1, 1]; by the polynomial for c >= 1/2, to about 1e-15."""
+    if c < 0.5:
+        return math.acos(c)
+    w = 0.5 * (1.0 - c)
+    w2 = w * w
+    w4 = w2 * w2
+    w8 = w4 * w4
+    low = (_A0 + _A1 * w) + (_A2 + _A3 * w) * w2 + ((_A4 + _A5 * w) + (_A6 + _A7 * w) * w2) * w4
+    high = (_A8 + _A9 * w) + (_A10 + _A11 * w) * w2 + _A12 * w4
+    return 2.0 * math.sqrt(w) * (low + high * w8)
 
 
 @njit(cache=True)
@@ -103,7 +172,8 @@ def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: 
         rx = pos[j, 0] - o[0]
         ry = pos[j, 1] - o[1]
         rz = pos[j, 2] - o[2]
-        if kind == LINEAR:          # prm: omega (rad), rs, rf, cos(omega)
+        if kind == LINEAR:          # prm: omega (rad), rs, rf, cos(omega), 1/omega, 1/rs, 1/(rf - rs),
+            # 1/(1 - cos omega), 1 where the angular fall-off is a polynomial, its coefficients
             d2 = rx * rx + ry * ry + rz * rz
             if d2 > prm[2] * prm[2] or d2 <= 1e-24:
                 continue
@@ -111,17 +181,28 @@ def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: 
             cosmu = (rx * a[0] + ry * a[1] + rz * a[2]) / dist
             if cosmu < prm[3] or dist > prm[2]:
                 continue
-            mu = math.acos(min(max(cosmu, -1.0), 1.0))
-            if mu > prm[0]:
-                continue
-            angular = _fall_off(mu / prm[0])
-            if dist <= prm[1]:
-                radial = _cos_half_pi(1.0 - dist / prm[1])
+            if prm[8] > 0.0:        # cos(mu / omega pi/2) as a polynomial in (1 - cos mu) / (1 - cos omega)
+                u = (1.0 - cosmu) * prm[7]
+                if u > 1.0:
+                    continue
+                u2 = u * u
+                u4 = u2 * u2
+                angular = ((prm[9] + prm[10] * u) + (prm[11] + prm[12] * u) * u2
+                           + ((prm[13] + prm[14] * u) + (prm[15] + prm[16] * u) * u2) * u4
+                           + ((prm[17] + prm[18] * u) + prm[19] * u2) * (u4 * u4))
             else:
-                radial = _fall_off((dist - prm[1]) / (prm[2] - prm[1]))
+                mu = acos_near(min(max(cosmu, -1.0), 1.0))
+                if mu > prm[0]:
+                    continue
+                angular = _fall_off(mu * prm[4])
+            if dist <= prm[1]:
+                radial = _cos_half_pi(1.0 - dist * prm[5])
+            else:
+                radial = _fall_off((dist - prm[1]) * prm[6])
             s = -frac * angular * radial * factor[i]
             _emit(pos, out, i, j, direct, s * rx, s * ry, s * rz)
-        elif kind == SPHINCTER:     # a, b: in-plane axes; n: normal; prm: lx, ly, depth, hole (0 = none)
+        elif kind == SPHINCTER:     # a, b: in-plane axes; n: normal; prm: lx, ly, depth, hole (0 = none),
+                                    # 1/(lx ly), 1/depth, 1/hole
             x = rx * a[0] + ry * a[1] + rz * a[2]
             y = rx * b[0] + ry * b[1] + rz * b[2]
             lx, ly = prm[0], prm[1]
@@ -129,20 +210,21 @@ def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: 
             lxly = lx * ly
             if q >= lxly * lxly:
                 continue
-            rho = math.sqrt(q) / lxly
+            rho = math.sqrt(q) * prm[4]
             f = 1.0 - rho
             if f <= 0.0:
                 continue
             if prm[2] > 0.0:
-                z = abs(rx * n[0] + ry * n[1] + rz * n[2]) / prm[2]
+                z = abs(rx * n[0] + ry * n[1] + rz * n[2]) * prm[5]
                 if z >= 1.0:
                     continue
                 f *= _cos_half_pi(z)
             if prm[3] > 0.0:
-                f *= 1.0 - _fall_off(max(rho / prm[3] - 1.0, 0.0))
+                f *= 1.0 - _fall_off(max(rho * prm[6] - 1.0, 0.0))
             s = -frac * f * factor[i]
             _emit(pos, out, i, j, direct, s * rx, s * ry, s * rz)
-        else:                       # sheet; a: u, b: lateral, n: u x lateral; prm: rf, width, ext, has_lateral, depth
+        else:                       # sheet; a: u, b: lateral, n: u x lateral; prm: rf, width, ext, has_lateral, depth,
+                                    # 1/rf, 1/width, 1/ext, 1/depth
             rf, width, ext = prm[0], prm[1], prm[2]
             along = rx * a[0] + ry * a[1] + rz * a[2]
             if along <= 0.0 or along > rf + ext:
@@ -160,14 +242,14 @@ def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: 
                 if side > width:
                     continue
             if along <= rf:
-                fall = _cos_half_pi(1.0 - along / rf)
+                fall = _cos_half_pi(1.0 - along * prm[5])
             elif ext > 0.0:
-                fall = _fall_off((along - rf) / ext)
+                fall = _fall_off((along - rf) * prm[7])
             else:
                 fall = 0.0
-            band = _fall_off(side / width)
+            band = _fall_off(side * prm[6])
             if prm[3] > 0.0 and prm[4] > 0.0:
-                band *= _fall_off(abs(rx * n[0] + ry * n[1] + rz * n[2]) / prm[4])
+                band *= _fall_off(abs(rx * n[0] + ry * n[1] + rz * n[2]) * prm[8])
             s = -frac * fall * band * along * factor[i]
             _emit(pos, out, i, j, direct, s * a[0], s * a[1], s * a[2])
 
@@ -281,8 +363,22 @@ def rotate_weighted_into(pos: np.ndarray, idx: np.ndarray, pivot: np.ndarray, ax
     for i in range(idx.shape[0]):
         j = idx[i]
         vx, vy, vz = pos[j, 0] - pivot[0], pos[j, 1] - pivot[1], pos[j, 2] - pivot[2]
-        c = math.cos(angles[i])
-        s = math.sin(angles[i])
+        c, s = cos_sin(angles[i])
+        d = (kx * vx + ky * vy + kz * vz) * (1.0 - c)
+        pos[j, 0] = pivot[0] + vx * c + (ky * vz - kz * vy) * s + kx * d
+        pos[j, 1] = pivot[1] + vy * c + (kz * vx - kx * vz) * s + ky * d
+        pos[j, 2] = pivot[2] + vz * c + (kx * vy - ky * vx) * s + kz * d
+
+
+@njit(cache=True)
+def rotate_scaled_into(pos: np.ndarray, idx: np.ndarray, pivot: np.ndarray, axis: np.ndarray,
+                       weights: np.ndarray, scale: float) -> None:
+    """rotate_weighted_into with the angles scale * weights, without making them."""
+    kx, ky, kz = axis[0], axis[1], axis[2]
+    for i in range(idx.shape[0]):
+        j = idx[i]
+        vx, vy, vz = pos[j, 0] - pivot[0], pos[j, 1] - pivot[1], pos[j, 2] - pivot[2]
+        c, s = cos_sin(scale * weights[i])
         d = (kx * vx + ky * vy + kz * vz) * (1.0 - c)
         pos[j, 0] = pivot[0] + vx * c + (ky * vz - kz * vy) * s + kx * d
         pos[j, 1] = pivot[1] + vy * c + (kz * vx - kx * vz) * s + ky * d
@@ -349,13 +445,51 @@ def hold_seam_into(pos: np.ndarray, center: np.ndarray, skin: np.ndarray, skin_r
 
 
 @njit(cache=True)
-def rigid_into(pos: np.ndarray, r: np.ndarray, offset: np.ndarray) -> None:
-    """pos = pos @ r.T + offset for every vertex, in place."""
+def pose_into(pos: np.ndarray, kind: np.ndarray, weight: np.ndarray, r: np.ndarray, offset: np.ndarray,
+              pivot: np.ndarray, axis: np.ndarray, angle: float, shift: np.ndarray) -> None:
+    """faces_core.engine.pose.HeadPose.apply in one pass, in place: vertices of kind 1 turned
+    by r and moved by offset (the head), of kind 2 turned about (pivot, unit axis) by
+    angle times their weight and shifted by that share of shift (the neck), of kind 0 kept."""
+    kx, ky, kz = axis[0], axis[1], axis[2]
     for j in range(pos.shape[0]):
         x, y, z = pos[j, 0], pos[j, 1], pos[j, 2]
-        pos[j, 0] = r[0, 0] * x + r[0, 1] * y + r[0, 2] * z + offset[0]
-        pos[j, 1] = r[1, 0] * x + r[1, 1] * y + r[1, 2] * z + offset[1]
-        pos[j, 2] = r[2, 0] * x + r[2, 1] * y + r[2, 2] * z + offset[2]
+        if kind[j] == 1:
+            pos[j, 0] = r[0, 0] * x + r[0, 1] * y + r[0, 2] * z + offset[0]
+            pos[j, 1] = r[1, 0] * x + r[1, 1] * y + r[1, 2] * z + offset[1]
+            pos[j, 2] = r[2, 0] * x + r[2, 1] * y + r[2, 2] * z + offset[2]
+        elif kind[j] == 2:
+            w = weight[j]
+            if angle != 0.0:
+                vx, vy, vz = x - pivot[0], y - pivot[1], z - pivot[2]
+                c, s = cos_sin(angle * w)
+                d = (kx * vx + ky * vy + kz * vz) * (1.0 - c)
+                x = pivot[0] + vx * c + (ky * vz - kz * vy) * s + kx * d
+                y = pivot[1] + vy * c + (kz * vx - kx * vz) * s + ky * d
+                z = pivot[2] + vz * c + (kx * vy - ky * vx) * s + kz * d
+            pos[j, 0] = x + w * shift[0]
+            pos[j, 1] = y + w * shift[1]
+            pos[j, 2] = z + w * shift[2]
+
+
+@njit(cache=True)
+def eye_into(pos: np.ndarray, ball: np.ndarray, local: np.ndarray, iris: np.ndarray, rho: np.ndarray,
+             theta: np.ndarray, radial: np.ndarray, axis: np.ndarray, theta_pupil: float, theta_iris: float,
+             edge: float, r: np.ndarray, center: np.ndarray, seam: tuple, upper: np.ndarray,
+             upper_weights: np.ndarray, up: float, lower: np.ndarray, lower_weights: np.ndarray,
+             low: float, x_axis: np.ndarray) -> None:
+    """faces_core.engine.eyes.Eye.apply after its angles, in one call: the eyeball placed,
+    the seam held (`seam`: the arguments of hold_seam_into after pos, or an empty skin),
+    then the upper lid turned down by `up` and the lower one up by `low` (each vertex by
+    its closing weight) about the x axis through the centre."""
+    place_eyeball_into(pos, ball, local, iris, rho, theta, radial, axis, theta_pupil, theta_iris, edge, r,
+                       center)
+    if seam[1].shape[0]:
+        hold_seam_into(pos, seam[0], seam[1], seam[2], seam[3], seam[4], seam[5], seam[6], seam[7], seam[8],
+                       seam[9], seam[10])
+    if up != 0.0:
+        rotate_scaled_into(pos, upper, center, x_axis, upper_weights, up)
+    if low != 0.0:
+        rotate_scaled_into(pos, lower, center, x_axis, lower_weights, -low)
 
 
 @njit(cache=True)
@@ -424,6 +558,42 @@ def vertex_normals_into(pos: np.ndarray, tri: np.ndarray, out: np.ndarray) -> No
             out[v, 2] /= length
 
 
+ANGULAR_DEGREE = 10      # of the linear muscles' angular fall-off as a polynomial
+ANGULAR_AGREEMENT = 1e-13  # largest difference from cos(mu / omega pi/2) accepted for it
+
+
+@functools.lru_cache(maxsize=256)
+def angular_fall_off(omega: float) -> np.ndarray | None:
+    """Power-series coefficients in u = (1 - cos mu) / (1 - cos omega) of a linear
+    muscle's angular fall-off cos(mu / omega pi/2), mu = acos(cos mu) in [0, omega]: one
+    polynomial instead of an arccos and a cosine per vertex. The fall-off is a smooth
+    function of cos mu (mu^2 is one, and the cosine is a series in mu^2), so a Chebyshev fit
+    of degree 10 matches it to about 3e-15; checked here on a fine grid, and None (the
+    arccos way) if it does not match to ANGULAR_AGREEMENT or the cone is wider than
+    90 degrees."""
+    from numpy.polynomial import Chebyshev, Polynomial
+
+    if not 0.0 < omega <= HALF_PI:
+        return None
+    span = 1.0 - math.cos(omega)
+    k = np.arange(400)
+    u = 0.5 * (1.0 + np.cos(np.pi * (k + 0.5) / len(k)))
+    exact = np.cos(np.arccos(1.0 - u * span) / omega * HALF_PI)
+    fit = Chebyshev.fit(u, exact, ANGULAR_DEGREE, domain=[0.0, 1.0])
+    coefficients = np.zeros(ANGULAR_DEGREE + 1)   # (convert may drop a last coefficient of 0)
+    converted = fit.convert(kind=Polynomial, domain=[-1.0, 1.0], window=[-1.0, 1.0]).coef
+    coefficients[:len(converted)] = converted
+    grid = np.linspace(0.0, 1.0, 20001)
+    fitted = np.polynomial.polynomial.polyval(grid, coefficients)
+    worst = np.abs(fitted - np.cos(np.arccos(1.0 - grid * span) / omega * HALF_PI)).max()
+    return coefficients if worst <= ANGULAR_AGREEMENT else None
+
+
+def _inverse(value: float) -> float:
+    """1 / value, or 0 for a parameter that is 0 (not used then)."""
+    return 1.0 / value if value != 0.0 else 0.0
+
+
 class CompiledPull:
     """One muscle's constants laid out for the compiled pull."""
 
@@ -439,14 +609,24 @@ class CompiledPull:
             omega = math.radians(float(prm["omega"]))
             # cos(omega) a hair below its value, so the cheap cone test never rejects a
             # vertex the exact test mu <= omega keeps (the pull there is 0 anyway)
-            self.prm = np.array([omega, float(prm["rs"]), float(prm["rf"]), math.cos(omega) - 1e-12, 0.0])
+            rs, rf = float(prm["rs"]), float(prm["rf"])
+            # with the reciprocals the pull multiplies by instead of dividing
+            angular = angular_fall_off(omega)
+            self.prm = np.array([omega, rs, rf, math.cos(omega) - 1e-12, 1.0 / omega, 1.0 / rs,
+                                 1.0 / (rf - rs) if rf > rs else math.inf,
+                                 1.0 / (1.0 - math.cos(omega)) if angular is not None else 0.0,
+                                 1.0 if angular is not None else 0.0,
+                                 *(angular if angular is not None else np.zeros(ANGULAR_DEGREE + 1))])
             self.c = float(prm["c"])
         elif muscle.kind == "sphincter":
             self.kind = SPHINCTER
             self.a, self.b, self.n = (np.ascontiguousarray(v, dtype=np.float64) for v in sphincter_frame(muscle))
             depth, hole = prm.get("depth"), prm.get("hole")
-            self.prm = np.array([float(prm["lx"]), float(prm["ly"]), float(depth) if depth is not None else 0.0,
-                                 float(hole) if hole is not None else 0.0, 0.0])
+            lx, ly = float(prm["lx"]), float(prm["ly"])
+            depth = float(depth) if depth is not None else 0.0
+            hole = float(hole) if hole is not None else 0.0
+            self.prm = np.zeros(PARAMETERS)
+            self.prm[:7] = (lx, ly, depth, hole, 1.0 / (lx * ly), _inverse(depth), _inverse(hole))
             self.c = None
         else:
             self.kind = SHEET
@@ -457,8 +637,11 @@ class CompiledPull:
             self.b = np.ascontiguousarray(lateral, dtype=np.float64) if has_lateral else zero
             self.n = np.cross(u, lateral) if has_lateral else zero
             depth = prm.get("depth")
-            self.prm = np.array([rf, float(prm["width"]), float(prm["xt"]) * rf, 1.0 if has_lateral else 0.0,
-                                 float(depth) if depth is not None else 0.0])
+            width, ext = float(prm["width"]), float(prm["xt"]) * rf
+            depth = float(depth) if depth is not None else 0.0
+            self.prm = np.zeros(PARAMETERS)
+            self.prm[:9] = (rf, width, ext, 1.0 if has_lateral else 0.0, depth, 1.0 / rf, 1.0 / width,
+                            _inverse(ext), _inverse(depth))
             self.c = float(prm.get("c", 1.0))
 
     def fraction(self, tension: float, elasticity: float) -> float:
@@ -573,11 +756,15 @@ class CompiledStage:
         self.a = np.array([pull.a for pull in pulls]).reshape(-1, 3)
         self.b = np.array([pull.b for pull in pulls]).reshape(-1, 3)
         self.n = np.array([pull.n for pull in pulls]).reshape(-1, 3)
-        self.prm = np.array([pull.prm for pull in pulls]).reshape(-1, 5)
+        self.prm = np.array([pull.prm for pull in pulls]).reshape(-1, PARAMETERS)
         self.k = np.array([float(pull.muscle.params["k"]) for pull in pulls])
         self.c = np.array([pull.c if pull.c is not None else 1.0 for pull in pulls])
         self.steps = np.concatenate([[0], np.cumsum([len(step) for step in steps])]).astype(np.int64)
         self.scratch = np.zeros((len(self.idx), 3))
+        # (step, the fractions of the muscles before it, positions after them) of a frame
+        # from rest, and the last such frame's fractions
+        self._kept: tuple[int, np.ndarray, np.ndarray] | None = None
+        self._last_fracs: np.ndarray | None = None
         self.threads = 1
         self.use_threads(threads)
 
@@ -588,16 +775,50 @@ class CompiledStage:
         wanted = max(1, min(int(threads), get_num_threads()))
         self.threads = wanted if AVAILABLE and len(self.idx) >= THREADED_STAGE else 1
 
-    def apply(self, pos: np.ndarray, tensions: np.ndarray, elasticity: float) -> None:
-        """Contract every muscle at its tension (tensions in the head's muscle order), in place."""
+    def apply(self, pos: np.ndarray, tensions: np.ndarray, elasticity: float, from_rest: bool = False) -> None:
+        """Contract every muscle at its tension (tensions in the head's muscle order), in place.
+
+        With `from_rest` (pos is the rest shape, as in every frame of the engine) the steps
+        from the first whose pulls equal the last frame's need not run again: each muscle
+        pulls from what the ones before it moved, so the positions after the steps that
+        did not change are kept (where the last frame's first change was: a live source
+        changes the same few actions frame after frame) and the next frame whose earlier
+        steps are the same starts there, the same numbers bit for bit. A frame in which
+        every muscle changes keeps nothing.
+        """
         k = np.maximum(tensions[self.order], 0.0) * self.k * float(elasticity)
         fracs = np.minimum(k * self.c, 1.0)
+        last_step = len(self.steps) - 1
+        if not from_rest:
+            self._run(pos, fracs, 0, last_step)
+            return
+        start = 0
+        kept = self._kept
+        if kept is not None and np.array_equal(fracs[:self.steps[kept[0]]], kept[1]):
+            np.copyto(pos, kept[2])
+            start = kept[0]
+        last, self._last_fracs = self._last_fracs, fracs
+        changed = np.flatnonzero(fracs != last) if last is not None else np.zeros(1, dtype=np.int64)
+        first = int(np.searchsorted(self.steps, changed[0], side="right")) - 1 if len(changed) else last_step
+        if start < first:            # run to the first change, keep the positions there, run the rest
+            self._run(pos, fracs, start, first)
+            buffer = kept[2] if kept is not None else np.empty_like(pos)
+            np.copyto(buffer, pos)
+            self._kept = (first, fracs[:self.steps[first]].copy(), buffer)
+            start = first
+        self._run(pos, fracs, start, last_step)
+
+    def _run(self, pos: np.ndarray, fracs: np.ndarray, first: int, last: int) -> None:
+        """Steps first..last-1 (the members self.steps[first]:self.steps[last]), in place."""
+        if first >= last:
+            return
+        steps = self.steps[first:last + 1]
         if self.threads > 1:
             muscle_stage_threaded(pos, self.kinds, self.starts, self.shared, self.idx, self.factor, self.origins,
-                                  self.a, self.b, self.n, self.prm, fracs, self.steps, self.scratch, self.threads)
+                                  self.a, self.b, self.n, self.prm, fracs, steps, self.scratch, self.threads)
             return
         muscle_stage(pos, self.kinds, self.starts, self.shared, self.idx, self.factor, self.origins, self.a, self.b,
-                     self.n, self.prm, fracs, self.steps, self.scratch)
+                     self.n, self.prm, fracs, steps, self.scratch)
 
 
 def _shared_last(step: list[tuple[int, CompiledPull, np.ndarray, np.ndarray]]

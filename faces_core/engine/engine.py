@@ -103,8 +103,12 @@ class Engine:
         self._rest32 = np.ascontiguousarray(head.positions, dtype=np.float32)
         self._work = self._rest.copy()
         # ((intensities as bytes, elasticity, muscle set-up), positions after the soft
-        # tissue, compression) of the last frame
+        # tissue and jaw, compression) of the last intensities that came twice running
         self._held: tuple[tuple, np.ndarray, np.ndarray] | None = None
+        # (key, positions, normals, compression) of the last frame evaluated
+        self._last_frame: tuple[tuple, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._last_key: tuple | None = None        # of the last frame, kept or not
+        self._last_soft_key: tuple | None = None   # of the last soft tissue, kept or not
         self._normals = SurfaceNormals(head.triangles, head.vertex_count)
         self._rest_normals = self._normals.compute(self._rest32)
         self._resolved: dict[str, list[tuple[int, tuple[int, ...], float]]] = {}
@@ -311,10 +315,9 @@ class Engine:
             return self._intensities_checked(values)
         if not np.isfinite(v).all():
             return self._intensities_checked(values)
-        np.clip(v, 0.0, 1.0, out=v)
+        _clip_unit(v)
         out = (v @ matrix).reshape(2, len(self.codes))
-        np.clip(out, 0.0, 1.0, out=out)
-        return out
+        return _clip_unit(out)
 
     def _forget_stale_drives(self) -> None:
         """Drop the drive matrices and resolved names made from another library (one put in
@@ -373,12 +376,15 @@ class Engine:
         return np.minimum(tension, self._cap, out=tension)
 
     # ----------------------------------------------------------------- frames
-    def _contract_muscles(self, pos: np.ndarray, tension: np.ndarray) -> None:
-        """Every muscle at its tension, in the head's order, from the current positions."""
+    def _contract_muscles(self, pos: np.ndarray, tension: np.ndarray, from_rest: bool = False) -> None:
+        """Every muscle at its tension, in the head's order, from the current positions
+        (`from_rest`: they are the rest shape, and a compiled stage that is the whole pass
+        may start after the steps that did not change since the last such call)."""
         elasticity = self.head.elasticity
+        whole = len(self._segments) == 1
         for segment in self._segments:
             if isinstance(segment, CompiledStage):
-                segment.apply(pos, tension, elasticity)
+                segment.apply(pos, tension, elasticity, from_rest=from_rest and whole)
                 continue
             pulls = []                     # a pair's pulls, all from the same positions
             for member in segment:
@@ -399,21 +405,24 @@ class Engine:
                     pos[idx] += offset
 
     def _soft_tissue(self, pos: np.ndarray, level: np.ndarray) -> np.ndarray:
-        """Muscles, surface drives, compression and bulges of `level` into pos; returns the
-        compression (a new array).
+        """Muscles, surface drives, compression and bulges, then the jaw, of `level` into
+        pos; returns the compression (a new array).
 
         They depend on the intensities alone, and a held expression (a performer keeping a
-        smile, a take's plateau) repeats them frame after frame: the last frame's result is
-        kept, and the same intensities again copy it back, the same numbers bit for bit.
-        The jaw, eyes and pose, which also follow the gaze and pupil, always run.
+        smile, a take's plateau) repeats them frame after frame: once a frame's intensities
+        equal the last frame's, its result is kept, and the same intensities again copy it
+        back, the same numbers bit for bit (frames whose intensities change keep nothing,
+        so they pay no copy). The eyes and pose, which also follow the gaze and pupil,
+        always run.
         """
         held = self._held
         key = (level.tobytes(), float(self.head.elasticity), id(self._segments))
+        repeated, self._last_soft_key = key == self._last_soft_key, key
         if held is not None and held[0] == key:
             np.copyto(pos, held[1])
             return held[2].copy()
         np.copyto(pos, self._rest)
-        self._contract_muscles(pos, self.tensions(level))
+        self._contract_muscles(pos, self.tensions(level), from_rest=True)
         if compiled.AVAILABLE:
             compiled.add_zone_offsets(pos, self._zone_starts, self._zone_idx, self._zone_offsets,
                                       level[self._zone_side, self._zone_action])
@@ -426,6 +435,11 @@ class Engine:
         # piling up beside them; before the jaw and the pose, which turn parts of the head
         # rigidly, and the lids, which follow the skin over them.
         compression = self._compression.apply(pos)
+        either = np.maximum(level[0], level[1])   # drives of the whole head follow the stronger side
+        self.jaw.apply(pos, float((self._whole @ either)[0]), float(self._thrust @ either),
+                       float(self._sideways @ (level[0] - level[1])))
+        if not repeated:
+            return compression
         if held is None:
             held = (key, pos.copy(), compression.copy())
         else:
@@ -452,13 +466,16 @@ class Engine:
             return Frame(self._rest32.copy(), self._rest_normals.copy(),
                          np.zeros((self.head.vertex_count, 3), dtype=np.float32))
 
-        pos = self._work
-        either = np.maximum(level[0], level[1])   # drives of the whole head follow the stronger side
-        compression = self._soft_tissue(pos, level)
+        # The same intensities, gaze and pupil as the last frame (a paused show, a held
+        # pose with the eyes still): the same frame again, copied.
+        key = (level.tobytes(), targets, pupil, float(self.head.elasticity), id(self._segments))
+        last, repeated, self._last_key = self._last_frame, key == self._last_key, key
+        if last is not None and last[0] == key:
+            return Frame(last[1].copy(), last[2].copy(), last[3].copy())
 
-        whole = self._whole @ either
-        self.jaw.apply(pos, float(whole[0]), float(self._thrust @ either),
-                       float(self._sideways @ (level[0] - level[1])))
+        pos = self._work
+        compression = self._soft_tissue(pos, level)
+        whole = self._whole @ np.maximum(level[0], level[1])   # the whole head follows the stronger side
 
         outward = float(whole[1])
         rotation, shift = whole[2:5], whole[5:8]
@@ -475,7 +492,16 @@ class Engine:
 
         self.pose.apply(pos, rotation, shift)
         positions = pos.astype(np.float32)
-        return Frame(positions, self._normals.compute(positions), compression)
+        frame = Frame(positions, self._normals.compute(positions), compression)
+        if repeated:    # the same frame twice running: keep it for the next ones
+            self._last_frame = (key, positions.copy(), frame.normals.copy(), compression.copy())
+        return frame
+
+
+def _clip_unit(values: np.ndarray) -> np.ndarray:
+    """values clipped to [0, 1] in place (finite values; two ufuncs, cheaper than np.clip)."""
+    np.maximum(values, 0.0, out=values)
+    return np.minimum(values, 1.0, out=values)
 
 
 def _side_fade(x: np.ndarray, side: str) -> np.ndarray:

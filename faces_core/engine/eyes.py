@@ -206,7 +206,7 @@ class Eye:
 
     def pupil_angle(self, amount: float) -> float:
         """Angle of the pupil's edge from the eye's axis at dilation `amount` in [0, 1]."""
-        return self.theta_min + float(np.clip(amount, 0.0, 1.0)) * (self.theta_max - self.theta_min)
+        return self.theta_min + min(max(float(amount), 0.0), 1.0) * (self.theta_max - self.theta_min)
 
     def _dilated(self, edge: float) -> np.ndarray:
         """The eyeball in its own frame with the pupil's edge at angle `edge`."""
@@ -353,8 +353,8 @@ class Eye:
     def lid_angles(self, upper: float, lower: float, beta: float) -> tuple[float, float]:
         """Closing rotations (upper down, lower up; radians) for amounts and eye pitch."""
         s = eye_settings()
-        upper = float(np.clip(upper, -s.max_lid_raise, 1.0))
-        lower = float(np.clip(lower, -1.0, 1.0))
+        upper = min(max(float(upper), -s.max_lid_raise), 1.0)   # plain floats: a frame calls this twice
+        lower = min(max(float(lower), -1.0), 1.0)
         follow = 1.0 - max(upper, 0.0)
         up = upper * self.upper.close - s.upper_lid_follow * beta * follow
         low = lower * self.lower.close + s.lower_lid_follow * beta * follow
@@ -378,12 +378,17 @@ class Eye:
         edge = self.pupil_angle(pupil)
         rotation = eye_rotation(alpha, beta)
         if compiled.AVAILABLE and positions.dtype == np.float64 and positions.flags.c_contiguous:
-            compiled.place_eyeball_into(positions, self.ball, self.ball_local, self.iris_sel, self.rho,
-                                        self.theta, self.radial, self.axis, self.theta_pupil,
-                                        self.theta_iris, edge, rotation, self.center)
-        else:
-            positions[self.ball] = self._dilated(edge) @ rotation.T + self.center
-
+            up, low = self.lid_angles(upper, lower, beta)
+            seam = (self.center, self.seam_skin, self.seam_skin_rest, self.seam_band, self.seam_band_cols,
+                    self.seam_band_weights, self.seam_skin_floor, self.seam_lids, self.seam_near,
+                    self.seam_near_weight, self.seam_lid_radius)
+            # the same steps as below, in one compiled call
+            compiled.eye_into(positions, self.ball, self.ball_local, self.iris_sel, self.rho, self.theta,
+                              self.radial, self.axis, self.theta_pupil, self.theta_iris, edge, rotation,
+                              self.center, seam, self.upper.indices, self.upper.weights, float(up),
+                              self.lower.indices, self.lower.weights, float(low), _X_AXIS)
+            return
+        positions[self.ball] = self._dilated(edge) @ rotation.T + self.center
         self._hold_seam(positions)
         up, low = self.lid_angles(upper, lower, beta)
         if up:

@@ -8,6 +8,8 @@ tilts about the anchor neck_pivot, each vertex by its `neck` weight: the lower n
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from faces_core.engine import compiled
@@ -74,7 +76,11 @@ class Jaw:
         if not len(self.indices):
             return
         if opening != 0.0:
-            rotate_in_place(positions, self.indices, self.pivot, self.axis, opening * self.weights)
+            if compiled.AVAILABLE and positions.dtype == np.float64 and positions.flags.c_contiguous:
+                # the same angles, opening * weight, made vertex by vertex
+                compiled.rotate_scaled_into(positions, self.indices, self.pivot, self.axis, self.weights, opening)
+            else:
+                rotate_in_place(positions, self.indices, self.pivot, self.axis, opening * self.weights)
         for amount, offsets in ((thrust, self._thrust), (sideways, self._sideways)):
             if amount == 0.0:
                 continue
@@ -93,6 +99,12 @@ class HeadPose:
         self.fixed = np.flatnonzero(w <= 0.0)              # the lower neck row
         self.bending = np.flatnonzero((w > 0.0) & (w < 1.0))
         self.bending_weights = w[self.bending]
+        # per vertex for the compiled pose: 0 kept, 1 rigid, 2 bending (by its weight)
+        self._kind = np.ones(len(w), dtype=np.int8)
+        self._kind[self.fixed] = 0
+        self._kind[self.bending] = 2
+        self._weight = np.ascontiguousarray(w)
+        self._last_rotation: tuple[bytes, np.ndarray] = (b"", np.eye(3))   # a frame asks up to three times
 
     @staticmethod
     def rotation(rotation_vector: np.ndarray) -> np.ndarray:
@@ -102,24 +114,38 @@ class HeadPose:
             return np.eye(3)
         return rotation_matrix(rotation_vector / angle, angle)
 
+    def _rotation(self, rotation_vector: np.ndarray) -> np.ndarray:
+        """rotation(), remembered for the last rotation vector (both eyes' targets and the
+        pose of one frame use the same one)."""
+        key = np.asarray(rotation_vector, dtype=np.float64).tobytes()
+        if self._last_rotation[0] != key:
+            self._last_rotation = (key, self.rotation(rotation_vector))
+        return self._last_rotation[1]
+
     def to_head(self, point: np.ndarray, rotation_vector: np.ndarray, shift: np.ndarray) -> np.ndarray:
         """A world point expressed in the posed head's rest frame (for gaze targets)."""
-        r = self.rotation(rotation_vector)
+        r = self._rotation(rotation_vector)
         return r.T @ (np.asarray(point, dtype=np.float64) - self.pivot - shift) + self.pivot
 
     def apply(self, positions: np.ndarray, rotation_vector: np.ndarray, shift: np.ndarray) -> None:
         """Pose the head in place: rotation (axis * angle) about the pivot, then shift."""
-        angle = float(np.linalg.norm(rotation_vector))
-        if angle < 1e-12 and not np.any(shift):
+        rotation_vector = np.asarray(rotation_vector, dtype=np.float64)
+        shift = np.asarray(shift, dtype=np.float64)
+        angle = math.sqrt(float(rotation_vector @ rotation_vector))   # its norm, as np.linalg.norm makes it
+        if angle < 1e-12 and not shift.any():
+            return
+        r = self._rotation(rotation_vector)
+        offset = self.pivot - r @ self.pivot + shift
+        if compiled.AVAILABLE and positions.dtype == np.float64 and positions.flags.c_contiguous:
+            # one pass: the head turned rigidly, the neck bending by its weights, its lowest row kept
+            axis = rotation_vector / angle if angle >= 1e-12 else np.zeros(3)
+            compiled.pose_into(positions, self._kind, self._weight, np.ascontiguousarray(r), offset, self.pivot,
+                               np.ascontiguousarray(axis, dtype=np.float64), angle if angle >= 1e-12 else 0.0,
+                               np.ascontiguousarray(shift, dtype=np.float64))
             return
         fixed = positions[self.fixed]
         bending = positions[self.bending]
-        r = self.rotation(rotation_vector)
-        offset = self.pivot - r @ self.pivot + shift
-        if compiled.AVAILABLE and positions.dtype == np.float64 and positions.flags.c_contiguous:
-            compiled.rigid_into(positions, np.ascontiguousarray(r), offset)
-        else:
-            positions[:] = positions @ r.T + offset
+        positions[:] = positions @ r.T + offset
         if angle >= 1e-12 and len(self.bending):
             bending = rotate_weighted(bending, self.pivot, rotation_vector / angle, angle * self.bending_weights)
         positions[self.fixed] = fixed
