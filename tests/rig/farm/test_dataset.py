@@ -91,7 +91,7 @@ def read_shards(folder):
     return out
 
 
-def test_labels_agree_with_the_pixels(ray_cluster, tmp_path, offline_datasets):
+def test_labels_agree_with_the_pixels(ray_cluster, tmp_path):
     out = tmp_path / "ds"
     assert main(["dataset", "--out", str(out), "--count", "4", "--seed", "11", "--size", "256",
                  "--shard-size", "2", "--workers", "2", "--gaze"]) == 0
@@ -163,7 +163,7 @@ def test_a_killed_worker_loses_and_duplicates_no_sample(one_worker, tmp_path):
     assert files(tmp_path / "ds") == files(one_worker)
 
 
-def test_imagefolder_has_metadata_for_every_image(ray_cluster, tmp_path):
+def test_imagefolder_has_metadata_for_every_image(ray_cluster, tmp_path, offline_datasets):
     out = tmp_path / "hf"
     assert main(["dataset", "--out", str(out), "--count", "3", "--seed", "2", "--size", "64",
                  "--format", "imagefolder", "--shard-size", "2", "--workers", "2"]) == 0

@@ -3,6 +3,7 @@ each move's time went."""
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import shutil
 
 import pytest
@@ -16,7 +17,11 @@ pytestmark = pytest.mark.skipif(shutil.which("chromium") is None, reason="needs 
 def test_moves_under_load_report_their_breakdown_and_the_pages_own_counts():
     parser = argparse.ArgumentParser()
     studio.register(parser)
-    figures = studio.run(parser.parse_args(["--moves", "4", "--drag-seconds", "0.3", "--load", "1"]))
+    args = parser.parse_args(["--moves", "4", "--drag-seconds", "0.3", "--load", "1"])
+    # on a thread of its own: Playwright's sync API refuses a thread where another test's
+    # session browser already runs its event loop
+    with concurrent.futures.ThreadPoolExecutor(1) as pool:
+        figures = pool.submit(studio.run, args).result()
     assert figures["moves"] == 4 and figures["load"] == 1
     latency = figures["latency_ms"]
     assert 0 < latency["p50"] <= latency["p95"] <= latency["max"]
