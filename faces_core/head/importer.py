@@ -654,9 +654,15 @@ def _add_regions(face: _Face, cfg: dict[str, Any], groups: dict) -> None:
 
 
 def _jaw_and_neck_anchors(face: _Face, cfg: dict[str, Any], anchors: dict) -> None:
-    """Jaw pivots above and behind the jaw angles; the neck pivot in the neck under the
-    jaw when there is one, else below and behind the jaw pivots."""
+    """Jaw pivots at the jaw joints (landmarks jaw_joint_l/r, the skin in front of each
+    ear) set in under the skin and back towards the ear, else above and behind the jaw angles; the neck pivot in
+    the neck under the jaw when there is one, else below and behind the jaw pivots."""
     for s in SIDES:
+        if f"jaw_joint_{s}" in face.P:
+            inward = -float(cfg["joint_depth"]) * face.span * np.sign(face.P[f"jaw_joint_{s}"][0])
+            anchors[f"jaw_pivot_{s}"] = face.P[f"jaw_joint_{s}"] + np.array(
+                [inward, 0.0, -float(cfg["joint_back"]) * face.span])
+            continue
         anchors[f"jaw_pivot_{s}"] = face.P[f"jaw_angle_{s}"] + np.array(
             [0.0, float(cfg["pivot_up"]) * face.height, -float(cfg["pivot_back"]) * face.span])
     pivot = 0.5 * (anchors["jaw_pivot_l"] + anchors["jaw_pivot_r"])
@@ -665,6 +671,18 @@ def _jaw_and_neck_anchors(face: _Face, cfg: dict[str, Any], anchors: dict) -> No
         return
     anchors["neck_pivot"] = np.array([0.0, pivot[1] - float(cfg["neck_down"]) * face.height,
                                       pivot[2] - float(cfg["neck_back"]) * face.span])
+
+
+def _lower_lip_follow(face: _Face, inner: Opening, share: float) -> np.ndarray:
+    """The least share of the jaw's turn the lower lip follows (weight 'lip_lower_jaw',
+    read by faces_core.head.rigging.jaw_weights): the skin near the lips below the lip
+    line, between the corners. A jaw hinged at its joints swings its lower teeth on a long
+    radius, and a lip following only partly away from the midline would lag behind them
+    and cover them."""
+    u, h = inner.coords(face.p)
+    line = 0.5 * (inner.rim(u, "upper") + inner.rim(u, "lower"))
+    below = face.used & face.near["lips"] & (np.abs(u) <= 1.0) & (h < line)
+    return np.where(below, share, 0.0).astype(np.float32)
 
 
 def _still_middles(head: Head, cfg: dict[str, Any]) -> None:
@@ -879,6 +897,8 @@ def import_mesh(raw: np.ndarray, tris: np.ndarray, lm: dict[str, int], head_name
     _add_lips_and_mouth(face, inner, cfg, build, groups, own, report)
     if "mouth_inside" in groups:
         weights["mouth_jaw"] = mouth_jaw
+    if "jaw_joint_l" in P and "jaw_joint_r" in P:
+        weights["lip_lower_jaw"] = _lower_lip_follow(face, inner, float(cfg["jaw"]["lower_lip"]))
     _add_lashes(own, build, groups, weights, p, tris, cfg["lashes"])
     _add_regions(face, cfg, groups)
     _jaw_and_neck_anchors(face, cfg["anchors"], anchors)

@@ -295,6 +295,15 @@ def find_landmarks(arrays: dict[str, np.ndarray]) -> dict[str, int]:
         near = np.flatnonzero(skin & (np.abs(p[:, 1] - y) < 0.08 * span) & (np.abs(p[:, 2] - z) < 0.08 * span)
                               & (sign * p[:, 0] > 0))
         lm[f"jaw_angle_{s}"] = int(near[np.argmax(sign * p[near, 0])])
+        # the jaw's joint: the side of the face just in front of the ear (the skin furthest
+        # out at the height of the nose, its front edge the tragus), at the ear's mid height
+        side = skin & (p[:, 1] < eye_y) & (p[:, 1] > eye_y - span) & (sign * p[:, 0] > 0)
+        ids = np.flatnonzero(side)
+        ear = ids[sign * p[ids, 0] > (sign * p[ids, 0]).max() - 0.25 * span]
+        tragus = p[ear[np.argmax(p[ear, 2])]]
+        joint = np.array([tragus[0] - sign * 0.15 * span, float(p[ear, 1].mean()), tragus[2] + 0.15 * span])
+        cheek_side = ids[~np.isin(ids, ear)]
+        lm[f"jaw_joint_{s}"] = int(cheek_side[np.argmin(np.linalg.norm(p[cheek_side] - joint, axis=1))])
     lm["forehead_mid"] = front(band(eye_y + 0.7 * span, eye_y + 0.85 * span))
     top = midline[p[midline, 2] > centres["l"][2] - 0.3 * span]
     lm["forehead_top"] = int(top[np.argmax(p[top, 1])])

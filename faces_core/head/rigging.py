@@ -429,6 +429,10 @@ def jaw_weights(head: Head, params: dict[str, Any] | None = None) -> np.ndarray:
     w *= 1.0 - smoothstep(behind / (float(prm["behind_jaw"]) * units.span))
     # from the joints up is the skull, which never follows the mandible
     w *= 1.0 - smoothstep((p[:, 1] - pivot[1]) / (float(prm["above_joint"]) * units.span) + 1.0)
+    # a head hinged at its joints may ask its lower lip to follow more (weight
+    # 'lip_lower_jaw', from the import), so the lip keeps in front of the lower teeth
+    if "lip_lower_jaw" in head.weights:
+        w = np.maximum(w, head.weights["lip_lower_jaw"])
     w[np.intersect1d(upper, lower)] = 0.5
     w[np.asarray(head.groups.get("teeth_upper", empty))] = 0.0
     w[np.asarray(head.groups.get("teeth_lower", empty))] = 1.0

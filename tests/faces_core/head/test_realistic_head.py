@@ -240,3 +240,32 @@ def test_the_rigged_head_is_cached_between_runs_and_a_bad_cache_is_rebuilt(tmp_p
         assert realistic.cache_path() is None
     finally:
         realistic._rigged.cache_clear()
+
+
+def test_the_jaw_hinges_at_its_joints_so_the_jaw_drop_opens_the_mouth_as_its_blendshapes_do():
+    """The pivots lie at the jaw_joint landmarks (the skin before each ear, set in and back),
+    well behind the jaw angles, so the jaw drop (AU26) lowers the lower lip at least 23 mm
+    and at least 80 % of what the head's own jawOpen does at 0.8 (28 mm), and mouth stretch
+    (AU27) more than jawOpen at 1.0; the lower lip follows the jaw at least 0.9 of the turn
+    between the corners (importer.toml [jaw] lower_lip)."""
+    from faces_core.head.magnitudes import eye_span
+
+    head = _built()[0]
+    p, lm = head.positions, head.landmarks
+    mm = 56.0 / eye_span(head)
+    for s in ("l", "r"):
+        pivot, joint, angle = head.anchors[f"jaw_pivot_{s}"], p[lm[f"jaw_joint_{s}"]], p[lm[f"jaw_angle_{s}"]]
+        assert np.isclose(pivot[1], joint[1]) and pivot[2] < joint[2] and abs(pivot[0]) < abs(joint[0])
+        assert (angle[2] - pivot[2]) * mm > 12.0         # behind the jaw's angle, by more than 12 mm
+    lower = np.setdiff1d(head.groups["lip_lower"], head.groups["lip_upper"])
+    lower = lower[head.weights["lip_lower_jaw"][lower] > 0]
+    assert len(lower) and head.weights["jaw"][lower].min() >= 0.9 - 1e-6
+    lip = lm["lower_lip_mid"]
+    engine, rig = Engine(head), arkit_rig(head)
+
+    def drop(positions) -> float:
+        return float(np.linalg.norm(np.asarray(positions)[lip] - p[lip]) * mm)
+    au26 = drop(engine.evaluate({"AU26": 1.0}).positions)
+    assert au26 >= 23.0
+    assert au26 >= 0.8 * drop(rig.pose({"jawOpen": 0.8}))
+    assert drop(engine.evaluate({"AU27": 1.0}).positions) > drop(rig.pose({"jawOpen": 1.0}))
