@@ -132,6 +132,26 @@ def test_muscles_placed_afresh_keep_the_heads_own_still_middles():
     assert holes["orbicularis_oculi_orbital_l"] < 0.25
 
 
+def test_the_realistic_heads_jaw_keeps_its_hinge_and_lower_lip_through_the_fit():
+    """The realistic head's jaw pivots (at its joints) move with the warp and its lower lip
+    keeps following the jaw at least importer.toml [jaw] lower_lip (0.9) when the fit rigs
+    it again, so the jaw drop still opens the mouth as far (the subject is 1.1 times wider,
+    the same height)."""
+    head, out = load_head("realistic"), fitted("realistic", "place")
+    floor = out.weights["lip_lower_jaw"]
+    assert np.array_equal(floor, head.weights["lip_lower_jaw"]) and floor.max() == pytest.approx(0.9)
+    assert out.weights["jaw"][floor > 0].mean() == pytest.approx(head.weights["jaw"][floor > 0].mean(), abs=0.02)
+    for h in (head, out):       # the pivots stay at the joints, under and behind the skin before the ears
+        for s in ("l", "r"):
+            pivot, joint = h.anchors[f"jaw_pivot_{s}"], h.positions[h.landmarks[f"jaw_joint_{s}"]]
+            assert abs(pivot[1] - joint[1]) < 0.005 and joint[2] - 0.04 < pivot[2] < joint[2]
+    lip = head.landmarks["lower_lip_mid"]
+
+    def drop(h) -> float:
+        return float(np.linalg.norm(np.asarray(Engine(h).evaluate({"AU26": 1.0}).positions)[lip] - h.positions[lip]))
+    assert drop(out) == pytest.approx(drop(head), rel=0.1)
+
+
 @pytest.mark.parametrize("which,muscles", [("default", "place"), ("default", "carry"), ("realistic", "place")])
 @pytest.mark.parametrize("au,name", list(FLOORS), ids=FLOOR_IDS)
 def test_the_fitted_head_passes_the_action_unit_floors(au, name, which, muscles):
