@@ -17,8 +17,10 @@ is read back by `faces digitise merge`, or resumed in the tab.
 
 Merging refuses, in one line, views with too few points, views whose heights disagree
 badly (`BAD_DISAGREEMENT`) and facets that name points not digitised; the views stay as
-they are. "Fit whole head" fits a rigged head (realistic by default) onto the merged
-points, as `faces head fit` does.
+they are. Merged points that are the reference mesh's (the points `faces head fit`
+matches) are rigged at once (`rig_merged`): the studio's head warped onto them, its
+muscles placed anew, so the merged head animates in the viewport. "Fit whole head" fits a
+rigged head (realistic by default) onto the merged points, as `faces head fit` does.
 """
 from __future__ import annotations
 
@@ -420,9 +422,33 @@ class Digitising:
                        "worst": [d[0] for d in disagreements[:WORST_SHOWN]],
                        "estimated": half.estimated,
                        "positions": [[round(float(c), 5) for c in p] for p in head.positions],
-                       "triangles": head.triangles.tolist(), "points": len(half.points)}
+                       "triangles": head.triangles.tolist(), "points": len(half.points),
+                       "rigged": None, "unrigged": None}
         self.fitted = None
         return Changes(state=True, reply={"saved": out})
+
+    def rig_merged(self, base: Head) -> Head | None:
+        """The merged points as a rigged head: `base` warped onto them as `faces head fit
+        --to` does (its muscles placed from the warped landmarks and calibrated), so the
+        merge shows in the viewport and animates. None, with the reason in the merge's
+        state, when the points are not the reference mesh's (too few, or another mesh)."""
+        from faces_core.head.fit import digitising_points, fit_head, read_digitised_points
+
+        if self.merged is None:
+            raise UserError("merge the two views first")
+        wanted = len(digitising_points())
+        if self.merged["points"] < wanted:
+            self.merged["unrigged"] = (f"{self.merged['points']} points: the reference mesh's {wanted} are "
+                                       "needed to rig the merge; press Fit whole head for another mesh")
+            return None
+        try:
+            points = read_digitised_points(self.workspace.file(self.merged["path"], "digitised points"))
+            head = fit_head(base, points, name=PurePosixPath(self.merged["path"]).stem)
+        except UserError as exc:
+            self.merged["unrigged"] = str(exc).splitlines()[0]
+            return None
+        self.merged["rigged"] = head.name
+        return head
 
     def fit(self, to: str, out: str) -> tuple[Head, Changes]:
         """Fit a whole rigged head (`to`: realistic, default or a workspace head) onto the

@@ -60,8 +60,9 @@ FILE_ACTIONS = frozenset({"library_save", "head_save", "recipe_save", "script_op
                           "rig_start", "rig_overdub", "recipe_open", "photo_show", "digitise",
                           "digitise_tablet", "digitise_fit", "surfaces"})
 FILE_SECONDS = 20.0
-#: file messages that may take longer: fitting a whole head (its rig made anew)
-SLOW_SECONDS = {"digitise_fit": 300.0}
+#: file messages that may take longer: fitting a whole head (its rig made anew), and a
+#: merge (the merged points rigged: the first in a studio waits for the rig's tables)
+SLOW_SECONDS = {"digitise_fit": 300.0, "digitise.merge": 300.0}
 MAX_STATIC_NAME = 255
 
 
@@ -349,7 +350,8 @@ class StudioServer:
                 return self.studio.apply(msg)
         await self._studio_lock.acquire()
         work = asyncio.get_running_loop().run_in_executor(self._files, self.studio.apply, msg)
-        limit = max(self.file_seconds, SLOW_SECONDS.get(action, 0.0))
+        slow = max(SLOW_SECONDS.get(action, 0.0), SLOW_SECONDS.get(f"{action}.{msg.get('op')}", 0.0))
+        limit = max(self.file_seconds, slow)
         try:
             return await asyncio.wait_for(asyncio.shield(work), limit)
         except TimeoutError:

@@ -85,6 +85,8 @@ class Studio:
         #: one more whenever the head is replaced by another (its mesh is sent to every page again)
         self.head_loads = 0
         self.surfaces = ScriptSurfaces()
+        #: the head a merge made the studio's, and the head it was warped from
+        self._merged: tuple[Head, Head] | None = None
         self.gaze: tuple[float, float, float] | None = None
         self.pupil: float | None = None
         self.tint = dict(NEUTRAL_TINT)
@@ -247,7 +249,7 @@ class Studio:
             "script_edit": (lambda msg: s.edit(msg["op"], msg.get("index"), msg.get("item")), "script"),
             "script_save": (lambda msg: s.save(msg.get("path")), None),
             "rig_stop": (lambda msg: self.live.stop(), None),
-            "digitise": (lambda msg: self.digitise.act(msg), None),
+            "digitise": (self._digitise, None),
             "digitise_tablet": (lambda msg: self.digitise.take_tablet_events(), None),   # the server's own
         }
 
@@ -385,19 +387,41 @@ class Studio:
         self.source = "rig"
         return changes
 
+    def _digitise(self, msg: dict[str, Any]) -> Changes:
+        """The Digitise tab's messages; a merge of the reference mesh's points is rigged and
+        shown in the viewport at once (the rig, while it runs, keeps its own head)."""
+        changes = self.digitise.act(msg)
+        if msg["op"] != "merge":
+            return changes
+        if self.live.running:
+            self.digitise.merged["unrigged"] = "the rig is running: stop it, then merge again to see the head"
+            return changes
+        merged_again = self._merged is not None and self._merged[0] is self.head
+        base = self._merged[1] if merged_again else self.head     # not a warp of a warp
+        head = self.digitise.rig_merged(base)
+        if head is None:
+            return changes
+        self._show_head(head, head.name)
+        self._merged = (self.head, base)
+        return Changes(frame=True, head=True, state=True, reply=changes.reply)
+
     def _on_digitise_fit(self, msg: dict[str, Any]) -> Changes:
         """Fit a whole head onto the Digitise tab's merged points and show it (it animates)."""
         if self.live.running:
             raise UserError("the rig is running; stop it first")
         out = msg.get("path") or "subject.head"
         head, changes = self.digitise.fit(msg.get("to") or "realistic", out)
+        self._show_head(head, PurePosixPath(out).stem)
+        return changes
+
+    def _show_head(self, head: Head, name: str) -> None:
+        """`head` becomes the studio's: every page is sent its mesh, the sliders move it."""
         version = self.modelling.version + 1
-        self.modelling = HeadModelling(head, PurePosixPath(out).stem, self.expressions.library, self.expressions.table)
+        self.modelling = HeadModelling(head, name, self.expressions.library, self.expressions.table)
         self.modelling.version = version
         self._routes = self._part_routes()          # the parts' routes act on the new head
         self.head_loads += 1
         self.source = "sliders"
-        return changes
 
     def _on_rig_stop(self, msg: dict[str, Any]) -> Changes:
         return self.live.stop()

@@ -196,7 +196,9 @@ export class Digitise {
                     (merged.estimated.length ? `; estimated (hidden in one view): ${merged.estimated.join(", ")}` : "")),
       merged.disagreements.length
         ? el("div", {}, `heights disagree by more than ${merged.tolerance}:`, el("table", {id: "dg-disagree"}, ...rows))
-        : el("div", {}, `the two views agree on every height within ${merged.tolerance}`));
+        : el("div", {}, `the two views agree on every height within ${merged.tolerance}`),
+      el("div", {id: "dg-rigged"}, merged.rigged ? `rigged as ${merged.rigged}: in the viewport, the sliders move it`
+                                   : merged.unrigged ? `not rigged: ${merged.unrigged}` : ""));
   }
 
   // ---------------------------------------------------------------- the photograph
@@ -394,11 +396,13 @@ export class Digitise {
   }
 
   // ---------------------------------------------------------------- the merged head
-  // Drawn over the viewport while the tab shows a merge (and no fitted head yet), turning.
+  // Drawn over the viewport, turning, while the tab shows a merge that could not be rigged
+  // (its points are not the reference mesh's) and no fitted head yet; a rigged merge is the
+  // viewport's own head.
   turn(t) {
     requestAnimationFrame((t2) => this.turn(t2));
     const merged = this.state && this.state.merged;
-    const on = merged && !this.state.fitted && this.studio.panel === "digitise";
+    const on = merged && !merged.rigged && !this.state.fitted && this.studio.panel === "digitise";
     this.overlay.style.display = on ? "block" : "none";
     if (!on) return;
     const view = document.getElementById("viewport");

@@ -185,3 +185,61 @@ def test_a_view_file_begun_elsewhere_is_placed_on_the_photograph(studio, tmp_pat
         assert done.model_points()[number] == pytest.approx(view.model_points()[number])
     assert done.model_points()[4] == pytest.approx(photo_to_model((300, 400), ((100, 100), (500, 700)),
                                                                   (0.0, 0.5), (0.5, -0.5)))
+
+
+def test_a_merge_of_the_reference_mesh_is_rigged_as_the_studios_head(studio, tmp_path):
+    """The reference mesh's points of a wider, shorter face clicked in both views: the merge
+    makes them the studio's head (its mesh sent to every page), its landmarks on the points,
+    and every action unit moves it the way it should, as far as it should."""
+    import numpy as np
+
+    from au_measures import FLOORS, measures
+    from faces_core import Engine
+    from faces_core.head.fit import digitising_points, fit_report, head_points, read_digitised_points
+    from rig.studio.digitise import reference_mesh
+
+    before = studio.head
+    own = head_points(before)
+    subject = [tuple(own[n] * np.array([1.08, 0.95, 1.0])) for n in digitising_points()]
+    facets = reference_mesh(before)["facets"]
+    (tmp_path / "mask.facets").write_text("".join(f"3 {a} {b} {c}\n" for a, b, c in facets))
+    with_photos(studio)
+    for view in ("front", "side"):
+        for corner in FRAMES[view]:
+            act(studio, op="press", view=view, button="record", x=corner[0], y=corner[1])
+        for point in subject:
+            x, y = pixel(view, point)
+            act(studio, op="press", view=view, button="record", x=x, y=y)
+    changes = act(studio, op="merge", facets="mask.facets", path="subject.pts")
+    assert changes.head and changes.frame and changes.reply == {"saved": "subject.pts"}
+    merged = studio.snapshot()["digitise"]["merged"]
+    assert merged["rigged"] == "subject" and merged["unrigged"] is None
+    head = studio.head
+    assert head is not before and studio.head_loads == 1 and studio.snapshot()["head"] == "subject"
+    assert len(head.muscles) == len(before.muscles)
+    report = fit_report(head, read_digitised_points(tmp_path / "subject.pts"))
+    assert max(report.residuals.values()) < 0.01, report.residuals      # 2.5 mm: a pixel's rounding and the smoothing
+    found = measures(Engine(head))
+    low = {key: found[key[0]][key[1]] for key, floor in FLOORS.items() if found[key[0]][key[1]] < floor}
+    assert not low, low
+    assert found["AU12"]["corner_up"] > 0 and found["AU12"]["corner_out"] > 0
+    # the sliders move it: the studio's own frame, AU12 pulls the mouth's corner up and out
+    corner = head.landmarks["mouth_corner_l"]
+    still = np.array(studio.frame()[0].positions[corner])
+    studio.apply({"action": "set", "name": "AU12", "value": 1.0})
+    smiled = np.array(studio.frame()[0].positions[corner])
+    assert smiled[1] > still[1] and smiled[0] > still[0]
+    # merged again, the head is warped from the one the first merge began with, not from its own result
+    act(studio, op="merge", facets="mask.facets", path="subject.pts")
+    assert studio._merged[1] is before and studio.head_loads == 2
+
+
+def test_a_merge_of_another_mesh_is_not_rigged_and_says_why(studio, tmp_path):
+    with_photos(studio)
+    (tmp_path / "mask.facets").write_text(FACETS)
+    click_all(studio)
+    head = studio.head
+    changes = act(studio, op="merge", facets="mask.facets", path="subject.pts")
+    assert not changes.head and studio.head is head and studio.head_loads == 0
+    merged = studio.snapshot()["digitise"]["merged"]
+    assert merged["rigged"] is None and "the reference mesh's 18 are needed" in merged["unrigged"]
