@@ -1,7 +1,11 @@
 """The studio's Digitise tab in a real browser: a known head rendered into a front and a side
-photograph, its points clicked where the renderer's camera puts them, merged and fitted."""
+photograph, its points clicked where the renderer's camera puts them, merged (the merge
+rigged and shown in the viewport, where AU12 moves it) and fitted."""
 from __future__ import annotations
 
+import base64
+import copy
+import io
 import os
 import shutil
 
@@ -21,6 +25,7 @@ RENDER = 600                     # the head box fills this many pixels of the ph
 PAD = 100                        # around it, so the frame corners are inside the photograph
 SIZE = RENDER + 2 * PAD
 HIDDEN_IN_SIDE = 6               # the inner eye corner, behind the nose from the side
+SUBJECT = (1.08, 1.0, 1.0)       # the photographed face: the studio's head, wider
 
 
 def project(points, orbit: float) -> np.ndarray:
@@ -99,6 +104,19 @@ class Tab:
         """Page pixels per photograph pixel, as shown."""
         return self.js("studio.digitise.zoomOf(studio.digitise.work).scale")
 
+    def viewport(self) -> np.ndarray:
+        """The viewport's pixels, its latest frame drawn in full."""
+        self.page.wait_for_function("studio.viewport.refined", timeout=30_000)
+        self.js("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+        url = self.js("document.getElementById('viewport').toDataURL('image/png')")
+        return np.asarray(Image.open(io.BytesIO(base64.b64decode(url.split(",", 1)[1]))).convert("RGB"))
+
+    def slide(self, selector: str, value: float) -> None:
+        self.js("([s, v]) => { const i = document.querySelector(s); i.value = v; "
+                "i.dispatchEvent(new Event('input')); i.dispatchEvent(new Event('change')); }", [selector, value])
+        self.answered()
+        self.page.wait_for_function("studio.viewport.lastSeq >= studio.seq", timeout=30_000)   # its face drawn
+
     def shot(self, path):
         self.page.wait_for_timeout(300)          # the merged head turns: a frame of it, for the eye
         self.page.screenshot(path=str(path))
@@ -123,6 +141,14 @@ def server(workspace):
     thread.close()
 
 
+def mouth_corners(head, image) -> list[np.ndarray]:
+    """The viewport's pixels about the head's mouth corners (its orthographic camera, from the front)."""
+    points = head.positions[[head.landmarks["mouth_corner_l"], head.landmarks["mouth_corner_r"]]]
+    size = (image.shape[1], image.shape[0])
+    return [image[y - 6:y + 7, x - 6:x + 7].astype(float)
+            for x, y in Camera().project(points, size).round().astype(int)]
+
+
 def write_mask_facets(workspace, server) -> None:
     """The mesh drawn on the subject: the reference mesh the tab's guide shows."""
     from rig.studio.digitise import reference_mesh
@@ -133,7 +159,8 @@ def write_mask_facets(workspace, server) -> None:
 
 @pytest.mark.timeout(900)        # two photographs, 38 clicks through a browser, and a whole head's rig made
 def test_a_rendered_head_clicked_on_screen_merges_into_that_head_and_fits(browser, server, workspace, tmp_path):
-    known = load_head()
+    known = copy.deepcopy(load_head())
+    known.positions = known.positions * np.array(SUBJECT, dtype=np.float32)
     own = head_points(known)
     names = digitising_points()
     photograph(known, 0.0, tmp_path / "front.png")
@@ -164,13 +191,27 @@ def test_a_rendered_head_clicked_on_screen_merges_into_that_head_and_fits(browse
     front, side = read_view(workspace / "front.view"), read_view(workspace / "side.view")
     assert len(front.points) == len(side.points) == len(names) and side.points[HIDDEN_IN_SIDE] is None
 
+    studio = server.server.studio
+    before_merge = tab.viewport()
     tab.page.click("#dg-merge")
-    tab.answered()
+    tab.answered(timeout=300_000)
     merged = tab.js("studio.state.digitise.merged")
     assert merged["estimated"] == [HIDDEN_IN_SIDE]
-    # the merged head is drawn over the viewport
-    tab.page.wait_for_function("getComputedStyle(document.getElementById('merged')).display === 'block'")
+    # the merge is rigged: it is the viewport's head (no drawing over it), and the sliders move it
+    assert merged["rigged"] == "subject", merged["unrigged"]
+    tab.page.wait_for_function("studio.state.head === 'subject' && studio.viewport.mesh "
+                               "&& studio.viewport.headVersion === studio.state.head_version", timeout=60_000)
+    assert studio.head.name == "subject" and studio.head_loads == 1
+    tab.page.wait_for_function("getComputedStyle(document.getElementById('merged')).display === 'none'")
+    merged_still = tab.viewport()
+    assert np.abs(merged_still.astype(float) - before_merge).mean() > 1.0      # the wider face
     tab.shot(tmp_path / "digitise_merged.png")
+    tab.slide("#slider-AU12", 1.0)
+    smiling = tab.viewport()
+    for a, b in zip(mouth_corners(studio.head, merged_still), mouth_corners(studio.head, smiling)):
+        assert np.abs(a - b).mean() > 4.0
+    tab.shot(tmp_path / "digitise_merged_au12.png")
+    tab.slide("#slider-AU12", 0.0)
     got = read_head(workspace / "subject.pts").positions.astype(np.float64)
     # a click lands within half a page pixel, and the view file keeps whole photograph pixels
     per_pixel = {"front": 0.5 / (RENDER / 2), "side": 0.5 / (RENDER / 2)}       # model units a pixel
