@@ -1,7 +1,8 @@
 // The Digitise tab: a front and a side photograph, their frames and mesh points clicked as
 // on the tablet (rig/studio/digitise.py holds the clicks and writes the view files), the
-// guide to the next point, merging with its disagreements, the merged head turning over
-// the viewport, and the whole head fitted to it.
+// guide to the next point, merging with its disagreements (a merge of the reference mesh is
+// rigged by the server and is the viewport's head; another mesh's turns over the viewport),
+// and the whole head fitted to it.
 //
 // A click is the puck's button 1 at that place of the photograph (its pixels); keys are
 // the puck's buttons: 1 or Space record at the mouse, 2 or Backspace undo, 3 or H hidden,
