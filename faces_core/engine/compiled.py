@@ -558,6 +558,36 @@ def vertex_normals_into(pos: np.ndarray, tri: np.ndarray, out: np.ndarray) -> No
             out[v, 2] /= length
 
 
+@njit(cache=True)
+def positions_and_normals_into(pos: np.ndarray, tri: np.ndarray, positions: np.ndarray, normals: np.ndarray) -> None:
+    """A frame's last step in one call: pos (float64) stored as float32 into positions,
+    then their unit normals into normals (as vertex_normals_into of those positions)."""
+    for v in range(pos.shape[0]):
+        positions[v, 0] = pos[v, 0]
+        positions[v, 1] = pos[v, 1]
+        positions[v, 2] = pos[v, 2]
+    vertex_normals_into(positions, tri, normals)
+
+
+@njit(cache=True)
+def muscle_fractions_into(tensions: np.ndarray, order: np.ndarray, k: np.ndarray, c: np.ndarray,
+                          elasticity: float, last: np.ndarray, kept: np.ndarray, fracs: np.ndarray
+                          ) -> tuple[int, int]:
+    """Each compiled member's pull fraction, min(max(tension, 0) k elasticity c, 1), into
+    fracs; returns the first member whose fraction differs from `last`, and the first
+    that differs from `kept` (the number of members where none does)."""
+    n = fracs.shape[0]
+    first_last, first_kept = n, n
+    for m in range(n):
+        f = min(max(tensions[order[m]], 0.0) * k[m] * elasticity * c[m], 1.0)
+        fracs[m] = f
+        if first_last == n and f != last[m]:
+            first_last = m
+        if first_kept == n and f != kept[m]:
+            first_kept = m
+    return first_last, first_kept
+
+
 ANGULAR_DEGREE = 10      # of the linear muscles' angular fall-off as a polynomial
 ANGULAR_AGREEMENT = 1e-13  # largest difference from cos(mu / omega pi/2) accepted for it
 
@@ -763,8 +793,16 @@ class CompiledStage:
         self.scratch = np.zeros((len(self.idx), 3))
         # (step, the fractions of the muscles before it, positions after them) of a frame
         # from rest, and the last such frame's fractions
-        self._kept: tuple[int, np.ndarray, np.ndarray] | None = None
-        self._last_fracs: np.ndarray | None = None
+        # The fractions of the muscles before that step are in _kept_fracs (NaN after them,
+        # equal to nothing), the last frame's in _last_fracs (NaN before the first frame).
+        self._kept: tuple[int, np.ndarray] | None = None
+        members = len(self.order)
+        self._fracs = np.zeros(members)
+        self._last_fracs = np.full(members, np.nan)
+        self._kept_fracs = np.full(members, np.nan)
+        # the step of each member, and of "no member changed" (the last, which runs none)
+        self._step_of = np.append(np.repeat(np.arange(len(self.steps) - 1), np.diff(self.steps)),
+                                  len(self.steps) - 1).astype(np.int64)
         self.threads = 1
         self.use_threads(threads)
 
@@ -786,25 +824,27 @@ class CompiledStage:
         steps are the same starts there, the same numbers bit for bit. A frame in which
         every muscle changes keeps nothing.
         """
-        k = np.maximum(tensions[self.order], 0.0) * self.k * float(elasticity)
-        fracs = np.minimum(k * self.c, 1.0)
+        fracs = self._fracs
+        first_last, first_kept = muscle_fractions_into(tensions, self.order, self.k, self.c, float(elasticity),
+                                                       self._last_fracs, self._kept_fracs, fracs)
         last_step = len(self.steps) - 1
         if not from_rest:
             self._run(pos, fracs, 0, last_step)
             return
         start = 0
         kept = self._kept
-        if kept is not None and np.array_equal(fracs[:self.steps[kept[0]]], kept[1]):
-            np.copyto(pos, kept[2])
+        if kept is not None and first_kept >= self.steps[kept[0]]:
+            np.copyto(pos, kept[1])
             start = kept[0]
-        last, self._last_fracs = self._last_fracs, fracs
-        changed = np.flatnonzero(fracs != last) if last is not None else np.zeros(1, dtype=np.int64)
-        first = int(np.searchsorted(self.steps, changed[0], side="right")) - 1 if len(changed) else last_step
+        self._fracs, self._last_fracs = self._last_fracs, fracs
+        first = int(self._step_of[first_last])
         if start < first:            # run to the first change, keep the positions there, run the rest
             self._run(pos, fracs, start, first)
-            buffer = kept[2] if kept is not None else np.empty_like(pos)
+            buffer = kept[1] if kept is not None else np.empty_like(pos)
             np.copyto(buffer, pos)
-            self._kept = (first, fracs[:self.steps[first]].copy(), buffer)
+            self._kept_fracs[:] = np.nan
+            self._kept_fracs[:self.steps[first]] = fracs[:self.steps[first]]
+            self._kept = (first, buffer)
             start = first
         self._run(pos, fracs, start, last_step)
 

@@ -404,7 +404,8 @@ class Engine:
                 else:
                     pos[idx] += offset
 
-    def _soft_tissue(self, pos: np.ndarray, level: np.ndarray) -> np.ndarray:
+    def _soft_tissue(self, pos: np.ndarray, level: np.ndarray, level_bytes: bytes | None = None,
+                     whole: np.ndarray | None = None) -> np.ndarray:
         """Muscles, surface drives, compression and bulges, then the jaw, of `level` into
         pos; returns the compression (a new array).
 
@@ -413,10 +414,12 @@ class Engine:
         equal the last frame's, its result is kept, and the same intensities again copy it
         back, the same numbers bit for bit (frames whose intensities change keep nothing,
         so they pay no copy). The eyes and pose, which also follow the gaze and pupil,
-        always run.
+        always run. `level_bytes` and `whole` are level.tobytes() and the whole head's
+        drives, where the caller has them.
         """
         held = self._held
-        key = (level.tobytes(), float(self.head.elasticity), id(self._segments))
+        key = (level.tobytes() if level_bytes is None else level_bytes, float(self.head.elasticity),
+               id(self._segments))
         repeated, self._last_soft_key = key == self._last_soft_key, key
         if held is not None and held[0] == key:
             np.copyto(pos, held[1])
@@ -436,7 +439,9 @@ class Engine:
         # rigidly, and the lids, which follow the skin over them.
         compression = self._compression.apply(pos)
         either = np.maximum(level[0], level[1])   # drives of the whole head follow the stronger side
-        self.jaw.apply(pos, float((self._whole @ either)[0]), float(self._thrust @ either),
+        if whole is None:
+            whole = self._whole @ either
+        self.jaw.apply(pos, float(whole[0]), float(self._thrust @ either),
                        float(self._sideways @ (level[0] - level[1])))
         if not repeated:
             return compression
@@ -468,18 +473,19 @@ class Engine:
 
         # The same intensities, gaze and pupil as the last frame (a paused show, a held
         # pose with the eyes still): the same frame again, copied.
-        key = (level.tobytes(), targets, pupil, float(self.head.elasticity), id(self._segments))
+        level_bytes = level.tobytes()
+        key = (level_bytes, targets, pupil, float(self.head.elasticity), id(self._segments))
         last, repeated, self._last_key = self._last_frame, key == self._last_key, key
         if last is not None and last[0] == key:
             return Frame(last[1].copy(), last[2].copy(), last[3].copy())
 
         pos = self._work
-        compression = self._soft_tissue(pos, level)
         whole = self._whole @ np.maximum(level[0], level[1])   # the whole head follows the stronger side
+        compression = self._soft_tissue(pos, level, level_bytes, whole)
 
         outward = float(whole[1])
         rotation, shift = whole[2:5], whole[5:8]
-        posed = bool(np.any(whole[2:8]))
+        posed = bool(whole[2:8].any())
         per_side = (self._per_side @ level.T).T.tolist()   # [side][upper, lower, yaw, pitch, pupil]
         for s, eye in enumerate(self.eyes):
             target = targets[s]
@@ -491,8 +497,8 @@ class Engine:
                       upper=upper, lower=lower)
 
         self.pose.apply(pos, rotation, shift)
-        positions = pos.astype(np.float32)
-        frame = Frame(positions, self._normals.compute(positions), compression)
+        positions, normals = self._normals.stored_and_normals(pos)
+        frame = Frame(positions, normals, compression)
         if repeated:    # the same frame twice running: keep it for the next ones
             self._last_frame = (key, positions.copy(), frame.normals.copy(), compression.copy())
         return frame

@@ -31,6 +31,18 @@ class SurfaceNormals:
         self._out[:, 2] = 1.0
         self._triangles = np.ascontiguousarray(tri)
 
+    def stored_and_normals(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`positions` (float64) as float32 and their unit normals: new arrays, in one
+        compiled call where it can (the same numbers as astype then compute)."""
+        if compiled.AVAILABLE and len(self.used) and positions.dtype == np.float64 \
+                and positions.flags.c_contiguous:
+            stored = np.empty((self.count, 3), dtype=np.float32)
+            out = np.empty((self.count, 3), dtype=np.float32)   # the kernel writes every row
+            compiled.positions_and_normals_into(positions, self._triangles, stored, out)
+            return stored, out
+        stored = positions.astype(np.float32)
+        return stored, self.compute(stored)
+
     def compute(self, positions: np.ndarray) -> np.ndarray:
         """Unit normals (N, 3) float32 for `positions`; a new array each call."""
         p = np.asarray(positions, dtype=np.float32)
