@@ -559,6 +559,44 @@ def vertex_normals_into(pos: np.ndarray, tri: np.ndarray, out: np.ndarray) -> No
 
 
 @njit(cache=True)
+def levels_into(values: np.ndarray, matrix: np.ndarray, out: np.ndarray) -> bool:
+    """Per-side action intensities of one frame: `values` (one per name) clipped to [0, 1]
+    in place, summed name by name through `matrix` (names, 2 n_actions) into out
+    (2 n_actions), each clipped to [0, 1]. False (out untouched) if a value is not finite."""
+    for i in range(values.shape[0]):
+        if not math.isfinite(values[i]):
+            return False
+    out[:] = 0.0
+    for i in range(values.shape[0]):
+        v = min(max(values[i], 0.0), 1.0)
+        values[i] = v
+        if v == 0.0:
+            continue
+        for j in range(matrix.shape[1]):
+            out[j] += v * matrix[i, j]
+    for j in range(out.shape[0]):
+        out[j] = min(max(out[j], 0.0), 1.0)
+    return True
+
+
+@njit(cache=True)
+def tensions_into(gain: np.ndarray, level: np.ndarray, cap: np.ndarray, out: np.ndarray) -> None:
+    """Muscle tensions: gain[0] @ left + gain[1] @ right + gain[2] @ min(left, right), each
+    at most its cap, into out (level (2, n_actions); gain (3, n_muscles, n_actions)), the
+    actions summed in order."""
+    for i in range(gain.shape[1]):
+        a = 0.0
+        b = 0.0
+        c = 0.0
+        for j in range(gain.shape[2]):
+            left, right = level[0, j], level[1, j]
+            a += gain[0, i, j] * left
+            b += gain[1, i, j] * right
+            c += gain[2, i, j] * min(left, right)
+        out[i] = min(a + b + c, cap[i])
+
+
+@njit(cache=True)
 def positions_and_normals_into(pos: np.ndarray, tri: np.ndarray, positions: np.ndarray, normals: np.ndarray) -> None:
     """A frame's last step in one call: pos (float64) stored as float32 into positions,
     then their unit normals into normals (as vertex_normals_into of those positions)."""

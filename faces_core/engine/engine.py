@@ -313,6 +313,11 @@ class Engine:
             v = np.fromiter(values.values(), dtype=np.float64, count=len(names))
         except (TypeError, ValueError):
             return self._intensities_checked(values)
+        if compiled.AVAILABLE:   # the same sums in one compiled call, names in order
+            out = np.empty(2 * len(self.codes))
+            if not compiled.levels_into(v, matrix, out):
+                return self._intensities_checked(values)
+            return out.reshape(2, len(self.codes))
         if not np.isfinite(v).all():
             return self._intensities_checked(values)
         _clip_unit(v)
@@ -371,6 +376,10 @@ class Engine:
         Paired muscles follow their own side, midline muscles the weaker side; combining
         actions never drives a muscle harder than its strongest single action does.
         """
+        if compiled.AVAILABLE:
+            tension = np.empty(self._gain.shape[1])
+            compiled.tensions_into(self._gain, np.ascontiguousarray(level, dtype=np.float64), self._cap, tension)
+            return tension
         left, right = level
         tension = self._gain[0] @ left + self._gain[1] @ right + self._gain[2] @ np.minimum(left, right)
         return np.minimum(tension, self._cap, out=tension)
@@ -467,7 +476,7 @@ class Engine:
             if not math.isfinite(pupil):
                 raise UserError(f"pupil must be a number in [0, 1], got {pupil!r}")
             pupil = min(max(pupil, 0.0), 1.0)
-        if not level.any() and targets == (None, None) and pupil is None:
+        if not np.count_nonzero(level) and targets == (None, None) and pupil is None:
             return Frame(self._rest32.copy(), self._rest_normals.copy(),
                          np.zeros((self.head.vertex_count, 3), dtype=np.float32))
 

@@ -19,6 +19,7 @@ pytestmark = pytest.mark.skipif(not compiled.AVAILABLE, reason="numba is not ins
 
 SERIES_TOLERANCE = 5e-15       # acos_near and cos_sin against math (measured 6.7e-16 and 3.5e-15)
 POSE_TOLERANCE = 1e-12         # head units: the compiled pose against the numpy pose
+SUM_TOLERANCE = 1e-15          # intensities and tensions summed in order against numpy (measured 1.1e-16)
 
 
 @pytest.fixture(scope="module")
@@ -113,3 +114,46 @@ def test_muscles_that_did_not_change_are_not_run_again_and_the_frames_are_the_sa
         assert np.array_equal(frame.positions, expected.positions)
         assert np.array_equal(frame.compression, expected.compression)
     assert max(resumed) > 0                         # later frames started after the unchanged steps
+
+
+def test_compiled_intensities_and_tensions_are_the_products_summed_in_order(engine):
+    """The per-frame intensities and tensions, one compiled call each, against the numpy
+    products they replace (which sum in the order the linear algebra library chooses)."""
+    rng = np.random.default_rng(5)
+    names = tuple(engine.action_names()[:40])
+    matrix = engine._drive_matrix(names)
+    worst_level = worst_tension = 0.0
+    for _ in range(300):
+        values = rng.uniform(-0.3, 1.3, len(names)) * (rng.uniform(size=len(names)) < 0.7)
+        level = engine.intensities(dict(zip(names, values)))
+        expected = np.clip(np.clip(values, 0.0, 1.0) @ matrix, 0.0, 1.0).reshape(level.shape)
+        worst_level = max(worst_level, float(np.abs(level - expected).max()))
+        left, right = level
+        tension = np.minimum(engine._gain[0] @ left + engine._gain[1] @ right
+                             + engine._gain[2] @ np.minimum(left, right), engine._cap)
+        worst_tension = max(worst_tension, float(np.abs(engine.tensions(level) - tension).max()))
+    assert worst_level <= SUM_TOLERANCE and worst_tension <= SUM_TOLERANCE
+
+
+def test_a_frames_stored_positions_and_normals_are_those_of_its_float32_positions(engine):
+    pos = engine._rest * np.array([1.01, 0.98, 1.0]) + 0.003 * np.sin(np.arange(engine._rest.size)).reshape(-1, 3)
+    positions, normals = engine._normals.stored_and_normals(pos)
+    assert np.array_equal(positions, pos.astype(np.float32))
+    assert np.array_equal(normals, engine._normals.compute(pos.astype(np.float32)))
+
+
+def test_the_compiled_muscle_fractions_and_first_changes_are_the_numpy_ones(engine):
+    stage = engine._segments[0]
+    rng = np.random.default_rng(8)
+    tensions = rng.uniform(-0.2, 1.5, len(engine.head.muscles))
+    last = np.minimum(np.maximum(tensions[stage.order], 0.0) * stage.k * 0.7 * stage.c, 1.0)
+    kept = last.copy()
+    kept[5:] = np.nan
+    changed = last.copy()
+    changed[9] += 0.25
+    fracs = np.empty_like(last)
+    first_last, first_kept = compiled.muscle_fractions_into(tensions, stage.order, stage.k, stage.c, 0.7,
+                                                            changed, kept, fracs)
+    assert np.array_equal(fracs, last) and (first_last, first_kept) == (9, 5)
+    assert compiled.muscle_fractions_into(tensions, stage.order, stage.k, stage.c, 0.7, last, last,
+                                          fracs) == (len(last), len(last))
