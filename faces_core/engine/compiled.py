@@ -386,6 +386,34 @@ def rotate_scaled_into(pos: np.ndarray, idx: np.ndarray, pivot: np.ndarray, axis
 
 
 @njit(cache=True)
+def jaw_into(pos: np.ndarray, idx: np.ndarray, pivot: np.ndarray, axis: np.ndarray, weights: np.ndarray,
+             opening: float, thrust_offsets: np.ndarray, thrust: float, sideways_offsets: np.ndarray,
+             sideways: float) -> None:
+    """faces_core.engine.pose.Jaw.apply in one pass, in place: each vertex turned by opening
+    times its weight about (pivot, unit axis), then slid by thrust and sideways times its
+    offsets (each step only where its amount is not zero, as rotate_scaled_into and
+    add_scaled_offsets do it)."""
+    kx, ky, kz = axis[0], axis[1], axis[2]
+    for i in range(idx.shape[0]):
+        j = idx[i]
+        if opening != 0.0:
+            vx, vy, vz = pos[j, 0] - pivot[0], pos[j, 1] - pivot[1], pos[j, 2] - pivot[2]
+            c, s = cos_sin(opening * weights[i])
+            d = (kx * vx + ky * vy + kz * vz) * (1.0 - c)
+            pos[j, 0] = pivot[0] + vx * c + (ky * vz - kz * vy) * s + kx * d
+            pos[j, 1] = pivot[1] + vy * c + (kz * vx - kx * vz) * s + ky * d
+            pos[j, 2] = pivot[2] + vz * c + (kx * vy - ky * vx) * s + kz * d
+        if thrust != 0.0:
+            pos[j, 0] += thrust * thrust_offsets[i, 0]
+            pos[j, 1] += thrust * thrust_offsets[i, 1]
+            pos[j, 2] += thrust * thrust_offsets[i, 2]
+        if sideways != 0.0:
+            pos[j, 0] += sideways * sideways_offsets[i, 0]
+            pos[j, 1] += sideways * sideways_offsets[i, 1]
+            pos[j, 2] += sideways * sideways_offsets[i, 2]
+
+
+@njit(cache=True)
 def _push_out(pos: np.ndarray, v: int, center: np.ndarray, x: float, y: float, z: float, floor: float) -> None:
     """pos[v] = center + (x, y, z), pushed out along its ray to at least `floor` from center."""
     r = math.sqrt(x * x + y * y + z * z)

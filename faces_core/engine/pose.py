@@ -75,6 +75,11 @@ class Jaw:
         right), each vertex by its jaw weight, in place."""
         if not len(self.indices):
             return
+        if compiled.AVAILABLE and positions.dtype == np.float64 and positions.flags.c_contiguous:
+            # the same steps as below, vertex by vertex, in one pass
+            compiled.jaw_into(positions, self.indices, self.pivot, self.axis, self.weights, float(opening),
+                              self._thrust, float(thrust), self._sideways, float(sideways))
+            return
         if opening != 0.0:
             if compiled.AVAILABLE and positions.dtype == np.float64 and positions.flags.c_contiguous:
                 # the same angles, opening * weight, made vertex by vertex
