@@ -276,11 +276,12 @@ def add_scaled_offsets(pos: np.ndarray, idx: np.ndarray, offsets: np.ndarray, sc
 
 @njit(cache=True)
 def add_zone_offsets(pos: np.ndarray, starts: np.ndarray, idx: np.ndarray, offsets: np.ndarray,
-                     amounts: np.ndarray) -> None:
-    """Every surface drive in order, in one call: pos[idx[z]] += amounts[z] * offsets[z] for
-    the zones z (rows starts[z]:starts[z + 1]) whose amount is not zero, in place."""
-    for z in range(amounts.shape[0]):
-        scale = amounts[z]
+                     level: np.ndarray, side: np.ndarray, action: np.ndarray) -> None:
+    """Every surface drive in order, in one call: pos[idx[z]] += amount * offsets[z] for
+    the zones z (rows starts[z]:starts[z + 1]) whose amount, level[side[z], action[z]],
+    is not zero, in place."""
+    for z in range(side.shape[0]):
+        scale = level[side[z], action[z]]
         if scale == 0.0:
             continue
         for i in range(starts[z], starts[z + 1]):

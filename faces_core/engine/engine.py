@@ -437,7 +437,7 @@ class Engine:
         self._contract_muscles(pos, self.tensions(level), from_rest=True)
         if compiled.AVAILABLE:
             compiled.add_zone_offsets(pos, self._zone_starts, self._zone_idx, self._zone_offsets,
-                                      level[self._zone_side, self._zone_action])
+                                      np.ascontiguousarray(level), self._zone_side, self._zone_action)
         else:
             for zone in self._zones:
                 amount = float(level[zone.side, zone.action])
