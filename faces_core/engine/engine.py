@@ -496,16 +496,20 @@ class Engine:
         rotation, shift = whole[2:5], whole[5:8]
         posed = bool(whole[2:8].any())
         per_side = (self._per_side @ level.T).T.tolist()   # [side][upper, lower, yaw, pitch, pupil]
+        in_head: dict[tuple[float, float, float], np.ndarray] = {}   # one shared target is turned once
         for s, eye in enumerate(self.eyes):
             target = targets[s]
             if target is not None and posed:
-                target = self.pose.to_head(np.asarray(target, dtype=np.float64), rotation, shift)
+                if target not in in_head:
+                    in_head[target] = self.pose.to_head(np.asarray(target, dtype=np.float64), rotation, shift)
+                target = in_head[target]
             upper, lower, yaw, pitch, dilation = per_side[s]
             eye.apply(pos, target, yaw=yaw + (outward if s == 0 else -outward), pitch=pitch,
                       pupil=(eye.rest_pupil if pupil is None else pupil) + dilation,
                       upper=upper, lower=lower)
 
-        self.pose.apply(pos, rotation, shift)
+        if posed:
+            self.pose.apply(pos, rotation, shift)
         positions, normals = self._normals.stored_and_normals(pos)
         frame = Frame(positions, normals, compression)
         if repeated:    # the same frame twice running: keep it for the next ones
