@@ -276,11 +276,12 @@ def add_scaled_offsets(pos: np.ndarray, idx: np.ndarray, offsets: np.ndarray, sc
 
 @njit(cache=True)
 def add_zone_offsets(pos: np.ndarray, starts: np.ndarray, idx: np.ndarray, offsets: np.ndarray,
-                     amounts: np.ndarray) -> None:
-    """Every surface drive in order, in one call: pos[idx[z]] += amounts[z] * offsets[z] for
-    the zones z (rows starts[z]:starts[z + 1]) whose amount is not zero, in place."""
-    for z in range(amounts.shape[0]):
-        scale = amounts[z]
+                     level: np.ndarray, side: np.ndarray, action: np.ndarray) -> None:
+    """Every surface drive in order, in one call: pos[idx[z]] += amount * offsets[z] for
+    the zones z (rows starts[z]:starts[z + 1]) whose amount, level[side[z], action[z]],
+    is not zero, in place."""
+    for z in range(side.shape[0]):
+        scale = level[side[z], action[z]]
         if scale == 0.0:
             continue
         for i in range(starts[z], starts[z + 1]):
@@ -383,6 +384,34 @@ def rotate_scaled_into(pos: np.ndarray, idx: np.ndarray, pivot: np.ndarray, axis
         pos[j, 0] = pivot[0] + vx * c + (ky * vz - kz * vy) * s + kx * d
         pos[j, 1] = pivot[1] + vy * c + (kz * vx - kx * vz) * s + ky * d
         pos[j, 2] = pivot[2] + vz * c + (kx * vy - ky * vx) * s + kz * d
+
+
+@njit(cache=True)
+def jaw_into(pos: np.ndarray, idx: np.ndarray, pivot: np.ndarray, axis: np.ndarray, weights: np.ndarray,
+             opening: float, thrust_offsets: np.ndarray, thrust: float, sideways_offsets: np.ndarray,
+             sideways: float) -> None:
+    """faces_core.engine.pose.Jaw.apply in one pass, in place: each vertex turned by opening
+    times its weight about (pivot, unit axis), then slid by thrust and sideways times its
+    offsets (each step only where its amount is not zero, as rotate_scaled_into and
+    add_scaled_offsets do it)."""
+    kx, ky, kz = axis[0], axis[1], axis[2]
+    for i in range(idx.shape[0]):
+        j = idx[i]
+        if opening != 0.0:
+            vx, vy, vz = pos[j, 0] - pivot[0], pos[j, 1] - pivot[1], pos[j, 2] - pivot[2]
+            c, s = cos_sin(opening * weights[i])
+            d = (kx * vx + ky * vy + kz * vz) * (1.0 - c)
+            pos[j, 0] = pivot[0] + vx * c + (ky * vz - kz * vy) * s + kx * d
+            pos[j, 1] = pivot[1] + vy * c + (kz * vx - kx * vz) * s + ky * d
+            pos[j, 2] = pivot[2] + vz * c + (kx * vy - ky * vx) * s + kz * d
+        if thrust != 0.0:
+            pos[j, 0] += thrust * thrust_offsets[i, 0]
+            pos[j, 1] += thrust * thrust_offsets[i, 1]
+            pos[j, 2] += thrust * thrust_offsets[i, 2]
+        if sideways != 0.0:
+            pos[j, 0] += sideways * sideways_offsets[i, 0]
+            pos[j, 1] += sideways * sideways_offsets[i, 1]
+            pos[j, 2] += sideways * sideways_offsets[i, 2]
 
 
 @njit(cache=True)
@@ -556,6 +585,74 @@ def vertex_normals_into(pos: np.ndarray, tri: np.ndarray, out: np.ndarray) -> No
             out[v, 0] /= length
             out[v, 1] /= length
             out[v, 2] /= length
+
+
+@njit(cache=True)
+def levels_into(values: np.ndarray, matrix: np.ndarray, out: np.ndarray) -> bool:
+    """Per-side action intensities of one frame: `values` (one per name) clipped to [0, 1]
+    in place, summed name by name through `matrix` (names, 2 n_actions) into out
+    (2 n_actions), each clipped to [0, 1]. False (out untouched) if a value is not finite."""
+    for i in range(values.shape[0]):
+        if not math.isfinite(values[i]):
+            return False
+    out[:] = 0.0
+    for i in range(values.shape[0]):
+        v = min(max(values[i], 0.0), 1.0)
+        values[i] = v
+        if v == 0.0:
+            continue
+        for j in range(matrix.shape[1]):
+            out[j] += v * matrix[i, j]
+    for j in range(out.shape[0]):
+        out[j] = min(max(out[j], 0.0), 1.0)
+    return True
+
+
+@njit(cache=True)
+def tensions_into(gain: np.ndarray, level: np.ndarray, cap: np.ndarray, out: np.ndarray) -> None:
+    """Muscle tensions: gain[0] @ left + gain[1] @ right + gain[2] @ min(left, right), each
+    at most its cap, into out (level (2, n_actions); gain (3, n_muscles, n_actions)), the
+    actions summed in order."""
+    for i in range(gain.shape[1]):
+        a = 0.0
+        b = 0.0
+        c = 0.0
+        for j in range(gain.shape[2]):
+            left, right = level[0, j], level[1, j]
+            a += gain[0, i, j] * left
+            b += gain[1, i, j] * right
+            c += gain[2, i, j] * min(left, right)
+        out[i] = min(a + b + c, cap[i])
+
+
+@njit(cache=True)
+def positions_and_normals_into(pos: np.ndarray, tri: np.ndarray, positions: np.ndarray, normals: np.ndarray) -> None:
+    """A frame's last step in one call: pos (float64) stored as float32 into positions,
+    then their unit normals into normals (as vertex_normals_into of those positions)."""
+    for v in range(pos.shape[0]):
+        positions[v, 0] = pos[v, 0]
+        positions[v, 1] = pos[v, 1]
+        positions[v, 2] = pos[v, 2]
+    vertex_normals_into(positions, tri, normals)
+
+
+@njit(cache=True)
+def muscle_fractions_into(tensions: np.ndarray, order: np.ndarray, k: np.ndarray, c: np.ndarray,
+                          elasticity: float, last: np.ndarray, kept: np.ndarray, fracs: np.ndarray
+                          ) -> tuple[int, int]:
+    """Each compiled member's pull fraction, min(max(tension, 0) k elasticity c, 1), into
+    fracs; returns the first member whose fraction differs from `last`, and the first
+    that differs from `kept` (the number of members where none does)."""
+    n = fracs.shape[0]
+    first_last, first_kept = n, n
+    for m in range(n):
+        f = min(max(tensions[order[m]], 0.0) * k[m] * elasticity * c[m], 1.0)
+        fracs[m] = f
+        if first_last == n and f != last[m]:
+            first_last = m
+        if first_kept == n and f != kept[m]:
+            first_kept = m
+    return first_last, first_kept
 
 
 ANGULAR_DEGREE = 10      # of the linear muscles' angular fall-off as a polynomial
@@ -763,8 +860,16 @@ class CompiledStage:
         self.scratch = np.zeros((len(self.idx), 3))
         # (step, the fractions of the muscles before it, positions after them) of a frame
         # from rest, and the last such frame's fractions
-        self._kept: tuple[int, np.ndarray, np.ndarray] | None = None
-        self._last_fracs: np.ndarray | None = None
+        # The fractions of the muscles before that step are in _kept_fracs (NaN after them,
+        # equal to nothing), the last frame's in _last_fracs (NaN before the first frame).
+        self._kept: tuple[int, np.ndarray] | None = None
+        members = len(self.order)
+        self._fracs = np.zeros(members)
+        self._last_fracs = np.full(members, np.nan)
+        self._kept_fracs = np.full(members, np.nan)
+        # the step of each member, and of "no member changed" (the last, which runs none)
+        self._step_of = np.append(np.repeat(np.arange(len(self.steps) - 1), np.diff(self.steps)),
+                                  len(self.steps) - 1).astype(np.int64)
         self.threads = 1
         self.use_threads(threads)
 
@@ -786,25 +891,27 @@ class CompiledStage:
         steps are the same starts there, the same numbers bit for bit. A frame in which
         every muscle changes keeps nothing.
         """
-        k = np.maximum(tensions[self.order], 0.0) * self.k * float(elasticity)
-        fracs = np.minimum(k * self.c, 1.0)
+        fracs = self._fracs
+        first_last, first_kept = muscle_fractions_into(tensions, self.order, self.k, self.c, float(elasticity),
+                                                       self._last_fracs, self._kept_fracs, fracs)
         last_step = len(self.steps) - 1
         if not from_rest:
             self._run(pos, fracs, 0, last_step)
             return
         start = 0
         kept = self._kept
-        if kept is not None and np.array_equal(fracs[:self.steps[kept[0]]], kept[1]):
-            np.copyto(pos, kept[2])
+        if kept is not None and first_kept >= self.steps[kept[0]]:
+            np.copyto(pos, kept[1])
             start = kept[0]
-        last, self._last_fracs = self._last_fracs, fracs
-        changed = np.flatnonzero(fracs != last) if last is not None else np.zeros(1, dtype=np.int64)
-        first = int(np.searchsorted(self.steps, changed[0], side="right")) - 1 if len(changed) else last_step
+        self._fracs, self._last_fracs = self._last_fracs, fracs
+        first = int(self._step_of[first_last])
         if start < first:            # run to the first change, keep the positions there, run the rest
             self._run(pos, fracs, start, first)
-            buffer = kept[2] if kept is not None else np.empty_like(pos)
+            buffer = kept[1] if kept is not None else np.empty_like(pos)
             np.copyto(buffer, pos)
-            self._kept = (first, fracs[:self.steps[first]].copy(), buffer)
+            self._kept_fracs[:] = np.nan
+            self._kept_fracs[:self.steps[first]] = fracs[:self.steps[first]]
+            self._kept = (first, buffer)
             start = first
         self._run(pos, fracs, start, last_step)
 

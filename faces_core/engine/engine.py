@@ -313,6 +313,11 @@ class Engine:
             v = np.fromiter(values.values(), dtype=np.float64, count=len(names))
         except (TypeError, ValueError):
             return self._intensities_checked(values)
+        if compiled.AVAILABLE:   # the same sums in one compiled call, names in order
+            out = np.empty(2 * len(self.codes))
+            if not compiled.levels_into(v, matrix, out):
+                return self._intensities_checked(values)
+            return out.reshape(2, len(self.codes))
         if not np.isfinite(v).all():
             return self._intensities_checked(values)
         _clip_unit(v)
@@ -371,6 +376,10 @@ class Engine:
         Paired muscles follow their own side, midline muscles the weaker side; combining
         actions never drives a muscle harder than its strongest single action does.
         """
+        if compiled.AVAILABLE:
+            tension = np.empty(self._gain.shape[1])
+            compiled.tensions_into(self._gain, np.ascontiguousarray(level, dtype=np.float64), self._cap, tension)
+            return tension
         left, right = level
         tension = self._gain[0] @ left + self._gain[1] @ right + self._gain[2] @ np.minimum(left, right)
         return np.minimum(tension, self._cap, out=tension)
@@ -404,7 +413,8 @@ class Engine:
                 else:
                     pos[idx] += offset
 
-    def _soft_tissue(self, pos: np.ndarray, level: np.ndarray) -> np.ndarray:
+    def _soft_tissue(self, pos: np.ndarray, level: np.ndarray, level_bytes: bytes | None = None,
+                     whole: np.ndarray | None = None) -> np.ndarray:
         """Muscles, surface drives, compression and bulges, then the jaw, of `level` into
         pos; returns the compression (a new array).
 
@@ -413,10 +423,12 @@ class Engine:
         equal the last frame's, its result is kept, and the same intensities again copy it
         back, the same numbers bit for bit (frames whose intensities change keep nothing,
         so they pay no copy). The eyes and pose, which also follow the gaze and pupil,
-        always run.
+        always run. `level_bytes` and `whole` are level.tobytes() and the whole head's
+        drives, where the caller has them.
         """
         held = self._held
-        key = (level.tobytes(), float(self.head.elasticity), id(self._segments))
+        key = (level.tobytes() if level_bytes is None else level_bytes, float(self.head.elasticity),
+               id(self._segments))
         repeated, self._last_soft_key = key == self._last_soft_key, key
         if held is not None and held[0] == key:
             np.copyto(pos, held[1])
@@ -425,7 +437,7 @@ class Engine:
         self._contract_muscles(pos, self.tensions(level), from_rest=True)
         if compiled.AVAILABLE:
             compiled.add_zone_offsets(pos, self._zone_starts, self._zone_idx, self._zone_offsets,
-                                      level[self._zone_side, self._zone_action])
+                                      np.ascontiguousarray(level), self._zone_side, self._zone_action)
         else:
             for zone in self._zones:
                 amount = float(level[zone.side, zone.action])
@@ -436,7 +448,9 @@ class Engine:
         # rigidly, and the lids, which follow the skin over them.
         compression = self._compression.apply(pos)
         either = np.maximum(level[0], level[1])   # drives of the whole head follow the stronger side
-        self.jaw.apply(pos, float((self._whole @ either)[0]), float(self._thrust @ either),
+        if whole is None:
+            whole = self._whole @ either
+        self.jaw.apply(pos, float(whole[0]), float(self._thrust @ either),
                        float(self._sideways @ (level[0] - level[1])))
         if not repeated:
             return compression
@@ -462,37 +476,42 @@ class Engine:
             if not math.isfinite(pupil):
                 raise UserError(f"pupil must be a number in [0, 1], got {pupil!r}")
             pupil = min(max(pupil, 0.0), 1.0)
-        if not level.any() and targets == (None, None) and pupil is None:
+        if not np.count_nonzero(level) and targets == (None, None) and pupil is None:
             return Frame(self._rest32.copy(), self._rest_normals.copy(),
                          np.zeros((self.head.vertex_count, 3), dtype=np.float32))
 
         # The same intensities, gaze and pupil as the last frame (a paused show, a held
         # pose with the eyes still): the same frame again, copied.
-        key = (level.tobytes(), targets, pupil, float(self.head.elasticity), id(self._segments))
+        level_bytes = level.tobytes()
+        key = (level_bytes, targets, pupil, float(self.head.elasticity), id(self._segments))
         last, repeated, self._last_key = self._last_frame, key == self._last_key, key
         if last is not None and last[0] == key:
             return Frame(last[1].copy(), last[2].copy(), last[3].copy())
 
         pos = self._work
-        compression = self._soft_tissue(pos, level)
         whole = self._whole @ np.maximum(level[0], level[1])   # the whole head follows the stronger side
+        compression = self._soft_tissue(pos, level, level_bytes, whole)
 
         outward = float(whole[1])
         rotation, shift = whole[2:5], whole[5:8]
-        posed = bool(np.any(whole[2:8]))
+        posed = bool(whole[2:8].any())
         per_side = (self._per_side @ level.T).T.tolist()   # [side][upper, lower, yaw, pitch, pupil]
+        in_head: dict[tuple[float, float, float], np.ndarray] = {}   # one shared target is turned once
         for s, eye in enumerate(self.eyes):
             target = targets[s]
             if target is not None and posed:
-                target = self.pose.to_head(np.asarray(target, dtype=np.float64), rotation, shift)
+                if target not in in_head:
+                    in_head[target] = self.pose.to_head(np.asarray(target, dtype=np.float64), rotation, shift)
+                target = in_head[target]
             upper, lower, yaw, pitch, dilation = per_side[s]
             eye.apply(pos, target, yaw=yaw + (outward if s == 0 else -outward), pitch=pitch,
                       pupil=(eye.rest_pupil if pupil is None else pupil) + dilation,
                       upper=upper, lower=lower)
 
-        self.pose.apply(pos, rotation, shift)
-        positions = pos.astype(np.float32)
-        frame = Frame(positions, self._normals.compute(positions), compression)
+        if posed:
+            self.pose.apply(pos, rotation, shift)
+        positions, normals = self._normals.stored_and_normals(pos)
+        frame = Frame(positions, normals, compression)
         if repeated:    # the same frame twice running: keep it for the next ones
             self._last_frame = (key, positions.copy(), frame.normals.copy(), compression.copy())
         return frame
