@@ -38,6 +38,9 @@ if TYPE_CHECKING:
 
 LID_POINTS = 96     # lid margin points the eye shader reads (natural.vert)
 LIVE_STRANDS = 3    # the live tier draws one strand in this many, this many times as wide
+# steps of the outline filter's walk along an edge (fxaa.frag's SHORT_WALK): 3 reach 7 px,
+# as good as the full 24 px walk on `faces bench aa` at 512 px for less of the frame
+LIVE_WALK_STEPS = 3
 EYE_FRONT = -0.35   # eye facets with a corner at least this far forward (cosine from the axis) are drawn
 
 
@@ -160,8 +163,9 @@ class NaturalLook:
                                        fragment_shader=shader_source("eye.frag"))
         self.hair_program = ctx.program(vertex_shader=shader_source("hair.vert"),
                                         fragment_shader=shader_source("hair.frag"))
-        self.fxaa_program = ctx.program(vertex_shader=shader_source("edge_aa.vert"),
-                                        fragment_shader=shader_source("fxaa.frag"))
+        edge_walk = shader_source("fxaa.frag").replace(
+            "#version 330", f"#version 330\n#define SHORT_WALK {LIVE_WALK_STEPS}", 1)
+        self.fxaa_program = ctx.program(vertex_shader=shader_source("edge_aa.vert"), fragment_shader=edge_walk)
         self.programs = (self.skin_program, self.plain_skin_program, self.vertex_skin_program,
                          self.vertex_fold_program, self.vertex_back_program, self.eye_program, self.hair_program)
         n = head.vertex_count

@@ -15,8 +15,16 @@ out vec4 f_color;
 const float EDGE_MIN = 0.0312;     // luma contrast below which nothing is done
 const float EDGE_REL = 0.125;      // ... or below this share of the brightest neighbour
 const float SUBPIX = 0.75;         // how much one-pixel features are softened
+// how far each step of the walk along the edge goes: the full walk reaches 24 px; the
+// short one takes the first SHORT_WALK steps of 1, 2, 4, 8... px (natural.py's
+// LIVE_WALK_STEPS: 3, reaching 7 px)
+#ifndef SHORT_WALK
 const int STEPS = 6;
 const float STEP[STEPS] = float[](1.0, 1.5, 2.0, 4.0, 8.0, 8.0);
+#else
+const int STEPS = SHORT_WALK;
+const float STEP[6] = float[](1.0, 2.0, 4.0, 8.0, 8.0, 8.0);
+#endif
 
 float luma(vec2 uv) { return texture(u_image, uv).a; }
 #define LUMA_AT(dx, dy) texelFetch(u_image, clamp(p + ivec2(dx, dy), ivec2(0), last), 0).a
