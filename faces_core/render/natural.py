@@ -383,8 +383,9 @@ class NaturalLook:
 
     def antialias(self) -> None:
         """Copy this look's image into the renderer's resolve target, then anti-alias the
-        pixels along the outline: its edges drawn as lines 2 pixels wide, depth-tested
-        against the face so hidden edges cost nothing."""
+        pixels along the outline: its edges drawn as lines 1 pixel wide (llvmpipe's own
+        line rasteriser; wider lines become triangles, dearer and no better on `faces
+        bench aa`), depth-tested against the face so hidden edges cost little."""
         ctx = self.r.ctx
         ctx.copy_framebuffer(self.r.resolve_framebuffer, self.framebuffer)
         if not self._outline_count or not self.edge_filter:
@@ -393,10 +394,8 @@ class NaturalLook:
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.depth_func = "<="
         ctx.depth_mask = False
-        ctx.line_width = 2.0
         self.color_texture.use(0)
         self.fxaa_vao.render(moderngl.LINES, vertices=2 * self._outline_count)
-        ctx.line_width = 1.0
         ctx.depth_mask = True
         ctx.depth_func = "<"
 
