@@ -38,6 +38,9 @@ if TYPE_CHECKING:
 
 LID_POINTS = 96     # lid margin points the eye shader reads (natural.vert)
 LIVE_STRANDS = 3    # the live tier draws one strand in this many, this many times as wide
+# steps of the outline filter's walk along an edge (fxaa.frag's SHORT_WALK): 3 reach 7 px,
+# as good as the full 24 px walk on `faces bench aa` at 512 px for less of the frame
+LIVE_WALK_STEPS = 3
 EYE_FRONT = -0.35   # eye facets with a corner at least this far forward (cosine from the axis) are drawn
 
 
@@ -160,8 +163,9 @@ class NaturalLook:
                                        fragment_shader=shader_source("eye.frag"))
         self.hair_program = ctx.program(vertex_shader=shader_source("hair.vert"),
                                         fragment_shader=shader_source("hair.frag"))
-        self.fxaa_program = ctx.program(vertex_shader=shader_source("edge_aa.vert"),
-                                        fragment_shader=shader_source("fxaa.frag"))
+        edge_walk = shader_source("fxaa.frag").replace(
+            "#version 330", f"#version 330\n#define SHORT_WALK {LIVE_WALK_STEPS}", 1)
+        self.fxaa_program = ctx.program(vertex_shader=shader_source("edge_aa.vert"), fragment_shader=edge_walk)
         self.programs = (self.skin_program, self.plain_skin_program, self.vertex_skin_program,
                          self.vertex_fold_program, self.vertex_back_program, self.eye_program, self.hair_program)
         n = head.vertex_count
@@ -379,8 +383,9 @@ class NaturalLook:
 
     def antialias(self) -> None:
         """Copy this look's image into the renderer's resolve target, then anti-alias the
-        pixels along the outline: its edges drawn as lines 2 pixels wide, depth-tested
-        against the face so hidden edges cost nothing."""
+        pixels along the outline: its edges drawn as lines 1 pixel wide (llvmpipe's own
+        line rasteriser; wider lines become triangles, dearer and no better on `faces
+        bench aa`), depth-tested against the face so hidden edges cost little."""
         ctx = self.r.ctx
         ctx.copy_framebuffer(self.r.resolve_framebuffer, self.framebuffer)
         if not self._outline_count or not self.edge_filter:
@@ -389,10 +394,8 @@ class NaturalLook:
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.depth_func = "<="
         ctx.depth_mask = False
-        ctx.line_width = 2.0
         self.color_texture.use(0)
         self.fxaa_vao.render(moderngl.LINES, vertices=2 * self._outline_count)
-        ctx.line_width = 1.0
         ctx.depth_mask = True
         ctx.depth_func = "<"
 
