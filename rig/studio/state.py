@@ -224,7 +224,7 @@ class Studio:
         if self.source != "script" or self.scripts.sequence is None:
             self.surfaces.release()
         elif changes.frame:
-            self.surfaces.follow(self.scripts.frame_state(), self.live.feedback(), self.live.running)
+            self.surfaces.follow(self.scripts.frame_state, self.live.feedback(), self.live.running)
 
     def _part_routes(self) -> dict[str, tuple[Callable[[dict[str, Any]], Changes], str | None]]:
         """action -> (the part's method acting on it, what the face shows afterwards: None

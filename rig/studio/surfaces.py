@@ -11,6 +11,7 @@ itself, `suspend` closes them, and the next face with no rig running opens them 
 from __future__ import annotations
 
 from pathlib import Path
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from faces_base.errors import UserError
@@ -70,9 +71,11 @@ class ScriptSurfaces:
         for device in devices.values():
             device.close()
 
-    def follow(self, state: FrameState, rig: FaderFeedback | None, rig_running: bool = False) -> None:
-        """Send the script's face: to the running rig's feedback (`rig`), else, with no rig
-        running, to the chosen mapping's."""
+    def follow(self, frame_state: Callable[[], FrameState], rig: FaderFeedback | None,
+               rig_running: bool = False) -> None:
+        """Send the script's face (`frame_state()`, made only when a surface is there to take
+        it): to the running rig's feedback (`rig`), else, with no rig running, to the chosen
+        mapping's."""
         from rig.mapping.targets import gaze_targets
         from rig.show.overdub_pass import script_values
 
@@ -90,7 +93,7 @@ class ScriptSurfaces:
         if self._led is not None and self._led is not feedback:
             self._led.release()
         self._led = feedback
-        feedback.lead(script_values(state, gaze_targets()))
+        feedback.lead(script_values(frame_state(), gaze_targets()))
 
     def release(self) -> None:
         """The studio no longer shows the script: a running rig's frames lead its surfaces again."""
