@@ -115,10 +115,8 @@ def encode_report(layout: HidLayout, report_id: int, raw: dict[str, int], held: 
 def output_report(layout: HidLayout, report_id: int, raw: dict[str, int]) -> bytes:
     """One output report as hidapi's ``write`` takes it: the report ID first (0 when the device
     numbers no reports), then the fields' raw values (others 0), little-endian."""
-    bits = 0
-    for f in layout.report_fields(report_id):
-        bits |= (raw.get(f.control, 0) & ((1 << f.bit_size) - 1)) << f.bit_offset
-    return bytes((report_id,)) + bits.to_bytes(layout.report_lengths[report_id], "little")
+    packed = encode_report(layout, report_id, raw)
+    return packed if layout.numbered else bytes((report_id,)) + packed
 
 
 class HidDecoder:
