@@ -265,16 +265,6 @@ def add_offsets(pos: np.ndarray, idx: np.ndarray, offsets: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def add_scaled_offsets(pos: np.ndarray, idx: np.ndarray, offsets: np.ndarray, scale: float) -> None:
-    """pos[idx] += scale * offsets, in place."""
-    for i in range(idx.shape[0]):
-        j = idx[i]
-        pos[j, 0] += scale * offsets[i, 0]
-        pos[j, 1] += scale * offsets[i, 1]
-        pos[j, 2] += scale * offsets[i, 2]
-
-
-@njit(cache=True)
 def add_zone_offsets(pos: np.ndarray, starts: np.ndarray, idx: np.ndarray, offsets: np.ndarray,
                      level: np.ndarray, side: np.ndarray, action: np.ndarray) -> None:
     """Every surface drive in order, in one call: pos[idx[z]] += amount * offsets[z] for
@@ -392,8 +382,7 @@ def jaw_into(pos: np.ndarray, idx: np.ndarray, pivot: np.ndarray, axis: np.ndarr
              sideways: float) -> None:
     """faces_core.engine.pose.Jaw.apply in one pass, in place: each vertex turned by opening
     times its weight about (pivot, unit axis), then slid by thrust and sideways times its
-    offsets (each step only where its amount is not zero, as rotate_scaled_into and
-    add_scaled_offsets do it)."""
+    offsets (each step only where its amount is not zero, as Jaw.apply's numpy steps do it)."""
     kx, ky, kz = axis[0], axis[1], axis[2]
     for i in range(idx.shape[0]):
         j = idx[i]
@@ -858,9 +847,8 @@ class CompiledStage:
         self.c = np.array([pull.c if pull.c is not None else 1.0 for pull in pulls])
         self.steps = np.concatenate([[0], np.cumsum([len(step) for step in steps])]).astype(np.int64)
         self.scratch = np.zeros((len(self.idx), 3))
-        # (step, the fractions of the muscles before it, positions after them) of a frame
-        # from rest, and the last such frame's fractions
-        # The fractions of the muscles before that step are in _kept_fracs (NaN after them,
+        # (step, positions after the muscles before it) of a frame from rest; the fractions
+        # of the muscles before that step are in _kept_fracs (NaN after them,
         # equal to nothing), the last frame's in _last_fracs (NaN before the first frame).
         self._kept: tuple[int, np.ndarray] | None = None
         members = len(self.order)

@@ -81,17 +81,9 @@ class Jaw:
                               self._thrust, float(thrust), self._sideways, float(sideways))
             return
         if opening != 0.0:
-            if compiled.AVAILABLE and positions.dtype == np.float64 and positions.flags.c_contiguous:
-                # the same angles, opening * weight, made vertex by vertex
-                compiled.rotate_scaled_into(positions, self.indices, self.pivot, self.axis, self.weights, opening)
-            else:
-                rotate_in_place(positions, self.indices, self.pivot, self.axis, opening * self.weights)
+            rotate_in_place(positions, self.indices, self.pivot, self.axis, opening * self.weights)
         for amount, offsets in ((thrust, self._thrust), (sideways, self._sideways)):
-            if amount == 0.0:
-                continue
-            if compiled.AVAILABLE and positions.dtype == np.float64 and positions.flags.c_contiguous:
-                compiled.add_scaled_offsets(positions, self.indices, offsets, amount)
-            else:
+            if amount != 0.0:
                 positions[self.indices] += amount * offsets
 
 
