@@ -26,12 +26,11 @@ from faces_core.geometry import vertex_normals
 from faces_core.head.head import Head
 from faces_core.render.ao import head_digest
 from faces_core.render.camera import Camera
-from faces_core.render.regions import edge_matrix, eye_vertices
+from faces_core.render.regions import eye_vertices
 
 OPEN_REACH = 0.04     # head units (1 cm) from the mouth's open boundaries within which its inside may show
 MOUTH_LANDMARKS = ("upper_lip_inner", "lower_lip_inner", "mouth_corner_l", "mouth_corner_r")
 MOUTH_SIZE = 0.05     # head units from the mouth's centre within which a boundary loop is the mouth's
-RINGS = 0             # rings of neighbours added around the facets seen from behind at rest
 MIN_PIXELS = 4        # a facet counts as seen from behind with this many pixels in one view (not
                       # the odd pixel where a silhouette ends on a dense mesh)
 ORBITS = np.arange(-90, 91, 10)
@@ -130,9 +129,6 @@ def two_sided_facets(ctx: moderngl.Context, head: Head) -> np.ndarray:
     tri = np.asarray(head.triangles, dtype=np.int64).reshape(-1, 3)
     corners = np.zeros(len(pos), dtype=bool)
     corners[tri[seen_from_behind(ctx, head)].ravel()] = True
-    step = edge_matrix(head)
-    for _ in range(RINGS):
-        corners |= (step @ corners.astype(np.float32)) > 0
     boundary = pos[mouth_boundary(head)]   # the lids and the neck show no more when they move
     if len(boundary):
         distance, _ = cKDTree(boundary).query(pos, distance_upper_bound=OPEN_REACH)
