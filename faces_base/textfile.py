@@ -110,6 +110,11 @@ def new_file_mode(path: Path) -> int:
 def write_text_atomic(path: Path, text: str, what: str, *, create_folder: bool = False) -> None:
     """Write `text` to `path` via a temporary file and a rename; `create_folder` makes a
     missing folder first, otherwise a missing folder is an error naming the file."""
+    write_bytes_atomic(path, text.encode("utf-8"), what, create_folder=create_folder)
+
+
+def write_bytes_atomic(path: Path, data: bytes, what: str, *, create_folder: bool = False) -> None:
+    """write_text_atomic for bytes: a reader sees the old file or the whole new one."""
     folder = path.parent if str(path.parent) else Path(".")
     try:
         if create_folder:
@@ -118,8 +123,8 @@ def write_text_atomic(path: Path, text: str, what: str, *, create_folder: bool =
     except OSError as exc:
         raise UserError(f"cannot write {what} {path}: {exc.strerror}") from None
     try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
         os.chmod(tmp, new_file_mode(path))
         os.replace(tmp, path)
     except BaseException:

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from faces_base.errors import UserError
+from faces_base.textfile import write_bytes_atomic
 from rig.studio.workspace import Workspace
 
 FOLDER = "photos"
@@ -95,13 +96,9 @@ def store_photo(workspace: Workspace, data: bytes, original_name: str) -> Photo:
     encoded = out.getvalue()
     digest = hashlib.sha256(image.tobytes()).hexdigest()[:10]
     name = f"{FOLDER}/{_stem(original_name)}-{digest}{suffix}"
-    target = workspace.target(name)
-    temporary = target.with_name(f".{target.name}.part")
     try:
-        temporary.write_bytes(encoded)
-        temporary.replace(target)
+        write_bytes_atomic(workspace.target(name), encoded, "photograph")
     except OSError as exc:
-        temporary.unlink(missing_ok=True)
         raise UserError(f"{name}: cannot store the photograph: {exc.strerror}") from None
     return Photo(name, image.width, image.height)
 
