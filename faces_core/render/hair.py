@@ -286,10 +286,13 @@ def head_strands(head: Head, seed: int = 1) -> Strands | None:
     )
 
 
-def ribbon_indices(strands: int) -> np.ndarray:
-    """Triangle indices of every strand drawn as a ribbon: two vertices per point."""
-    seg = np.arange(POINTS - 1)
-    quad = np.stack([2 * seg, 2 * seg + 1, 2 * seg + 2, 2 * seg + 1, 2 * seg + 3, 2 * seg + 2], axis=1).reshape(-1)
+def ribbon_indices(strands: int, stride: int = 1) -> np.ndarray:
+    """Triangle indices of every strand drawn as a ribbon: two vertices per point. With
+    `stride` 2 the ribbon joins every other point (root, middle, tip: POINTS - 1 must
+    divide by it), half the triangles for a strand a few pixels long."""
+    point = np.arange(0, POINTS, stride)
+    a, b = point[:-1], point[1:]
+    quad = np.stack([2 * a, 2 * a + 1, 2 * b, 2 * a + 1, 2 * b + 1, 2 * b], axis=1).reshape(-1)
     base = (np.arange(strands) * 2 * POINTS)[:, None]
     return (base + quad[None, :]).astype(np.int32).reshape(-1)
 

@@ -25,7 +25,7 @@ import numpy as np
 from faces_core.render.ao import head_occlusion
 from faces_core.render.eye_surface import eye_surface
 from faces_core.render.folds import FoldField
-from faces_core.render.hair import RIBBON_INDICES, head_strands, ribbon_indices, ribbon_vertices
+from faces_core.render.hair import head_strands, ribbon_indices, ribbon_vertices
 from faces_core.render.lighting import look_settings, studio_light
 from faces_core.render.palette import Palette
 from faces_core.render.regions import BLENDED_MATERIALS, eye_vertices, lid_margins, skin_regions
@@ -38,6 +38,7 @@ if TYPE_CHECKING:
 
 LID_POINTS = 96     # lid margin points the eye shader reads (natural.vert)
 LIVE_STRANDS = 3    # the live tier draws one strand in this many, this many times as wide
+LIVE_STRIDE = 2     # ... and joins every other point of each (a strand is a few pixels long live)
 # steps of the outline filter's walk along an edge (fxaa.frag's SHORT_WALK): 3 reach 7 px,
 # as good as the full 24 px walk on `faces bench aa` at 512 px for less of the frame
 LIVE_WALK_STEPS = 3
@@ -239,13 +240,19 @@ class NaturalLook:
             posed = dataclasses.replace(self.strands, triangles=compact.reshape(self.strands.triangles.shape))
             self.hair_buffer = ctx.buffer(ribbon_vertices(posed).tobytes())
             self.hair_index_buffer = ctx.buffer(ribbon_indices(self.strands.count).tobytes())
-            self.hair_vao = ctx.vertex_array(
-                self.hair_program, [(self.hair_buffer, "3i 3f 3f 3f 4f", "in_triangle", "in_bary", "in_offset",
-                                     "in_local_tangent", "in_strand")],
-                index_buffer=self.hair_index_buffer, index_element_size=4)
+            live_indices = ribbon_indices(self._live_strands, LIVE_STRIDE)
+            self._live_index_count = live_indices.size
+            self.live_hair_index_buffer = ctx.buffer(live_indices.tobytes())
+            hair_attributes = [(self.hair_buffer, "3i 3f 3f 3f 4f", "in_triangle", "in_bary", "in_offset",
+                                "in_local_tangent", "in_strand")]
+            self.hair_vao = ctx.vertex_array(self.hair_program, hair_attributes,
+                                             index_buffer=self.hair_index_buffer, index_element_size=4)
+            self.live_hair_vao = ctx.vertex_array(self.hair_program, hair_attributes,
+                                                  index_buffer=self.live_hair_index_buffer, index_element_size=4)
             self.hair_program["u_positions"].value = 1
             self.hair_program["u_positions_width"].value = width
-            self.hair_objects = (self.hair_vao, self.hair_buffer, self.hair_index_buffer, self.positions_texture)
+            self.hair_objects = (self.hair_vao, self.live_hair_vao, self.hair_buffer, self.hair_index_buffer,
+                                 self.live_hair_index_buffer, self.positions_texture)
         # The anti-aliasing pass reads a single-sample colour texture.
         size = renderer.size
         self.color_texture = ctx.texture(size, 4)
@@ -365,7 +372,7 @@ class NaturalLook:
                 self.hair_vao.render(moderngl.TRIANGLES)
             else:
                 self.hair_program["u_width_scale"].value = float(LIVE_STRANDS)
-                self.hair_vao.render(moderngl.TRIANGLES, vertices=self._live_strands * RIBBON_INDICES)
+                self.live_hair_vao.render(moderngl.TRIANGLES, vertices=self._live_index_count)
             ctx.depth_mask = True
             ctx.disable(moderngl.BLEND)
 
