@@ -41,7 +41,9 @@ class FoldField:
         self.step: csr_matrix = step.astype(np.float32).tocsr()
         self._compressed = np.zeros(head.vertex_count, dtype=bool)   # ever compressed so far
         self._reach = np.zeros(head.vertex_count, dtype=bool)        # within `rounds` of those
+        self._reached = np.flatnonzero(self._reach)                  # their indices
         self._sub: csr_matrix = self.step[self._reach][:, self._reach]
+        self._out = np.zeros((head.vertex_count, 3), dtype=np.float32)
         self._last: tuple[np.ndarray, np.ndarray] | None = None
 
     def _grow(self, compressed: np.ndarray) -> None:
@@ -51,6 +53,7 @@ class FoldField:
         for _ in range(self.rounds):
             reach = self.step @ reach
         self._reach = reach > 0
+        self._reached = np.flatnonzero(self._reach)
         self._sub = self.step[self._reach][:, self._reach]
 
     @classmethod
@@ -62,30 +65,36 @@ class FoldField:
 
     def smooth(self, compression: np.ndarray) -> np.ndarray:
         """(N, 3) float32 smoothed compression: strength times a direction in the x-y
-        plane, weakened where the neighbourhood's directions disagree."""
+        plane, weakened where the neighbourhood's directions disagree. (In float32 on
+        the reached vertices only: the few thousand of a face cost numpy's per-call
+        overhead more than arithmetic, so the steps are few and whole-array.)"""
         full = np.asarray(compression, dtype=np.float32)
         if self._last is not None and np.array_equal(full, self._last[0]):
             return self._last[1].copy()
         squared = np.einsum("ij,ij->i", full, full)
         if (squared[~self._compressed] > 0).any():
             self._grow(squared > 0)
-        c = full[self._reach]
-        strength = np.sqrt(squared[self._reach])
-        safe = np.maximum(strength, 1e-12)
-        field = np.stack([(c[:, 0] ** 2 - c[:, 1] ** 2) / safe, 2.0 * c[:, 0] * c[:, 1] / safe, strength], axis=1)
+        reached = self._reached
+        c = full.take(reached, axis=0)
+        strength = np.sqrt(squared.take(reached))
+        inverse = 1.0 / np.maximum(strength, 1e-12)
+        x, y = c[:, 0], c[:, 1]
+        field = np.empty((len(reached), 3), dtype=np.float32)
+        np.multiply((x - y) * (x + y), inverse, out=field[:, 0])
+        np.multiply(2.0 * x * y, inverse, out=field[:, 1])
+        field[:, 2] = strength
         for _ in range(self.rounds):
             field = self._sub @ field
         doubled = np.maximum(np.hypot(field[:, 0], field[:, 1]), 1e-12)
         amount = np.minimum(doubled, field[:, 2])            # strength times agreement
-        # the direction from its doubled angle, by the half-angle formulas
-        cos2 = field[:, 0] / doubled
-        cos = np.sqrt(np.maximum(0.5 * (1.0 + cos2), 0.0))
-        sin = np.copysign(np.sqrt(np.maximum(0.5 * (1.0 - cos2), 0.0)), field[:, 1])
         # the faint tails smoothing spreads would show no fold: they fade out before
         # `FAINT`, so the renderer draws those facets with the plain programs
         amount *= np.clip(amount / FAINT - 1.0, 0.0, 1.0)
-        out = np.zeros_like(full)
-        out[self._reach, 0] = amount * cos
-        out[self._reach, 1] = amount * sin
-        self._last = (full.copy(), out)
+        # the direction from its doubled angle, by the half-angle formulas:
+        # cos = sqrt((1 + cos2) / 2), sin = sign(sin2) sqrt((1 - cos2) / 2), times the amount
+        half = amount * amount * 0.5 / doubled
+        out = self._out
+        out[reached, 0] = np.sqrt(np.maximum(half * (doubled + field[:, 0]), 0.0))
+        out[reached, 1] = np.copysign(np.sqrt(np.maximum(half * (doubled - field[:, 0]), 0.0)), field[:, 1])
+        self._last = (full.copy(), out.copy())
         return out.copy()

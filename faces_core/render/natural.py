@@ -30,7 +30,7 @@ from faces_core.render.lighting import look_settings, studio_light
 from faces_core.render.palette import Palette
 from faces_core.render.regions import BLENDED_MATERIALS, eye_vertices, lid_margins, skin_regions
 from faces_core.render.sides import flipped_facets, two_sided_facets
-from faces_core.render.renderer import program_vertex_array
+from faces_core.render.renderer import NEAR_CELL, front_to_back, program_vertex_array
 
 if TYPE_CHECKING:
     from faces_core.render.renderer import Renderer
@@ -206,7 +206,8 @@ class NaturalLook:
         # an eyeball is closed: the live tier culls its back faces unless one is wound the wrong way
         self._cull_eyes = not flipped_facets(head)[on_eye].any()
         eye_tris = eye_tris[on_eye]
-        eye_tris = eye_tris[np.argsort(-np.asarray(head.positions)[eye_tris][:, :, 2].mean(axis=1), kind="stable")]
+        rest = np.asarray(head.positions, dtype=np.float64)
+        eye_tris = eye_tris[front_to_back(rest[eye_tris].mean(axis=1), NEAR_CELL)]
         self._eye_index_count = eye_tris.size
         self.eye_index_buffer = ctx.buffer(np.ascontiguousarray(eye_tris).tobytes())
         self.eye_vao = program_vertex_array(ctx, self.eye_program, attributes, self.eye_index_buffer)
@@ -214,7 +215,8 @@ class NaturalLook:
         self.vertex_fold_vao = vao(self.vertex_fold_program)
         all_tris = np.asarray(head.triangles, dtype=np.int32).reshape(-1, 3)
         skin_tris = ~eye_vertices(head)[all_tris].any(axis=1)
-        back_tris = np.ascontiguousarray(all_tris[skin_tris & two_sided_facets(ctx, head)])
+        back_tris = all_tris[skin_tris & two_sided_facets(ctx, head)]
+        back_tris = np.ascontiguousarray(back_tris[front_to_back(rest[back_tris].mean(axis=1), NEAR_CELL)])
         self._back_index_count = back_tris.size
         self.back_index_buffer = ctx.buffer(back_tris.tobytes() if back_tris.size else b"\0" * 12)
         self.vertex_back_vao = program_vertex_array(ctx, self.vertex_back_program, attributes, self.back_index_buffer)

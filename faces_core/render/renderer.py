@@ -42,6 +42,19 @@ Mode = Literal["shaded", "flat", "wire"]
 MODES: tuple[str, ...] = ("shaded", "flat", "wire")
 MAX_SIDE = 8192
 PLAIN_BELOW = 2e-5  # compression strength below which a corner is drawn without creases
+NEAR_CELL = 0.05    # head units (1.25 cm): the natural look draws its facets cell by cell, front to back
+
+
+def front_to_back(centres: np.ndarray, cell: float | None = None) -> np.ndarray:
+    """Order of facets with these (F, 3) rest centres, nearest the viewer (+z) first.
+    With `cell`, by cubes of that size front to back and the facets of a cube together,
+    nearest first: neighbouring facets drawn one after another, which the software
+    rasteriser sets up and bins about a tenth faster than facets strewn across the
+    face in depth order, with the depth test's early rejection about as good."""
+    if cell is None:
+        return np.argsort(-centres[:, 2], kind="stable")
+    cube = np.floor((centres - centres.min(axis=0)) / cell).astype(np.int64)
+    return np.lexsort((-centres[:, 2], cube[:, 0], cube[:, 1], -cube[:, 2]))
 
 
 def shader_source(name: str) -> str:
@@ -166,8 +179,9 @@ class Renderer:
         # (the natural look draws the whole eyeball with its eye shader)
         eye_part = cornea_vertices(self.head) if self.look == "faces" else eye_vertices(self.head)
         cornea = eye_part[self._triangles].any(axis=1)
-        depth = np.asarray(self.head.positions, dtype=np.float64)[self._triangles][:, :, 2].mean(axis=1)
-        front_first = np.argsort(-depth, kind="stable")
+        centres = np.asarray(self.head.positions, dtype=np.float64)[self._triangles].mean(axis=1)
+        # (the faces look keeps its plain depth order, so its pixels stay exactly as they were)
+        front_first = front_to_back(centres, NEAR_CELL if self.look == "natural" else None)
         by_depth = self._triangles[front_first]
         cornea = cornea[front_first]
         # The skin's facets are split into those touching compressed skin, drawn creased

@@ -47,21 +47,23 @@ void main() {
     float angle = acos(clamp(d.z, -1.0, 1.0));
     float r = angle / u_iris_angle;               // 1 at the limbus
     float aa = max(fwidth(r), 1e-3);
-    float theta = atan(d.y, d.x);
-    // radial fibres: streaks at many angles, of varying brightness, wavy along the radius
-    float s = theta * 38.0 / PI + 0.6 * sin(r * 9.0 + theta * 5.0);
-    float cell = floor(s);
-    float streak = mix(ihash(cell), ihash(cell + 1.0), smoothstep(0.2, 0.8, fract(s)));
-    float fibre = 1.0 + u_fibres * (streak - 0.5) * 1.4;
-    float p = u_pupil_angle / u_iris_angle;
-    vec3 iris = u_iris_color * fibre;
-    iris *= mix(1.35, 1.0, smoothstep(p, p + 0.25, r));              // a lighter collarette
-    iris *= 1.0 - u_limbus * smoothstep(0.72, 1.0, r);              // the limbal ring
-    vec3 albedo = mix(vec3(0.0), iris, smoothstep(p - aa, p + aa, r));
     float on_iris = 1.0 - smoothstep(1.0 - aa, 1.0 + aa, r);
     // the sclera greys a little towards the corners, where it curves away
-    vec3 sclera = u_sclera_color * mix(1.0, 0.8, smoothstep(1.2, 3.0, r));
-    albedo = mix(sclera, albedo, on_iris);
+    vec3 albedo = u_sclera_color * mix(1.0, 0.8, smoothstep(1.2, 3.0, r));
+    if (on_iris > 0.0) {    // the iris's fibres only where there is iris (most eye pixels are sclera)
+        float theta = atan(d.y, d.x);
+        // radial fibres: streaks at many angles, of varying brightness, wavy along the radius
+        float s = theta * 38.0 / PI + 0.6 * sin(r * 9.0 + theta * 5.0);
+        float cell = floor(s);
+        float streak = mix(ihash(cell), ihash(cell + 1.0), smoothstep(0.2, 0.8, fract(s)));
+        float fibre = 1.0 + u_fibres * (streak - 0.5) * 1.4;
+        float p = u_pupil_angle / u_iris_angle;
+        vec3 iris = u_iris_color * fibre;
+        iris *= mix(1.35, 1.0, smoothstep(p, p + 0.25, r));              // a lighter collarette
+        iris *= 1.0 - u_limbus * smoothstep(0.72, 1.0, r);              // the limbal ring
+        iris *= smoothstep(p - aa, p + aa, r);                          // the pupil
+        albedo = mix(albedo, iris, on_iris);
+    }
     float occlusion = mix(1.0, v_eye.w, u_occlusion);   // the lids' shadow, this frame
     vec3 diffuse = u_key_color * max(dot(n, u_key_dir), 0.0) + u_fill_color * max(dot(n, u_fill_dir), 0.0);
     vec3 ambient = sh_irradiance(n * mat3(u_view)) / PI;

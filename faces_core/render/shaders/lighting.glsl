@@ -21,6 +21,12 @@ vec3 sh_irradiance(vec3 n) {
          + 2.0 * c2 * (u_sh[3] * n.x + u_sh[1] * n.y + u_sh[2] * n.z);
 }
 
+// x to the fifth by multiplying (pow is an exp and a log on the software rasteriser)
+float pow5(float x) {
+    float x2 = x * x;
+    return x2 * x2 * x;
+}
+
 // GGX specular times N.L for one light (roughness a = perceptual roughness squared)
 float ggx_specular(vec3 n, vec3 v, vec3 l, float roughness, float f0) {
     vec3 h = normalize(v + l);
@@ -32,7 +38,7 @@ float ggx_specular(vec3 n, vec3 v, vec3 l, float roughness, float f0) {
     float d = nh * nh * (a2 - 1.0) + 1.0;
     float D = a2 / (PI * d * d);
     float vis = 0.5 / (nl * (nv * (1.0 - a) + a) + nv * (nl * (1.0 - a) + a) + 1e-5);
-    float f = f0 + (1.0 - f0) * pow(1.0 - max(dot(v, h), 0.0), 5.0);
+    float f = f0 + (1.0 - f0) * pow5(1.0 - max(dot(v, h), 0.0));
     return D * vis * f * nl;
 }
 

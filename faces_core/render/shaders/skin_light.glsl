@@ -34,7 +34,7 @@ vec3 skin_color(vec3 albedo_in, vec3 n, vec3 v, vec4 skin) {
               + u_fill_color * ggx_specular(n, v, u_fill_dir, roughness, f0)
               + u_rim_color * ggx_specular(n, v, u_rim_dir, roughness * 0.8, f0);
     // a faint sheen of the environment at grazing angles
-    float fresnel = f0 + (1.0 - f0) * pow(1.0 - max(dot(n, v), 0.0), 5.0);
+    float fresnel = f0 + (1.0 - f0) * pow5(1.0 - max(dot(n, v), 0.0));
     spec += fresnel * sh_irradiance(reflect(-v, n) * mat3(u_view)) * (0.25 / PI) * (1.0 - roughness) * u_sheen;
     color += spec * spec_occlusion;
     return color;
