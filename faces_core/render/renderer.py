@@ -51,7 +51,7 @@ def front_to_back(centres: np.ndarray, cell: float | None = None) -> np.ndarray:
     nearest first: neighbouring facets drawn one after another, which the software
     rasteriser sets up and bins about a tenth faster than facets strewn across the
     face in depth order, with the depth test's early rejection about as good."""
-    if cell is None:
+    if cell is None or not len(centres):
         return np.argsort(-centres[:, 2], kind="stable")
     cube = np.floor((centres - centres.min(axis=0)) / cell).astype(np.int64)
     return np.lexsort((-centres[:, 2], cube[:, 0], cube[:, 1], -cube[:, 2]))
