@@ -70,7 +70,7 @@ class FoldField:
         overhead more than arithmetic, so the steps are few and whole-array.)"""
         full = np.asarray(compression, dtype=np.float32)
         if self._last is not None and np.array_equal(full, self._last[0]):
-            return self._last[1].copy()
+            return self._last[1].copy()           # (the last result is self._out, untouched since)
         squared = np.einsum("ij,ij->i", full, full)
         if (squared[~self._compressed] > 0).any():
             self._grow(squared > 0)
@@ -96,5 +96,5 @@ class FoldField:
         out = self._out
         out[reached, 0] = np.sqrt(np.maximum(half * (doubled + field[:, 0]), 0.0))
         out[reached, 1] = np.copysign(np.sqrt(np.maximum(half * (doubled - field[:, 0]), 0.0)), field[:, 1])
-        self._last = (full.copy(), out.copy())
+        self._last = (full.copy(), out)
         return out.copy()

@@ -169,6 +169,7 @@ class NaturalLook:
         self.fxaa_program = ctx.program(vertex_shader=shader_source("edge_aa.vert"), fragment_shader=edge_walk)
         self.programs = (self.skin_program, self.plain_skin_program, self.vertex_skin_program,
                          self.vertex_fold_program, self.vertex_back_program, self.eye_program, self.hair_program)
+        self._uniforms: dict[str, list] = {}    # each uniform name's uniforms in self.programs
         n = head.vertex_count
         self.regions = skin_regions(head)
         self.eyes = eye_surface(head)
@@ -296,9 +297,11 @@ class NaturalLook:
         self._set("u_sheen", 1.0 if sheen else 0.0)
 
     def _set(self, name: str, value) -> None:
-        for program in self.programs:
-            if name in program:
-                program[name].value = value
+        uniforms = self._uniforms.get(name)
+        if uniforms is None:    # found once per name: moderngl looks a name up by walking the program's members
+            uniforms = self._uniforms[name] = [program[name] for program in self.programs if name in program]
+        for uniform in uniforms:
+            uniform.value = value
 
     def update_camera(self, view: np.ndarray, proj: np.ndarray, perspective: bool) -> None:
         for program in (*self.programs, self.fxaa_program):

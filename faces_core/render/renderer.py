@@ -317,11 +317,11 @@ class Renderer:
             self.normal_buffer.write(normals.tobytes())
         self._upload_compression(getattr(frame_or_positions, "compression", None))
         tint = tint or {}
-        self._set("u_blush", _unit(tint.get("blush", 0.0)))
-        self._set("u_pallor", _unit(tint.get("pallor", 0.0)))
-        if self.natural is not None and self._mode == "shaded":
+        if self.natural is not None and self._mode == "shaded":    # (its own programs: natural.set_tint)
             self._render_natural(target, positions, normals, tint)
             return
+        self._set("u_blush", _unit(tint.get("blush", 0.0)))
+        self._set("u_pallor", _unit(tint.get("pallor", 0.0)))
         self.draw(self.msaa_framebuffer)
         # Resolve into our own single-sample target first: a multisample buffer may only
         # be resolved into one of the same format, which a window's need not be.
