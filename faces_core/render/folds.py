@@ -16,13 +16,19 @@ the last result back: a held face costs nothing.
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import csr_matrix, diags, identity
+from scipy.sparse import csr_matrix, diags, identity, kron
 
 from faces_core.head.head import Head
 from faces_core.render.regions import edge_matrix
 
 
 FAINT = 0.03     # smoothed strength below which no fold is drawn (full at twice this)
+
+
+def _per_component(step: csr_matrix) -> csr_matrix:
+    """`step` acting on each of three components of a flattened (M, 3) field: one sparse
+    product of a vector, which scipy does faster than one of a three-column matrix."""
+    return kron(step, identity(3, dtype=np.float32), format="csr").astype(np.float32)
 
 
 class FoldField:
@@ -42,7 +48,7 @@ class FoldField:
         self._compressed = np.zeros(head.vertex_count, dtype=bool)   # ever compressed so far
         self._reach = np.zeros(head.vertex_count, dtype=bool)        # within `rounds` of those
         self._reached = np.flatnonzero(self._reach)                  # their indices
-        self._sub: csr_matrix = self.step[self._reach][:, self._reach]
+        self._sub: csr_matrix = _per_component(self.step[self._reach][:, self._reach])
         self._out = np.zeros((head.vertex_count, 3), dtype=np.float32)
         self._last: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -54,7 +60,7 @@ class FoldField:
             reach = self.step @ reach
         self._reach = reach > 0
         self._reached = np.flatnonzero(self._reach)
-        self._sub = self.step[self._reach][:, self._reach]
+        self._sub = _per_component(self.step[self._reach][:, self._reach])
 
     @classmethod
     def of_look(cls, head: Head) -> FoldField:
@@ -83,8 +89,10 @@ class FoldField:
         np.multiply((x - y) * (x + y), inverse, out=field[:, 0])
         np.multiply(2.0 * x * y, inverse, out=field[:, 1])
         field[:, 2] = strength
+        flat = field.reshape(-1)
         for _ in range(self.rounds):
-            field = self._sub @ field
+            flat = self._sub @ flat
+        field = flat.reshape(-1, 3)
         doubled = np.maximum(np.hypot(field[:, 0], field[:, 1]), 1e-12)
         amount = np.minimum(doubled, field[:, 2])            # strength times agreement
         # the faint tails smoothing spreads would show no fold: they fade out before
