@@ -153,11 +153,6 @@ class NaturalLook:
                                                fragment_shader=without_creases(shader_source("skin_vertex.frag")))
         self.vertex_fold_program = ctx.program(vertex_shader=shader_source("skin_vertex.vert"),
                                                fragment_shader=shader_source("skin_vertex.frag"))
-        # the back of the facets whose inside can show, drawn again culling their front
-        back_side = without_creases(shader_source("skin_vertex.vert")).replace(
-            "#define CREASES 0", "#define CREASES 0\n#define SIDE -1", 1)
-        self.vertex_back_program = ctx.program(vertex_shader=back_side,
-                                               fragment_shader=without_creases(shader_source("skin_vertex.frag")))
         eye_vert = without_creases(vert).replace("#define CREASES 0",
                                                  "#define CREASES 0\n#define LID_SHADOW 1\n#define LID_SPLIT 1", 1)
         self.eye_program = ctx.program(vertex_shader=eye_vert,
@@ -168,8 +163,9 @@ class NaturalLook:
             "#version 330", f"#version 330\n#define SHORT_WALK {LIVE_WALK_STEPS}", 1)
         self.fxaa_program = ctx.program(vertex_shader=shader_source("edge_aa.vert"), fragment_shader=edge_walk)
         self.programs = (self.skin_program, self.plain_skin_program, self.vertex_skin_program,
-                         self.vertex_fold_program, self.vertex_back_program, self.eye_program, self.hair_program)
+                         self.vertex_fold_program, self.eye_program, self.hair_program)
         self._uniforms: dict[str, list] = {}    # each uniform name's uniforms in self.programs
+        self._set("u_side", 1.0)                # the live tier's skin lights the front (draw: the back)
         n = head.vertex_count
         self.regions = skin_regions(head)
         self.eyes = eye_surface(head)
@@ -220,7 +216,8 @@ class NaturalLook:
         back_tris = np.ascontiguousarray(back_tris[front_to_back(rest[back_tris].mean(axis=1), NEAR_CELL)])
         self._back_index_count = back_tris.size
         self.back_index_buffer = ctx.buffer(back_tris.tobytes() if back_tris.size else b"\0" * 12)
-        self.vertex_back_vao = program_vertex_array(ctx, self.vertex_back_program, attributes, self.back_index_buffer)
+        # the back of the facets whose inside can show, drawn again culling their front
+        self.vertex_back_vao = program_vertex_array(ctx, self.vertex_skin_program, attributes, self.back_index_buffer)
         # Strands
         self.strands = head_strands(head)
         self.hair_objects: tuple = ()
@@ -359,7 +356,10 @@ class NaturalLook:
                 self.vertex_skin_vao.render(moderngl.TRIANGLES, vertices=skin - creased, first=creased)
             if self._back_index_count:
                 ctx.cull_face = "front"
+                side = self.vertex_skin_program["u_side"]
+                side.value = -1.0
                 self.vertex_back_vao.render(moderngl.TRIANGLES, vertices=self._back_index_count)
+                side.value = 1.0
             ctx.cull_face = "back"
             ctx.disable(moderngl.CULL_FACE)
         if eyes and self._eye_index_count:

@@ -1,9 +1,10 @@
 #version 330
 // The natural look's live tier: the skin lit per vertex (skin_light.glsl) and tone-mapped
 // there, so the fragment shader is as cheap as the faces look's Gouraud shading. Drawn
-// with back faces culled, it lights the side SIDE of each vertex: the front (1), or the
+// with back faces culled, it lights the side u_side of each vertex: the front (1), or the
 // back (-1) for the facets whose inside can show (sides.py), drawn again culling the
-// front. Compiled with CREASES 1 for the facets of compressed skin, it also hands the
+// front by the same program (a uniform, not a second program: llvmpipe pays more for
+// switching programs between draws than for that pass's facets). Compiled with CREASES 1 for the facets of compressed skin, it also hands the
 // furrows (crease.glsl, fold.glsl) to the fragment shader, with what it needs to turn the
 // furrows' height change from pixel to pixel into a change of light without rebuilding
 // the surface there: the tangent-plane vectors dual to a pixel's step across and up the
@@ -11,9 +12,6 @@
 // vertex's tangent plane, as the key and fill light see them and as lengths. The eyes
 // keep their per-pixel shader; pores need pixels and are left to the offline renders.
 
-#ifndef SIDE
-#define SIDE 1
-#endif
 #include "crease.glsl"
 #include "fold.glsl"
 #include "lighting.glsl"
@@ -23,6 +21,7 @@
 uniform mat4 u_proj;
 uniform int u_perspective;
 uniform float u_pixel;        // eye-space size of a pixel at unit depth (or everywhere, ortho)
+uniform float u_side;         // 1 the front, -1 the back
 
 in vec3 in_position;
 in vec3 in_normal;
@@ -40,7 +39,7 @@ out vec3 v_metric;        // d1.d1, d1.d2, d2.d2
 
 void main() {
     vec4 eye = u_view * vec4(in_position, 1.0);
-    vec3 n = float(SIDE) * normalize(mat3(u_view) * in_normal);
+    vec3 n = u_side * normalize(mat3(u_view) * in_normal);
     vec3 v = u_perspective == 1 ? normalize(-eye.xyz) : vec3(0.0, 0.0, 1.0);
     v_color = encoded(skin_color(tinted_albedo(in_albedo, in_surface), n, v, in_skin));
     v_crease = fold_weights(in_crease);
