@@ -12,6 +12,7 @@ import os
 import re
 import tempfile
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
 
 from faces_base.errors import FileFormatError, UserError
@@ -115,16 +116,32 @@ def write_text_atomic(path: Path, text: str, what: str, *, create_folder: bool =
 
 def write_bytes_atomic(path: Path, data: bytes, what: str, *, create_folder: bool = False) -> None:
     """write_text_atomic for bytes: a reader sees the old file or the whole new one."""
+    _write_through_temporary(path, lambda tmp: tmp.write_bytes(data), what, ".tmp", create_folder)
+
+
+def write_file_atomic(path: Path, write: Callable[[Path], None], what: str, *,
+                      create_folder: bool = False) -> None:
+    """Call write(temporary path) on a file beside `path`, then rename it over `path`: for
+    writers that take a file name (glTF, USD). The temporary name ends in path's suffix, so
+    writers that choose a format by suffix pick the right one."""
+    _write_through_temporary(path, write, what, f".tmp{path.suffix}", create_folder)
+
+
+def _write_through_temporary(path: Path, write: Callable[[Path], None], what: str, suffix: str,
+                             create_folder: bool) -> None:
+    """The temporary file and the rename. The file gets `new_file_mode` (mkstemp's are
+    private); a folder or temporary file that cannot be made is a UserError naming `path`,
+    an OSError while writing is raised as it is, and either way no temporary file is left."""
     folder = path.parent if str(path.parent) else Path(".")
     try:
         if create_folder:
             folder.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=folder)
     except OSError as exc:
         raise UserError(f"cannot write {what} {path}: {exc.strerror}") from None
+    os.close(fd)
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+        write(Path(tmp))
         os.chmod(tmp, new_file_mode(path))
         os.replace(tmp, path)
     except BaseException:

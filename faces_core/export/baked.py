@@ -6,8 +6,6 @@ than per-action shapes that a viewer would add up linearly.
 """
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,7 +14,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from faces_base.errors import UserError
-from faces_base.textfile import new_file_mode
+from faces_base.textfile import write_file_atomic
 from faces_core.head.head import Head
 
 # One head unit is 0.25 m: the default head (inside [-0.5, 0.5]^3) is life-sized, and the
@@ -100,27 +98,17 @@ def bake(source: FrameSource, frames: Sequence[int] | None = None, *, geometry: 
 
 
 def write_atomically(path: Path, write: Callable[[Path], None], what: str) -> None:
-    """Call write(temporary path) beside `path` (same suffix, so format-by-suffix writers
-    pick the right one), then rename it over `path`: a failed export leaves no half file."""
+    """Call write(temporary path) beside `path`, then rename it over `path`
+    (faces_base.textfile.write_file_atomic): a failed export leaves no half file, and a
+    missing folder or a failed write is a one-line error."""
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise UserError(f"cannot write {what} {path}: folder {folder} does not exist")
     try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=folder)
-    except OSError as exc:
-        raise UserError(f"cannot write {what} {path}: {exc.strerror}") from None
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
-        write(tmp)
-        os.chmod(tmp, new_file_mode(path))
-        os.replace(tmp, path)
+        write_file_atomic(path, write, what)
     except OSError as exc:
         raise UserError(f"cannot write {what} {path}: {exc.strerror or exc}") from None
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 def material_colors(head: Head, colors: dict[str, tuple[float, float, float]] | None) -> dict[str, tuple]:

@@ -56,3 +56,30 @@ def test_the_umask_is_read_once_not_set_while_writing(tmp_path, monkeypatch):
     write_text_atomic(target, "hello\n", "test file")
     assert target.read_text() == "hello\n"
     assert target.stat().st_mode & 0o777 == 0o666 & ~textfile._UMASK
+
+
+def test_a_writer_that_takes_a_file_name_sees_the_suffix_and_leaves_nothing_on_failure(tmp_path):
+    target = tmp_path / "face.glb"
+    seen = []
+
+    def write(tmp):
+        seen.append(tmp)
+        tmp.write_bytes(b"glTF")
+
+    textfile.write_file_atomic(target, write, "glTF file")
+    assert seen[0].suffix == ".glb" and seen[0].parent == tmp_path
+    assert target.read_bytes() == b"glTF"
+    assert target.stat().st_mode & 0o777 == 0o666 & ~textfile._UMASK
+
+    def fail(tmp):
+        tmp.write_bytes(b"half")
+        raise OSError(28, "No space left on device")
+
+    try:
+        textfile.write_file_atomic(target, fail, "glTF file")
+    except OSError:
+        pass
+    else:
+        raise AssertionError("the failed write was not reported")
+    assert target.read_bytes() == b"glTF"
+    assert [p.name for p in tmp_path.iterdir()] == ["face.glb"]
