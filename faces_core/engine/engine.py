@@ -27,7 +27,7 @@ from faces_core.engine import compiled
 from faces_core.engine.compiled import CompiledPull, CompiledStage, add_offsets, agrees_with_kernel
 from faces_core.engine.compression import SurfaceCompression
 from faces_core.engine.expressions import ExpressionLibrary
-from faces_core.engine.eyes import Eye
+from faces_core.engine.eyes import Eye, eye_aim
 from faces_core.head.head import Head
 from faces_core.engine.muscles import displacement, prepare_head_muscles
 from faces_core.engine.pose import HeadPose, Jaw
@@ -492,29 +492,50 @@ class Engine:
         whole = self._whole @ np.maximum(level[0], level[1])   # the whole head follows the stronger side
         compression = self._soft_tissue(pos, level, level_bytes, whole)
 
-        outward = float(whole[1])
-        rotation, shift = whole[2:5], whole[5:8]
-        posed = bool(whole[2:8].any())
-        per_side = (self._per_side @ level.T).T.tolist()   # [side][upper, lower, yaw, pitch, pupil]
-        in_head: dict[tuple[float, float, float], np.ndarray] = {}   # one shared target is turned once
-        for s, eye in enumerate(self.eyes):
-            target = targets[s]
-            if target is not None and posed:
-                if target not in in_head:
-                    in_head[target] = self.pose.to_head(np.asarray(target, dtype=np.float64), rotation, shift)
-                target = in_head[target]
-            upper, lower, yaw, pitch, dilation = per_side[s]
-            eye.apply(pos, target, yaw=yaw + (outward if s == 0 else -outward), pitch=pitch,
+        eye_inputs = self._eye_inputs(level, whole, targets)
+        for eye, (target, (upper, lower, yaw, pitch, dilation)) in zip(self.eyes, eye_inputs):
+            eye.apply(pos, target, yaw=yaw, pitch=pitch,
                       pupil=(eye.rest_pupil if pupil is None else pupil) + dilation,
                       upper=upper, lower=lower)
 
-        if posed:
-            self.pose.apply(pos, rotation, shift)
+        if whole[2:8].any():
+            self.pose.apply(pos, whole[2:5], whole[5:8])
         positions, normals = self._normals.stored_and_normals(pos)
         frame = Frame(positions, normals, compression)
         if repeated:    # the same frame twice running: keep it for the next ones
             self._last_frame = (key, positions.copy(), frame.normals.copy(), compression.copy())
         return frame
+
+
+    def _eye_inputs(self, level: np.ndarray, whole: np.ndarray,
+                    targets: tuple[Sequence[float] | None, Sequence[float] | None]) -> list[tuple]:
+        """Each eye's (target, [upper, lower, yaw, pitch, pupil]) from the action units, left
+        eye first: the target turned back into the unposed head (the eyes are aimed before
+        the head pose is applied; one shared target is turned once), the yaw with the eyes'
+        outward turn added (away from the nose on each side)."""
+        outward = float(whole[1])
+        rotation, shift = whole[2:5], whole[5:8]
+        posed = bool(whole[2:8].any())
+        per_side = (self._per_side @ level.T).T.tolist()
+        in_head: dict[tuple[float, float, float], np.ndarray] = {}
+        inputs = []
+        for s, target in enumerate(targets):
+            if target is not None and posed:
+                if target not in in_head:
+                    in_head[target] = self.pose.to_head(np.asarray(target, dtype=np.float64), rotation, shift)
+                target = in_head[target]
+            per_side[s][2] += outward if s == 0 else -outward
+            inputs.append((target, per_side[s]))
+        return inputs
+
+    def eye_angles(self, intensities: Mapping[str, float], gaze: Gaze = None) -> np.ndarray:
+        """(2, 2) each eye's (yaw, pitch) in radians, left eye first, as `evaluate` turns it:
+        towards its gaze target, plus the action units' turn (AU61-AU66), within the eyes'
+        range. Positive yaw is towards +x (the subject's left), positive pitch up."""
+        level = self.intensities(intensities)
+        whole = self._whole @ np.maximum(level[0], level[1])
+        return np.array([eye_aim(eye.center, target, side[2], side[3])
+                         for eye, (target, side) in zip(self.eyes, self._eye_inputs(level, whole, _targets(gaze)))])
 
 
 def _clip_unit(values: np.ndarray) -> np.ndarray:

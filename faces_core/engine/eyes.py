@@ -135,6 +135,16 @@ def gaze_angles(eye_center: Sequence[float], target: Sequence[float]) -> tuple[f
     return _clamp(alpha, settings.max_yaw), _clamp(beta, settings.max_pitch)
 
 
+def eye_aim(eye_center: Sequence[float], target: Sequence[float] | None, yaw: float,
+            pitch: float) -> tuple[float, float]:
+    """(alpha, beta) in radians at which an eye at `eye_center` is turned: towards `target`
+    (straight ahead without one), plus the action units' `yaw` and `pitch`, within the eyes'
+    range. The engine turns the eyeballs by these; the exports read them."""
+    alpha, beta = (0.0, 0.0) if target is None else gaze_angles(eye_center, target)
+    settings = eye_settings()
+    return _clamp(alpha + yaw, settings.max_yaw), _clamp(beta + pitch, settings.max_pitch)
+
+
 def _clamp(value: float, limit: float) -> float:
     return min(max(value, -limit), limit)
 
@@ -367,14 +377,7 @@ class Eye:
     def apply(self, positions: np.ndarray, target: Sequence[float] | None, yaw: float, pitch: float,
               pupil: float, upper: float, lower: float) -> None:
         """Aim, dilate and set the lids of this eye in `positions` (in place)."""
-        if target is None:
-            alpha, beta = 0.0, 0.0
-        else:
-            alpha, beta = gaze_angles(self.center, target)
-        settings = eye_settings()
-        alpha = _clamp(alpha + yaw, settings.max_yaw)
-        beta = _clamp(beta + pitch, settings.max_pitch)
-
+        alpha, beta = eye_aim(self.center, target, yaw, pitch)
         edge = self.pupil_angle(pupil)
         rotation = eye_rotation(alpha, beta)
         if compiled.AVAILABLE and positions.dtype == np.float64 and positions.flags.c_contiguous:

@@ -124,33 +124,6 @@ def head_rotation(engine, intensities: Mapping[str, float]) -> np.ndarray:
     return np.asarray(engine._whole[2:5] @ np.maximum(level[0], level[1]), dtype=np.float64)
 
 
-def eye_angles(engine, intensities: Mapping[str, float], gaze) -> np.ndarray:
-    """(2, 2) each eye's (yaw, pitch) in radians, left eye first, as the engine turns it:
-    towards its gaze target (in the posed head's frame), plus the action units' turn
-    (AU61-AU66), within the eyes' range. Positive yaw is towards +x (the subject's left),
-    positive pitch up (faces_core.engine.eyes.gaze_angles)."""
-    from faces_core.engine.engine import _targets
-    from faces_core.engine.eyes import eye_settings, gaze_angles
-
-    level = engine.intensities(intensities)
-    either = np.maximum(level[0], level[1])
-    whole = engine._whole @ either
-    outward, rotation, shift = float(whole[1]), whole[2:5], whole[5:8]
-    per_side = (engine._per_side @ level.T).T          # [side][upper, lower, yaw, pitch, pupil]
-    settings = eye_settings()
-    out = np.zeros((2, 2))
-    for s, (eye, target) in enumerate(zip(engine.eyes, _targets(gaze))):
-        alpha = beta = 0.0
-        if target is not None:
-            if np.any(whole[2:8]):
-                target = engine.pose.to_head(np.asarray(target, dtype=np.float64), rotation, shift)
-            alpha, beta = gaze_angles(eye.center, target)
-        yaw = per_side[s][2] + (outward if s == 0 else -outward)
-        out[s, 0] = np.clip(alpha + yaw, -settings.max_yaw, settings.max_yaw)
-        out[s, 1] = np.clip(beta + per_side[s][3], -settings.max_pitch, settings.max_pitch)
-    return out
-
-
 def named_morphs(baked: BakedFrames, names: Sequence[str], deltas: np.ndarray,
                  weights: np.ndarray, rotations: np.ndarray | None = None,
                  pivot: np.ndarray | None = None, neck: np.ndarray | None = None) -> MorphAnimation:

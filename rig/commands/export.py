@@ -175,7 +175,6 @@ def _arkit_weights(engine, levels: list[dict[str, float]], states: list) -> np.n
     """(F, 52) ARKit weights: the ARKit -> FACS table read backwards (rig.show.arkit_out);
     the eyeLook* shapes from where each eye looks (its gaze target and AU61-AU66)."""
     from devices.arkit import BLENDSHAPES
-    from faces_core.export.shapes import eye_angles
     from rig.mapping.face_table import load_face_table
     from rig.show.arkit_out import blendshape_values, eye_look_values
 
@@ -183,7 +182,7 @@ def _arkit_weights(engine, levels: list[dict[str, float]], states: list) -> np.n
     rows = []
     for values, state in zip(levels, states):
         row = blendshape_values(values, inverse)
-        row.update(eye_look_values(eye_angles(engine, state.intensities, state.gaze), inverse, engine.table.actions))
+        row.update(eye_look_values(engine.eye_angles(state.intensities, state.gaze), inverse, engine.table.actions))
         rows.append(row)
     return np.array([[row.get(name, 0.0) for name in BLENDSHAPES] for row in rows], dtype=np.float32)
 
@@ -192,7 +191,6 @@ def _eye_columns(engine, names: list[str], states: list, weights: np.ndarray) ->
     """--shapes aus: the eye-turning units' weights (in place) from where each eye looks, as
     the eyeLook* shapes are: AU61L = the left eye's yaw / AU61's turn ..., within 0..1; the
     eyes' angles carry AU65/AU66's turn too, so those are 0."""
-    from faces_core.export.shapes import eye_angles
     from rig.show.arkit_out import eye_look_values
 
     actions = engine.table.actions
@@ -202,7 +200,7 @@ def _eye_columns(engine, names: list[str], states: list, weights: np.ndarray) ->
     outward = [i for i, name in enumerate(names) if code[name] in actions and actions[code[name]].gaze_outward]
     column = {name: i for i, name in enumerate(names)}
     for f, state in enumerate(states):
-        looks = eye_look_values(eye_angles(engine, state.intensities, state.gaze), turning, actions)
+        looks = eye_look_values(engine.eye_angles(state.intensities, state.gaze), turning, actions)
         for name, w in looks.items():
             weights[f, column[name]] = w
         weights[f, outward] = 0.0

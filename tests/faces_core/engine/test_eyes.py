@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from faces_core import Engine, load_head
-from faces_core.engine.eyes import MAX_PITCH, MAX_YAW, BlinkGenerator, gaze_angles
+from faces_core.engine.eyes import MAX_PITCH, MAX_YAW, BlinkGenerator, eye_rotation, gaze_angles
 from faces_base.errors import UserError
 
 
@@ -248,3 +248,22 @@ def test_a_bad_eye_settings_file_breaks_the_eyes_not_the_import(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.startswith("ERR") and "not valid TOML" in out.stdout
+
+
+@pytest.mark.parametrize("values, gaze", [
+    ({}, (0.3, 0.2, 1.5)),
+    ({"AU61L": 0.6, "AU63": 0.4}, (0.0, 0.0, 2.0)),
+    ({"AU65": 0.5}, {"l": (0.1, -0.1, 1.0), "r": (-0.4, 0.0, 0.8)}),
+    ({"AU62R": 1.0, "AU64L": 0.7}, None),
+    ({"AU61": 1.0}, (3.0, 3.0, 0.5)),                   # past the eyes' range: clamped
+])
+def test_eye_angles_are_the_turn_the_engine_gives_the_eyeballs(engine, values, gaze):
+    """engine.eye_angles, which the exports read, is how `evaluate` turns each eyeball."""
+    frame = engine.evaluate(values, gaze=gaze)
+    angles = engine.eye_angles(values, gaze)
+    assert angles.shape == (2, 2)
+    assert np.all(np.abs(angles[:, 0]) <= MAX_YAW + 1e-12) and np.all(np.abs(angles[:, 1]) <= MAX_PITCH + 1e-12)
+    for side, (alpha, beta) in zip("lr", angles):
+        eye = engine.eyes["lr".index(side)]
+        turned = eye.ball_local @ eye_rotation(alpha, beta).T + eye.center
+        np.testing.assert_allclose(frame.positions[eye.ball], turned, atol=2e-5)
