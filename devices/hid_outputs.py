@@ -10,44 +10,29 @@ built with (devices.hid_reports.output_report).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from devices.hid_descriptor import HidField, HidLayout
-from faces_base.fields import Field, FieldError, Text, Whole, WholePair, unknown_key
+from faces_base.fields import REQUIRED, FieldError, Key, Text, Whole, WholePair, unknown_key
 
 #: a report's bytes after its ID (USB full speed: 64; high speed: 1024)
 MAX_REPORT_BYTES = 1024
 #: the positions of one field beyond the first (a 16-bit fader's travel)
 MAX_OUTPUT_STEPS = 65535
-REQUIRED = object()
 
-
-@dataclass(frozen=True)
-class OutputKey:
-    """One key of an output field's table: its check, default and meaning."""
-
-    field: Field
-    default: object
-    doc: str
-    kind: str = ""
-    default_text: str = ""
-
-
-KEYS: dict[str, OutputKey] = {
-    "control": OutputKey(Text(100, noun="a control name"), REQUIRED, "the control whose position (a fader) or "
-                         "light (a button's LED) the field holds, as the device's events name it",
-                         kind='a control name like "slider:1"'),
-    "report": OutputKey(Whole(0, 255, "a report ID"), 0, "the output report (0: the device numbers no reports)"),
-    "byte": OutputKey(Whole(0, MAX_REPORT_BYTES - 1, "a byte offset"), REQUIRED,
-                      "where the field starts, in bytes after the report ID"),
-    "bit": OutputKey(Whole(0, 7, "a bit"), 0, "the field's first bit in that byte (0: the lowest)"),
-    "width": OutputKey(Whole(1, 32, "a number of bits"), REQUIRED, "the field's width in bits (little-endian)"),
-    "range": OutputKey(WholePair(-(1 << 31), (1 << 32) - 1, "[low, high] whole raw values with low < high"),
-                       REQUIRED, "the raw values of the field's travel (a negative low: two's complement; a "
-                       f"button's LED: low off, high on); at most {MAX_OUTPUT_STEPS + 1} positions"),
-    "length": OutputKey(Whole(1, MAX_REPORT_BYTES, "a number of bytes"), None,
-                        "the report's length after its ID, when longer than its fields reach",
-                        default_text="to the end of its last field"),
+KEYS: dict[str, Key] = {
+    "control": Key(Text(100, noun="a control name"), REQUIRED, "the control whose position (a fader) or "
+                   "light (a button's LED) the field holds, as the device's events name it",
+                   kind='a control name like "slider:1"'),
+    "report": Key(Whole(0, 255, "a report ID"), 0, "the output report (0: the device numbers no reports)"),
+    "byte": Key(Whole(0, MAX_REPORT_BYTES - 1, "a byte offset"), REQUIRED,
+                "where the field starts, in bytes after the report ID"),
+    "bit": Key(Whole(0, 7, "a bit"), 0, "the field's first bit in that byte (0: the lowest)"),
+    "width": Key(Whole(1, 32, "a number of bits"), REQUIRED, "the field's width in bits (little-endian)"),
+    "range": Key(WholePair(-(1 << 31), (1 << 32) - 1, "[low, high] whole raw values with low < high"),
+                 REQUIRED, "the raw values of the field's travel (a negative low: two's complement; a "
+                 f"button's LED: low off, high on); at most {MAX_OUTPUT_STEPS + 1} positions"),
+    "length": Key(Whole(1, MAX_REPORT_BYTES, "a number of bytes"), None,
+                  "the report's length after its ID, when longer than its fields reach",
+                  default_text="to the end of its last field"),
 }
 
 

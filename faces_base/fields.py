@@ -6,6 +6,10 @@ program uses it or raises `FieldError` with a phrase saying what was expected an
 came ("expected a number in [0, 1], got 1.5"). The caller puts the phrase where its
 own errors go (a file's line, a message's action), so every format reads alike.
 `spec.describe()` is the same expectation for reference pages.
+
+A table of such fields (a mapping file's [[control]], a HID output field) declares each
+of its keys as a `Key`: its field, its default (`REQUIRED` when it must be given) and one
+line of what it does, from which the reference pages' key tables are made.
 """
 from __future__ import annotations
 
@@ -202,3 +206,45 @@ def unknown_key(key: str, known: tuple[str, ...] | list[str], where: str) -> str
     hint = nearest(key, known)
     suggestion = f" (did you mean {hint!r}?)" if hint else ""
     return f"unknown{suggestion}; {where} takes {', '.join(known)}"
+
+
+#: the default of a key that must be given
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of a table: its check (None: checked with the rest of the file), default, meaning."""
+
+    field: Field | None
+    default: object
+    doc: str
+    #: the type as the reference page says it, when the field does not say it
+    kind: str = ""
+    #: the default as the reference page says it, when it is not a value ("the file's name")
+    default_text: str = ""
+
+    def check(self, value: object) -> object:
+        return value if self.field is None else self.field.check(value)
+
+    @property
+    def type(self) -> str:
+        return self.kind or self.field.describe()
+
+    @property
+    def shown_default(self) -> str:
+        """The default as a reference page's table says it ("required", "none", "[0, 1]")."""
+        if self.default_text:
+            return self.default_text
+        value = self.default
+        if value is REQUIRED:
+            return "required"
+        if value is None:
+            return "none"
+        if isinstance(value, bool):
+            return "true" if value else "false"
+        if isinstance(value, str):
+            return f'"{value}"'
+        if isinstance(value, tuple):
+            return "[" + ", ".join(f"{v:g}" for v in value) + "]"
+        return f"{value:g}" if isinstance(value, float) else str(value)

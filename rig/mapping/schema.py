@@ -20,7 +20,7 @@ tables made by `reference` from the specs below (a test keeps the two alike):
     [calibration.phone]       # written by `faces perform MAPPING --calibrate SECONDS`
     "arkit:jawOpen" = [0.04, 0.71]
 
-Each key is a `Key`: its check (faces_base.fields) or, for keys whose check needs the
+Each key is a `Key` (faces_base.fields): its check or, for keys whose check needs the
 rest of the file (a device's name, a target), None and a type for the reference; its
 default; one line of what it does. rig.mapping.file applies them and the few rules that
 tie keys together (target or bipolar; gamma with curve = "gamma"; a One Euro setting
@@ -29,10 +29,9 @@ turns the filter on).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from devices import hid_outputs
-from faces_base.fields import Choice, Field, FieldError, Flag, Number, NumberPair, Text, Whole
+from faces_base.fields import REQUIRED, Choice, FieldError, Flag, Key, Number, NumberPair, Text, Whole
 from faces_core.animate.laws import LAW_NAMES
 from rig.mapping import targets as tg
 from rig.mapping.curves import NAMES as CURVE_NAMES
@@ -59,42 +58,6 @@ ONE_EURO_DEFAULT = OneEuro()
 VALUE_LIMITS = (-1.0, 1.0)
 #: ... except these, in the sender's own units (FaceOSC's pixels and radians, devices.osc)
 OWN_UNITS = ("faceosc:",)
-
-REQUIRED = object()
-
-
-@dataclass(frozen=True)
-class Key:
-    """One key of a table: its check (None: checked with the rest of the file), default, meaning."""
-
-    field: Field | None
-    default: object
-    doc: str
-    kind: str = ""
-    #: the default as the reference page says it, when it is not a value ("the file's name")
-    default_text: str = ""
-
-    def check(self, value: object) -> object:
-        return value if self.field is None else self.field.check(value)
-
-    @property
-    def type(self) -> str:
-        return self.kind or self.field.describe()
-
-
-def _default_text(value: object) -> str:
-    if value is REQUIRED:
-        return "required"
-    if value is None:
-        return "none"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return f'"{value}"'
-    if isinstance(value, tuple):
-        return "[" + ", ".join(f"{v:g}" for v in value) + "]"
-    return f"{value:g}" if isinstance(value, float) else str(value)
-
 
 CUTOFF = Number(0.0, math.inf, lo_open=True, noun="a cutoff in Hz")
 ONE_EURO = {
@@ -129,9 +92,7 @@ TABLES: dict[str, dict[str, Key]] = {
         "output": Key(None, (), "a HID device's output report fields: where each control's position is "
                       "written (with feedback = true)", kind="[[devices.NAME.output]] tables"),
     },
-    "devices.NAME.output": {name: Key(k.field, REQUIRED if k.default is hid_outputs.REQUIRED else k.default,
-                                      k.doc, kind=k.kind, default_text=k.default_text)
-                            for name, k in hid_outputs.KEYS.items()},
+    "devices.NAME.output": dict(hid_outputs.KEYS),
     "control": {
         "input": Key(None, REQUIRED, "the control: a device of [devices], then the control as its events name it",
                      kind='"DEVICE/CONTROL"'),
@@ -258,6 +219,5 @@ def reference(table: str) -> str:
     rows = ["| key | type and range | default | what it does |", "|---|---|---|---|"]
     for name, key in TABLES[table].items():
         kind = key.type.replace("|", "\\|")
-        default = key.default_text or _default_text(key.default)
-        rows.append(f"| `{name}` | {kind} | {default} | {key.doc} |")
+        rows.append(f"| `{name}` | {kind} | {key.shown_default} | {key.doc} |")
     return "\n".join(rows) + "\n"
