@@ -306,24 +306,25 @@ def _add_strands(gltf: gl.GLTF2, blob: _Blob, head, target_positions: np.ndarray
     if strands is None:
         return False
     rest = flat_ribbons(strands, head.positions)
-    if "position" in shared:
-        _add_strand_mesh(gltf, shared, names, weights, [
-            {gl.POSITION: blob.delta(flat_ribbons(strands, target_positions[i]) - rest, f"{name} strands", tolerance)}
-            for i, name in enumerate(names)], shown)
-        return True
-    shared["position"] = blob.vec3(rest, "strand rest positions")
+    first_block = "position" not in shared
+    if first_block:
+        shared["position"] = blob.vec3(rest, "strand rest positions")
     targets = [{gl.POSITION: blob.delta(flat_ribbons(strands, target_positions[i]) - rest, f"{name} strands",
                                          tolerance)}
                for i, name in enumerate(names)]
-    index = ribbon_indices(strands.count).astype("<u4")
-    indices = blob.accessor(gl.Accessor(bufferView=blob.view(index, gl.ELEMENT_ARRAY_BUFFER),
-                                        componentType=gl.UNSIGNED_INT, count=len(index), type=gl.SCALAR,
-                                        min=[int(index.min())], max=[int(index.max())], name="strand triangles"))
-    hair = material_colors(head, colors).get("hair", (0.22, 0.13, 0.08))
-    r, g, b = (srgb_to_linear(float(c)) for c in hair)
-    gltf.materials.append(gl.Material(name="strands", doubleSided=True, pbrMetallicRoughness=gl.PbrMetallicRoughness(
-        baseColorFactor=[r, g, b, 1.0], metallicFactor=0.0, roughnessFactor=0.5)))
-    shared["indices"], shared["material"] = indices, len(gltf.materials) - 1
+    if first_block:
+        index = ribbon_indices(strands.count).astype("<u4")
+        indices = blob.accessor(gl.Accessor(bufferView=blob.view(index, gl.ELEMENT_ARRAY_BUFFER),
+                                            componentType=gl.UNSIGNED_INT, count=len(index), type=gl.SCALAR,
+                                            min=[int(index.min())], max=[int(index.max())],
+                                            name="strand triangles"))
+        hair = material_colors(head, colors).get("hair", (0.22, 0.13, 0.08))
+        r, g, b = (srgb_to_linear(float(c)) for c in hair)
+        gltf.materials.append(gl.Material(name="strands", doubleSided=True,
+                                          pbrMetallicRoughness=gl.PbrMetallicRoughness(
+                                              baseColorFactor=[r, g, b, 1.0], metallicFactor=0.0,
+                                              roughnessFactor=0.5)))
+        shared["indices"], shared["material"] = indices, len(gltf.materials) - 1
     _add_strand_mesh(gltf, shared, names, weights, targets, shown)
     return True
 
