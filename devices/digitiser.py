@@ -31,6 +31,12 @@ Frame = tuple[Point, Point]
 Placer = Callable[[Frame, Point], tuple[float, float]]
 
 
+def spans_a_frame(first: Point, second: Point) -> bool:
+    """Two frame corners make a frame when they differ across and down (the mapping from
+    the frame to the face divides by both differences)."""
+    return first[0] != second[0] and first[1] != second[1]
+
+
 class Digitiser:
     """Collects a photograph's frame and points from a tablet's events; `feed` says what each click did."""
 
@@ -84,7 +90,7 @@ class Digitiser:
         if not 1 <= corner <= len(self._corners):
             raise ValueError(f"frame corner {corner} is not set in view {self.name}")
         other = self._corners[2 - corner] if len(self._corners) == 2 else None
-        if other is not None and (other[0] == point[0] or other[1] == point[1]):
+        if other is not None and not spans_a_frame(other, point):
             raise ValueError("the frame corners must differ across and down")
         self._corners[corner - 1] = point
         if len(self._corners) == 2:
@@ -118,7 +124,7 @@ class Digitiser:
                 return "no position yet: bring the puck onto the tablet"
             here = (self.x, self.y)
             if len(self._corners) < 2:
-                if self._corners and (self._corners[0][0] == here[0] or self._corners[0][1] == here[1]):
+                if self._corners and not spans_a_frame(self._corners[0], here):
                     return "frame corner 2 must differ from corner 1 across and down: click it again"
                 self._corners.append(here)
                 if len(self._corners) == 2:

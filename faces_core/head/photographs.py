@@ -80,15 +80,18 @@ def photo_to_model(point: Point, frame: Frame, h_range: tuple[float, float],
     return h0 + u * (h1 - h0), v0 + v * (v1 - v0)
 
 
+def carry(point: Point, old: Frame, new: Frame) -> Point:
+    """A point within frame `old` as it is within frame `new`: linear between the frame
+    corners, across and down."""
+    return (new[0][0] + (point[0] - old[0][0]) * (new[1][0] - new[0][0]) / (old[1][0] - old[0][0]),
+            new[0][1] + (point[1] - old[0][1]) * (new[1][1] - new[0][1]) / (old[1][1] - old[0][1]))
+
+
 def reframe(points: dict[int, Point | None], old: Frame, new: Frame) -> dict[int, Point | None]:
     """Points clicked within frame `old` as they are within frame `new`: the same two frame
     corners clicked again in other units (the photograph's pixels, another tablet), so each
     point keeps its model coordinates (hidden points stay hidden)."""
-    def carry(p: Point) -> Point:
-        return (new[0][0] + (p[0] - old[0][0]) * (new[1][0] - new[0][0]) / (old[1][0] - old[0][0]),
-                new[0][1] + (p[1] - old[0][1]) * (new[1][1] - new[0][1]) / (old[1][1] - old[0][1]))
-
-    return {n: (None if p is None else carry(p)) for n, p in points.items()}
+    return {n: (None if p is None else carry(p, old, new)) for n, p in points.items()}
 
 
 @dataclass

@@ -32,10 +32,10 @@ from pathlib import PurePosixPath
 from typing import Any
 
 from devices.base import ControlEvent
-from devices.digitiser import FINISH, HIDDEN, RECORD, UNDO, Digitiser
+from devices.digitiser import FINISH, HIDDEN, RECORD, UNDO, Digitiser, spans_a_frame
 from faces_base.errors import UserError
 from faces_core.head.head import Head
-from faces_core.head.photographs import View, photo_to_model, reframe, view_text
+from faces_core.head.photographs import View, carry, photo_to_model, reframe, view_text
 from rig.studio import photos
 from rig.studio.changes import Changes
 from rig.studio.workspace import Workspace
@@ -67,8 +67,7 @@ class TabletMap:
         return len(self.counts) == 2 and self.pixels is not None
 
     def __call__(self, point: Point) -> Point:
-        (ta, tb), (pa, pb) = self.counts, self.pixels  # type: ignore[misc]
-        return tuple(pa[i] + (point[i] - ta[i]) * (pb[i] - pa[i]) / (tb[i] - ta[i]) for i in (0, 1))  # type: ignore[return-value]
+        return carry(point, (self.counts[0], self.counts[1]), self.pixels)  # type: ignore[arg-type]
 
 
 @dataclass
@@ -229,7 +228,7 @@ class Digitising:
             raise UserError(f"view {work.name}: click its frame corners on the photograph first")
         if at is None:
             raise UserError(f"view {work.name}: a frame corner needs the cursor's place (x, y)")
-        if work.calibration and (work.calibration[0][0] == at[0] or work.calibration[0][1] == at[1]):
+        if work.calibration and not spans_a_frame(work.calibration[0], at):
             raise UserError("frame corner 2 must differ from corner 1 across and down: click it again")
         work.calibration.append(at)
         if len(work.calibration) < 2:
@@ -373,7 +372,7 @@ class Digitising:
         if button != "record" or None in raw:
             return
         here = (raw[0], raw[1])
-        if work.tablet.counts and (work.tablet.counts[0][0] == here[0] or work.tablet.counts[0][1] == here[1]):
+        if work.tablet.counts and not spans_a_frame(work.tablet.counts[0], here):
             raise UserError("the puck's frame corner 2 must differ from corner 1 across and down")
         work.tablet.counts.append(here)
         if len(work.tablet.counts) == 2:
