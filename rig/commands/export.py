@@ -176,13 +176,14 @@ def _arkit_weights(engine, levels: list[dict[str, float]], states: list) -> np.n
     the eyeLook* shapes from where each eye looks (its gaze target and AU61-AU66)."""
     from devices.arkit import BLENDSHAPES
     from rig.mapping.face_table import load_face_table
-    from rig.show.arkit_out import blendshape_values, eye_look_values
+    from rig.show.arkit_out import EyeLooks, blendshape_values
 
     inverse = load_face_table().inverse()
+    eye_looks = EyeLooks(inverse, engine.table.actions)
     rows = []
     for values, state in zip(levels, states):
         row = blendshape_values(values, inverse)
-        row.update(eye_look_values(engine.eye_angles(state.intensities, state.gaze), inverse, engine.table.actions))
+        row.update(eye_looks.of_angles(engine.eye_angles(state.intensities, state.gaze)))
         rows.append(row)
     return np.array([[row.get(name, 0.0) for name in BLENDSHAPES] for row in rows], dtype=np.float32)
 
@@ -191,7 +192,7 @@ def _eye_columns(engine, names: list[str], states: list, weights: np.ndarray) ->
     """--shapes aus: the eye-turning units' weights (in place) from where each eye looks, as
     the eyeLook* shapes are: AU61L = the left eye's yaw / AU61's turn ..., within 0..1; the
     eyes' angles carry AU65/AU66's turn too, so those are 0."""
-    from rig.show.arkit_out import eye_look_values
+    from rig.show.arkit_out import EyeLooks
 
     actions = engine.table.actions
     code = {name: name[:-1] if name[-1:] in ("L", "R") and name[:-1] in actions else name for name in names}
@@ -199,8 +200,9 @@ def _eye_columns(engine, names: list[str], states: list, weights: np.ndarray) ->
                and (actions[code[name]].gaze_yaw or actions[code[name]].gaze_pitch)}
     outward = [i for i, name in enumerate(names) if code[name] in actions and actions[code[name]].gaze_outward]
     column = {name: i for i, name in enumerate(names)}
+    eye_looks = EyeLooks(turning, actions)
     for f, state in enumerate(states):
-        looks = eye_look_values(engine.eye_angles(state.intensities, state.gaze), turning, actions)
+        looks = eye_looks.of_angles(engine.eye_angles(state.intensities, state.gaze))
         for name, w in looks.items():
             weights[f, column[name]] = w
         weights[f, outward] = 0.0

@@ -63,46 +63,60 @@ def gaze_angles(values: Mapping[str, float]) -> dict[str, float] | None:
     return out
 
 
-def eye_look_values(angles, inverse: Mapping[str, list[str]], actions: Mapping) -> dict[str, float]:
-    """The eyeLook* blendshapes of each eye's (yaw, pitch) (radians, left eye first): the
-    inverse of reading them in, where eyeLookOutLeft at w drives AU61L at w and so turns the
-    eye by w times AU61's turn (its `gaze` in the AU table, `actions`). A shape whose action
-    unit turns the eye takes the eye's angle along that turn over the turn at full
-    intensity, within 0..1."""
-    out: dict[str, float] = {}
-    for target, shapes in inverse.items():
-        action = actions.get(_unsided(target))
-        side = target[-1:] if target != _unsided(target) else ""
-        if action is None or side not in ("L", "R") or not (action.gaze_yaw or action.gaze_pitch):
-            continue
-        yaw, pitch = angles[0 if side == "L" else 1]
-        turn = (action.gaze_yaw, action.gaze_pitch)
-        w = (yaw * turn[0] + pitch * turn[1]) / (turn[0] ** 2 + turn[1] ** 2)
-        for shape in shapes:
-            out[shape] = float(min(max(w, 0.0), 1.0))
-    return out
+class EyeLooks:
+    """The eyeLook* blendshapes of an inverted ARKit table (`inverse`) and the AU table's
+    actions: which shape each eye-turning unit gives and which units turn each eye are
+    worked out here once, so a frame only looks its values up."""
 
-
-def live_eye_looks(values: Mapping[str, float], inverse: Mapping[str, list[str]],
-                   actions: Mapping) -> dict[str, float]:
-    """A live frame's eyeLook* blendshapes when it has gaze targets: each eye's angle
-    towards its gaze point (`gaze_angles`) plus the eye AUs' turn (AU61-AU66), as the
-    engine adds them, through `eye_look_values`; {} without gaze (the eye AUs then give
-    them through the table, as `blendshape_values` reads it)."""
-    angles = gaze_angles(values)
-    if angles is None:
-        return {}
-    turned = []
-    for eye, side, outwards in (("leftEye", "L", 1.0), ("rightEye", "R", -1.0)):
-        yaw, pitch = angles[eye + "Yaw"], angles[eye + "Pitch"]
+    def __init__(self, inverse: Mapping[str, list[str]], actions: Mapping):
+        #: (eye: 0 left, 1 right; the unit's turn at full intensity, yaw and pitch; its shapes)
+        self.shapes: list[tuple[int, float, float, tuple[str, ...]]] = []
+        for target, shapes in inverse.items():
+            action = actions.get(_unsided(target))
+            side = target[-1:] if target != _unsided(target) else ""
+            if action is None or side not in ("L", "R") or not (action.gaze_yaw or action.gaze_pitch):
+                continue
+            self.shapes.append((0 if side == "L" else 1, action.gaze_yaw, action.gaze_pitch, tuple(shapes)))
+        #: per eye, the targets that turn it and their (yaw, pitch) at full intensity, in
+        #: the AU table's order: AU61-AU64 on their side, AU65/AU66 outward on both
+        self.turns: tuple[list[tuple[str, float, float]], ...] = ([], [])
         for code, action in actions.items():
-            if action.gaze_yaw or action.gaze_pitch:
-                v = _value(values, code + side if action.bilateral else code)
-                yaw, pitch = yaw + v * action.gaze_yaw, pitch + v * action.gaze_pitch
-            if action.gaze_outward:
-                yaw += outwards * _value(values, code) * action.gaze_outward
-        turned.append((yaw, pitch))
-    return eye_look_values(turned, inverse, actions)
+            for eye, (side, outwards) in enumerate((("L", 1.0), ("R", -1.0))):
+                if action.gaze_yaw or action.gaze_pitch:
+                    self.turns[eye].append((code + side if action.bilateral else code,
+                                            action.gaze_yaw, action.gaze_pitch))
+                if action.gaze_outward:
+                    self.turns[eye].append((code, outwards * action.gaze_outward, 0.0))
+
+    def of_angles(self, angles) -> dict[str, float]:
+        """The shapes of each eye's (yaw, pitch) (radians, left eye first): the inverse of
+        reading them in, where eyeLookOutLeft at w drives AU61L at w and so turns the eye by
+        w times AU61's turn (its `gaze` in the AU table). A shape whose action unit turns the
+        eye takes the eye's angle along that turn over the turn at full intensity, within 0..1."""
+        out: dict[str, float] = {}
+        for eye, turn_yaw, turn_pitch, shapes in self.shapes:
+            yaw, pitch = angles[eye]
+            w = (yaw * turn_yaw + pitch * turn_pitch) / (turn_yaw ** 2 + turn_pitch ** 2)
+            for shape in shapes:
+                out[shape] = float(min(max(w, 0.0), 1.0))
+        return out
+
+    def of(self, values: Mapping[str, float]) -> dict[str, float]:
+        """A live frame's shapes when it has gaze targets: each eye's angle towards its gaze
+        point (`gaze_angles`) plus the eye AUs' turn (AU61-AU66), as the engine adds them;
+        {} without gaze (the eye AUs then give them through the table, as
+        `blendshape_values` reads it)."""
+        angles = gaze_angles(values)
+        if angles is None:
+            return {}
+        turned = []
+        for eye, turns in zip(("leftEye", "rightEye"), self.turns):
+            yaw, pitch = angles[eye + "Yaw"], angles[eye + "Pitch"]
+            for target, turn_yaw, turn_pitch in turns:
+                v = _value(values, target)
+                yaw, pitch = yaw + v * turn_yaw, pitch + v * turn_pitch
+            turned.append((yaw, pitch))
+        return self.of_angles(turned)
 
 
 class ArkitChannels:
@@ -113,14 +127,14 @@ class ArkitChannels:
         from faces_core.engine.actions import default_table
 
         self.inverse = table.inverse()
-        self.actions = default_table().actions
+        self.eye_looks = EyeLooks(self.inverse, default_table().actions)
         routes = table.routes()
         #: angle -> (negative, positive) target, for the angles the table routes to AUs
         self.angle_targets = {name: routes[name].targets for name in ANGLES if routes[name].bipolar}
 
     def of(self, values: Mapping[str, float]) -> tuple[float, ...]:
         shapes = blendshape_values(values, self.inverse)
-        shapes.update(live_eye_looks(values, self.inverse, self.actions))
+        shapes.update(self.eye_looks.of(values))
         angles = {name: _value(values, positive) - _value(values, negative)
                   for name, (negative, positive) in self.angle_targets.items()}
         angles.update(gaze_angles(values) or {})

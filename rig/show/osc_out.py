@@ -30,7 +30,7 @@ from pythonosc.osc_message_builder import OscMessageBuilder
 
 from devices.url import parse_url
 from faces_base.errors import UserError
-from rig.show.arkit_out import blendshape_values, live_eye_looks
+from rig.show.arkit_out import EyeLooks, blendshape_values
 from rig.show.listener import ShowListener
 from rig.show.senders import send_address
 
@@ -65,24 +65,23 @@ class OscSender(ShowListener):
         self.errors = 0
         self._sock = socket.socket(socket.AF_INET6 if ":" in self.address[0] else socket.AF_INET, socket.SOCK_DGRAM)
         self._inverse: dict[str, list[str]] = {}
-        self._actions: dict = {}
+        self._eye_looks: EyeLooks | None = None
         if self.profile == "vmc":
             from faces_core.engine.actions import default_table
             from rig.mapping.face_table import load_face_table
-
-            self._actions = default_table().actions
 
             inverse = load_face_table(table_path).inverse()
             if pascal:
                 inverse = {t: [s[:1].upper() + s[1:] for s in shapes] for t, shapes in inverse.items()}
             self._inverse = inverse
+            self._eye_looks = EyeLooks(inverse, default_table().actions)
 
     def packet(self, values: Mapping[str, float]) -> bytes:
         """The OSC bundle of one frame."""
         bundle = OscBundleBuilder(IMMEDIATELY)
-        if self.profile == "vmc":
+        if self._eye_looks is not None:
             shapes = blendshape_values(values, self._inverse)
-            shapes.update(live_eye_looks(values, self._inverse, self._actions))
+            shapes.update(self._eye_looks.of(values))
             for name, value in shapes.items():
                 bundle.add_content(_message(VMC_VAL, name, value))
             bundle.add_content(_message(VMC_APPLY))

@@ -336,7 +336,7 @@ def test_gaze_goes_out_as_eye_look_shapes(tmp_path, capsys, monkeypatch):
     assert onto[-1] == pytest.approx([expected["eyeLookOutLeft"], expected["eyeLookInRight"],
                                       expected["eyeLookUpLeft"]], abs=1e-3)
 
-    monkeypatch.setattr(arkit_out, "eye_look_values", lambda *args: {})     # the eyes left out
+    monkeypatch.setattr(arkit_out.EyeLooks, "of_angles", lambda *args: {})     # the eyes left out
     assert main(["export", str(script), "--out", str(tmp_path / "still.glb"), "--shapes", "arkit"]) == 0
     without = float(capsys.readouterr().out.split("linear approximation: mean ")[1].split(" mm")[0])
     assert with_looks < 0.7 * without

@@ -11,7 +11,7 @@ import pytest
 from devices.arkit import CHANNELS
 from devices.osc import OscDecoder
 from rig.mapping.face_table import load_face_table
-from rig.show.arkit_out import channel_values, eye_look_values
+from rig.show.arkit_out import EyeLooks, channel_values
 from rig.show.osc_out import OscSender
 
 GAZE = {"gaze.x": 0.6, "gaze.y": 0.4, "gaze.z": 1.5}     # up and to the subject's left
@@ -65,6 +65,22 @@ def test_eye_looks_stay_within_zero_and_one():
     from faces_core.engine.actions import default_table
 
     inverse, actions = load_face_table().inverse(), default_table().actions
-    far = eye_look_values([(1.5, -0.9), (-1.5, 0.9)], inverse, actions)
+    far = EyeLooks(inverse, actions).of_angles([(1.5, -0.9), (-1.5, 0.9)])
     assert far["eyeLookOutLeft"] == far["eyeLookDownLeft"] == 1.0 and far["eyeLookInLeft"] == 0.0
     assert far["eyeLookOutRight"] == far["eyeLookUpRight"] == 1.0 and far["eyeLookInRight"] == 0.0
+
+
+def test_walleye_turns_each_eye_away_from_the_nose_and_both_senders_agree():
+    """AU65 turns the left eye to the subject's left and the right eye to their right
+    (0.3 rad at full intensity); VMC and Live Link send the same eyeLook* shapes."""
+    ahead = {"gaze.x": 0.0, "gaze.y": 0.0, "gaze.z": 2.0, "AU65": 0.5, "AU63L": 0.2}
+    sent = _sent(ahead)
+    assert sent["arkit:eyeLookOutLeft"] == pytest.approx(0.15 / 0.5, abs=1e-4)
+    assert sent["arkit:eyeLookOutRight"] == pytest.approx(0.15 / 0.5, abs=1e-4)
+    assert sent["arkit:eyeLookInLeft"] == sent["arkit:eyeLookInRight"] == 0.0
+    assert sent["arkit:eyeLookUpLeft"] == pytest.approx(0.2, abs=1e-4)
+    assert sent.get("arkit:eyeLookUpRight", 0.0) == pytest.approx(0.0, abs=1e-6)
+    channels = dict(zip(CHANNELS, channel_values(ahead, load_face_table())))
+    looks = [name for name in channels if name.startswith("eyeLook")]
+    assert {name: channels[name] for name in looks} == pytest.approx(
+        {name: sent.get(f"arkit:{name}", 0.0) for name in looks}, abs=1e-4)
