@@ -15,7 +15,6 @@ Sending never stops the show: a failed send (no route, a receiver gone) is count
 """
 from __future__ import annotations
 
-import socket
 import uuid
 from collections.abc import Mapping
 from fractions import Fraction
@@ -27,8 +26,7 @@ from devices.livelink import DEFAULT_PORT, LiveLinkFrame, encode_packet
 from devices.url import parse_url
 from faces_base.errors import UserError
 from rig.show.arkit_out import ArkitChannels
-from rig.show.listener import ShowListener
-from rig.show.senders import send_address
+from rig.show.senders import UdpSender, send_address
 
 if TYPE_CHECKING:
     from rig.show.loop import FrameReport, PerformanceLoop
@@ -44,7 +42,7 @@ def frame_rate(fps: float) -> tuple[int, int]:
     return rate.numerator, rate.denominator
 
 
-class LiveLinkSender(ShowListener):
+class LiveLinkSender(UdpSender):
     """Sends each frame to one Live Link receiver; see the module docstring."""
 
     def __init__(self, url: str, *, table_path: str | None = None):
@@ -57,13 +55,9 @@ class LiveLinkSender(ShowListener):
         self.subject = parsed.get_str("subject") or DEFAULT_SUBJECT
         if len(self.subject.encode("utf-8")) > MAX_SUBJECT:
             raise UserError(f"--send {url!r}: the subject name is longer than {MAX_SUBJECT} bytes")
-        self.address = send_address(url, parsed, f"livelink://127.0.0.1:{DEFAULT_PORT}?subject=MetaHuman")
         self.device_id = str(uuid.uuid5(uuid.NAMESPACE_URL, f"faces-rig:livelink:{self.subject}")).upper()
         self.channels = ArkitChannels(load_face_table(table_path))
-        self.url = url
-        self.sent = 0
-        self.errors = 0
-        self._sock = socket.socket(socket.AF_INET6 if ":" in self.address[0] else socket.AF_INET, socket.SOCK_DGRAM)
+        super().__init__(url, send_address(url, parsed, f"livelink://127.0.0.1:{DEFAULT_PORT}?subject=MetaHuman"))
 
     def packet(self, values: Mapping[str, float], frame: int, fps: float) -> bytes:
         """The Live Link Face packet of one frame."""
@@ -71,20 +65,10 @@ class LiveLinkSender(ShowListener):
                                            self.channels.of(values)))
 
     def send(self, values: Mapping[str, float], frame: int, fps: float) -> None:
-        try:
-            self._sock.sendto(self.packet(values, frame, fps), self.address)
-            self.sent += 1
-        except OSError:
-            self.errors += 1
-
-    def close(self) -> None:
-        self._sock.close()
+        self.send_packet(self.packet(values, frame, fps))
 
     def frame_made(self, report: FrameReport, image: np.ndarray | None, loop: PerformanceLoop) -> None:
         self.send(report.values, report.frame, loop.fps)
-
-    def stopped(self, loop: PerformanceLoop) -> None:
-        self.close()
 
     def figures(self) -> dict[str, object]:
         """What was sent, for the show's summary."""

@@ -19,7 +19,6 @@ made is sent, and its socket is closed when the show stops.
 """
 from __future__ import annotations
 
-import socket
 from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
@@ -31,8 +30,7 @@ from pythonosc.osc_message_builder import OscMessageBuilder
 from devices.url import parse_url
 from faces_base.errors import UserError
 from rig.show.arkit_out import EyeLooks, blendshape_values
-from rig.show.listener import ShowListener
-from rig.show.senders import send_address
+from rig.show.senders import UdpSender, send_address
 
 if TYPE_CHECKING:
     from rig.show.loop import FrameReport, PerformanceLoop
@@ -49,7 +47,7 @@ def _message(address: str, *args: object):
     return builder.build()
 
 
-class OscSender(ShowListener):
+class OscSender(UdpSender):
     """Sends each frame's values to one OSC receiver; see the module docstring."""
 
     def __init__(self, url: str, *, table_path: str | None = None):
@@ -59,11 +57,7 @@ class OscSender(ShowListener):
         parsed.check_options(["profile", "case"])
         self.profile = parsed.get_choice("profile", PROFILES, "vmc") or "vmc"
         pascal = (parsed.get_choice("case", ("arkit", "pascal"), "arkit") or "arkit") == "pascal"
-        self.address = send_address(url, parsed, "osc://127.0.0.1:39539?profile=vmc")
-        self.url = url
-        self.sent = 0
-        self.errors = 0
-        self._sock = socket.socket(socket.AF_INET6 if ":" in self.address[0] else socket.AF_INET, socket.SOCK_DGRAM)
+        super().__init__(url, send_address(url, parsed, "osc://127.0.0.1:39539?profile=vmc"))
         self._inverse: dict[str, list[str]] = {}
         self._eye_looks: EyeLooks | None = None
         if self.profile == "vmc":
@@ -92,20 +86,10 @@ class OscSender(ShowListener):
         return bundle.build().dgram
 
     def send(self, values: Mapping[str, float]) -> None:
-        try:
-            self._sock.sendto(self.packet(values), self.address)
-            self.sent += 1
-        except OSError:
-            self.errors += 1
-
-    def close(self) -> None:
-        self._sock.close()
+        self.send_packet(self.packet(values))
 
     def frame_made(self, report: FrameReport, image: np.ndarray | None, loop: PerformanceLoop) -> None:
         self.send(report.values)
-
-    def stopped(self, loop: PerformanceLoop) -> None:
-        self.close()
 
     def figures(self) -> dict[str, object]:
         """What was sent, for the show's summary."""
