@@ -54,6 +54,16 @@ def test_clicks_make_a_view_with_frame_undo_hidden_and_finish():
     assert d.finished and d.prompt() == "view finished"
 
 
+def test_a_second_frame_corner_in_line_with_the_first_is_clicked_again():
+    d = Digitiser("front")
+    said = [d.feed(e) for e in move(100, 200) + click("button:1") + move(100, 900) + click("button:1")]
+    assert "frame corner 2 must differ from corner 1 across and down: click it again" in said
+    assert d.corners == [(100.0, 200.0)] and d.frame is None
+    said = [d.feed(e) for e in move(800, 200) + click("button:1") + move(800, 900) + click("button:1")]
+    assert said.count("frame corner 2 must differ from corner 1 across and down: click it again") == 1
+    assert d.frame == ((100.0, 200.0), (800.0, 900.0))
+
+
 def test_view_files_round_trip_and_errors(tmp_path):
     view = View("side", 90.0, frame=((3810.0, 1524.0), (11430.0, 13716.0)),
                 points={1: (5334.0, 2743.0), 2: None})

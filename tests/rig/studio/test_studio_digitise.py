@@ -177,6 +177,8 @@ def test_a_view_file_begun_elsewhere_is_placed_on_the_photograph(studio, tmp_pat
     with pytest.raises(UserError, match="frame corners on the photograph first"):
         act(studio, op="press", view="front", button="hidden")
     act(studio, op="press", view="front", button="record", x=100, y=100)
+    with pytest.raises(UserError, match="frame corner 2 must differ from corner 1 across and down"):
+        act(studio, op="press", view="front", button="record", x=500, y=100)
     act(studio, op="press", view="front", button="record", x=500, y=700)
     act(studio, op="press", view="front", button="record", x=300, y=400)
     done = read_view(tmp_path / "puck.view")
