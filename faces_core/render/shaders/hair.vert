@@ -5,6 +5,9 @@
 // point's stored offset and tangent taken into it. Each point comes twice
 // (in_side -1, +1) and is pushed sideways, across the strand and the view, by half its
 // width, or by half a pixel at least, with the coverage it lost kept for the alpha.
+// With u_soft_edges (the single-sample live frame) each side is pushed half a pixel
+// further and hair.frag fades the ribbon's edges by the pixel's share of the strand: a
+// box filter of its true edges, so a strand's coverage is kept but its steps go.
 // Lit here, per strand point: Kajiya-Kay diffuse and two shifted specular lobes
 // (Scheuermann 2004) from the three lights, the environment's light, darker at the root.
 
@@ -16,6 +19,7 @@ uniform int u_perspective;
 uniform float u_pixel;        // eye-space size of a pixel at unit depth (or everywhere, ortho)
 uniform float u_min_pixels;
 uniform float u_width_scale;  // 2 when only every other strand is drawn (the live tier)
+uniform float u_soft_edges;   // 1: a pixel more, edges faded by coverage (hair.frag); 0: hard edges
 uniform vec3 u_hair_color;    // linear
 uniform vec3 u_lash_color;
 
@@ -29,6 +33,8 @@ in vec3 in_local_tangent;     // the strand's direction there, in the same frame
 in vec4 in_strand;            // side (-1, +1), along (0 root .. 1 tip), width, kind (0 brow, 1 lash)
 
 out vec4 v_color;
+noperspective out float v_across;          // pixels from the strand's centre line, signed
+noperspective out float v_half;   // half the strand's drawn width in pixels (soft edges)
 
 vec3 strand_light(vec3 t, vec3 v, vec3 base) {
     vec3 color = vec3(0.0);
@@ -70,7 +76,10 @@ void main() {
     float pixel = u_pixel * (u_perspective == 1 ? -eye.z : 1.0);
     float width = in_strand.z * u_width_scale * mix(1.0, 0.35, in_strand.y);
     float drawn = max(width, u_min_pixels * pixel);
-    eye.xyz += across * (0.5 * drawn * in_strand.x);
+    float pushed = drawn + u_soft_edges * pixel;
+    eye.xyz += across * (0.5 * pushed * in_strand.x);
+    v_across = 0.5 * pushed / pixel * in_strand.x;
+    v_half = 0.5 * drawn / pixel;
     eye.xyz += view * mix(0.0008, 0.004, in_strand.w);   // in front of the skin it grows from (lashes: of the lid's bulge)
     vec3 base = mix(u_hair_color, u_lash_color, in_strand.w) * mix(0.55, 1.0, in_strand.y);
     float alpha = clamp(width / drawn * mix(1.0, 0.4, in_strand.y * in_strand.y), 0.0, 1.0);
