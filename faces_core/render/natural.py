@@ -11,8 +11,9 @@ It adds what it needs per head, computed once from the head's geometry and mater
   the lower lid), and where each eye vertex lies on its eye (eye_surface.py);
 - brow and lash strands (hair.py), posed each frame from the skin they grow on.
 
-Shaders: natural.vert with skin.frag and eye.frag, hair.vert/hair.frag, and fxaa.frag for
-the post-process anti-aliasing a frame gets when it is drawn without multisampling.
+Shaders: natural.vert with skin.frag and eye.frag, hair.vert/hair.frag, and for the
+anti-aliasing a frame gets when it is drawn without multisampling (ANTIALIASING)
+edge_coverage.vert/.frag, or edge_aa.vert with fxaa.frag.
 """
 from __future__ import annotations
 
@@ -41,6 +42,13 @@ LIVE_STRANDS = 3    # the live tier draws one strand in this many, this many tim
 # steps of the outline filter's walk along an edge (fxaa.frag's SHORT_WALK): 3 reach 7 px,
 # as good as the full 24 px walk on `faces bench aa` at 512 px for less of the frame
 LIVE_WALK_STEPS = 3
+# how a single-sample frame is anti-aliased (NaturalLook.antialiasing):
+#   coverage  the outline's pixels mixed with their neighbours across each edge by the
+#             share of the pixel beyond it (edge_coverage.frag), and the strands' edges
+#             faded by their coverage (hair.frag): the default
+#   outline   the outline's pixels filtered in the manner of FXAA (fxaa.frag)
+#   none      the image as drawn
+ANTIALIASING = ("coverage", "outline", "none")
 EYE_FRONT = -0.35   # eye facets with a corner at least this far forward (cosine from the axis) are drawn
 
 
@@ -166,6 +174,8 @@ class NaturalLook:
         edge_walk = shader_source("fxaa.frag").replace(
             "#version 330", f"#version 330\n#define SHORT_WALK {LIVE_WALK_STEPS}", 1)
         self.fxaa_program = ctx.program(vertex_shader=shader_source("edge_aa.vert"), fragment_shader=edge_walk)
+        self.coverage_program = ctx.program(vertex_shader=shader_source("edge_coverage.vert"),
+                                            fragment_shader=shader_source("edge_coverage.frag"))
         self.programs = (self.skin_program, self.plain_skin_program, self.vertex_skin_program,
                          self.vertex_fold_program, self.vertex_back_program, self.eye_program, self.hair_program)
         n = head.vertex_count
@@ -260,10 +270,16 @@ class NaturalLook:
         self.outline_buffer = ctx.buffer(reserve=max(self.outline.edge_count, 1) * 8, dynamic=True)
         self.fxaa_vao = ctx.vertex_array(self.fxaa_program, [(renderer.position_buffer, "3f", "in_position")],
                                          index_buffer=self.outline_buffer, index_element_size=4)
+        # each outline edge's two ends, for both vertices of its line (edge_coverage.vert)
+        self.edge_ends_buffer = ctx.buffer(reserve=max(self.outline.edge_count, 1) * 48, dynamic=True)
+        self.coverage_vao = ctx.vertex_array(self.coverage_program,
+                                             [(self.edge_ends_buffer, "3f 3f", "in_a", "in_b")])
         self._outline_count = 0
-        self.edge_filter = True     # False: the single-sample image as drawn (faces bench aa's `none`)
-        self.fxaa_program["u_texel"].value = (1.0 / size[0], 1.0 / size[1])
-        self.fxaa_program["u_image"].value = 0
+        self.antialiasing = ANTIALIASING[0]
+        for program in (self.fxaa_program, self.coverage_program):
+            program["u_texel"].value = (1.0 / size[0], 1.0 / size[1])
+            program["u_image"].value = 0
+        self.coverage_program["u_size"].value = (float(size[0]), float(size[1]))
 
     # -- per head and palette -------------------------------------------------
     def set_palette(self, palette: Palette) -> None:
@@ -292,7 +308,7 @@ class NaturalLook:
                 program[name].value = value
 
     def update_camera(self, view: np.ndarray, proj: np.ndarray, perspective: bool) -> None:
-        for program in (*self.programs, self.fxaa_program):
+        for program in (*self.programs, self.fxaa_program, self.coverage_program):
             program["u_view"].write(view.T.astype("f4").tobytes())
             if "u_proj" in program:
                 program["u_proj"].write(proj.T.astype("f4").tobytes())
@@ -360,6 +376,8 @@ class NaturalLook:
             ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ZERO, moderngl.ONE)
             ctx.depth_mask = False
             self.positions_texture.use(1)
+            soft = self.antialiasing == "coverage" and not self.r.samples
+            self.hair_program["u_soft_edges"].value = 1.0 if soft else 0.0
             if self.per_pixel:
                 self.hair_program["u_width_scale"].value = 1.0
                 self.hair_vao.render(moderngl.TRIANGLES)
@@ -370,56 +388,74 @@ class NaturalLook:
             ctx.disable(moderngl.BLEND)
 
     def find_outline(self, positions: np.ndarray, normals: np.ndarray) -> None:
-        """This frame's outline edges (see Outline) into the anti-aliasing pass's indices."""
+        """This frame's outline edges (see Outline) into the anti-aliasing pass's buffer:
+        their ends' indices, or for `coverage` the ends' positions."""
         view = self.r.camera.view_matrix()
         if self.r.camera.projection == "perspective":
             eye = -view[:3, :3].T @ view[:3, 3]
         else:
             eye = None
-        edges = self.outline.edges(positions, normals, view[:3, :3].T @ np.array([0.0, 0.0, 1.0]), eye)
+        edges = self.outline.edges(positions, normals, view[:3, :3].T @ np.array([0.0, 0.0, 1.0]), eye,
+                                   by_facets=self.antialiasing == "coverage")
         self._outline_count = len(edges)
-        if len(edges):
+        if not len(edges):
+            return
+        if self.antialiasing == "coverage":
+            ends = positions[edges]                        # (K, 2, 3): each edge's two ends
+            lines = np.empty((len(edges), 2, 6), dtype=np.float32)
+            lines[:, :, :3] = ends[:, :1]
+            lines[:, :, 3:] = ends[:, 1:]
+            self.edge_ends_buffer.write(lines.tobytes())
+        else:
             self.outline_buffer.write(edges.tobytes())
 
     def antialias(self) -> None:
         """Copy this look's image into the renderer's resolve target, then anti-alias the
-        pixels along the outline: its edges drawn as lines 1 pixel wide (llvmpipe's own
-        line rasteriser; wider lines become triangles, dearer and no better on `faces
-        bench aa`), depth-tested against the face so hidden edges cost little."""
+        pixels along the outline (`antialiasing`): its edges drawn as lines 1 pixel wide
+        (llvmpipe's own line rasteriser; wider lines become triangles, dearer and no
+        better on `faces bench aa`), depth-tested against the face so hidden edges cost
+        little. Only the outline's pixels are read: a pass over the whole 512x512 frame
+        reading five texels a pixel costs llvmpipe more than drawing the face."""
         ctx = self.r.ctx
         ctx.copy_framebuffer(self.r.resolve_framebuffer, self.framebuffer)
-        if not self._outline_count or not self.edge_filter:
+        if not self._outline_count or self.antialiasing == "none":
             return
         self.aa_framebuffer.use()
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.depth_func = "<="
         ctx.depth_mask = False
         self.color_texture.use(0)
-        self.fxaa_vao.render(moderngl.LINES, vertices=2 * self._outline_count)
+        if self.antialiasing == "coverage":
+            self.coverage_vao.render(moderngl.LINES, vertices=2 * self._outline_count)
+        else:
+            self.fxaa_vao.render(moderngl.LINES, vertices=2 * self._outline_count)
         ctx.depth_mask = True
         ctx.depth_func = "<"
 
     def release(self) -> None:
         for obj in (self.skin_vao, self.plain_skin_vao, self.vertex_skin_vao, self.vertex_fold_vao, self.eye_vao,
                     self.eye_index_buffer, self.vertex_back_vao, self.back_index_buffer,
-                    self.fxaa_vao, self.outline_buffer, self.aa_framebuffer, *self.hair_objects,
+                    self.fxaa_vao, self.outline_buffer, self.coverage_vao, self.edge_ends_buffer, self.aa_framebuffer, *self.hair_objects,
                     self.albedo_buffer, self.skin_buffer, self.eye_buffer, self.framebuffer,
-                    self.color_texture, self.depth, *self.programs, self.fxaa_program):
+                    self.color_texture, self.depth, *self.programs, self.fxaa_program,
+                    self.coverage_program):
             obj.release()
 
 
 class Outline:
     """The edges along which the image has hard steps: open edges (the neck's cut, the
     lids' margins, the mouth), edges between two materials, and each frame's silhouette
-    (an edge whose ends' normals turn to and away from the viewer). Not the eyeballs'
-    own edges (the eye shader draws its circles per pixel) nor the borders between skin,
-    lips and brows (blended smooth)."""
+    (an edge whose ends' normals turn to and away from the viewer; or, `by_facets`, one
+    between a facet facing the viewer and one facing away: where the drawn facets'
+    outline lies to the pixel, which the anti-aliasing by coverage needs). Not the
+    eyeballs' own edges (the eye shader draws its circles per pixel) nor the borders
+    between skin, lips and brows (blended smooth)."""
 
     def __init__(self, head):
         tri = np.asarray(head.triangles, dtype=np.int64).reshape(-1, 3)
         edges = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
         edges.sort(axis=1)
-        unique, counts = np.unique(edges, axis=0, return_counts=True)
+        unique, inverse, counts = np.unique(edges, axis=0, return_inverse=True, return_counts=True)
         material = (np.zeros(head.vertex_count, dtype=np.int64) if head.vertex_material is None
                     else np.asarray(head.vertex_material))
         names = np.asarray(list(head.material_names) or ["skin"], dtype=object)
@@ -437,11 +473,26 @@ class Outline:
         self._candidates = np.ascontiguousarray(self.unique[self.pairs & ~self.fixed])
         self._candidate_ends = (np.ascontiguousarray(self._candidates[:, 0]),
                                 np.ascontiguousarray(self._candidates[:, 1]))
+        # the two facets on each candidate edge (edges' rows run facet by facet, three times)
+        facet = np.tile(np.arange(len(tri)), 3)[np.argsort(inverse.ravel(), kind="stable")]
+        first = np.r_[0, np.cumsum(counts)[:-1]]
+        candidate = self.pairs & ~self.fixed
+        self._candidate_facets = (facet[first[candidate]], facet[first[candidate] + 1])
+        self._corners = tuple(np.ascontiguousarray(tri[:, k].astype(np.int32)) for k in range(3))
 
     def edges(self, positions: np.ndarray, normals: np.ndarray, towards_viewer: np.ndarray,
-              eye: np.ndarray | None) -> np.ndarray:
+              eye: np.ndarray | None, by_facets: bool = False) -> np.ndarray:
         """(K, 2) int32 outline edges of a posed head; `eye` is the camera's position in
         head coordinates (perspective), else the viewer lies along `towards_viewer`."""
+        if by_facets:
+            a, b, c = (positions[k] for k in self._corners)
+            facet_normals = np.cross(b - a, c - a)
+            if eye is None:
+                facing = facet_normals @ towards_viewer.astype(np.float32) > 0
+            else:
+                facing = np.einsum("ij,ij->i", facet_normals, eye.astype(np.float32) - a) > 0
+            first, second = self._candidate_facets
+            return np.concatenate([self._fixed_edges, self._candidates[facing[first] != facing[second]]])
         if eye is None:
             facing = normals @ towards_viewer.astype(np.float32) > 0
         else:

@@ -323,7 +323,7 @@ class Renderer:
         natural.set_tint(_unit(tint.get("blush", 0.0)), _unit(tint.get("pallor", 0.0)))
         natural.pose_strands(positions)
         natural.shade_eyes(positions)
-        if not self.samples and natural.edge_filter:
+        if not self.samples and natural.antialiasing != "none":
             natural.find_outline(positions, normals)
         framebuffer = self.msaa_framebuffer if self.samples else natural.framebuffer
         framebuffer.use()

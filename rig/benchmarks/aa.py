@@ -32,7 +32,7 @@ import numpy as np
 
 from faces_base.errors import UserError
 
-METHODS = ("none", "fxaa", "msaa4", "ssaa2")
+METHODS = ("none", "fxaa", "coverage", "msaa4", "ssaa2")
 POSES = {"neutral": {}, "happiness": {"happiness": 0.8}, "surprise": {"surprise": 0.9},
          "anger": {"anger": 0.7, "AU26": 0.3}}
 EDGE_RANGE = 24      # luma steps (0..255) in a 3x3 neighbourhood of the truth that count as an edge
@@ -84,14 +84,16 @@ def renderers(head, size: tuple[int, int], truth: int) -> dict:
     from faces_core.render.supersample import SupersampledRenderer
 
     none = Renderer(head, size=size, samples=0)
-    none.natural.edge_filter = False
+    none.natural.antialiasing = "none"
     made = {"none": none,
             "fxaa": Renderer(head, size=size, samples=0, ctx=none.ctx),
+            "coverage": Renderer(head, size=size, samples=0, ctx=none.ctx),
             "msaa4": Renderer(head, size=size, samples=4, ctx=none.ctx),
             "ssaa2": SupersampledRenderer(head, size=size, factor=2, samples=0, ctx=none.ctx),
             "truth": SupersampledRenderer(head, size=size, factor=truth, samples=0, ctx=none.ctx)}
+    made["fxaa"].natural.antialiasing = "outline"
     for name in ("ssaa2", "truth"):
-        made[name].natural.edge_filter = False
+        made[name].natural.antialiasing = "none"
     for renderer in made.values():
         live_shading(renderer)
     return made

@@ -1,0 +1,24 @@
+#version 330
+// Anti-aliasing of the outline by its geometry (geometric post-process anti-aliasing,
+// Persson 2011): the pixel an edge crosses is mixed with its neighbour across the edge by
+// the share of the pixel lying beyond the edge, found from the edge's exact place. One
+// filtered read a pixel: the neighbour's colour comes from the texture's linear filter.
+
+uniform sampler2D u_image;
+uniform vec2 u_texel;         // 1 / size
+
+flat in vec2 v_a;
+flat in float v_slope;
+flat in int v_across_rows;
+
+out vec4 f_color;
+
+void main() {
+    vec2 p = gl_FragCoord.xy;
+    // how far the edge lies from the pixel's centre along the minor axis, signed
+    float beyond = v_across_rows == 1 ? v_a.y + (p.x - v_a.x) * v_slope - p.y
+                                      : v_a.x + (p.y - v_a.y) * v_slope - p.x;
+    float share = max(0.5 - abs(beyond), 0.0);          // of the pixel, past the edge
+    vec2 step = v_across_rows == 1 ? vec2(0.0, sign(beyond)) : vec2(sign(beyond), 0.0);
+    f_color = vec4(texture(u_image, (p + share * step) * u_texel).rgb, 1.0);
+}
