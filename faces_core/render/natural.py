@@ -28,8 +28,9 @@ from faces_core.render.eye_surface import eye_surface
 from faces_core.render.folds import FoldField
 from faces_core.render.hair import RIBBON_INDICES, head_strands, ribbon_indices, ribbon_vertices
 from faces_core.render.lighting import look_settings, studio_light
+from faces_core.render.outline import Outline
 from faces_core.render.palette import Palette
-from faces_core.render.regions import BLENDED_MATERIALS, eye_vertices, lid_margins, skin_regions
+from faces_core.render.regions import eye_vertices, lid_margins, skin_regions
 from faces_core.render.sides import flipped_facets, two_sided_facets
 from faces_core.render.renderer import program_vertex_array
 
@@ -435,67 +436,9 @@ class NaturalLook:
     def release(self) -> None:
         for obj in (self.skin_vao, self.plain_skin_vao, self.vertex_skin_vao, self.vertex_fold_vao, self.eye_vao,
                     self.eye_index_buffer, self.vertex_back_vao, self.back_index_buffer,
-                    self.fxaa_vao, self.outline_buffer, self.coverage_vao, self.edge_ends_buffer, self.aa_framebuffer, *self.hair_objects,
+                    self.fxaa_vao, self.outline_buffer, self.coverage_vao, self.edge_ends_buffer,
+                    self.aa_framebuffer, *self.hair_objects,
                     self.albedo_buffer, self.skin_buffer, self.eye_buffer, self.framebuffer,
                     self.color_texture, self.depth, *self.programs, self.fxaa_program,
                     self.coverage_program):
             obj.release()
-
-
-class Outline:
-    """The edges along which the image has hard steps: open edges (the neck's cut, the
-    lids' margins, the mouth), edges between two materials, and each frame's silhouette
-    (an edge whose ends' normals turn to and away from the viewer; or, `by_facets`, one
-    between a facet facing the viewer and one facing away: where the drawn facets'
-    outline lies to the pixel, which the anti-aliasing by coverage needs). Not the
-    eyeballs' own edges (the eye shader draws its circles per pixel) nor the borders
-    between skin, lips and brows (blended smooth)."""
-
-    def __init__(self, head):
-        tri = np.asarray(head.triangles, dtype=np.int64).reshape(-1, 3)
-        edges = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
-        edges.sort(axis=1)
-        unique, inverse, counts = np.unique(edges, axis=0, return_inverse=True, return_counts=True)
-        material = (np.zeros(head.vertex_count, dtype=np.int64) if head.vertex_material is None
-                    else np.asarray(head.vertex_material))
-        names = np.asarray(list(head.material_names) or ["skin"], dtype=object)
-        blended = np.isin(names, BLENDED_MATERIALS)[material]
-        eye = eye_vertices(head)
-        a, b = unique[:, 0], unique[:, 1]
-        smooth_border = blended[a] & blended[b]
-        self.fixed = (((counts == 1) & ~(eye[a] & eye[b]))
-                      | ((material[a] != material[b]) & ~smooth_border))
-        self.pairs = counts >= 2
-        self.unique = unique.astype(np.int32)
-        self.edge_count = len(unique)
-        # per frame only the edges between two facets that are not outline anyway are tested
-        self._fixed_edges = np.ascontiguousarray(self.unique[self.fixed])
-        self._candidates = np.ascontiguousarray(self.unique[self.pairs & ~self.fixed])
-        self._candidate_ends = (np.ascontiguousarray(self._candidates[:, 0]),
-                                np.ascontiguousarray(self._candidates[:, 1]))
-        # the two facets on each candidate edge (edges' rows run facet by facet, three times)
-        facet = np.tile(np.arange(len(tri)), 3)[np.argsort(inverse.ravel(), kind="stable")]
-        first = np.r_[0, np.cumsum(counts)[:-1]]
-        candidate = self.pairs & ~self.fixed
-        self._candidate_facets = (facet[first[candidate]], facet[first[candidate] + 1])
-        self._corners = tuple(np.ascontiguousarray(tri[:, k].astype(np.int32)) for k in range(3))
-
-    def edges(self, positions: np.ndarray, normals: np.ndarray, towards_viewer: np.ndarray,
-              eye: np.ndarray | None, by_facets: bool = False) -> np.ndarray:
-        """(K, 2) int32 outline edges of a posed head; `eye` is the camera's position in
-        head coordinates (perspective), else the viewer lies along `towards_viewer`."""
-        if by_facets:
-            a, b, c = (positions[k] for k in self._corners)
-            facet_normals = np.cross(b - a, c - a)
-            if eye is None:
-                facing = facet_normals @ towards_viewer.astype(np.float32) > 0
-            else:
-                facing = np.einsum("ij,ij->i", facet_normals, eye.astype(np.float32) - a) > 0
-            first, second = self._candidate_facets
-            return np.concatenate([self._fixed_edges, self._candidates[facing[first] != facing[second]]])
-        if eye is None:
-            facing = normals @ towards_viewer.astype(np.float32) > 0
-        else:
-            facing = np.einsum("ij,ij->i", normals, eye.astype(np.float32) - positions) > 0
-        first, second = self._candidate_ends
-        return np.concatenate([self._fixed_edges, self._candidates[facing[first] != facing[second]]])
