@@ -2,8 +2,11 @@
 
 The same frames (a few expressions on each --heads head, natural look, --size) are drawn
 with each method:
-  none      single sample, the post-process edge filter off
-  fxaa      single sample and the edge filter (the live loop's anti-aliasing)
+  none      single sample, as drawn
+  fxaa      single sample and the outline filter in the manner of FXAA (the live loop's
+            anti-aliasing before `coverage`; NaturalLook.antialiasing "outline")
+  coverage  single sample, the outline's pixels mixed across each edge by the share of
+            the pixel beyond it and the strands' edges faded by coverage (the live default)
   msaa4     4x multisampling
   ssaa2     2x supersampling (2x2 pixels averaged: `faces render --supersample 2`)
 and once more as ground truth: --truth x supersampled (8: 8x8 = 64 samples a pixel,
@@ -14,13 +17,13 @@ Edge pixels are those of the truth where the image has a step: the 3x3 range of 
 truth's luma is at least EDGE_RANGE, or the no-AA frame differs from the truth by at
 least EDGE_DIFF in some channel (the pixels aliasing touches). Quality is the mean
 absolute error against the truth over those pixels (0..255, channels averaged), per
-method and pooled over all frames; also split into the edge pixels the filter touched
-(`edge_mae_filtered`: the outline) and the rest (`edge_mae_elsewhere`: strands, where
-surfaces cut through each other, the eyes' shading). Cost is each method's time per frame (upload, draw,
+method and pooled over all frames; also split into the edge pixels the outline filter
+(fxaa) touched (`edge_mae_filtered`: the outline) and the rest (`edge_mae_elsewhere`:
+strands, the eyes' shading). Cost is each method's time per frame (upload, draw,
 anti-aliasing and readback), the methods timed alternately frame by frame in one run,
 each frame's best of --repeats, averaged over the frames, and its ratio to `none`'s.
-Targets: fxaa within 1.3x none's time, and its edge error at most halfway from msaa4's to
-none's.
+Targets for the live method (LIVE): within 1.3x none's time, and its edge error at most
+halfway from msaa4's to none's; `mae_as_msaa4` says whether it is at most msaa4's.
 """
 from __future__ import annotations
 
@@ -33,11 +36,12 @@ import numpy as np
 from faces_base.errors import UserError
 
 METHODS = ("none", "fxaa", "coverage", "msaa4", "ssaa2")
+LIVE = "coverage"          # the live loop's anti-aliasing (natural.py's ANTIALIASING[0])
 POSES = {"neutral": {}, "happiness": {"happiness": 0.8}, "surprise": {"surprise": 0.9},
          "anger": {"anger": 0.7, "AU26": 0.3}}
 EDGE_RANGE = 24      # luma steps (0..255) in a 3x3 neighbourhood of the truth that count as an edge
 EDGE_DIFF = 8        # a no-AA channel this far from the truth is an edge pixel too
-TARGET_COST = 1.3    # the filter's frame time / none's
+TARGET_COST = 1.3    # the live method's frame time / none's
 LUMA = np.array([0.299, 0.587, 0.114])
 
 
@@ -174,15 +178,16 @@ def run(args: argparse.Namespace) -> dict:
                    "frame_ms": best[m],
                    "cost_to_none": best[m] / best["none"]} for m in METHODS}
     none_mae, msaa_mae = methods["none"]["edge_mae"], methods["msaa4"]["edge_mae"]
-    fxaa = methods["fxaa"]
+    live = methods[LIVE]
     return {
         "size": f"{size[0]}x{size[1]}", "heads": heads, "poses": poses, "truth_factor": args.truth,
         "edge_pixels": pixels, "filtered_edge_pixels": split["none"]["filtered"][1], "methods": methods,
         "truth_frame_ms": best["truth"],
         "by_head": frames_by_head,
-        "targets": {"fxaa_cost_to_none": TARGET_COST,
-                    "fxaa_cost_met": fxaa["cost_to_none"] <= TARGET_COST,
-                    "fxaa_mae_met": fxaa["edge_mae"] <= (none_mae + msaa_mae) / 2},
+        "targets": {"method": LIVE, "cost_to_none": TARGET_COST,
+                    "cost_met": live["cost_to_none"] <= TARGET_COST,
+                    "mae_met": live["edge_mae"] <= (none_mae + msaa_mae) / 2,
+                    "mae_as_msaa4": live["edge_mae"] <= msaa_mae},
         "baseline": "none: the same frames single-sample without the edge filter",
         "load_average_1min": os.getloadavg()[0],
     }
