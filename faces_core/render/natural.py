@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import moderngl
 import numpy as np
 
+from faces_base.errors import UserError
 from faces_core.render.ao import head_occlusion
 from faces_core.render.eye_surface import eye_surface
 from faces_core.render.folds import FoldField
@@ -276,11 +277,23 @@ class NaturalLook:
         self.coverage_vao = ctx.vertex_array(self.coverage_program,
                                              [(self.edge_ends_buffer, "3f 3f", "in_a", "in_b")])
         self._outline_count = 0
-        self.antialiasing = ANTIALIASING[0]
+        self._antialiasing = ANTIALIASING[0]
         for program in (self.fxaa_program, self.coverage_program):
             program["u_texel"].value = (1.0 / size[0], 1.0 / size[1])
             program["u_image"].value = 0
         self.coverage_program["u_size"].value = (float(size[0]), float(size[1]))
+
+    @property
+    def antialiasing(self) -> str:
+        """How a single-sample frame is anti-aliased: one of ANTIALIASING (multisampled
+        frames take no pass)."""
+        return self._antialiasing
+
+    @antialiasing.setter
+    def antialiasing(self, method: str) -> None:
+        if method not in ANTIALIASING:
+            raise UserError(f"unknown anti-aliasing {method!r}; expected one of {', '.join(ANTIALIASING)}")
+        self._antialiasing = method
 
     # -- per head and palette -------------------------------------------------
     def set_palette(self, palette: Palette) -> None:
@@ -375,7 +388,7 @@ class NaturalLook:
         if self.strands is not None:
             ctx.enable(moderngl.BLEND)
             ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ZERO, moderngl.ONE)
-            ctx.depth_mask = False
+            framebuffer.depth_mask = False      # (a moderngl framebuffer's: the context has none)
             self.positions_texture.use(1)
             soft = self.antialiasing == "coverage" and not self.r.samples
             self.hair_program["u_soft_edges"].value = 1.0 if soft else 0.0
@@ -385,30 +398,35 @@ class NaturalLook:
             else:
                 self.hair_program["u_width_scale"].value = float(LIVE_STRANDS)
                 self.hair_vao.render(moderngl.TRIANGLES, vertices=self._live_strands * RIBBON_INDICES)
-            ctx.depth_mask = True
+            framebuffer.depth_mask = True
             ctx.disable(moderngl.BLEND)
 
     def find_outline(self, positions: np.ndarray, normals: np.ndarray) -> None:
         """This frame's outline edges (see Outline) into the anti-aliasing pass's buffer:
         their ends' indices, or for `coverage` the ends' positions."""
         view = self.r.camera.view_matrix()
+        if self.antialiasing == "coverage":
+            self._write_edge_ends(positions, self.outline.edges_between_facets(
+                positions, view, self.r.camera.projection == "perspective"))
+            return
         if self.r.camera.projection == "perspective":
             eye = -view[:3, :3].T @ view[:3, 3]
         else:
             eye = None
-        edges = self.outline.edges(positions, normals, view[:3, :3].T @ np.array([0.0, 0.0, 1.0]), eye,
-                                   by_facets=self.antialiasing == "coverage")
+        edges = self.outline.edges(positions, normals, view[:3, :3].T @ np.array([0.0, 0.0, 1.0]), eye)
         self._outline_count = len(edges)
-        if not len(edges):
-            return
-        if self.antialiasing == "coverage":
-            ends = positions[edges]                        # (K, 2, 3): each edge's two ends
+        if len(edges):
+            self.outline_buffer.write(edges.tobytes())
+
+    def _write_edge_ends(self, positions: np.ndarray, edges: np.ndarray) -> None:
+        """Both ends of each edge, for both vertices of its line (edge_coverage.vert)."""
+        self._outline_count = len(edges)
+        if len(edges):
+            ends = positions[edges]                        # (K, 2, 3)
             lines = np.empty((len(edges), 2, 6), dtype=np.float32)
             lines[:, :, :3] = ends[:, :1]
             lines[:, :, 3:] = ends[:, 1:]
             self.edge_ends_buffer.write(lines.tobytes())
-        else:
-            self.outline_buffer.write(edges.tobytes())
 
     def antialias(self) -> None:
         """Copy this look's image into the renderer's resolve target, then anti-alias the
@@ -424,13 +442,13 @@ class NaturalLook:
         self.aa_framebuffer.use()
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.depth_func = "<="
-        ctx.depth_mask = False
+        self.aa_framebuffer.depth_mask = False
         self.color_texture.use(0)
         if self.antialiasing == "coverage":
             self.coverage_vao.render(moderngl.LINES, vertices=2 * self._outline_count)
         else:
             self.fxaa_vao.render(moderngl.LINES, vertices=2 * self._outline_count)
-        ctx.depth_mask = True
+        self.aa_framebuffer.depth_mask = True
         ctx.depth_func = "<"
 
     def release(self) -> None:

@@ -11,9 +11,10 @@ from faces_core.render.regions import BLENDED_MATERIALS, eye_vertices
 class Outline:
     """The edges along which the image has hard steps: open edges (the neck's cut, the
     lids' margins, the mouth), edges between two materials, and each frame's silhouette
-    (an edge whose ends' normals turn to and away from the viewer; or, `by_facets`, one
-    between a facet facing the viewer and one facing away: where the drawn facets'
-    outline lies to the pixel, which the anti-aliasing by coverage needs). Not the
+    (an edge whose ends' normals turn to and away from the viewer: `edges`; or one
+    between a facet wound to the viewer and one wound away, as the rasteriser culls
+    them: `edges_between_facets`, where the drawn outline lies to the pixel, which the
+    anti-aliasing by coverage needs). Not the
     eyeballs' own edges (the eye shader draws its circles per pixel) nor the borders
     between skin, lips and brows (blended smooth)."""
 
@@ -46,19 +47,25 @@ class Outline:
         self._candidate_facets = (facet[first[candidate]], facet[first[candidate] + 1])
         self._corners = tuple(np.ascontiguousarray(tri[:, k].astype(np.int32)) for k in range(3))
 
+    def edges_between_facets(self, positions: np.ndarray, view: np.ndarray, perspective: bool) -> np.ndarray:
+        """(K, 2) int32 outline edges of a posed head seen through the 4x4 `view` matrix:
+        the fixed ones and those between a facet wound one way on the screen and one wound
+        the other (the sign of each facet's area in the image plane)."""
+        seen = positions @ view[:3, :3].T.astype(np.float32) + view[:3, 3].astype(np.float32)
+        x, y = seen[:, 0], seen[:, 1]
+        if perspective:
+            depth = np.minimum(seen[:, 2], -1e-6)
+            x, y = x / depth, y / depth
+        a, b, c = self._corners
+        area = (x[b] - x[a]) * (y[c] - y[a]) - (y[b] - y[a]) * (x[c] - x[a])
+        facing = area > 0
+        first, second = self._candidate_facets
+        return np.concatenate([self._fixed_edges, self._candidates[facing[first] != facing[second]]])
+
     def edges(self, positions: np.ndarray, normals: np.ndarray, towards_viewer: np.ndarray,
-              eye: np.ndarray | None, by_facets: bool = False) -> np.ndarray:
+              eye: np.ndarray | None) -> np.ndarray:
         """(K, 2) int32 outline edges of a posed head; `eye` is the camera's position in
         head coordinates (perspective), else the viewer lies along `towards_viewer`."""
-        if by_facets:
-            a, b, c = (positions[k] for k in self._corners)
-            facet_normals = np.cross(b - a, c - a)
-            if eye is None:
-                facing = facet_normals @ towards_viewer.astype(np.float32) > 0
-            else:
-                facing = np.einsum("ij,ij->i", facet_normals, eye.astype(np.float32) - a) > 0
-            first, second = self._candidate_facets
-            return np.concatenate([self._fixed_edges, self._candidates[facing[first] != facing[second]]])
         if eye is None:
             facing = normals @ towards_viewer.astype(np.float32) > 0
         else:

@@ -30,14 +30,16 @@ def test_filter_and_multisampling_come_closer_to_the_truth_than_no_anti_aliasing
     assert figures["methods"]["none"]["cost_to_none"] == pytest.approx(1.0)
     none = figures["methods"]["none"]["edge_mae"]
     assert figures["methods"]["fxaa"]["edge_mae"] < none
+    assert figures["methods"]["coverage"]["edge_mae"] < figures["methods"]["fxaa"]["edge_mae"]
     assert figures["methods"]["msaa4"]["edge_mae"] < none
     assert figures["methods"]["ssaa2"]["edge_mae"] < none
     # on the outline the filter touched, it takes away most of no AA's error there
     assert 0 < figures["filtered_edge_pixels"] < figures["edge_pixels"]
     outline = {m: figures["methods"][m]["edge_mae_filtered"] for m in aa.METHODS}
-    assert outline["fxaa"] < outline["none"]
+    assert outline["fxaa"] < outline["none"] and outline["coverage"] < outline["none"]
     assert set(figures["by_head"]["default"]) == {"neutral", "happiness"}
-    assert set(figures["targets"]) == {"fxaa_cost_to_none", "fxaa_cost_met", "fxaa_mae_met"}
+    assert set(figures["targets"]) == {"method", "cost_to_none", "cost_met", "mae_met", "mae_as_msaa4"}
+    assert figures["targets"]["method"] == aa.LIVE == "coverage"
 
 
 def test_edge_pixels_are_the_truths_steps_and_where_no_aa_is_off():
