@@ -33,8 +33,8 @@ in vec3 in_local_tangent;     // the strand's direction there, in the same frame
 in vec4 in_strand;            // side (-1, +1), along (0 root .. 1 tip), width, kind (0 brow, 1 lash)
 
 out vec4 v_color;
-noperspective out float v_across;          // pixels from the strand's centre line, signed
-noperspective out float v_half;   // half the strand's drawn width in pixels (soft edges)
+noperspective out float v_across;   // pixels from the strand's centre line, signed (soft edges)
+noperspective out float v_half;     // half the strand's drawn width in pixels (soft edges)
 
 vec3 strand_light(vec3 t, vec3 v, vec3 base) {
     vec3 color = vec3(0.0);
