@@ -52,15 +52,16 @@ def edge_error(image: np.ndarray, truth: np.ndarray, none: np.ndarray) -> float:
     return float(np.abs(image.astype(int) - truth.astype(int)).mean(axis=2)[steps].mean())
 
 
-def test_coverage_comes_closer_to_the_truth_than_the_outline_filter(engine, gl_context):
+@pytest.mark.parametrize("view", [{}, {"projection": "perspective", "orbit_deg": 35.0}])
+def test_coverage_comes_closer_to_the_truth_than_the_outline_filter(engine, gl_context, view):
     frames = [engine.evaluate(pose) for pose in ({}, {"surprise": 0.9})]
     images: dict[str, list[np.ndarray]] = {}
-    with Renderer(engine.head, size=SIZE, samples=0, ctx=gl_context) as r:
+    with Renderer(engine.head, size=SIZE, samples=0, ctx=gl_context, **view) as r:
         r.natural.per_pixel = False
         for method in ("none", "outline", "coverage"):
             r.natural.antialiasing = method
             images[method] = [r.render(frame) for frame in frames]
-    with SupersampledRenderer(engine.head, size=SIZE, factor=4, samples=0, ctx=gl_context) as truth:
+    with SupersampledRenderer(engine.head, size=SIZE, factor=4, samples=0, ctx=gl_context, **view) as truth:
         truth.natural.per_pixel = False
         truth.natural.antialiasing = "none"
         truths = [truth.render(frame) for frame in frames]
