@@ -31,7 +31,6 @@ from faces_base.errors import UserError
 PACKAGE = "@vladmandic/face-api"
 #: the release the Makefile installs (NPM_PACKAGES)
 VERSION = "1.7.15"
-INSTALL = f"npm install --prefix {Path(sys.prefix) / 'node'} {PACKAGE}@{VERSION}"
 #: the classifier's seven classes, in its own order
 CLASSES = ("neutral", "happy", "sad", "angry", "fearful", "disgusted", "surprised")
 #: the weights the page loads, which must be in the package
@@ -39,6 +38,11 @@ MODEL_FILES = ("ssd_mobilenetv1_model-weights_manifest.json", "ssd_mobilenetv1_m
                "face_expression_model-weights_manifest.json", "face_expression_model.bin")
 BACKENDS = ("cpu", "webgl")
 MIN_CONFIDENCE = 0.3        # the detector's threshold; face-api's default is 0.5
+
+
+def install_command() -> str:
+    """The one line that installs the package where `make setup` does."""
+    return f"npm install --prefix {Path(sys.prefix) / 'node'} {PACKAGE}@{VERSION}"
 
 
 def package_folder() -> Path:
@@ -50,9 +54,9 @@ def package_folder() -> Path:
         if (folder / "dist" / "face-api.esm.js").is_file():
             missing = [name for name in MODEL_FILES if not (folder / "model" / name).is_file()]
             if missing:
-                raise UserError(f"{folder} lacks the model files {', '.join(missing)}; reinstall it: {INSTALL}")
+                raise UserError(f"{folder} lacks the model files {', '.join(missing)}; reinstall it: {install_command()}")
             return folder
-    raise UserError(f"the expression classifier needs the npm package {PACKAGE}; install it with: {INSTALL}")
+    raise UserError(f"the expression classifier needs the npm package {PACKAGE}; install it with: {install_command()}")
 
 
 def installed_version(folder: Path) -> str:
