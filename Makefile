@@ -13,15 +13,18 @@ OUT    ?= out
 setup: gl-libs $(STAMP) gltf-validator
 
 # Khronos's glTF validator and three.js (npm), which the export tests run on the .glb files
-# (the validator with node, three.js in chromium) when they are there; without npm the
-# set-up goes on and those checks are skipped.
+# (the validator with node, three.js in chromium) when they are there, and face-api (its
+# expression model and face detector inside the package) that `faces bench expressions`
+# scores the rendered expressions with in chromium; without npm the set-up goes on and
+# those checks are skipped.
 GLTF_VALIDATOR := $(VENV)/node/node_modules/gltf-validator
 THREE_JS := $(VENV)/node/node_modules/three
-NPM_PACKAGES := gltf-validator@2.0.0-dev.3.10 three@0.187.0
+FACE_API := $(VENV)/node/node_modules/@vladmandic/face-api
+NPM_PACKAGES := gltf-validator@2.0.0-dev.3.10 three@0.187.0 @vladmandic/face-api@1.7.15
 gltf-validator: $(STAMP)
-	@test -d $(GLTF_VALIDATOR) -a -d $(THREE_JS) || ! command -v npm >/dev/null 2>&1 || \
+	@test -d $(GLTF_VALIDATOR) -a -d $(THREE_JS) -a -d $(FACE_API) || ! command -v npm >/dev/null 2>&1 || \
 	  npm install --silent --no-audit --no-fund --prefix $(VENV)/node $(NPM_PACKAGES) >/dev/null 2>&1 || \
-	  echo "note: could not install gltf-validator and three with npm; the glTF validation and three.js tests will be skipped"
+	  echo "note: could not install gltf-validator, three and face-api with npm; the glTF validation, three.js and expression classifier tests will be skipped"
 
 # Headless OpenGL (EGL + Mesa llvmpipe) comes from Debian packages, not from PyPI.
 gl-libs:

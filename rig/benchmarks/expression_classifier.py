@@ -54,7 +54,8 @@ def package_folder() -> Path:
         if (folder / "dist" / "face-api.esm.js").is_file():
             missing = [name for name in MODEL_FILES if not (folder / "model" / name).is_file()]
             if missing:
-                raise UserError(f"{folder} lacks the model files {', '.join(missing)}; reinstall it: {install_command()}")
+                raise UserError(f"{folder} lacks the model files {', '.join(missing)}; "
+                                f"reinstall it: {install_command()}")
             return folder
     raise UserError(f"the expression classifier needs the npm package {PACKAGE}; install it with: {install_command()}")
 

@@ -16,7 +16,7 @@ reads 1 of 7 when its still face reads neutral).
 from __future__ import annotations
 
 import argparse
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -78,33 +78,35 @@ def landmark_box(head, positions: np.ndarray, camera, size: tuple[int, int]) -> 
     return float(chin[0] - width / 2.0), float(top), float(width), float(bottom - top)
 
 
+def _poser(rig: str, head, library) -> Callable[[str], object]:
+    """The rig's pose of an expression at 1.0 ('neutral': at rest): an engine frame for the
+    muscles, blendshape positions for the ARKit peer."""
+    if rig == "realistic_arkit":
+        from faces_core.head.realistic import arkit_rig
+        from rig.mapping.face_table import load_face_table
+        from rig.show.arkit_sheet import expression_blendshapes
+
+        table, blendshapes = load_face_table(), arkit_rig(head)
+        return lambda expression: blendshapes.pose(expression_blendshapes(
+            {} if expression == "neutral" else library.get(expression).actions, table))
+    from faces_core.engine.engine import Engine
+
+    engine = Engine(head, expressions=library)
+    return lambda expression: engine.evaluate({} if expression == "neutral" else {expression: 1.0})
+
+
 def renders(rigs: list[str], size: int) -> Iterator[Render]:
     """Neutral and the six expressions at 1.0 on each rig, front view, the natural look."""
-    from faces_core.engine.engine import Engine
     from faces_core.engine.expressions import ExpressionLibrary
     from faces_core.head.load import load_head
     from faces_core.render.renderer import Renderer
 
     library = ExpressionLibrary.default()
-    heads = {}
+    heads: dict = {}
     for rig in rigs:
         name = "default" if rig == "default" else "realistic"
         head = heads.get(name) or heads.setdefault(name, load_head(name))
-        if rig == "realistic_arkit":
-            from faces_core.head.realistic import arkit_rig
-            from rig.mapping.face_table import load_face_table
-            from rig.show.arkit_sheet import expression_blendshapes
-
-            table, blendshapes = load_face_table(), arkit_rig(head)
-
-            def pose(expression: str) -> np.ndarray:
-                actions = {} if expression == "neutral" else library.get(expression).actions
-                return blendshapes.pose(expression_blendshapes(actions, table))
-        else:
-            engine = Engine(head, expressions=library)
-
-            def pose(expression: str):
-                return engine.evaluate({} if expression == "neutral" else {expression: 1.0})
+        pose = _poser(rig, head, library)
         with Renderer(head, size=(size, size)) as renderer:
             for expression in INTENDED:
                 frame = pose(expression)
