@@ -1,7 +1,7 @@
 """`faces bench expressions`: an outside classifier (face-api's expression model, trained on
 photographs) reads the rendered expressions, in one chromium page with its models loaded
 once. What it reads now, and should go on reading: the realistic head's muscles read at
-least as many of the seven as its ARKit blendshapes, and at least five of them; happiness
+least as many of the seven as its ARKit blendshapes, and at least six of them; happiness
 and surprise read on every rig; the still faces read neutral. Skipped, saying why, without
 chromium or the npm package @vladmandic/face-api (make setup installs both)."""
 from __future__ import annotations
@@ -16,7 +16,7 @@ from rig.cli import main
 
 SIZE = 448
 #: what the realistic head's muscles read now (of 7), with the landmarks' face boxes
-REALISTIC_READS = 5
+REALISTIC_READS = 6
 
 # three rigs rendered (the ARKit rig built) and 21 images classified on the CPU, in
 # whichever test comes first
