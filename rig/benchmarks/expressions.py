@@ -115,12 +115,17 @@ def renders(rigs: list[str], size: int) -> Iterator[Render]:
                              landmark_box(head, positions, renderer.camera, (size, size)))
 
 
-def score_rigs(classifier, rigs: list[str], size: int, box: str = "detector", out: str | None = None) -> dict:
-    """Every render of `renders` scored; the figures `faces bench expressions` prints."""
+def check(size: int, box: str) -> None:
+    """The image side and the face box asked for, before chromium is started."""
     if size < 128 or size > 1024:
         raise UserError(f"--size must be between 128 and 1024 pixels, got {size}")
     if box not in BOXES:
         raise UserError(f"unknown face box {box!r}; expected one of {', '.join(BOXES)}")
+
+
+def score_rigs(classifier, rigs: list[str], size: int, box: str = "detector", out: str | None = None) -> dict:
+    """Every render of `renders` scored; the figures `faces bench expressions` prints."""
+    check(size, box)
     figures: dict = {}
     images, labels = [], []
     for render in renders(rigs, size):
@@ -164,6 +169,7 @@ def _write_images(folder: Path, images: list[np.ndarray], labels: list[str], col
 def run(args: argparse.Namespace) -> dict:
     from rig.benchmarks.expression_classifier import PACKAGE, ExpressionClassifier
 
+    check(args.size, args.box)
     with ExpressionClassifier(backend=args.backend) as classifier:
         figures = score_rigs(classifier, list(dict.fromkeys(args.rigs)), args.size, args.box, args.out)
         ms = [s["ms"] for rig in figures["images"].values() for s in rig.values()]

@@ -97,3 +97,8 @@ def test_a_folder_without_the_model_files_is_named(tmp_path, monkeypatch):
     monkeypatch.setenv("FACES_FACE_API", str(tmp_path))
     with pytest.raises(UserError, match="lacks the model files ssd_mobilenetv1"):
         expression_classifier.package_folder()
+
+
+def test_a_size_out_of_range_is_refused_before_chromium_starts(capsys):
+    assert main(["bench", "expressions", "--size", "64"]) == 2
+    assert "--size must be between 128 and 1024 pixels, got 64" in capsys.readouterr().err
