@@ -105,7 +105,9 @@ def renders(rigs: list[str], size: int) -> Iterator[Render]:
     heads: dict = {}
     for rig in rigs:
         name = "default" if rig == "default" else "realistic"
-        head = heads.get(name) or heads.setdefault(name, load_head(name))
+        if name not in heads:
+            heads[name] = load_head(name)
+        head = heads[name]
         pose = _poser(rig, head, library)
         with Renderer(head, size=(size, size)) as renderer:
             for expression in INTENDED:
