@@ -88,6 +88,7 @@ nav:
       - Benchmarks: benchmarks.md
       - Engine speed: engine-speed.md
       - Scaling: scaling.md
+      - Expressions scored by a classifier: expressions-scored.md
   - Devices and simulators:
       - The device interface: devices.md
       - Controllers by URL: controllers.md
