@@ -103,6 +103,9 @@ def measures(engine, scale: float = MM) -> dict[str, dict[str, float]]:
     out["AU15"] = {"corner_down": -max(m.d("mouth_corner_l")[1], m.d("mouth_corner_r")[1])}
     m = Movement(engine, {"AU20": 1.0})
     out["AU20"] = {"corner_out": min(m.d("mouth_corner_l")[0], -m.d("mouth_corner_r")[0])}
+    for jaw in ("AU26", "AU27"):
+        m = Movement(engine, {jaw: 1.0})
+        out[jaw] = {"lower_lip_moves": float(np.linalg.norm(m.d("lower_lip_mid")))}
     return out
 
 

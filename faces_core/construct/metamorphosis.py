@@ -195,7 +195,7 @@ def interpolate_heads(a: Head, b: Head, u: float) -> Head:
     """The in-between head at fraction u (0 = a, 1 = b) of the change from a to b.
 
     Interpolates skin positions, skull, anchors, muscle origins, insertions and numeric
-    parameters, per-vertex weights and elasticity; groups, landmarks and materials are a's
+    parameters, per-vertex weights, elasticity and jaw scales; groups, landmarks and materials are a's
     (equal topology means they index the same vertices). Raises UserError when the
     topologies differ."""
     check_topology(a, b)
@@ -221,4 +221,6 @@ def interpolate_heads(a: Head, b: Head, u: float) -> Head:
         skull_positions=None if a.skull_positions is None else _mix(a.skull_positions, b.skull_positions, u),
         skull_triangles=None if a.skull_triangles is None else a.skull_triangles.copy(),
         elasticity=a.elasticity + (b.elasticity - a.elasticity) * u,
+        jaw_scale={k: a.jaw_scale.get(k, 1.0) + (b.jaw_scale.get(k, 1.0) - a.jaw_scale.get(k, 1.0)) * u
+                   for k in dict.fromkeys([*a.jaw_scale, *b.jaw_scale])},
     )

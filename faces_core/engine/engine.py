@@ -120,9 +120,11 @@ class Engine:
         # Drives of one side (rows: upper lid, lower lid, yaw, pitch, pupil) ...
         self._per_side = np.array([[a.lid_upper, a.lid_lower, a.gaze_yaw, a.gaze_pitch, a.pupil]
                                    for a in actions]).reshape(n, 5).T.copy()
-        # ... and of the whole head (rows: jaw, outward, rotation x y z, shift x y z).
-        self._whole = np.array([[a.jaw, a.gaze_outward, *np.multiply(a.pose_axis, a.pose_angle), *a.translate]
-                                for a in actions]).reshape(n, 8).T.copy()
+        # ... and of the whole head (rows: jaw, outward, rotation x y z, shift x y z); the
+        # jaw's turn as far as this head's jaw turns for the unit (Head.jaw_scale)
+        jaw = [a.jaw * float(head.jaw_scale.get(code, 1.0)) for code, a in zip(self.codes, actions)]
+        self._whole = np.array([[turn, a.gaze_outward, *np.multiply(a.pose_axis, a.pose_angle), *a.translate]
+                                for turn, a in zip(jaw, actions)]).reshape(n, 8).T.copy()
         # ... and of the mandible's slide: thrust follows the stronger side, a sideways
         # slide goes towards the side acting (left minus right; both at once cancel)
         self._thrust = np.array([a.jaw_thrust for a in actions], dtype=np.float64).reshape(n)

@@ -15,6 +15,7 @@
         GROUP <name> <count>                    then <count> vertex indices (0-based)
         LANDMARK <name> <vertex>
         ANCHOR <name> <x> <y> <z>
+        JAW_SCALE <action> <scale>              (times the AU table's jaw turn for that unit)
         WEIGHT <name> <N>                       then N floats, any number a line
         MUSCLE <name> <kind> <side or -> <group>
           ORIGIN <x> <y> <z>
@@ -25,7 +26,7 @@
         SKULL_TRIANGLES <T>                     then T lines: a b c
         END
 
-    GROUP, LANDMARK, ANCHOR, WEIGHT and MUSCLE blocks repeat; muscles keep their order
+    GROUP, LANDMARK, ANCHOR, JAW_SCALE, WEIGHT and MUSCLE blocks repeat; muscles keep their order
     (the order they are applied in). Names are single words (no spaces).
 
 `.pts` -- the thesis's head data file [SPEC 2]: a list of points (index x y z), then
@@ -135,6 +136,8 @@ def _head_text(head: Head) -> str:
         out.append(f"LANDMARK {_check_name('landmark', name)} {int(i)}")
     for name, point in head.anchors.items():
         out.append(f"ANCHOR {_check_name('anchor', name)} " + " ".join(_f64(point)))
+    for action, scale in head.jaw_scale.items():
+        out.append(f"JAW_SCALE {_check_name('action', action)} {_f64([scale])[0]}")
     for name, w in head.weights.items():
         out.append(f"WEIGHT {_check_name('weight', name)} {len(w)}")
         flat(w, _f32)
@@ -299,6 +302,12 @@ def _read_head_text(path: Path, text: str) -> Head:
                 raise lines.error(line, "expected ANCHOR <name> <x> <y> <z>")
             head.anchors[tokens[1]] = np.array([lines.number(t, float, line, "an anchor")
                                                 for t in tokens[2:]], dtype=np.float64)
+        elif key == "JAW_SCALE":
+            _arity(lines, line, tokens, 3)
+            scale = lines.number(tokens[2], float, line, "a jaw scale")
+            if not scale > 0.0:
+                raise lines.error(line, f"expected a jaw scale above 0 for {tokens[1]}, found {tokens[2]}")
+            head.jaw_scale[tokens[1]] = scale
         elif key == "WEIGHT":
             _arity(lines, line, tokens, 3)
             n = _count(lines, line, tokens, 2, f"values of weight {tokens[1]}")
@@ -321,7 +330,7 @@ def _read_head_text(path: Path, text: str) -> Head:
         else:
             raise lines.error(line, f"unknown statement {key!r}; expected one of NAME, ELASTICITY, "
                                     "MATERIALS, VERTICES, TRIANGLES, VERTEX_MATERIAL, GROUP, LANDMARK, "
-                                    "ANCHOR, WEIGHT, MUSCLE, SKULL_VERTICES, SKULL_TRIANGLES, END")
+                                    "ANCHOR, JAW_SCALE, WEIGHT, MUSCLE, SKULL_VERTICES, SKULL_TRIANGLES, END")
     if not seen_end:
         raise lines.error(lines.last_line, "file ends early: expected END")
     if not seen_vertices:

@@ -19,6 +19,9 @@ Group names used across the engine (a head may have more):
   skull.upper, skull.middle, skull.lower        (regions of the skin over them)
   face.upper, face.middle, face.lower
 Anchors: eye_center_l, eye_center_r, jaw_pivot_l, jaw_pivot_r, neck_pivot.
+Jaw scale: per action unit, how many times the AU table's jaw turn this head's jaw turns
+  (an imported head's are calibrated to the jaw drop's millimetres, faces_core/data/
+  magnitudes.toml; a unit not named turns as the table says, as on the default head).
 Materials: every vertex has one material index into `material_names`
   (skin, hair, sclera, iris, pupil, lip, teeth, mouth); colours belong to the renderer.
 """
@@ -71,6 +74,7 @@ class Head:
     skull_positions: np.ndarray | None = None  # (S, 3) float32, the skull's own mesh
     skull_triangles: np.ndarray | None = None  # (T, 3) int32
     elasticity: float = 1.0                    # E in k = T*K*E: the head's age [SPEC 3]
+    jaw_scale: dict[str, float] = field(default_factory=dict)        # action -> times the table's jaw turn
 
     @property
     def vertex_count(self) -> int:

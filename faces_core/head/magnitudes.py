@@ -6,11 +6,13 @@ where the default head's pulls it 6. The calibrated magnitudes (faces_core/data/
 magnitudes.toml) are what the default head does at intensity 1.0, at its eye span; an
 imported head is measured at the same intensity, at its own eye span (so a smaller face
 moves less, in proportion), and each action unit's chief muscle has its contraction scaled
-until the measure matches, a few rounds since muscles act one after another.
+until the measure matches, a few rounds since muscles act one after another. The jaw's
+units (AU26, AU27) scale the head's own jaw turn for the unit instead (Head.jaw_scale): a
+jaw hinged further back, or a face longer from joint to lip, opens as far as the reference.
 
     from faces_core.head.magnitudes import calibrate_magnitudes, measure_magnitudes
     head = calibrate_magnitudes(head)          # a copy; the muscles' c (or k) rescaled
-    measure_magnitudes(head)                   # {'AU12': 11.2, ...} in mm
+    measure_magnitudes(head)                   # {'AU12': 11.2, 'AU26': 24.3, ...} in mm
 """
 from __future__ import annotations
 
@@ -28,18 +30,20 @@ from faces_core.head.head import Head
 
 MAGNITUDES_FILE = DATA_DIR / "magnitudes.toml"
 MEASURES = ("inner_brow_up", "outer_brow_up", "inner_brow_down", "inner_brow_in", "cheek_up", "ala_up", "upper_lip_up",
-            "corner_moves", "corner_down", "corner_out")
+            "corner_moves", "corner_down", "corner_out", "lower_lip_moves")
 
 
 @dataclass(frozen=True)
 class Magnitude:
     """One action unit's calibrated magnitude: the measure, its millimetres at the
-    reference eye span, and the muscle (without its side) whose contraction is scaled."""
+    reference eye span, and the muscle (without its side) whose contraction is scaled, or
+    `jaw` (no muscle): the head's jaw turn for the unit is scaled."""
 
     action: str
     measure: str
     mm: float
-    muscle: str
+    muscle: str = ""
+    jaw: bool = False
 
 
 @dataclass(frozen=True)
@@ -60,9 +64,11 @@ def read_calibration(path: Path = MAGNITUDES_FILE) -> Calibration:
         line = toml_line(text, table=f"action.{action}")
         if not isinstance(row, dict) or row.get("measure") not in MEASURES:
             raise FileFormatError(path, line, f"[action.{action}] measure: expected one of {', '.join(MEASURES)}")
-        if not isinstance(row.get("mm"), (int, float)) or not isinstance(row.get("muscle"), str):
-            raise FileFormatError(path, line, f"[action.{action}]: expected mm (a number) and muscle (a name)")
-        items.append(Magnitude(action, row["measure"], float(row["mm"]), row["muscle"]))
+        jaw = row.get("jaw", False) is True
+        if not isinstance(row.get("mm"), (int, float)) or jaw == isinstance(row.get("muscle"), str):
+            raise FileFormatError(path, line, f"[action.{action}]: expected mm (a number) and either muscle "
+                                              "(a name) or jaw = true")
+        items.append(Magnitude(action, row["measure"], float(row["mm"]), row.get("muscle", ""), jaw))
     try:
         c = data["calibration"]
         return Calibration(float(data["eye_span_mm"]), int(c["rounds"]), float(c["tolerance"]),
@@ -129,6 +135,8 @@ def _measure(measure: str, d) -> float:
         return float(np.linalg.norm(d("mouth_corner_l")))
     if measure == "corner_down":
         return -max(d("mouth_corner_l")[1], d("mouth_corner_r")[1])
+    if measure == "lower_lip_moves":
+        return float(np.linalg.norm(d("lower_lip_mid")))
     return min(d("mouth_corner_l")[0], -d("mouth_corner_r")[0])      # corner_out
 
 
@@ -157,6 +165,11 @@ def measure_magnitudes(head: Head, engine=None, settings: Calibration | None = N
     return out
 
 
+def _set_jaw_gain(head: Head, rigged: Head, action: str, gain: float) -> None:
+    """Set the head's jaw turn for an action to `gain` times its rigged one."""
+    head.jaw_scale[action] = float(rigged.jaw_scale.get(action, 1.0) * gain)
+
+
 def _set_gain(head: Head, rigged: Head, base: str, gain: float) -> None:
     """Set a muscle's contraction (both sides) to `gain` times its rigged one: c for linear
     and sheet muscles (at most 0.95, so no skin passes the origin), then its spring
@@ -177,7 +190,7 @@ def calibrate_magnitudes(head: Head, settings: Calibration | None = None,
                          at_least: dict[str, float] | None = None) -> Head:
     """A copy of a rigged head whose action units move as far as the calibrated magnitudes
     say (at its own eye span), or as far as `at_least` says where that is more (a head's
-    own blendshapes): each one's chief muscle scaled, a few rounds."""
+    own blendshapes): each one's chief muscle (or the jaw's turn) scaled, a few rounds."""
     from dataclasses import replace
 
     from faces_core.engine.engine import Engine
@@ -205,5 +218,8 @@ def calibrate_magnitudes(head: Head, settings: Calibration | None = None,
             step = float(np.clip(step, 1.0 / settings.largest_step, settings.largest_step))
             gain[item.action] = float(np.clip(gain[item.action] * step, 1.0 / settings.largest_gain,
                                               settings.largest_gain))
-            _set_gain(out, head, item.muscle, gain[item.action])
+            if item.jaw:
+                _set_jaw_gain(out, head, item.action, gain[item.action])
+            else:
+                _set_gain(out, head, item.muscle, gain[item.action])
     return best

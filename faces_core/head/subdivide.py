@@ -203,7 +203,7 @@ def _split(head: Head, edges: _Edges, chosen: np.ndarray) -> Head:
         material_names=head.material_names, weights=weights,
         skull_positions=None if head.skull_positions is None else head.skull_positions.copy(),
         skull_triangles=None if head.skull_triangles is None else head.skull_triangles.copy(),
-        elasticity=head.elasticity,
+        elasticity=head.elasticity, jaw_scale=dict(head.jaw_scale),
     )
 
 

@@ -18,6 +18,7 @@ def head():
     h = build_default_head()
     h.name = "default with muscles"
     h.elasticity = 0.7
+    h.jaw_scale = {"AU26": 1.4985892230314715, "AU27": 0.9}
     h.muscles = [
         Muscle("zygomaticus_major_l", "linear", np.array([0.21, 0.013, 0.1234567891234]),
                np.array([0.081, -0.112, 0.305]), {"omega": 40.0, "rs": 0.055, "rf": 0.11, "k": 0.8},
@@ -30,7 +31,7 @@ def head():
 
 
 def assert_same_head(a: Head, b: Head) -> None:
-    assert a.name == b.name and a.elasticity == b.elasticity
+    assert a.name == b.name and a.elasticity == b.elasticity and a.jaw_scale == b.jaw_scale
     assert a.material_names == b.material_names
     for field in ("positions", "triangles", "vertex_material", "skull_positions", "skull_triangles"):
         x, y = getattr(a, field), getattr(b, field)
@@ -137,6 +138,8 @@ BAD = [
     ("h.head", "FACES_HEAD 1\nVERTICES 2\n0 0 0\n", 3, "file ends early"),
     ("i.head", "FACES_HEAD 1\nVERTICES 1\n0 0 0\nGROUP skin 3\n0 0\nLANDMARK a 0\nEND\n", 6,
      "expected 3 values"),
+    ("s.head", "FACES_HEAD 1\nVERTICES 1\n0 0 0\nJAW_SCALE AU26 -1\nEND\n", 4, "jaw scale above 0"),
+    ("t.head", "FACES_HEAD 1\nVERTICES 1\n0 0 0\nJAW_SCALE AU26\nEND\n", 4, "expected 2 values"),
     ("j.pts", "1 0 0 0\n2 1 0 0\n3 0 1 0\n3 1 2 9\n", 4, "does not define"),
     ("k.pts", "1 0 0 0\n2 1 0\n", 2, "index x y z"),
     ("l.pts", "POINTS 3\n1 0 0 0\n2 1 0 0\n3 0 1 0\nFACETS 1\n4 1 2 3\n", 6, "announces 4 points"),

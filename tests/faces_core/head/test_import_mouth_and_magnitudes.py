@@ -82,8 +82,18 @@ def test_action_units_move_as_far_as_calibrated(which, action, external_dir, tmp
         pytest.xfail("the nose wing's point is ambiguous on this mesh")
     head, _ = _get(which, external_dir, tmp_path_factory)
     item = next(m for m in calibration().magnitudes if m.action == action)
+    target = item.mm
+    if which == "realistic":            # calibrated to at least its own blendshapes
+        target = max(target, _blendshapes().get(action, 0.0))
     value = measures(Engine(head), mm_per_unit(head, load_head()))[action][item.measure]
-    assert abs(value - item.mm) <= TOLERANCE * item.mm, f"{action} {item.measure}: {value:.1f} mm, calibrated {item.mm}"
+    assert abs(value - target) <= TOLERANCE * target, f"{action} {item.measure}: {value:.1f} mm, target {target:.1f}"
+
+
+@functools.cache
+def _blendshapes() -> dict[str, float]:
+    from faces_core.head.realistic import blendshape_magnitudes
+
+    return blendshape_magnitudes(_head("realistic", "", "")[0])
 
 
 def test_the_calibrated_magnitudes_are_the_default_heads():
