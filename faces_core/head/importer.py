@@ -510,9 +510,13 @@ def _add_lips_and_mouth(face: _Face, inner: Opening, cfg: dict[str, Any], build:
 
         lower = own.teeth_lower[0] if own.teeth_lower is not None else fitted["teeth_lower"][0]
         settled["tongue"] = settle_tongue(own.tongue, lower, width, cfg["mouth_fit"]["own_tongue"])
+    from faces_core.head.mouth_fit import split_hard_edges
+
     for part, material in (("teeth_upper", "teeth"), ("teeth_lower", "teeth"), ("tongue", "tongue")):
         mesh = settled.get(part) or getattr(own, part) or fitted.get(part)
         if mesh is not None:
+            if material == "teeth":         # each face shaded as itself (the incisors' front as a front)
+                mesh = split_hard_edges(mesh, float(cfg["mouth_fit"]["hard_edge"]))
             groups[part] = build.add(mesh[0], mesh[1], material).astype(np.int32)
     report.parts_fitted = sorted(k for k in fitted if getattr(own, k) is None)
     if "mouth" in report.openings and report.openings["mouth"].startswith("lip line open"):

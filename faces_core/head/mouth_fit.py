@@ -121,3 +121,51 @@ def settle_upper_teeth(teeth: tuple[np.ndarray, np.ndarray], line_y: float, widt
     if edge > wanted:
         pts[:, 1] -= edge - wanted
     return pts, tris
+
+
+def split_hard_edges(teeth: tuple[np.ndarray, np.ndarray], hard_edge: float) -> tuple[np.ndarray, np.ndarray]:
+    """A row of teeth whose faces meeting at more than `hard_edge` degrees share no vertex:
+    each vertex on such an edge is copied once for every run of faces that meet smoothly
+    round it, so each face is shaded with its own normal. A low-poly row's cutting edge is
+    where the front and the back meet; smoothed over it, the incisors' front is shaded as
+    if it faced down, and their edge stays dark under a light from above. The row's own
+    points come first, in their order; the copies follow."""
+    pts, tris = np.asarray(teeth[0], dtype=np.float64), np.asarray(teeth[1], dtype=np.int64)
+    a, b, c = (pts[tris[:, k]] for k in range(3))
+    face = np.cross(b - a, c - a)
+    face /= np.maximum(np.linalg.norm(face, axis=1, keepdims=True), 1e-12)
+    smooth = np.cos(np.radians(hard_edge))
+    # faces sharing an edge whose normals agree are one run round each of its two ends
+    edge_faces: dict[tuple[int, int], list[int]] = {}
+    for f, tri in enumerate(tris):
+        for k in range(3):
+            edge_faces.setdefault(tuple(sorted((int(tri[k]), int(tri[(k + 1) % 3])))), []).append(f)
+    parent = list(range(3 * len(tris)))            # one slot per face corner
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    corner = {(f, int(v)): 3 * f + k for f, tri in enumerate(tris) for k, v in enumerate(tri)}
+    for (u, v), faces in edge_faces.items():
+        for f, g in zip(faces, faces[1:]):
+            if float(face[f] @ face[g]) >= smooth:
+                for w in (u, v):
+                    parent[find(corner[(f, w)])] = find(corner[(g, w)])
+    out_pts = list(pts)
+    first_run: dict[int, int] = {}
+    copy_of: dict[int, int] = {}
+    new_tris = tris.copy()
+    for f, tri in enumerate(tris):
+        for k, v in enumerate(tri):
+            run = find(3 * f + k)
+            v = int(v)
+            if first_run.setdefault(v, run) == run:
+                continue
+            if run not in copy_of:
+                copy_of[run] = len(out_pts)
+                out_pts.append(pts[v])
+            new_tris[f, k] = copy_of[run]
+    return np.asarray(out_pts), new_tris.astype(np.int32)

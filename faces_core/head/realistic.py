@@ -183,16 +183,30 @@ def arkit_rig(head: Head | None = None) -> BlendshapeRig:
         dist, near = tree.query(scale * src[n:] + shift)
         found = dist < 1e-4
         where[n:][found] = part_ids[near[found]]
-    # a part the import moved (the tongue, laid low) is found again by its vertex order
+    # a part the import moved (the tongue laid low, the upper teeth brought down) is found
+    # again by its vertex order: its own points first, then the copies made where the
+    # teeth were split at their hard edges, each moving as the point it copies
+    copies: list[tuple[np.ndarray, np.ndarray]] = []
     for part in ("teeth_upper", "teeth_lower", "tongue"):
         ids = np.unique(_triangles(d[f"faces_{part}"]))
-        if part in head.groups and len(head.groups[part]) == len(ids):
-            where[ids] = np.asarray(head.groups[part], dtype=np.int64)
+        group = np.asarray(head.groups.get(part, []), dtype=np.int64)
+        if len(group) >= len(ids):
+            where[ids] = group[:len(ids)]
+            extra = group[len(ids):]
+            if len(extra):
+                _, near = cKDTree(dst[group[:len(ids)]]).query(dst[extra])
+                copies.append((extra, group[near]))
     names, offsets = d["target_names"], d["target_offsets"]
     targets = {}
     for k, name in enumerate(names):
         a, b = int(offsets[k]), int(offsets[k + 1])
         idx = where[d["target_vertices"][a:b]]
         keep = idx >= 0
-        targets[str(name)] = (idx[keep], scale * d["target_deltas"][a:b][keep].astype(np.float64))
+        idx, delta = idx[keep], scale * d["target_deltas"][a:b][keep].astype(np.float64)
+        for extra, source in copies:
+            moved = np.full(len(dst), -1, dtype=np.int64)
+            moved[idx] = np.arange(len(idx))
+            row = moved[source]
+            idx, delta = np.concatenate([idx, extra[row >= 0]]), np.concatenate([delta, delta[row[row >= 0]]])
+        targets[str(name)] = (idx, delta)
     return BlendshapeRig(head.positions.copy(), targets)

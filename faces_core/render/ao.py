@@ -10,9 +10,14 @@ under the lids and ear folds, not the face as a whole.
 
 The teeth and tongue are baked apart, against each other only: at rest the lips close in
 front of them, but whenever they are seen the lips have parted, so the lips' shadow at
-rest would paint the enamel grey in every open mouth (the mouth's dark lining behind
-them is a cavity, lit evenly by `MOUTH_LINING` whatever the bake at rest says, so its
-stretched walls read as one soft dark, not lit stripes).
+rest would paint the enamel grey in every open mouth (the mouth's lining behind them is
+lit evenly by `MOUTH_LINING` whatever the bake at rest says, so its stretched walls read as
+one soft dark, not lit stripes). The mouth is a cavity the light enters only through the
+lips: `mouth_light` falls off with the depth behind the inner lips, so the incisors are
+lit as the face is, the teeth towards the corners (the cheeks' shadow: a real open mouth's
+dark corridors beside the teeth) and the throat less and less. It dims the mouth's parts'
+occlusion here (the environment's light) and their albedo in the natural look (the
+direct light the lips and cheeks keep out).
 
 The result depends only on the head's rest geometry and is kept per head (by a digest
 of its positions and triangles), so every renderer and export of one head bakes it once.
@@ -31,7 +36,10 @@ from faces_core.head.head import Head
 
 OCCLUSION_REACH = 0.09        # head units (a head is about 1 unit tall): about 2.5 cm
 MOUTH_PARTS = ("teeth", "tongue")   # materials baked against each other only
-MOUTH_LINING = 0.3            # the mouth's lining, evenly: a cavity the light barely enters
+MOUTH_LINING = 1.0            # the mouth's lining, evenly, before mouth_light
+MOUTH_FRONT = 0.024           # head units (6 mm) behind the inner lips: lit as the face is (the incisors)
+MOUTH_FALLOFF = 0.12          # head units: the light falls to 1/e this much further in ...
+MOUTH_SCATTER = 0.35          # ... down to this share, scattered round the cavity's walls
 _CACHE: OrderedDict[bytes, np.ndarray] = OrderedDict()
 _CACHE_SIZE = 8
 
@@ -90,6 +98,22 @@ def mouth_parts(head: Head) -> np.ndarray:
     return mask
 
 
+def mouth_light(head: Head) -> np.ndarray:
+    """(N,) float32 share of the light that reaches each vertex of the mouth's inside (the
+    teeth, tongue and lining) through the lips, by its depth behind the inner lips; 1
+    elsewhere, and everywhere on a head without the inner lips' landmarks."""
+    light = np.ones(head.vertex_count, dtype=np.float32)
+    names = ("upper_lip_inner", "lower_lip_inner")
+    inside = mouth_parts(head) | (head.material_mask("mouth") if "mouth" in head.material_names else False)
+    if not all(n in head.landmarks for n in names) or not np.any(inside):
+        return light
+    p = np.asarray(head.positions, dtype=np.float64)
+    front = float(np.mean([p[head.landmarks[n], 2] for n in names]))
+    depth = np.maximum(front - p[inside, 2] - MOUTH_FRONT, 0.0)
+    light[inside] = MOUTH_SCATTER + (1.0 - MOUTH_SCATTER) * np.exp(-depth / MOUTH_FALLOFF)
+    return light
+
+
 def head_occlusion(head: Head) -> np.ndarray:
     """(N,) float32 accessibility of the head's vertices at rest, baked once per head."""
     key = head_digest(head)
@@ -107,6 +131,7 @@ def head_occlusion(head: Head) -> np.ndarray:
     if "mouth" in head.material_names:
         lining = head.material_mask("mouth")
         ao[lining] = MOUTH_LINING
+    ao *= mouth_light(head)
     _CACHE[key] = ao
     if len(_CACHE) > _CACHE_SIZE:
         _CACHE.popitem(last=False)

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 import moderngl
 import numpy as np
 
-from faces_core.render.ao import head_occlusion
+from faces_core.render.ao import head_occlusion, mouth_light
 from faces_core.render.eye_surface import eye_surface
 from faces_core.render.folds import FoldField
 from faces_core.render.hair import RIBBON_INDICES, head_strands, ribbon_indices, ribbon_vertices
@@ -93,6 +93,14 @@ def vertex_data(head, palette: Palette, regions, occlusion: np.ndarray,
     noise = mottle(np.asarray(head.positions, dtype=np.float64))
     albedo *= ((1.0 + float(s["mottle"]) * noise * (skin_w + lip_w))[:, None]
                * np.array([1.0, 0.97, 0.97]) ** noise[:, None])
+    # the direct light the lips and cheeks keep off the teeth and the lining (ao.mouth_light;
+    # the tongue lies open to the light coming in), the lining lit also by its own walls
+    light, mouth = mouth_light(head), look_settings()["mouth"]
+    if "teeth" in names:
+        albedo[head.material_mask("teeth")] *= light[head.material_mask("teeth"), None]
+    if "mouth" in names:
+        lining = head.material_mask("mouth")
+        albedo[lining] *= np.minimum(float(mouth["bounce"]) * light[lining], float(mouth["brightest"]))[:, None]
     roughness = float(s["roughness"]) + (float(s["tzone_roughness"]) - float(s["roughness"])) * reg.tzone
     roughness += (float(s["lip_roughness"]) - roughness) * lip_w
     roughness += (float(s["wet_roughness"]) - roughness) * reg.wet
