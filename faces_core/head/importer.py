@@ -677,15 +677,19 @@ def _jaw_and_neck_anchors(face: _Face, cfg: dict[str, Any], anchors: dict) -> No
                                       pivot[2] - float(cfg["neck_back"]) * face.span])
 
 
-def _lower_lip_follow(face: _Face, inner: Opening, share: float) -> np.ndarray:
+def _lower_lip_follow(face: _Face, inner: Opening, share: float, lower_lip: np.ndarray) -> np.ndarray:
     """The least share of the jaw's turn the lower lip follows (weight 'lip_lower_jaw',
     read by faces_core.head.rigging.jaw_weights): the skin near the lips below the lip
-    line, between the corners. A jaw hinged at its joints swings its lower teeth on a long
+    line, and the lower lip's own vertices (`lower_lip`; its inner edge rolls in round the
+    line), between the corners. A jaw hinged at its joints swings its lower teeth on a long
     radius, and a lip following only partly away from the midline would lag behind them
-    and cover them."""
+    and cover them; a lip following less between its middle and its corners than in the
+    middle opens round a V notch."""
     u, h = inner.coords(face.p)
     line = 0.5 * (inner.rim(u, "upper") + inner.rim(u, "lower"))
-    below = face.used & face.near["lips"] & (np.abs(u) <= 1.0) & (h < line)
+    below = face.used & face.near["lips"] & (h < line)
+    below[lower_lip[lower_lip < len(below)]] = True
+    below &= np.abs(u) <= 1.0
     return np.where(below, share, 0.0).astype(np.float32)
 
 
@@ -902,7 +906,8 @@ def import_mesh(raw: np.ndarray, tris: np.ndarray, lm: dict[str, int], head_name
     if "mouth_inside" in groups:
         weights["mouth_jaw"] = mouth_jaw
     if "jaw_joint_l" in P and "jaw_joint_r" in P:
-        weights["lip_lower_jaw"] = _lower_lip_follow(face, inner, float(cfg["jaw"]["lower_lip"]))
+        lower_lip = np.setdiff1d(groups["lip_lower"], groups["lip_upper"])
+        weights["lip_lower_jaw"] = _lower_lip_follow(face, inner, float(cfg["jaw"]["lower_lip"]), lower_lip)
     _add_lashes(own, build, groups, weights, p, tris, cfg["lashes"])
     _add_regions(face, cfg, groups)
     _jaw_and_neck_anchors(face, cfg["anchors"], anchors)
