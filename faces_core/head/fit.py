@@ -17,8 +17,9 @@ names them, so each is a landmark every head carries. Fitting a head to them:
 4. the rig is made again for the new shape: the muscles placed from the fitted landmarks
    (faces_core.head.rigging, with their zones and the jaw and neck weights), or with
    muscles="carry" the head's own muscles moved by the warp (ends warped, lengths scaled
-   by the similarity); then their strengths calibrated to the project's action-unit
-   magnitudes (faces_core.head.magnitudes), so every action unit moves as far as it should.
+   by the similarity); then their strengths (and the jaw's turn) calibrated to the
+   project's action-unit magnitudes (faces_core.head.magnitudes), or as far as the head's
+   own went where that is further, so every action unit moves as far as it should.
    Placing is the default: a face much unlike the head's own leaves carried muscles'
    reaches out of proportion with the features they pull.
 
@@ -44,7 +45,7 @@ from faces_core.data import DATA_DIR
 from faces_core.head.files import read_head
 from faces_core.head.head import Head, Muscle
 from faces_core.head.photographs import View
-from faces_core.head.magnitudes import calibrate_magnitudes
+from faces_core.head.magnitudes import calibrate_magnitudes, measure_magnitudes
 from faces_core.head.rigging import check_rigable, rig_head, smoothstep
 
 SETTINGS_FILE = DATA_DIR / "head_fit.toml"
@@ -306,7 +307,9 @@ def fit_head_with_report(head: Head, points: dict[str, np.ndarray], *, name: str
         for muscle in out.muscles:
             if muscle.name in holes and "hole" in muscle.params:
                 muscle.params["hole"] = holes[muscle.name]
-    out = calibrate_magnitudes(out)
+    # the action units calibrated again, at least as far as the head's own went (an
+    # imported head calibrated further by its own blendshapes, its jaw's turn with them)
+    out = calibrate_magnitudes(out, at_least=measure_magnitudes(head) if head.muscles else None)
     return out, fit_report(out, points, warp.similarity.scale)
 
 

@@ -100,7 +100,8 @@ def vertex_data(head, palette: Palette, regions, occlusion: np.ndarray,
         albedo[head.material_mask("teeth")] *= light[head.material_mask("teeth"), None]
     if "mouth" in names:
         lining = head.material_mask("mouth")
-        albedo[lining] *= np.minimum(float(mouth["bounce"]) * light[lining], float(mouth["brightest"]))[:, None]
+        albedo[lining] *= np.asarray(mouth["lining_gain"], dtype=np.float64) * np.minimum(
+            float(mouth["bounce"]) * light[lining], float(mouth["brightest"]))[:, None]
     roughness = float(s["roughness"]) + (float(s["tzone_roughness"]) - float(s["roughness"])) * reg.tzone
     roughness += (float(s["lip_roughness"]) - roughness) * lip_w
     roughness += (float(s["wet_roughness"]) - roughness) * reg.wet

@@ -134,12 +134,17 @@ def test_muscles_placed_afresh_keep_the_heads_own_still_middles():
 
 def test_the_realistic_heads_jaw_keeps_its_hinge_and_lower_lip_through_the_fit():
     """The realistic head's jaw pivots (at its joints) move with the warp and its lower lip
-    keeps following the jaw at least importer.toml [jaw] lower_lip (0.9) when the fit rigs
-    it again, so the jaw drop still opens the mouth as far (the subject is 1.1 times wider,
-    the same height)."""
+    keeps following the jaw at least importer.toml [jaw] lower_lip when the fit rigs it
+    again, and its jaw's turn is calibrated again at least as far as its own went
+    (Head.jaw_scale), so the jaw drop still opens the mouth as far (the subject is 1.1
+    times wider, the same height)."""
+    from faces_core.head.importer import read_settings
+
     head, out = load_head("realistic"), fitted("realistic", "place")
     floor = out.weights["lip_lower_jaw"]
-    assert np.array_equal(floor, head.weights["lip_lower_jaw"]) and floor.max() == pytest.approx(0.9)
+    assert np.array_equal(floor, head.weights["lip_lower_jaw"])
+    assert floor.max() == pytest.approx(read_settings()["jaw"]["lower_lip"])
+    assert head.jaw_scale and set(out.jaw_scale) >= set(head.jaw_scale)     # calibrated again
     assert out.weights["jaw"][floor > 0].mean() == pytest.approx(head.weights["jaw"][floor > 0].mean(), abs=0.02)
     for h in (head, out):       # the pivots stay at the joints, under and behind the skin before the ears
         for s in ("l", "r"):

@@ -1,5 +1,7 @@
-"""The realistic head's open mouth in the natural look: the teeth read as off-white enamel
-in front of a darker mouth, not grey under the shadow the lips cast at rest."""
+"""The realistic head's open mouth in the natural look: the teeth read as a row of
+off-white enamel, the incisors' edges lit and the teeth towards the corners no brighter,
+in front of a dark red-brown mouth (not grey under the shadow the lips cast at rest, not
+two lit canines over a black hole)."""
 from __future__ import annotations
 
 import numpy as np
@@ -32,10 +34,11 @@ def _parts(engine, frame, ctx) -> dict[str, np.ndarray]:
 
 
 # (expression, the teeth's least median luma, their most saturation): disgust bares the
-# upper teeth's front; surprise and fear show the incisors' edges under the upper lip,
-# which face down, away from the key light (before the teeth were baked apart, the median
-# luma was 95, 24 and 28; now about 154, 59 and 70)
-TEETH = [("disgust", 140.0, 0.15), ("surprise", 45.0, 0.4), ("fear", 55.0, 0.45)]
+# upper teeth's front; surprise and fear show the incisors' edges under the upper lip
+# (before the teeth were baked apart, the median luma was 95, 24 and 28; baked apart 154,
+# 59 and 70, the incisors' front shaded round into the cutting edge's underside, facing
+# down, away from the key light; split at their hard edges, about 177, 174 and 148)
+TEETH = [("disgust", 130.0, 0.15), ("surprise", 120.0, 0.15), ("fear", 120.0, 0.15)]
 
 
 @pytest.mark.parametrize("expression,least,saturation", TEETH)
@@ -52,7 +55,41 @@ def test_teeth_in_an_open_mouth_are_off_white_and_brighter_than_the_mouth(engine
     enamel = np.median(teeth, axis=0)
     assert enamel @ luma > least, f"{expression}: teeth median {enamel} is too dark"
     assert enamel.max() - enamel.min() < saturation * enamel.max(), f"{expression}: teeth {enamel} are not off-white"
-    assert enamel @ luma > 3 * (np.median(mouth, axis=0) @ luma) + 20
+    assert enamel @ luma > 2 * (np.median(mouth, axis=0) @ luma) + 20
+
+
+def _natural_and_parts(engine, gl_context, values):
+    frame = engine.evaluate(values)
+    parts = _parts(engine, frame, gl_context)
+    with Renderer(engine.head, SIZE, ctx=gl_context) as r:
+        image = r.render(frame).astype(float)
+        corners = r.camera.project(frame.positions[[engine.head.landmarks[k] for k in ("mouth_corner_l",
+                                                                                         "mouth_corner_r")]], SIZE)
+    return image, parts, corners
+
+
+@pytest.mark.parametrize("expression", ["surprise", "fear"])
+def test_the_incisors_are_lit_and_the_teeth_towards_the_corners_no_brighter(engine, gl_context, expression):
+    """Seen from the front, the upper incisors' edge (the middle of the row) is the
+    brightest of the teeth; the teeth towards the corners lie in the cheeks' shadow (they
+    read as two lit fangs when they were brighter than the incisors)."""
+    image, parts, corners = _natural_and_parts(engine, gl_context, {expression: 1.0})
+    middle, half = corners[:, 0].mean(), 0.5 * abs(corners[0, 0] - corners[1, 0])
+    across = np.broadcast_to(np.abs(np.arange(SIZE[0]) - middle), (SIZE[1], SIZE[0]))    # pixels from the middle
+    luma = image @ np.array([0.299, 0.587, 0.114])
+    incisors, sides = parts["teeth"] & (across < 0.3 * half), parts["teeth"] & (across > 0.55 * half)
+    assert incisors.sum() >= 15 and sides.sum() >= 15
+    assert np.median(luma[incisors]) > 140.0
+    assert np.percentile(luma[sides], 90) <= np.median(luma[incisors])
+
+
+@pytest.mark.parametrize("expression", ["surprise", "AU27"])
+def test_the_mouth_inside_is_dark_red_brown_not_black(engine, gl_context, expression):
+    """The lining of an open mouth: red well above green and blue, darker than the teeth,
+    but not black (before, its median was about (3, 0, 0))."""
+    image, parts, _ = _natural_and_parts(engine, gl_context, {expression: 1.0})
+    red, green, blue = np.median(image[parts["mouth"]], axis=0)
+    assert 25.0 < red < 110.0 and red > 2.5 * green and red > 2.5 * blue
 
 
 def test_the_tongue_is_pink_red_when_the_mouth_opens_wide(engine, gl_context):
