@@ -38,8 +38,8 @@ OCCLUSION_REACH = 0.09        # head units (a head is about 1 unit tall): about 
 MOUTH_PARTS = ("teeth", "tongue")   # materials baked against each other only
 MOUTH_LINING = 1.0            # the mouth's lining, evenly, before mouth_light
 MOUTH_FRONT = 0.024           # head units (6 mm) behind the inner lips: lit as the face is (the incisors)
-MOUTH_FALLOFF = 0.12          # head units: the light falls to 1/e this much further in ...
-MOUTH_SCATTER = 0.35          # ... down to this share, scattered round the cavity's walls
+MOUTH_FALLOFF = 0.1           # head units: the light falls to 1/e this much further in ...
+MOUTH_SCATTER = 0.2           # ... down to this share, scattered round the cavity's walls
 _CACHE: OrderedDict[bytes, np.ndarray] = OrderedDict()
 _CACHE_SIZE = 8
 
