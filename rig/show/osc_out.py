@@ -19,7 +19,6 @@ made is sent, and its socket is closed when the show stops.
 """
 from __future__ import annotations
 
-import socket
 from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
@@ -30,9 +29,8 @@ from pythonosc.osc_message_builder import OscMessageBuilder
 
 from devices.url import parse_url
 from faces_base.errors import UserError
-from rig.show.arkit_out import blendshape_values, live_eye_looks
-from rig.show.listener import ShowListener
-from rig.show.senders import send_address
+from rig.show.arkit_out import EyeLooks, blendshape_values
+from rig.show.senders import UdpSender, send_address
 
 if TYPE_CHECKING:
     from rig.show.loop import FrameReport, PerformanceLoop
@@ -49,7 +47,7 @@ def _message(address: str, *args: object):
     return builder.build()
 
 
-class OscSender(ShowListener):
+class OscSender(UdpSender):
     """Sends each frame's values to one OSC receiver; see the module docstring."""
 
     def __init__(self, url: str, *, table_path: str | None = None):
@@ -59,30 +57,25 @@ class OscSender(ShowListener):
         parsed.check_options(["profile", "case"])
         self.profile = parsed.get_choice("profile", PROFILES, "vmc") or "vmc"
         pascal = (parsed.get_choice("case", ("arkit", "pascal"), "arkit") or "arkit") == "pascal"
-        self.address = send_address(url, parsed, "osc://127.0.0.1:39539?profile=vmc")
-        self.url = url
-        self.sent = 0
-        self.errors = 0
-        self._sock = socket.socket(socket.AF_INET6 if ":" in self.address[0] else socket.AF_INET, socket.SOCK_DGRAM)
+        super().__init__(url, send_address(url, parsed, "osc://127.0.0.1:39539?profile=vmc"))
         self._inverse: dict[str, list[str]] = {}
-        self._actions: dict = {}
+        self._eye_looks: EyeLooks | None = None
         if self.profile == "vmc":
             from faces_core.engine.actions import default_table
             from rig.mapping.face_table import load_face_table
-
-            self._actions = default_table().actions
 
             inverse = load_face_table(table_path).inverse()
             if pascal:
                 inverse = {t: [s[:1].upper() + s[1:] for s in shapes] for t, shapes in inverse.items()}
             self._inverse = inverse
+            self._eye_looks = EyeLooks(inverse, default_table().actions)
 
     def packet(self, values: Mapping[str, float]) -> bytes:
         """The OSC bundle of one frame."""
         bundle = OscBundleBuilder(IMMEDIATELY)
-        if self.profile == "vmc":
+        if self._eye_looks is not None:
             shapes = blendshape_values(values, self._inverse)
-            shapes.update(live_eye_looks(values, self._inverse, self._actions))
+            shapes.update(self._eye_looks.of(values))
             for name, value in shapes.items():
                 bundle.add_content(_message(VMC_VAL, name, value))
             bundle.add_content(_message(VMC_APPLY))
@@ -93,20 +86,10 @@ class OscSender(ShowListener):
         return bundle.build().dgram
 
     def send(self, values: Mapping[str, float]) -> None:
-        try:
-            self._sock.sendto(self.packet(values), self.address)
-            self.sent += 1
-        except OSError:
-            self.errors += 1
-
-    def close(self) -> None:
-        self._sock.close()
+        self.send_packet(self.packet(values))
 
     def frame_made(self, report: FrameReport, image: np.ndarray | None, loop: PerformanceLoop) -> None:
         self.send(report.values)
-
-    def stopped(self, loop: PerformanceLoop) -> None:
-        self.close()
 
     def figures(self) -> dict[str, object]:
         """What was sent, for the show's summary."""
