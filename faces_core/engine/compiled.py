@@ -150,10 +150,92 @@ def _emit(pos: np.ndarray, out: np.ndarray, i: int, j: int, direct: bool, dx: fl
         out[i, 2] = dz
 
 
+LANES = 6   # rows of a compiled stage's lane buffer: x, y, z, squared distance, cosine's numerator, scale
+
+
+@njit(cache=True, error_model="numpy")
+def _pull_linear(pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: np.ndarray, o: np.ndarray,
+                 a: np.ndarray, prm: np.ndarray, frac: float, direct: bool, lane_index: np.ndarray,
+                 lanes: np.ndarray, lo: int) -> None:
+    """_pull of a linear muscle whose angular fall-off is a polynomial, in three passes
+    whose middle one the compiler turns into vector instructions (four vertices at once).
+
+    First every candidate's offset from the origin is gathered, and those that may lie in
+    the cone (within rf, and with cos mu above cos omega less a margin, by their squares:
+    no square root) are listed, without a branch, into the lanes (rows of `lanes` from
+    column `lo`, their candidate numbers in lane_index); then the pull's scale of each one
+    listed, the exact tests of _pull deciding, with no branch either (both radial
+    fall-offs made, one kept); then the offsets of those inside, added or written. The
+    same operations on the same numbers as _pull, so the same offsets, bit for bit.
+    """
+    count = idx.shape[0]
+    li = lane_index[lo:lo + count]
+    lx, ly, lz = lanes[0, lo:lo + count], lanes[1, lo:lo + count], lanes[2, lo:lo + count]
+    ld, lc, ls = lanes[3, lo:lo + count], lanes[4, lo:lo + count], lanes[5, lo:lo + count]
+    ox, oy, oz = o[0], o[1], o[2]
+    a0, a1, a2 = a[0], a[1], a[2]
+    rf2 = prm[2] * prm[2]
+    cone = prm[3] - 1e-9            # a hair wider than the exact test, which then decides
+    cone2 = cone * cone if cone > 0.0 else 0.0
+    m = 0
+    for i in range(count):
+        j = idx[i]
+        if not direct:
+            out[i, 0] = 0.0
+            out[i, 1] = 0.0
+            out[i, 2] = 0.0
+        rx = pos[j, 0] - ox
+        ry = pos[j, 1] - oy
+        rz = pos[j, 2] - oz
+        d2 = rx * rx + ry * ry + rz * rz
+        dot = rx * a0 + ry * a1 + rz * a2
+        li[m] = i
+        lx[m] = rx
+        ly[m] = ry
+        lz[m] = rz
+        ld[m] = d2
+        lc[m] = dot
+        near = d2 <= rf2 and d2 > 1e-24 and (cone <= 0.0 or (dot > 0.0 and dot * dot >= cone2 * d2))
+        m += 1 if near else 0
+    rs, rf, cos_omega, inverse_rs, inverse_span, inverse_u = prm[1], prm[2], prm[3], prm[5], prm[6], prm[7]
+    p0, p1, p2, p3, p4, p5 = prm[9], prm[10], prm[11], prm[12], prm[13], prm[14]
+    p6, p7, p8, p9, p10 = prm[15], prm[16], prm[17], prm[18], prm[19]
+    for k in range(m):
+        dist = math.sqrt(ld[k])
+        cosmu = lc[k] / dist
+        u = (1.0 - cosmu) * inverse_u
+        u2 = u * u
+        u4 = u2 * u2
+        angular = ((p0 + p1 * u) + (p2 + p3 * u) * u2
+                   + ((p4 + p5 * u) + (p6 + p7 * u) * u2) * u4
+                   + ((p8 + p9 * u) + p10 * u2) * (u4 * u4))
+        inner = _cos_half_pi(1.0 - dist * inverse_rs)
+        beyond = (dist - rs) * inverse_span
+        outer = _cos_half_pi(min(beyond, 1.0))
+        radial = inner if dist <= rs else (outer if beyond < 1.0 else 0.0)
+        inside = cosmu >= cos_omega and dist <= rf and u <= 1.0
+        ls[k] = -frac * angular * radial if inside else math.nan
+    for k in range(m):
+        s = ls[k]
+        if s != s:                  # outside the cone
+            continue
+        i = li[k]
+        s = s * factor[i]
+        if direct:
+            j = idx[i]
+            pos[j, 0] += s * lx[k]
+            pos[j, 1] += s * ly[k]
+            pos[j, 2] += s * lz[k]
+        else:
+            out[i, 0] = s * lx[k]
+            out[i, 1] = s * ly[k]
+            out[i, 2] = s * lz[k]
+
+
 @njit(cache=True)
 def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: np.ndarray,
           o: np.ndarray, a: np.ndarray, b: np.ndarray, n: np.ndarray, prm: np.ndarray,
-          frac: float, direct: bool) -> None:
+          frac: float, direct: bool, lane_index: np.ndarray, lanes: np.ndarray, lo: int) -> None:
     """Offsets of vertices pos[idx] into out (len(idx), 3), scaled by factor; with
     `direct`, added to pos at once instead (for vertices no other pull of the same step
     reads, which then need neither the offsets buffer nor a second pass).
@@ -161,8 +243,13 @@ def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: 
     Most candidates of a zone lie outside it on a given frame, so each kind rejects a
     vertex with the cheapest test first (squared distance against Rf squared, the cone's
     cosine before acos, the ellipse's square before sqrt, the axis span before the band)
-    and only vertices inside the zone reach the transcendental functions.
+    and only vertices inside the zone reach the transcendental functions. A linear
+    muscle with its angular fall-off fitted goes by _pull_linear, through `lanes` (LANES
+    rows) and lane_index from column `lo`, each at least as long as idx from there.
     """
+    if kind == LINEAR and prm[8] > 0.0:
+        _pull_linear(pos, idx, factor, out, o, a, prm, frac, direct, lane_index, lanes, lo)
+        return
     for i in range(idx.shape[0]):
         j = idx[i]
         if not direct:
@@ -285,21 +372,22 @@ def add_zone_offsets(pos: np.ndarray, starts: np.ndarray, idx: np.ndarray, offse
 def muscle_stage(pos: np.ndarray, kinds: np.ndarray, starts: np.ndarray, shared: np.ndarray,
                  idx: np.ndarray, factor: np.ndarray, origins: np.ndarray, a: np.ndarray, b: np.ndarray,
                  n: np.ndarray, prm: np.ndarray, fracs: np.ndarray, steps: np.ndarray,
-                 scratch: np.ndarray) -> None:
+                 scratch: np.ndarray, lane_index: np.ndarray, lanes: np.ndarray) -> None:
     """Every muscle in order, in place; the muscles of one step pull from the same positions.
 
     A muscle's candidates idx[starts[m]:starts[m+1]] list first those no other muscle of
     its step reaches (moved at once), from shared[m] on those another one does (their
-    offsets wait in scratch until every pull of the step has read them).
+    offsets wait in scratch until every pull of the step has read them); lane_index and
+    lanes (LANES rows), as long as idx, are the linear pulls' working rows (_pull_linear).
     """
     for s in range(steps.shape[0] - 1):
         for m in range(steps[s], steps[s + 1]):
             if fracs[m] > 0.0:
                 lo, mid, hi = starts[m], shared[m], starts[m + 1]
                 _pull(kinds[m], pos, idx[lo:mid], factor[lo:mid], scratch[lo:mid], origins[m], a[m], b[m],
-                      n[m], prm[m], fracs[m], True)
+                      n[m], prm[m], fracs[m], True, lane_index, lanes, lo)
                 _pull(kinds[m], pos, idx[mid:hi], factor[mid:hi], scratch[mid:hi], origins[m], a[m], b[m],
-                      n[m], prm[m], fracs[m], False)
+                      n[m], prm[m], fracs[m], False, lane_index, lanes, mid)
         for m in range(steps[s], steps[s + 1]):
             if fracs[m] > 0.0:
                 mid, hi = shared[m], starts[m + 1]
@@ -314,7 +402,8 @@ THREADED_CANDIDATES = 4096   # a muscle with fewer candidates runs on one thread
 def muscle_stage_threaded(pos: np.ndarray, kinds: np.ndarray, starts: np.ndarray, shared: np.ndarray,
                           idx: np.ndarray, factor: np.ndarray, origins: np.ndarray, a: np.ndarray,
                           b: np.ndarray, n: np.ndarray, prm: np.ndarray, fracs: np.ndarray,
-                          steps: np.ndarray, scratch: np.ndarray, threads: int) -> None:
+                          steps: np.ndarray, scratch: np.ndarray, lane_index: np.ndarray, lanes: np.ndarray,
+                          threads: int) -> None:
     """muscle_stage with each large muscle's candidates split over `threads` threads.
 
     A muscle's candidates are distinct vertices and each one's pull reads and writes only
@@ -327,9 +416,9 @@ def muscle_stage_threaded(pos: np.ndarray, kinds: np.ndarray, starts: np.ndarray
             lo, mid, hi = starts[m], shared[m], starts[m + 1]
             if hi - lo < THREADED_CANDIDATES:    # no parallel region: waking the threads costs more
                 _pull(kinds[m], pos, idx[lo:mid], factor[lo:mid], scratch[lo:mid], origins[m], a[m], b[m],
-                      n[m], prm[m], fracs[m], True)
+                      n[m], prm[m], fracs[m], True, lane_index, lanes, lo)
                 _pull(kinds[m], pos, idx[mid:hi], factor[mid:hi], scratch[mid:hi], origins[m], a[m], b[m],
-                      n[m], prm[m], fracs[m], False)
+                      n[m], prm[m], fracs[m], False, lane_index, lanes, mid)
                 continue
             chunks = threads
             for c in prange(chunks):
@@ -339,7 +428,7 @@ def muscle_stage_threaded(pos: np.ndarray, kinds: np.ndarray, starts: np.ndarray
                     a0 = first + (size * c) // chunks
                     a1 = first + (size * (c + 1)) // chunks
                     _pull(kinds[m], pos, idx[a0:a1], factor[a0:a1], scratch[a0:a1], origins[m], a[m], b[m],
-                          n[m], prm[m], fracs[m], part == 0)
+                          n[m], prm[m], fracs[m], part == 0, lane_index, lanes, a0)
         for m in range(steps[s], steps[s + 1]):
             if fracs[m] > 0.0:
                 mid, hi = shared[m], starts[m + 1]
@@ -739,7 +828,8 @@ class CompiledPull:
                 tension: float, elasticity: float) -> np.ndarray:
         """Offsets (len(idx), 3) of pos[idx] at this tension, written into out."""
         _pull(self.kind, pos, idx, factor, out, self.origin, self.a, self.b, self.n, self.prm,
-              self.fraction(tension, elasticity), False)
+              self.fraction(tension, elasticity), False, np.empty(len(idx), dtype=np.int64),
+              np.empty((LANES, len(idx))), 0)
         return out
 
     def layout(self) -> tuple:
@@ -847,6 +937,8 @@ class CompiledStage:
         self.c = np.array([pull.c if pull.c is not None else 1.0 for pull in pulls])
         self.steps = np.concatenate([[0], np.cumsum([len(step) for step in steps])]).astype(np.int64)
         self.scratch = np.zeros((len(self.idx), 3))
+        self.lane_index = np.zeros(len(self.idx), dtype=np.int64)
+        self.lanes = np.zeros((LANES, len(self.idx)))
         # (step, positions after the muscles before it) of a frame from rest; the fractions
         # of the muscles before that step are in _kept_fracs (NaN after them,
         # equal to nothing), the last frame's in _last_fracs (NaN before the first frame).
@@ -910,10 +1002,11 @@ class CompiledStage:
         steps = self.steps[first:last + 1]
         if self.threads > 1:
             muscle_stage_threaded(pos, self.kinds, self.starts, self.shared, self.idx, self.factor, self.origins,
-                                  self.a, self.b, self.n, self.prm, fracs, steps, self.scratch, self.threads)
+                                  self.a, self.b, self.n, self.prm, fracs, steps, self.scratch, self.lane_index,
+                                  self.lanes, self.threads)
             return
         muscle_stage(pos, self.kinds, self.starts, self.shared, self.idx, self.factor, self.origins, self.a, self.b,
-                     self.n, self.prm, fracs, steps, self.scratch)
+                     self.n, self.prm, fracs, steps, self.scratch, self.lane_index, self.lanes)
 
 
 def _shared_last(step: list[tuple[int, CompiledPull, np.ndarray, np.ndarray]]
