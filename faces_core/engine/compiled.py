@@ -154,31 +154,31 @@ LANES = 6   # rows of a compiled stage's lane buffer: x, y, z, squared distance,
 
 
 @njit(cache=True, error_model="numpy")
-def _pull_linear(pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: np.ndarray, o: np.ndarray,
-                 a: np.ndarray, prm: np.ndarray, frac: float, direct: bool, lane_index: np.ndarray,
-                 lanes: np.ndarray, lo: int) -> None:
+def _pull_linear(pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: np.ndarray, first: int, last: int,
+                 origins: np.ndarray, a: np.ndarray, prm: np.ndarray, m: int, frac: float, direct: bool,
+                 li: np.ndarray, lanes: np.ndarray) -> None:
     """_pull of a linear muscle whose angular fall-off is a polynomial, in three passes
     whose middle one the compiler turns into vector instructions (four vertices at once).
 
     First every candidate's offset from the origin is gathered, and those that may lie in
     the cone (within rf, and with cos mu above cos omega less a margin, by their squares:
-    no square root) are listed, without a branch, into the lanes (rows of `lanes` from
-    column `lo`, their candidate numbers in lane_index); then the pull's scale of each one
+    no square root) are listed, without a branch, into the lanes (columns first.. of the
+    rows of `lanes`, their candidate numbers in li); then the pull's scale of each one
     listed, the exact tests of _pull deciding, with no branch either (both radial
     fall-offs made, one kept); then the offsets of those inside, added or written. The
     same operations on the same numbers as _pull, so the same offsets, bit for bit.
     """
-    count = idx.shape[0]
-    li = lane_index[lo:lo + count]
-    lx, ly, lz = lanes[0, lo:lo + count], lanes[1, lo:lo + count], lanes[2, lo:lo + count]
-    ld, lc, ls = lanes[3, lo:lo + count], lanes[4, lo:lo + count], lanes[5, lo:lo + count]
-    ox, oy, oz = o[0], o[1], o[2]
-    a0, a1, a2 = a[0], a[1], a[2]
-    rf2 = prm[2] * prm[2]
-    cone = prm[3] - 1e-9            # a hair wider than the exact test, which then decides
+    # prm: omega (rad), rs, rf, cos(omega), 1/omega, 1/rs, 1/(rf - rs), 1/(1 - cos omega),
+    # 1 where the angular fall-off is a polynomial, its coefficients
+    li, lx, ly, lz = li[first:last], lanes[0, first:last], lanes[1, first:last], lanes[2, first:last]
+    ld, lc, ls = lanes[3, first:last], lanes[4, first:last], lanes[5, first:last]
+    ox, oy, oz = origins[m, 0], origins[m, 1], origins[m, 2]
+    a0, a1, a2 = a[m, 0], a[m, 1], a[m, 2]
+    rf2 = prm[m, 2] * prm[m, 2]
+    cone = prm[m, 3] - 1e-9            # a hair wider than the exact test, which then decides
     cone2 = cone * cone if cone > 0.0 else 0.0
-    m = 0
-    for i in range(count):
+    listed = 0    # columns from first, in the lanes' views
+    for i in range(first, last):
         j = idx[i]
         if not direct:
             out[i, 0] = 0.0
@@ -189,18 +189,18 @@ def _pull_linear(pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: np.n
         rz = pos[j, 2] - oz
         d2 = rx * rx + ry * ry + rz * rz
         dot = rx * a0 + ry * a1 + rz * a2
-        li[m] = i
-        lx[m] = rx
-        ly[m] = ry
-        lz[m] = rz
-        ld[m] = d2
-        lc[m] = dot
+        li[listed] = i
+        lx[listed] = rx
+        ly[listed] = ry
+        lz[listed] = rz
+        ld[listed] = d2
+        lc[listed] = dot
         near = d2 <= rf2 and d2 > 1e-24 and (cone <= 0.0 or (dot > 0.0 and dot * dot >= cone2 * d2))
-        m += 1 if near else 0
-    rs, rf, cos_omega, inverse_rs, inverse_span, inverse_u = prm[1], prm[2], prm[3], prm[5], prm[6], prm[7]
-    p0, p1, p2, p3, p4, p5 = prm[9], prm[10], prm[11], prm[12], prm[13], prm[14]
-    p6, p7, p8, p9, p10 = prm[15], prm[16], prm[17], prm[18], prm[19]
-    for k in range(m):
+        listed += 1 if near else 0
+    rs, rf, cos_omega, inverse_rs, inverse_span, inverse_u = prm[m, 1], prm[m, 2], prm[m, 3], prm[m, 5], prm[m, 6], prm[m, 7]
+    p0, p1, p2, p3, p4, p5 = prm[m, 9], prm[m, 10], prm[m, 11], prm[m, 12], prm[m, 13], prm[m, 14]
+    p6, p7, p8, p9, p10 = prm[m, 15], prm[m, 16], prm[m, 17], prm[m, 18], prm[m, 19]
+    for k in range(listed):
         dist = math.sqrt(ld[k])
         cosmu = lc[k] / dist
         u = (1.0 - cosmu) * inverse_u
@@ -209,13 +209,12 @@ def _pull_linear(pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: np.n
         angular = ((p0 + p1 * u) + (p2 + p3 * u) * u2
                    + ((p4 + p5 * u) + (p6 + p7 * u) * u2) * u4
                    + ((p8 + p9 * u) + p10 * u2) * (u4 * u4))
-        inner = _cos_half_pi(1.0 - dist * inverse_rs)
-        beyond = (dist - rs) * inverse_span
-        outer = _cos_half_pi(min(beyond, 1.0))
-        radial = inner if dist <= rs else (outer if beyond < 1.0 else 0.0)
+        beyond = (dist - rs) * inverse_span     # one cosine: of the argument of the side it is on
+        radial = _cos_half_pi((1.0 - dist * inverse_rs) if dist <= rs else min(beyond, 1.0))
+        radial = radial if (dist <= rs or beyond < 1.0) else 0.0
         inside = cosmu >= cos_omega and dist <= rf and u <= 1.0
         ls[k] = -frac * angular * radial if inside else math.nan
-    for k in range(m):
+    for k in range(listed):
         s = ls[k]
         if s != s:                  # outside the cone
             continue
@@ -232,11 +231,147 @@ def _pull_linear(pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: np.n
             out[i, 2] = s * lz[k]
 
 
+@njit(cache=True, error_model="numpy")
+def _pull_sphincter(pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: np.ndarray, first: int, last: int,
+                    origins: np.ndarray, a: np.ndarray, b: np.ndarray, n: np.ndarray, prm: np.ndarray, m: int,
+                    frac: float, direct: bool, li: np.ndarray, lanes: np.ndarray) -> None:
+    """_pull of a sphincter in the three passes of _pull_linear: the candidates inside its
+    ellipse listed, their scales (the depth and hole tests deciding, without a branch),
+    then the offsets; the same offsets, bit for bit."""
+    # prm: lx, ly, depth, hole (0 = none), 1/(lx ly), 1/depth, 1/hole; a, b: in-plane axes; n: normal
+    li, lx, ly, lz = li[first:last], lanes[0, first:last], lanes[1, first:last], lanes[2, first:last]
+    lq, ls = lanes[3, first:last], lanes[5, first:last]
+    ox, oy, oz = origins[m, 0], origins[m, 1], origins[m, 2]
+    a0, a1, a2, b0, b1, b2 = a[m, 0], a[m, 1], a[m, 2], b[m, 0], b[m, 1], b[m, 2]
+    ex, ey = prm[m, 0], prm[m, 1]
+    exey = ex * ey
+    limit = exey * exey
+    listed = 0    # columns from first, in the lanes' views
+    for i in range(first, last):
+        j = idx[i]
+        if not direct:
+            out[i, 0] = 0.0
+            out[i, 1] = 0.0
+            out[i, 2] = 0.0
+        rx = pos[j, 0] - ox
+        ry = pos[j, 1] - oy
+        rz = pos[j, 2] - oz
+        x = rx * a0 + ry * a1 + rz * a2
+        y = rx * b0 + ry * b1 + rz * b2
+        q = ey * ey * x * x + ex * ex * y * y
+        li[listed] = i
+        lx[listed] = rx
+        ly[listed] = ry
+        lz[listed] = rz
+        lq[listed] = q
+        listed += 1 if q < limit else 0
+    n0, n1, n2 = n[m, 0], n[m, 1], n[m, 2]
+    inverse_area, depth, inverse_depth, hole, inverse_hole = prm[m, 4], prm[m, 2], prm[m, 5], prm[m, 3], prm[m, 6]
+    for k in range(listed):
+        rho = math.sqrt(lq[k]) * inverse_area
+        f = 1.0 - rho
+        z = abs(lx[k] * n0 + ly[k] * n1 + lz[k] * n2) * inverse_depth
+        deep = _cos_half_pi(min(z, 1.0))
+        held = f * deep if depth > 0.0 else f
+        h = max(rho * inverse_hole - 1.0, 0.0)
+        edge = _cos_half_pi(min(h, 1.0))
+        edge = edge if h < 1.0 else 0.0
+        held = held * (1.0 - edge) if hole > 0.0 else held
+        inside = f > 0.0 and (depth <= 0.0 or z < 1.0)
+        ls[k] = -frac * held if inside else math.nan
+    for k in range(listed):
+        s = ls[k]
+        if s != s:                  # outside its depth, or on its rim
+            continue
+        i = li[k]
+        s = s * factor[i]
+        if direct:
+            j = idx[i]
+            pos[j, 0] += s * lx[k]
+            pos[j, 1] += s * ly[k]
+            pos[j, 2] += s * lz[k]
+        else:
+            out[i, 0] = s * lx[k]
+            out[i, 1] = s * ly[k]
+            out[i, 2] = s * lz[k]
+
+
+@njit(cache=True, error_model="numpy")
+def _pull_sheet(pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: np.ndarray, first: int, last: int,
+                origins: np.ndarray, a: np.ndarray, b: np.ndarray, n: np.ndarray, prm: np.ndarray, m: int,
+                frac: float, direct: bool, li: np.ndarray, lanes: np.ndarray) -> None:
+    """_pull of a sheet in the three passes of _pull_linear: the candidates within its span
+    along the fibres listed, their scales (the band and depth tests deciding, without a
+    branch), then the offsets along the fibres; the same offsets, bit for bit."""
+    # prm: rf, width, ext, has_lateral, depth, 1/rf, 1/width, 1/ext, 1/depth; a: u, b: lateral, n: u x lateral
+    li, lx, ly, lz = li[first:last], lanes[0, first:last], lanes[1, first:last], lanes[2, first:last]
+    la, ls = lanes[3, first:last], lanes[5, first:last]
+    ox, oy, oz = origins[m, 0], origins[m, 1], origins[m, 2]
+    a0, a1, a2 = a[m, 0], a[m, 1], a[m, 2]
+    rf, width, ext = prm[m, 0], prm[m, 1], prm[m, 2]
+    reach = rf + ext
+    listed = 0    # columns from first, in the lanes' views
+    for i in range(first, last):
+        j = idx[i]
+        if not direct:
+            out[i, 0] = 0.0
+            out[i, 1] = 0.0
+            out[i, 2] = 0.0
+        rx = pos[j, 0] - ox
+        ry = pos[j, 1] - oy
+        rz = pos[j, 2] - oz
+        along = rx * a0 + ry * a1 + rz * a2
+        li[listed] = i
+        lx[listed] = rx
+        ly[listed] = ry
+        lz[listed] = rz
+        la[listed] = along
+        listed += 1 if (along > 0.0 and along <= reach) else 0
+    b0, b1, b2, n0, n1, n2 = b[m, 0], b[m, 1], b[m, 2], n[m, 0], n[m, 1], n[m, 2]
+    lateral = prm[m, 3] > 0.0
+    deep = lateral and prm[m, 4] > 0.0
+    inverse_rf, inverse_width, inverse_ext, inverse_depth = prm[m, 5], prm[m, 6], prm[m, 7], prm[m, 8]
+    for k in range(listed):
+        rx, ry, rz, along = lx[k], ly[k], lz[k], la[k]
+        across = abs(rx * b0 + ry * b1 + rz * b2)
+        px, py, pz = rx - along * a0, ry - along * a1, rz - along * a2
+        s2 = px * px + py * py + pz * pz
+        side = across if lateral else math.sqrt(s2)
+        inside = side <= width if lateral else (s2 <= width * width and side <= width)
+        x = (along - rf) * inverse_ext
+        fall = _cos_half_pi((1.0 - along * inverse_rf) if along <= rf else min(x, 1.0))
+        fall = fall if (along <= rf or (ext > 0.0 and x < 1.0)) else 0.0
+        y = side * inverse_width
+        band = _cos_half_pi(min(y, 1.0))
+        band = band if y < 1.0 else 0.0
+        z = abs(rx * n0 + ry * n1 + rz * n2) * inverse_depth
+        depth = _cos_half_pi(min(z, 1.0))
+        depth = depth if z < 1.0 else 0.0
+        band = band * depth if deep else band
+        ls[k] = -frac * fall * band * along if inside else math.nan
+    for k in range(listed):
+        s = ls[k]
+        if s != s:                  # outside its band
+            continue
+        i = li[k]
+        s = s * factor[i]
+        if direct:
+            j = idx[i]
+            pos[j, 0] += s * a0
+            pos[j, 1] += s * a1
+            pos[j, 2] += s * a2
+        else:
+            out[i, 0] = s * a0
+            out[i, 1] = s * a1
+            out[i, 2] = s * a2
+
+
 @njit(cache=True)
-def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: np.ndarray,
-          o: np.ndarray, a: np.ndarray, b: np.ndarray, n: np.ndarray, prm: np.ndarray,
-          frac: float, direct: bool, lane_index: np.ndarray, lanes: np.ndarray, lo: int) -> None:
-    """Offsets of vertices pos[idx] into out (len(idx), 3), scaled by factor; with
+def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: np.ndarray, first: int,
+          last: int, origins: np.ndarray, a: np.ndarray, b: np.ndarray, n: np.ndarray, prm: np.ndarray,
+          m: int, frac: float, direct: bool, lane_index: np.ndarray, lanes: np.ndarray) -> None:
+    """Offsets of muscle m (its rows of origins, a, b, n and prm) on its candidates
+    pos[idx[first:last]] into out[first:last], scaled by factor[first:last]; with
     `direct`, added to pos at once instead (for vertices no other pull of the same step
     reads, which then need neither the offsets buffer nor a second pass).
 
@@ -244,13 +379,24 @@ def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: 
     vertex with the cheapest test first (squared distance against Rf squared, the cone's
     cosine before acos, the ellipse's square before sqrt, the axis span before the band)
     and only vertices inside the zone reach the transcendental functions. A linear
-    muscle with its angular fall-off fitted goes by _pull_linear, through `lanes` (LANES
-    rows) and lane_index from column `lo`, each at least as long as idx from there.
+    muscle with its angular fall-off fitted, a sphincter and a sheet go by _pull_linear,
+    _pull_sphincter and _pull_sheet (the same tests, vertices four at a time), through
+    `lanes` (LANES rows) and lane_index, as long as idx, at the same columns (the
+    arrays whole and the range as numbers: only the lanes are sliced per call); the
+    loop below is the linear muscle's whose cone the polynomial does not fit.
     """
-    if kind == LINEAR and prm[8] > 0.0:
-        _pull_linear(pos, idx, factor, out, o, a, prm, frac, direct, lane_index, lanes, lo)
+    if kind == LINEAR and prm[m, 8] > 0.0:
+        _pull_linear(pos, idx, factor, out, first, last, origins, a, prm, m, frac, direct, lane_index, lanes)
         return
-    for i in range(idx.shape[0]):
+    if kind == SPHINCTER:
+        _pull_sphincter(pos, idx, factor, out, first, last, origins, a, b, n, prm, m, frac, direct, lane_index,
+                        lanes)
+        return
+    if kind == SHEET:
+        _pull_sheet(pos, idx, factor, out, first, last, origins, a, b, n, prm, m, frac, direct, lane_index, lanes)
+        return
+    o, axis, prm_m = origins[m], a[m], prm[m]
+    for i in range(first, last):
         j = idx[i]
         if not direct:
             out[i, 0] = 0.0
@@ -259,86 +405,24 @@ def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: 
         rx = pos[j, 0] - o[0]
         ry = pos[j, 1] - o[1]
         rz = pos[j, 2] - o[2]
-        if kind == LINEAR:          # prm: omega (rad), rs, rf, cos(omega), 1/omega, 1/rs, 1/(rf - rs),
-            # 1/(1 - cos omega), 1 where the angular fall-off is a polynomial, its coefficients
-            d2 = rx * rx + ry * ry + rz * rz
-            if d2 > prm[2] * prm[2] or d2 <= 1e-24:
-                continue
-            dist = math.sqrt(d2)
-            cosmu = (rx * a[0] + ry * a[1] + rz * a[2]) / dist
-            if cosmu < prm[3] or dist > prm[2]:
-                continue
-            if prm[8] > 0.0:        # cos(mu / omega pi/2) as a polynomial in (1 - cos mu) / (1 - cos omega)
-                u = (1.0 - cosmu) * prm[7]
-                if u > 1.0:
-                    continue
-                u2 = u * u
-                u4 = u2 * u2
-                angular = ((prm[9] + prm[10] * u) + (prm[11] + prm[12] * u) * u2
-                           + ((prm[13] + prm[14] * u) + (prm[15] + prm[16] * u) * u2) * u4
-                           + ((prm[17] + prm[18] * u) + prm[19] * u2) * (u4 * u4))
-            else:
-                mu = acos_near(min(max(cosmu, -1.0), 1.0))
-                if mu > prm[0]:
-                    continue
-                angular = _fall_off(mu * prm[4])
-            if dist <= prm[1]:
-                radial = _cos_half_pi(1.0 - dist * prm[5])
-            else:
-                radial = _fall_off((dist - prm[1]) * prm[6])
-            s = -frac * angular * radial * factor[i]
-            _emit(pos, out, i, j, direct, s * rx, s * ry, s * rz)
-        elif kind == SPHINCTER:     # a, b: in-plane axes; n: normal; prm: lx, ly, depth, hole (0 = none),
-                                    # 1/(lx ly), 1/depth, 1/hole
-            x = rx * a[0] + ry * a[1] + rz * a[2]
-            y = rx * b[0] + ry * b[1] + rz * b[2]
-            lx, ly = prm[0], prm[1]
-            q = ly * ly * x * x + lx * lx * y * y
-            lxly = lx * ly
-            if q >= lxly * lxly:
-                continue
-            rho = math.sqrt(q) * prm[4]
-            f = 1.0 - rho
-            if f <= 0.0:
-                continue
-            if prm[2] > 0.0:
-                z = abs(rx * n[0] + ry * n[1] + rz * n[2]) * prm[5]
-                if z >= 1.0:
-                    continue
-                f *= _cos_half_pi(z)
-            if prm[3] > 0.0:
-                f *= 1.0 - _fall_off(max(rho * prm[6] - 1.0, 0.0))
-            s = -frac * f * factor[i]
-            _emit(pos, out, i, j, direct, s * rx, s * ry, s * rz)
-        else:                       # sheet; a: u, b: lateral, n: u x lateral; prm: rf, width, ext, has_lateral, depth,
-                                    # 1/rf, 1/width, 1/ext, 1/depth
-            rf, width, ext = prm[0], prm[1], prm[2]
-            along = rx * a[0] + ry * a[1] + rz * a[2]
-            if along <= 0.0 or along > rf + ext:
-                continue
-            if prm[3] > 0.0:
-                side = abs(rx * b[0] + ry * b[1] + rz * b[2])
-                if side > width:
-                    continue
-            else:
-                px, py, pz = rx - along * a[0], ry - along * a[1], rz - along * a[2]
-                s2 = px * px + py * py + pz * pz
-                if s2 > width * width:
-                    continue
-                side = math.sqrt(s2)
-                if side > width:
-                    continue
-            if along <= rf:
-                fall = _cos_half_pi(1.0 - along * prm[5])
-            elif ext > 0.0:
-                fall = _fall_off((along - rf) * prm[7])
-            else:
-                fall = 0.0
-            band = _fall_off(side * prm[6])
-            if prm[3] > 0.0 and prm[4] > 0.0:
-                band *= _fall_off(abs(rx * n[0] + ry * n[1] + rz * n[2]) * prm[8])
-            s = -frac * fall * band * along * factor[i]
-            _emit(pos, out, i, j, direct, s * a[0], s * a[1], s * a[2])
+        # prm: omega (rad), rs, rf, cos(omega), 1/omega, 1/rs, 1/(rf - rs), as for _pull_linear
+        d2 = rx * rx + ry * ry + rz * rz
+        if d2 > prm_m[2] * prm_m[2] or d2 <= 1e-24:
+            continue
+        dist = math.sqrt(d2)
+        cosmu = (rx * axis[0] + ry * axis[1] + rz * axis[2]) / dist
+        if cosmu < prm_m[3] or dist > prm_m[2]:
+            continue
+        mu = acos_near(min(max(cosmu, -1.0), 1.0))
+        if mu > prm_m[0]:
+            continue
+        angular = _fall_off(mu * prm_m[4])
+        if dist <= prm_m[1]:
+            radial = _cos_half_pi(1.0 - dist * prm_m[5])
+        else:
+            radial = _fall_off((dist - prm_m[1]) * prm_m[6])
+        s = -frac * angular * radial * factor[i]
+        _emit(pos, out, i, j, direct, s * rx, s * ry, s * rz)
 
 
 @njit(cache=True)
@@ -384,10 +468,10 @@ def muscle_stage(pos: np.ndarray, kinds: np.ndarray, starts: np.ndarray, shared:
         for m in range(steps[s], steps[s + 1]):
             if fracs[m] > 0.0:
                 lo, mid, hi = starts[m], shared[m], starts[m + 1]
-                _pull(kinds[m], pos, idx[lo:mid], factor[lo:mid], scratch[lo:mid], origins[m], a[m], b[m],
-                      n[m], prm[m], fracs[m], True, lane_index, lanes, lo)
-                _pull(kinds[m], pos, idx[mid:hi], factor[mid:hi], scratch[mid:hi], origins[m], a[m], b[m],
-                      n[m], prm[m], fracs[m], False, lane_index, lanes, mid)
+                _pull(kinds[m], pos, idx, factor, scratch, lo, mid, origins, a, b, n, prm, m, fracs[m], True,
+                      lane_index, lanes)
+                _pull(kinds[m], pos, idx, factor, scratch, mid, hi, origins, a, b, n, prm, m, fracs[m], False,
+                      lane_index, lanes)
         for m in range(steps[s], steps[s + 1]):
             if fracs[m] > 0.0:
                 mid, hi = shared[m], starts[m + 1]
@@ -415,10 +499,10 @@ def muscle_stage_threaded(pos: np.ndarray, kinds: np.ndarray, starts: np.ndarray
                 continue
             lo, mid, hi = starts[m], shared[m], starts[m + 1]
             if hi - lo < THREADED_CANDIDATES:    # no parallel region: waking the threads costs more
-                _pull(kinds[m], pos, idx[lo:mid], factor[lo:mid], scratch[lo:mid], origins[m], a[m], b[m],
-                      n[m], prm[m], fracs[m], True, lane_index, lanes, lo)
-                _pull(kinds[m], pos, idx[mid:hi], factor[mid:hi], scratch[mid:hi], origins[m], a[m], b[m],
-                      n[m], prm[m], fracs[m], False, lane_index, lanes, mid)
+                _pull(kinds[m], pos, idx, factor, scratch, lo, mid, origins, a, b, n, prm, m, fracs[m], True,
+                      lane_index, lanes)
+                _pull(kinds[m], pos, idx, factor, scratch, mid, hi, origins, a, b, n, prm, m, fracs[m], False,
+                      lane_index, lanes)
                 continue
             chunks = threads
             for c in prange(chunks):
@@ -427,8 +511,8 @@ def muscle_stage_threaded(pos: np.ndarray, kinds: np.ndarray, starts: np.ndarray
                     size = last - first
                     a0 = first + (size * c) // chunks
                     a1 = first + (size * (c + 1)) // chunks
-                    _pull(kinds[m], pos, idx[a0:a1], factor[a0:a1], scratch[a0:a1], origins[m], a[m], b[m],
-                          n[m], prm[m], fracs[m], part == 0, lane_index, lanes, a0)
+                    _pull(kinds[m], pos, idx, factor, scratch, a0, a1, origins, a, b, n, prm, m, fracs[m],
+                          part == 0, lane_index, lanes)
         for m in range(steps[s], steps[s + 1]):
             if fracs[m] > 0.0:
                 mid, hi = shared[m], starts[m + 1]
@@ -827,9 +911,9 @@ class CompiledPull:
     def offsets(self, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: np.ndarray,
                 tension: float, elasticity: float) -> np.ndarray:
         """Offsets (len(idx), 3) of pos[idx] at this tension, written into out."""
-        _pull(self.kind, pos, idx, factor, out, self.origin, self.a, self.b, self.n, self.prm,
-              self.fraction(tension, elasticity), False, np.empty(len(idx), dtype=np.int64),
-              np.empty((LANES, len(idx))), 0)
+        _pull(self.kind, pos, idx, factor, out, 0, len(idx), self.origin[None], self.a[None], self.b[None],
+              self.n[None], self.prm[None], 0, self.fraction(tension, elasticity), False,
+              np.empty(len(idx), dtype=np.int64), np.empty((LANES, len(idx))))
         return out
 
     def layout(self) -> tuple:
