@@ -508,9 +508,12 @@ class Engine:
                       pupil=(eye.rest_pupil if pupil is None else pupil) + dilation,
                       upper=upper, lower=lower)
 
-        if posed:
+        pose = None
+        if posed and compiled.AVAILABLE:    # posed as the positions are stored, in one pass (pos stays unposed)
+            pose = self.pose.compiled_arguments(rotation, shift)
+        elif posed:
             self.pose.apply(pos, rotation, shift)
-        positions, normals = self._normals.stored_and_normals(pos)
+        positions, normals = self._normals.stored_and_normals(pos, pose)
         frame = Frame(positions, normals, compression)
         if repeated:    # the same frame twice running: keep it for the next ones
             self._last_frame = (key, positions.copy(), frame.normals.copy(), compression.copy())

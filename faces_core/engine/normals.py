@@ -31,15 +31,24 @@ class SurfaceNormals:
         self._out[:, 2] = 1.0
         self._triangles = np.ascontiguousarray(tri)
 
-    def stored_and_normals(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def stored_and_normals(self, positions: np.ndarray, pose: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
         """`positions` (float64) as float32 and their unit normals: new arrays, in one
-        compiled call where it can (the same numbers as astype then compute)."""
+        compiled call where it can (the same numbers as astype then compute). With `pose`
+        (the arguments of compiled.pose_into after the positions: HeadPose.compiled_arguments),
+        the positions are stored posed, as pose_into would leave them, in the same pass
+        (`positions` itself is not changed); it needs numba."""
         if compiled.AVAILABLE and len(self.used) and positions.dtype == np.float64 \
                 and positions.flags.c_contiguous:
             stored = np.empty((self.count, 3), dtype=np.float32)
             out = np.empty((self.count, 3), dtype=np.float32)   # the kernel writes every row
-            compiled.positions_and_normals_into(positions, self._triangles, stored, out)
+            if pose is None:
+                compiled.positions_and_normals_into(positions, self._triangles, stored, out)
+            else:
+                compiled.posed_positions_and_normals_into(positions, *pose, self._triangles, stored, out)
             return stored, out
+        if pose is not None:
+            positions = positions.copy()
+            compiled.pose_into(positions, *pose)
         stored = positions.astype(np.float32)
         return stored, self.compute(stored)
 

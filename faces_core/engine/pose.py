@@ -124,8 +124,29 @@ class HeadPose:
         r = self._rotation(rotation_vector)
         return r.T @ (np.asarray(point, dtype=np.float64) - self.pivot - shift) + self.pivot
 
+    def compiled_arguments(self, rotation_vector: np.ndarray, shift: np.ndarray) -> tuple | None:
+        """The arguments of compiled.pose_into after the positions for this pose, or None
+        for no pose (no turn, no shift)."""
+        rotation_vector = np.asarray(rotation_vector, dtype=np.float64)
+        shift = np.asarray(shift, dtype=np.float64)
+        angle = math.sqrt(float(rotation_vector @ rotation_vector))   # its norm, as np.linalg.norm makes it
+        if angle < 1e-12 and not shift.any():
+            return None
+        r = self._rotation(rotation_vector)
+        offset = self.pivot - r @ self.pivot + shift
+        axis = rotation_vector / angle if angle >= 1e-12 else np.zeros(3)
+        return (self._kind, self._weight, np.ascontiguousarray(r), offset, self.pivot,
+                np.ascontiguousarray(axis, dtype=np.float64), angle if angle >= 1e-12 else 0.0,
+                np.ascontiguousarray(shift, dtype=np.float64))
+
     def apply(self, positions: np.ndarray, rotation_vector: np.ndarray, shift: np.ndarray) -> None:
         """Pose the head in place: rotation (axis * angle) about the pivot, then shift."""
+        if compiled.AVAILABLE and positions.dtype == np.float64 and positions.flags.c_contiguous:
+            # one pass: the head turned rigidly, the neck bending by its weights, its lowest row kept
+            arguments = self.compiled_arguments(rotation_vector, shift)
+            if arguments is not None:
+                compiled.pose_into(positions, *arguments)
+            return
         rotation_vector = np.asarray(rotation_vector, dtype=np.float64)
         shift = np.asarray(shift, dtype=np.float64)
         angle = math.sqrt(float(rotation_vector @ rotation_vector))   # its norm, as np.linalg.norm makes it
@@ -133,13 +154,6 @@ class HeadPose:
             return
         r = self._rotation(rotation_vector)
         offset = self.pivot - r @ self.pivot + shift
-        if compiled.AVAILABLE and positions.dtype == np.float64 and positions.flags.c_contiguous:
-            # one pass: the head turned rigidly, the neck bending by its weights, its lowest row kept
-            axis = rotation_vector / angle if angle >= 1e-12 else np.zeros(3)
-            compiled.pose_into(positions, self._kind, self._weight, np.ascontiguousarray(r), offset, self.pivot,
-                               np.ascontiguousarray(axis, dtype=np.float64), angle if angle >= 1e-12 else 0.0,
-                               np.ascontiguousarray(shift, dtype=np.float64))
-            return
         fixed = positions[self.fixed]
         bending = positions[self.bending]
         positions[:] = positions @ r.T + offset
