@@ -68,6 +68,7 @@ class Jaw:
         # each vertex's share of a unit slide forward and sideways, made once
         self._thrust = np.ascontiguousarray(np.outer(self.weights, self.forward))
         self._sideways = np.ascontiguousarray(np.outer(self.weights, self.axis))
+        self._turns = np.zeros((2, len(self.indices)))    # the compiled pass's cosines and sines
 
     def apply(self, positions: np.ndarray, opening: float, thrust: float = 0.0, sideways: float = 0.0) -> None:
         """Open the jaw by `opening` radians (chin down and back), then slide it `thrust` head
@@ -78,7 +79,7 @@ class Jaw:
         if compiled.AVAILABLE and positions.dtype == np.float64 and positions.flags.c_contiguous:
             # the same steps as below, vertex by vertex, in one pass
             compiled.jaw_into(positions, self.indices, self.pivot, self.axis, self.weights, float(opening),
-                              self._thrust, float(thrust), self._sideways, float(sideways))
+                              self._thrust, float(thrust), self._sideways, float(sideways), self._turns)
             return
         if opening != 0.0:
             rotate_in_place(positions, self.indices, self.pivot, self.axis, opening * self.weights)
