@@ -157,3 +157,36 @@ def test_the_compiled_muscle_fractions_and_first_changes_are_the_numpy_ones(engi
     assert np.array_equal(fracs, last) and (first_last, first_kept) == (9, 5)
     assert compiled.muscle_fractions_into(tensions, stage.order, stage.k, stage.c, 0.7, last, last,
                                           fracs) == (len(last), len(last))
+
+
+def test_a_posed_frame_is_stored_as_the_pose_then_the_store_would_make_it(engine):
+    pos = engine._rest * np.array([1.01, 0.98, 1.0]) + 0.003 * np.sin(np.arange(engine._rest.size)).reshape(-1, 3)
+    before = pos.copy()
+    pose = engine.pose.compiled_arguments(np.array([0.12, -0.2, 0.05]), np.array([0.004, -0.002, 0.01]))
+    positions, normals = engine._normals.stored_and_normals(pos, pose)
+    assert np.array_equal(pos, before)                        # the working positions are left unposed
+    posed = pos.copy()
+    compiled.pose_into(posed, *pose)
+    assert np.abs(posed - pos).max() > 0.01
+    assert np.array_equal(positions, posed.astype(np.float32))
+    assert np.array_equal(normals, engine._normals.compute(posed.astype(np.float32)))
+    assert engine.pose.compiled_arguments(np.zeros(3), np.zeros(3)) is None
+
+
+def test_the_jaws_turns_made_four_at_a_time_are_those_of_cos_sin_vertex_by_vertex(engine):
+    jaw = engine.jaw
+    opening, thrust, sideways = 0.486, 0.01, -0.004
+    fast = engine._rest.copy()
+    jaw.apply(fast, opening, thrust, sideways)
+    slow = engine._rest.copy()
+    (kx, ky, kz), (px, py, pz) = jaw.axis.tolist(), jaw.pivot.tolist()
+    for i, j in enumerate(jaw.indices.tolist()):   # cos_sin per vertex, the same steps in Python floats
+        vx, vy, vz = slow[j, 0] - px, slow[j, 1] - py, slow[j, 2] - pz
+        c, s = compiled.cos_sin(opening * float(jaw.weights[i]))
+        d = (kx * vx + ky * vy + kz * vz) * (1.0 - c)
+        slow[j] = (px + vx * c + (ky * vz - kz * vy) * s + kx * d, py + vy * c + (kz * vx - kx * vz) * s + ky * d,
+                   pz + vz * c + (kx * vy - ky * vx) * s + kz * d)
+        slow[j] += thrust * jaw._thrust[i]
+        slow[j] += sideways * jaw._sideways[i]
+    assert np.abs(fast - engine._rest).max() > 0.01
+    assert np.array_equal(fast, slow)
