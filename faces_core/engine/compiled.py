@@ -150,7 +150,7 @@ def _emit(pos: np.ndarray, out: np.ndarray, i: int, j: int, direct: bool, dx: fl
         out[i, 2] = dz
 
 
-LANES = 6   # rows of a compiled stage's lane buffer: x, y, z, squared distance, cosine's numerator, scale
+LANES = 4   # rows of a compiled stage's lane buffer: the listed offsets x, y, z, and their scales
 
 
 @njit(cache=True, error_model="numpy")
@@ -171,7 +171,7 @@ def _pull_linear(pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: np.n
     # prm: omega (rad), rs, rf, cos(omega), 1/omega, 1/rs, 1/(rf - rs), 1/(1 - cos omega),
     # 1 where the angular fall-off is a polynomial, its coefficients
     li, lx, ly, lz = li[first:last], lanes[0, first:last], lanes[1, first:last], lanes[2, first:last]
-    ld, lc, ls = lanes[3, first:last], lanes[4, first:last], lanes[5, first:last]
+    ls = lanes[3, first:last]
     ox, oy, oz = origins[m, 0], origins[m, 1], origins[m, 2]
     a0, a1, a2 = a[m, 0], a[m, 1], a[m, 2]
     rf2 = prm[m, 2] * prm[m, 2]
@@ -193,16 +193,15 @@ def _pull_linear(pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: np.n
         lx[listed] = rx
         ly[listed] = ry
         lz[listed] = rz
-        ld[listed] = d2
-        lc[listed] = dot
         near = d2 <= rf2 and d2 > 1e-24 and (cone <= 0.0 or (dot > 0.0 and dot * dot >= cone2 * d2))
         listed += 1 if near else 0
     rs, rf, cos_omega, inverse_rs, inverse_span, inverse_u = prm[m, 1], prm[m, 2], prm[m, 3], prm[m, 5], prm[m, 6], prm[m, 7]
     p0, p1, p2, p3, p4, p5 = prm[m, 9], prm[m, 10], prm[m, 11], prm[m, 12], prm[m, 13], prm[m, 14]
     p6, p7, p8, p9, p10 = prm[m, 15], prm[m, 16], prm[m, 17], prm[m, 18], prm[m, 19]
-    for k in range(listed):
-        dist = math.sqrt(ld[k])
-        cosmu = lc[k] / dist
+    for k in range(listed):       # the squared distance and the cosine's numerator made again: fewer stores
+        rx, ry, rz = lx[k], ly[k], lz[k]
+        dist = math.sqrt(rx * rx + ry * ry + rz * rz)
+        cosmu = (rx * a0 + ry * a1 + rz * a2) / dist
         u = (1.0 - cosmu) * inverse_u
         u2 = u * u
         u4 = u2 * u2
@@ -240,7 +239,7 @@ def _pull_sphincter(pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: n
     then the offsets; the same offsets, bit for bit."""
     # prm: lx, ly, depth, hole (0 = none), 1/(lx ly), 1/depth, 1/hole; a, b: in-plane axes; n: normal
     li, lx, ly, lz = li[first:last], lanes[0, first:last], lanes[1, first:last], lanes[2, first:last]
-    lq, ls = lanes[3, first:last], lanes[5, first:last]
+    ls = lanes[3, first:last]
     ox, oy, oz = origins[m, 0], origins[m, 1], origins[m, 2]
     a0, a1, a2, b0, b1, b2 = a[m, 0], a[m, 1], a[m, 2], b[m, 0], b[m, 1], b[m, 2]
     ex, ey = prm[m, 0], prm[m, 1]
@@ -263,14 +262,16 @@ def _pull_sphincter(pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: n
         lx[listed] = rx
         ly[listed] = ry
         lz[listed] = rz
-        lq[listed] = q
         listed += 1 if q < limit else 0
     n0, n1, n2 = n[m, 0], n[m, 1], n[m, 2]
     inverse_area, depth, inverse_depth, hole, inverse_hole = prm[m, 4], prm[m, 2], prm[m, 5], prm[m, 3], prm[m, 6]
-    for k in range(listed):
-        rho = math.sqrt(lq[k]) * inverse_area
+    for k in range(listed):       # the ellipse's square made again: fewer stores
+        rx, ry, rz = lx[k], ly[k], lz[k]
+        x = rx * a0 + ry * a1 + rz * a2
+        y = rx * b0 + ry * b1 + rz * b2
+        rho = math.sqrt(ey * ey * x * x + ex * ex * y * y) * inverse_area
         f = 1.0 - rho
-        z = abs(lx[k] * n0 + ly[k] * n1 + lz[k] * n2) * inverse_depth
+        z = abs(rx * n0 + ry * n1 + rz * n2) * inverse_depth
         deep = _cos_half_pi(min(z, 1.0))
         held = f * deep if depth > 0.0 else f
         h = max(rho * inverse_hole - 1.0, 0.0)
@@ -305,7 +306,7 @@ def _pull_sheet(pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: np.nd
     branch), then the offsets along the fibres; the same offsets, bit for bit."""
     # prm: rf, width, ext, has_lateral, depth, 1/rf, 1/width, 1/ext, 1/depth; a: u, b: lateral, n: u x lateral
     li, lx, ly, lz = li[first:last], lanes[0, first:last], lanes[1, first:last], lanes[2, first:last]
-    la, ls = lanes[3, first:last], lanes[5, first:last]
+    ls = lanes[3, first:last]
     ox, oy, oz = origins[m, 0], origins[m, 1], origins[m, 2]
     a0, a1, a2 = a[m, 0], a[m, 1], a[m, 2]
     rf, width, ext = prm[m, 0], prm[m, 1], prm[m, 2]
@@ -325,14 +326,14 @@ def _pull_sheet(pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: np.nd
         lx[listed] = rx
         ly[listed] = ry
         lz[listed] = rz
-        la[listed] = along
         listed += 1 if (along > 0.0 and along <= reach) else 0
     b0, b1, b2, n0, n1, n2 = b[m, 0], b[m, 1], b[m, 2], n[m, 0], n[m, 1], n[m, 2]
     lateral = prm[m, 3] > 0.0
     deep = lateral and prm[m, 4] > 0.0
     inverse_rf, inverse_width, inverse_ext, inverse_depth = prm[m, 5], prm[m, 6], prm[m, 7], prm[m, 8]
-    for k in range(listed):
-        rx, ry, rz, along = lx[k], ly[k], lz[k], la[k]
+    for k in range(listed):       # the span along the fibres made again: fewer stores
+        rx, ry, rz = lx[k], ly[k], lz[k]
+        along = rx * a0 + ry * a1 + rz * a2
         across = abs(rx * b0 + ry * b1 + rz * b2)
         px, py, pz = rx - along * a0, ry - along * a1, rz - along * a2
         s2 = px * px + py * py + pz * pz
