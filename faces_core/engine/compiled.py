@@ -162,11 +162,12 @@ def _pull_linear(pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: np.n
 
     First every candidate's offset from the origin is gathered, and those that may lie in
     the cone (within rf, and with cos mu above cos omega less a margin, by their squares:
-    no square root) are listed, without a branch, into the lanes (columns first.. of the
-    rows of `lanes`, their candidate numbers in li); then the pull's scale of each one
-    listed, the exact tests of _pull deciding, with no branch either (both radial
-    fall-offs made, one kept); then the offsets of those inside, added or written. The
-    same operations on the same numbers as _pull, so the same offsets, bit for bit.
+    no square root) are listed, without a branch, into the lanes (the offsets x, y, z in
+    columns first.. of the rows of `lanes`, their candidate numbers in li); then the
+    pull's scale of each one listed, the exact tests deciding, with no branch either (one
+    cosine, of the argument of the side of rs the vertex is on); then the offsets of
+    those inside, added or written. The same operations on the same numbers as a loop
+    vertex by vertex with a branch per test, so the same offsets, bit for bit.
     """
     # prm: omega (rad), rs, rf, cos(omega), 1/omega, 1/rs, 1/(rf - rs), 1/(1 - cos omega),
     # 1 where the angular fall-off is a polynomial, its coefficients
@@ -195,7 +196,8 @@ def _pull_linear(pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: np.n
         lz[listed] = rz
         near = d2 <= rf2 and d2 > 1e-24 and (cone <= 0.0 or (dot > 0.0 and dot * dot >= cone2 * d2))
         listed += 1 if near else 0
-    rs, rf, cos_omega, inverse_rs, inverse_span, inverse_u = prm[m, 1], prm[m, 2], prm[m, 3], prm[m, 5], prm[m, 6], prm[m, 7]
+    rs, rf, cos_omega = prm[m, 1], prm[m, 2], prm[m, 3]
+    inverse_rs, inverse_span, inverse_u = prm[m, 5], prm[m, 6], prm[m, 7]
     p0, p1, p2, p3, p4, p5 = prm[m, 9], prm[m, 10], prm[m, 11], prm[m, 12], prm[m, 13], prm[m, 14]
     p6, p7, p8, p9, p10 = prm[m, 15], prm[m, 16], prm[m, 17], prm[m, 18], prm[m, 19]
     for k in range(listed):       # the squared distance and the cosine's numerator made again: fewer stores
@@ -379,7 +381,7 @@ def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: 
     Most candidates of a zone lie outside it on a given frame, so each kind rejects a
     vertex with the cheapest test first (squared distance against Rf squared, the cone's
     cosine before acos, the ellipse's square before sqrt, the axis span before the band)
-    and only vertices inside the zone reach the transcendental functions. A linear
+    and only vertices that pass reach the transcendental functions. A linear
     muscle with its angular fall-off fitted, a sphincter and a sheet go by _pull_linear,
     _pull_sphincter and _pull_sheet (the same tests, vertices four at a time), through
     `lanes` (LANES rows) and lane_index, as long as idx, at the same columns (the
