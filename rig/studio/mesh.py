@@ -35,11 +35,11 @@ def natural_look(head: Head, palette: Palette) -> tuple[dict[str, Any], list[byt
     arrays albedo (rgb), skin (occlusion, roughness, wet, skin) and eye (direction, 1),
     then the brows' and lashes' ribbon vertices (hair.py, 16 float32 each) and their
     triangles (uint32), both empty when the head grows no strands."""
-    from faces_core.render.hair import head_strands, ribbon_indices, ribbon_vertices
+    from faces_core.render.hair import RIBBON_INDICES, head_strands, ribbon_indices, ribbon_vertices
     from faces_core.render.ao import head_occlusion
     from faces_core.render.eye_surface import eye_surface
     from faces_core.render.lighting import look_settings, studio_light
-    from faces_core.render.natural import LID_POINTS, _at_most, look_uniforms, vertex_data
+    from faces_core.render.natural import LID_POINTS, LIVE_STRANDS, _at_most, live_strands_first, look_uniforms, vertex_data
     from faces_core.render.regions import lid_margins, skin_regions
 
     eyes = eye_surface(head)
@@ -57,10 +57,14 @@ def natural_look(head: Head, palette: Palette) -> tuple[dict[str, Any], list[byt
         "upper_lid": _at_most(np.flatnonzero(upper > 0), LID_POINTS).tolist(),
         "lower_lid": _at_most(np.flatnonzero(lower > 0), LID_POINTS).tolist(),
     }
-    strands = head_strands(head)
+    strands, live = head_strands(head), 0
+    if strands is not None:      # in the renderer's order: the live tier's third first
+        strands, live = live_strands_first(strands)
     ribbons = np.zeros((0, 16), dtype=np.float32) if strands is None else ribbon_vertices(strands)
     indices = np.zeros(0, dtype=np.uint32) if strands is None else ribbon_indices(strands.count).astype(np.uint32)
     info["strand_indices"] = int(len(indices))
+    # a quick frame draws the live tier's strands: these first indices, this many times as wide
+    info["live_strand_indices"], info["live_strand_width"] = live * RIBBON_INDICES, float(LIVE_STRANDS)
     return info, [albedo.tobytes(), skin.tobytes(), eye.tobytes(), ribbons.tobytes(), indices.tobytes()]
 
 

@@ -7,9 +7,13 @@
 // In "shaded" mode the page draws the natural look (faces_core/render/natural.py) with its
 // shaders: skin per pixel with folds, the eyes by their own shader with the lids' shadow,
 // then the brows and lashes as strands (hair.vert poses them from this frame's positions,
-// read from a texture). A quick frame (a drag) lights the skin per vertex as the live
-// loop's renderer does (skin_vertex.*): a fraction of the per-pixel shader's work for
-// software GL; the refined frame after it is per pixel again. "faces" draws the thesis look.
+// read from a texture). A quick frame (a drag) is drawn as the live loop's renderer draws
+// (its live tier): the skin lit per vertex (skin_vertex.*), a third of the strands three
+// times as wide; and at half the canvas's pixels each way (the page's CSS scales it up),
+// its facets in an order that keeps neighbours together (software GL shades a corner once
+// for the facets drawn near each other): a fraction of the refined frame's work for
+// software GL. The refined frame after it is full size and per pixel. "faces" draws the
+// thesis look.
 
 const HALF_EXTENT = 0.5, DEPTH_RANGE = 2.0, PERSPECTIVE_DISTANCE = 3.0;
 const ATTRIBUTES = ["in_position", "in_normal", "in_color", "in_surface", "in_crease", "in_rest",
@@ -48,6 +52,39 @@ function transpose(m) {
   return out;
 }
 
+// Facets sorted by their lowest-numbered corner, so that the facets sharing a corner are
+// drawn near each other: software GL (SwiftShader) keeps only the last few shaded corners,
+// and the front-to-back order shades each corner five times over.
+export function nearTogether(triangles) {
+  const facets = triangles.length / 3, lowest = new Uint32Array(facets);
+  for (let f = 0; f < facets; f++) lowest[f] = Math.min(triangles[3 * f], triangles[3 * f + 1], triangles[3 * f + 2]);
+  const order = Array.from({length: facets}, (_, f) => f).sort((a, b) => lowest[a] - lowest[b] || a - b);
+  const out = new triangles.constructor(triangles.length);
+  order.forEach((f, k) => out.set(triangles.subarray(3 * f, 3 * f + 3), 3 * k));
+  return out;
+}
+
+// The facets with a corner marked in `strong` first, then the rest, each part in the
+// order given; and how many indices the first part has (none without `strong`).
+function creasedFirst(triangles, strong) {
+  if (!strong) return [triangles, 0];
+  const facets = triangles.length / 3, creased = new Uint8Array(facets);
+  let count = 0;
+  for (let f = 0; f < facets; f++) {
+    creased[f] = strong[triangles[3 * f]] | strong[triangles[3 * f + 1]] | strong[triangles[3 * f + 2]];
+    count += 3 * creased[f];
+  }
+  const ordered = new triangles.constructor(triangles.length);
+  let k = 0;
+  for (const want of [1, 0]) {      // the creased facets, then the plain ones
+    for (let f = 0; f < facets; f++) {
+      if (creased[f] !== want) continue;
+      ordered[k++] = triangles[3 * f]; ordered[k++] = triangles[3 * f + 1]; ordered[k++] = triangles[3 * f + 2];
+    }
+  }
+  return [ordered, count];
+}
+
 export class Viewport {
   constructor(canvas) {
     this.canvas = canvas;
@@ -67,6 +104,10 @@ export class Viewport {
     this.tint = {blush: 0, pallor: 0};
     this.clearAlpha = 1;       // 0: the background left clear, a photograph behind shows (backdrop.js)
     this.mesh = null;
+    this.fullWidth = canvas.width;     // the refined frame's size (the canvas's, as the page made it)
+    this.fullHeight = canvas.height;
+    this.quickScale = 0.5;     // a quick frame's size each way, of the full size
+    this.lastDraw = null;      // what the last frame drew: refined, width, height, pixels, draw calls
     this.drawn = 0;            // frames drawn (for tests and the benchmark)
     this.lastSeq = 0;          // the seq of the last frame drawn
     this.creasedIndexCount = 0;  // skin indices drawn creased (at the start of the index buffer)
@@ -156,8 +197,7 @@ export class Viewport {
       m.indexType = gl.UNSIGNED_SHORT;
       m.indexSize = 2;
     }
-    m.position = buf(gl.ARRAY_BUFFER, n * 12, gl.DYNAMIC_DRAW);
-    m.normal = buf(gl.ARRAY_BUFFER, n * 12, gl.DYNAMIC_DRAW);
+    m.motion = buf(gl.ARRAY_BUFFER, n * 24, gl.DYNAMIC_DRAW);   // position and normal, interleaved
     m.color = buf(gl.ARRAY_BUFFER, colors, gl.STATIC_DRAW);
     m.surface = buf(gl.ARRAY_BUFFER, flags, gl.STATIC_DRAW);
     m.crease = buf(gl.ARRAY_BUFFER, new Float32Array(n * 3), gl.DYNAMIC_DRAW);   // zero: no creases
@@ -168,24 +208,36 @@ export class Viewport {
     m.creased = false;
     m.positions = new Float32Array(n * 3);   // the face as the frames so far left it
     m.normals = new Float32Array(n * 3);
+    m.moving = new Float32Array(n * 6);      // both, as the motion buffer holds them
     const vao = (indices) => {
       const v = gl.createVertexArray();
       gl.bindVertexArray(v);
-      [m.position, m.normal, m.color, m.surface, m.crease, m.rest, m.albedo, m.skin, m.eye].forEach((b, i) => {
+      [m.motion, m.motion, m.color, m.surface, m.crease, m.rest, m.albedo, m.skin, m.eye].forEach((b, i) => {
         gl.bindBuffer(gl.ARRAY_BUFFER, b);
         gl.enableVertexAttribArray(i);
-        gl.vertexAttribPointer(i, SIZES[i], gl.FLOAT, false, 0, 0);
+        if (i < 2) gl.vertexAttribPointer(i, SIZES[i], gl.FLOAT, false, 24, 12 * i);
+        else gl.vertexAttribPointer(i, SIZES[i], gl.FLOAT, false, 0, 0);
       });
       const b = buf(gl.ELEMENT_ARRAY_BUFFER, indices, gl.DYNAMIC_DRAW);
       gl.bindVertexArray(null);
       return [v, b];
     };
-    [m.faceVao, m.triangleBuffer] = vao(triangles);
+    // The skin's facets in front-to-back order (the refined frame's: the depth test rejects
+    // what lies behind before the per-pixel shader runs), the cornea's last; after them the
+    // skin's again for the quick frames, neighbours together (`nearTogether`). Each creased
+    // frame puts the facets touching compressed skin first in both (`orderSkin`).
+    m.skinTriangles = triangles.slice(0, info.skin_indices);
+    const plainSkin = info.skin_indices - info.sclera_indices;
+    m.quickSkinTriangles = new triangles.constructor(info.skin_indices);
+    m.quickSkinTriangles.set(nearTogether(m.skinTriangles.subarray(0, plainSkin)));
+    m.quickSkinTriangles.set(nearTogether(m.skinTriangles.subarray(plainSkin)), plainSkin);
+    m.quickFirst = info.skin_indices + info.cornea_indices;     // where the quick order starts
+    const both = new triangles.constructor(m.quickFirst + info.skin_indices);
+    both.set(triangles.subarray(0, m.quickFirst));
+    both.set(m.quickSkinTriangles, m.quickFirst);
+    [m.faceVao, m.triangleBuffer] = vao(both);
     [m.wireVao, m.edgeBuffer] = vao(edges);
     if (ribbonIndices.length) this.setStrands(m, ribbons, ribbonIndices, buf);
-    // The skin's facets in front-to-back order; each creased frame puts those touching
-    // compressed skin first (`orderSkin`), the cornea's stay last.
-    m.skinTriangles = triangles.slice(0, info.skin_indices);
     this.creasedIndexCount = 0;
     this.mesh = m;
     this.headVersion = info.head_version;
@@ -215,6 +267,7 @@ export class Viewport {
     m.hairIndexBuffer = buf(gl.ELEMENT_ARRAY_BUFFER, indices, gl.STATIC_DRAW);
     gl.bindVertexArray(null);
     m.hairCount = indices.length;
+    m.liveHairCount = Math.min(m.info.live_strand_indices, indices.length);   // a quick frame's strands
     m.texWidth = Math.min(m.n, 2048);
     const rows = Math.ceil(m.n / m.texWidth);
     m.texData = new Float32Array(m.texWidth * rows * 3);
@@ -235,8 +288,7 @@ export class Viewport {
       gl.deleteTexture(m.hairTexture);
       gl.deleteVertexArray(m.hairVao);
     }
-    [m.position, m.normal, m.color, m.surface, m.crease, m.rest, m.albedo, m.skin, m.eye, m.triangleBuffer,
-     m.edgeBuffer]
+    [m.motion, m.color, m.surface, m.crease, m.rest, m.albedo, m.skin, m.eye, m.triangleBuffer, m.edgeBuffer]
       .forEach((b) => gl.deleteBuffer(b));
     gl.deleteVertexArray(m.faceVao);
     gl.deleteVertexArray(m.wireVao);
@@ -269,10 +321,13 @@ export class Viewport {
         m.normals[v] = q[i]; m.normals[v + 1] = q[i + 1]; m.normals[v + 2] = q[i + 2];
       }
     }
-    gl.bindBuffer(gl.ARRAY_BUFFER, m.position);
-    gl.bufferSubData(gl.ARRAY_BUFFER, 0, m.positions);
-    gl.bindBuffer(gl.ARRAY_BUFFER, m.normal);
-    gl.bufferSubData(gl.ARRAY_BUFFER, 0, m.normals);
+    const p = m.positions, q = m.normals, both = m.moving;
+    for (let v = 0, i = 0, j = 0; v < n; v++, i += 3, j += 6) {
+      both[j] = p[i]; both[j + 1] = p[i + 1]; both[j + 2] = p[i + 2];
+      both[j + 3] = q[i]; both[j + 4] = q[i + 1]; both[j + 5] = q[i + 2];
+    }
+    gl.bindBuffer(gl.ARRAY_BUFFER, m.motion);      // one upload a frame
+    gl.bufferSubData(gl.ARRAY_BUFFER, 0, both);
     if (m.hairTexture) {       // the strands ride on this frame's skin
       m.texData.set(m.positions);
       gl.bindTexture(gl.TEXTURE_2D, m.hairTexture);
@@ -299,35 +354,25 @@ export class Viewport {
   }
 
   // As the renderer's `_order_skin`: the skin facets with a corner compressed beyond
-  // PLAIN_BELOW first (drawn creased), then the rest (drawn plain), each part keeping the
-  // front-to-back order. Without compression the original order comes back.
+  // PLAIN_BELOW first (drawn creased), then the rest (drawn plain), each part keeping its
+  // order (front-to-back, and the quick frames' own). Without compression the original
+  // orders come back.
   orderSkin(compression) {
-    const gl = this.gl, m = this.mesh, skin = m.skinTriangles;
-    let ordered = skin, count = 0;
+    const gl = this.gl, m = this.mesh;
+    let strong = null;
     if (compression) {
       const limit = m.info.plain_below * m.info.plain_below;
-      const strong = new Uint8Array(m.n);
+      strong = new Uint8Array(m.n);
       for (let v = 0, i = 0; v < m.n; v++, i += 3) {
         const x = compression[i], y = compression[i + 1], z = compression[i + 2];
         strong[v] = x * x + y * y + z * z > limit ? 1 : 0;
       }
-      const facets = skin.length / 3, creased = new Uint8Array(facets);
-      for (let f = 0; f < facets; f++) {
-        creased[f] = strong[skin[3 * f]] | strong[skin[3 * f + 1]] | strong[skin[3 * f + 2]];
-        count += 3 * creased[f];
-      }
-      ordered = new skin.constructor(skin.length);
-      let k = 0;
-      for (const want of [1, 0]) {      // the creased facets, then the plain ones
-        for (let f = 0; f < facets; f++) {
-          if (creased[f] !== want) continue;
-          ordered[k++] = skin[3 * f]; ordered[k++] = skin[3 * f + 1]; ordered[k++] = skin[3 * f + 2];
-        }
-      }
     }
+    const [ordered, count] = creasedFirst(m.skinTriangles, strong);
     if (count === 0 && this.creasedIndexCount === 0) return;   // already in the plain order
     gl.bindVertexArray(m.faceVao);          // (the element buffer belongs to the VAO)
     gl.bufferSubData(gl.ELEMENT_ARRAY_BUFFER, 0, ordered);
+    gl.bufferSubData(gl.ELEMENT_ARRAY_BUFFER, m.quickFirst * m.indexSize, creasedFirst(m.quickSkinTriangles, strong)[0]);
     gl.bindVertexArray(null);
     this.creasedIndexCount = count;
   }
@@ -392,13 +437,25 @@ export class Viewport {
     return this.msaa;
   }
 
-  // Draw the current frame: refined (multisampled, as `faces render`) or quick (a drag).
+  // The canvas's drawing buffer at `scale` of the full size each way; the page's CSS keeps
+  // its size on screen, so a smaller frame is scaled up there. Changed only when a face
+  // starts or stops changing.
+  resize(scale) {
+    const w = Math.max(1, Math.round(this.fullWidth * scale)), h = Math.max(1, Math.round(this.fullHeight * scale));
+    if (this.canvas.width !== w) this.canvas.width = w;
+    if (this.canvas.height !== h) this.canvas.height = h;
+  }
+
+  // Draw the current frame: refined (full size, multisampled, as `faces render`) or quick
+  // (a drag: the live tier's look at `quickScale` of the pixels each way).
   draw(refined = true) {
     const gl = this.gl, m = this.mesh;
     if (!m || !this.haveFrame) return;
     this.drawStartedAt = performance.now();     // (the benchmark's figures)
+    this.resize(refined ? 1 : this.quickScale);
     const target = refined ? this.multisampled() : null;
     gl.bindFramebuffer(gl.FRAMEBUFFER, target ? target.fbo : null);
+    this.drawCalls = 0;
     this.drawScene(refined);
     if (target) {
       const w = this.canvas.width, h = this.canvas.height;
@@ -408,6 +465,9 @@ export class Viewport {
       gl.bindFramebuffer(gl.FRAMEBUFFER, null);
     }
     this.refined = refined;
+    const width = this.canvas.width, height = this.canvas.height;
+    this.lastDraw = {refined, width, height, pixels: width * height * (target ? target.samples : 1),
+                     drawCalls: this.drawCalls};
     this.drawIssuedAt = performance.now();
     this.drawn += 1;
     this.lastSeq = this.frameSeq;
@@ -421,8 +481,15 @@ export class Viewport {
     gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4));
   }
 
+  drawElements(mode, count, type, offset) {
+    this.gl.drawElements(mode, count, type, offset);
+    this.drawCalls += 1;
+  }
+
+  // The scene: refined (per pixel, all strands, the front-to-back order) or quick.
   drawScene(perPixel = true) {
     const gl = this.gl, m = this.mesh;
+    const first = (perPixel ? 0 : m.quickFirst) * m.indexSize;    // where the skin's facets start
     gl.viewport(0, 0, this.canvas.width, this.canvas.height);
     const [r, g, b] = m.info.background, a = this.clearAlpha;
     gl.clearColor(r * a, g * a, b * a, a);
@@ -439,12 +506,12 @@ export class Viewport {
       gl.polygonOffset(1.0, 1.0);
       this.setUniforms(this.programs.plainFace);     // depth only: creases do not matter
       gl.bindVertexArray(m.faceVao);
-      gl.drawElements(gl.TRIANGLES, skin + cornea, m.indexType, 0);
+      this.drawElements(gl.TRIANGLES, skin + cornea, m.indexType, 0);
       gl.disable(gl.POLYGON_OFFSET_FILL);
       gl.colorMask(true, true, true, true);
       this.setUniforms(this.programs.wire);
       gl.bindVertexArray(m.wireVao);
-      gl.drawElements(gl.LINES, m.info.edge_indices, m.indexType, 0);
+      this.drawElements(gl.LINES, m.info.edge_indices, m.indexType, 0);
     } else if (this.mode === "shaded" && this.look === "natural") {
       // As natural.py: creased skin per pixel with folds, the plain skin, then the eyes
       // (the sclera's facets end the skin part, the cornea's follow) with the eye shader.
@@ -453,15 +520,15 @@ export class Viewport {
       gl.bindVertexArray(m.faceVao);
       if (creased) {
         this.setUniforms(perPixel ? this.programs.skin : this.programs.vertexFold);
-        gl.drawElements(gl.TRIANGLES, creased, m.indexType, 0);
+        this.drawElements(gl.TRIANGLES, creased, m.indexType, first);
       }
       if (skin - sclera > creased) {
         this.setUniforms(perPixel ? this.programs.plainSkin : this.programs.vertexSkin);
-        gl.drawElements(gl.TRIANGLES, skin - sclera - creased, m.indexType, creased * m.indexSize);
+        this.drawElements(gl.TRIANGLES, skin - sclera - creased, m.indexType, first + creased * m.indexSize);
       }
       if (sclera + cornea) {
         this.setUniforms(this.programs.eye);
-        gl.drawElements(gl.TRIANGLES, sclera + cornea, m.indexType, (skin - sclera) * m.indexSize);
+        this.drawElements(gl.TRIANGLES, sclera + cornea, m.indexType, (skin - sclera) * m.indexSize);
       }
       if (m.hairCount) {      // as natural.py: blended over the face, not writing depth
         gl.enable(gl.BLEND);
@@ -470,8 +537,10 @@ export class Viewport {
         gl.activeTexture(gl.TEXTURE1);
         gl.bindTexture(gl.TEXTURE_2D, m.hairTexture);
         this.setUniforms(this.programs.hair);
+        const width = this.programs.hair.uniforms.u_width_scale;
+        if (width && !perPixel) gl.uniform1f(width.loc, m.info.live_strand_width);
         gl.bindVertexArray(m.hairVao);
-        gl.drawElements(gl.TRIANGLES, m.hairCount, gl.UNSIGNED_INT, 0);
+        this.drawElements(gl.TRIANGLES, perPixel ? m.hairCount : m.liveHairCount, gl.UNSIGNED_INT, 0);
         gl.bindTexture(gl.TEXTURE_2D, null);
         gl.activeTexture(gl.TEXTURE0);
         gl.depthMask(true);
@@ -484,15 +553,15 @@ export class Viewport {
       gl.bindVertexArray(m.faceVao);
       if (creased) {
         this.setUniforms(flat ? this.programs.flat : this.programs.face);
-        gl.drawElements(gl.TRIANGLES, creased, m.indexType, 0);
+        this.drawElements(gl.TRIANGLES, creased, m.indexType, first);
       }
       if (skin > creased) {
         this.setUniforms(flat ? this.programs.plainFlat : this.programs.plainFace);
-        gl.drawElements(gl.TRIANGLES, skin - creased, m.indexType, creased * m.indexSize);
+        this.drawElements(gl.TRIANGLES, skin - creased, m.indexType, first + creased * m.indexSize);
       }
       if (cornea) {
         this.setUniforms(this.programs.cornea);
-        gl.drawElements(gl.TRIANGLES, cornea, m.indexType, skin * m.indexSize);
+        this.drawElements(gl.TRIANGLES, cornea, m.indexType, skin * m.indexSize);
       }
     }
     if (this.clearAlpha < 1) {
@@ -501,7 +570,7 @@ export class Viewport {
       gl.disable(gl.DEPTH_TEST);
       this.setUniforms(this.programs.wire);
       gl.bindVertexArray(m.faceVao);
-      gl.drawElements(gl.TRIANGLES, skin + cornea, m.indexType, 0);
+      this.drawElements(gl.TRIANGLES, skin + cornea, m.indexType, 0);
       gl.colorMask(true, true, true, true);
       gl.enable(gl.DEPTH_TEST);
     }

@@ -1,5 +1,6 @@
-"""The viewport while a slider is held: quick frames (skin lit per vertex, one sample),
-refined only once the slider is let go, and the quick frame close to the refined one."""
+"""The viewport while a slider is held: quick frames (the live tier's look: skin lit per
+vertex, a third of the strands; one sample, half the pixels each way), refined (full size)
+only once the slider is let go, and the quick frame close to the refined one."""
 from __future__ import annotations
 
 import base64
@@ -30,10 +31,18 @@ def test_a_held_slider_is_drawn_quickly_and_refined_on_release(browser, studio_s
         page.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
         assert page.evaluate("studio.viewport.refined") is False
         quick = canvas(page)
+        held = page.evaluate("studio.viewport.lastDraw")
         page.evaluate("studio.sliders['AU12'].input.dispatchEvent(new Event('change'))")
         page.wait_for_function("studio.viewport.refined", timeout=60_000)
         refined = canvas(page)
-        difference = np.abs(quick - refined)
-        assert 0 < difference.mean() < 2.0      # the per-vertex skin differs a little from per pixel
+        released = page.evaluate("studio.viewport.lastDraw")
+        assert quick.shape == (256, 256, 3) and refined.shape == (512, 512, 3)
+        assert held["pixels"] == 256 * 256 and released["pixels"] == 512 * 512 * 4   # (4 samples)
+        assert held["drawCalls"] == released["drawCalls"] == 4     # skin, eyes, strands: no extra pass
+        # the refined frame at the quick one's size: each 2 x 2 block's mean
+        shrunk = refined.reshape(256, 2, 256, 2, 3).mean(axis=(1, 3))
+        difference = np.abs(quick - shrunk)
+        # the per-vertex skin, the strands and the edges differ a little from the refined frame
+        assert 0 < difference.mean() < 4.0
     finally:
         page.close()
