@@ -6,12 +6,14 @@ what they are sent; every move's reply time is recorded per page, and the proces
 resident memory of the studio (`faces studio`, a process of its own) once a second.
 
 Each move sets the AU12 slider and dispatches its input event; it ends when the page's
-WebGL viewport has drawn the frame the server computed for it and the GPU has finished it
-(a pixel read back: Chromium's gl.finish does not wait), drawn as a moving slider's frames
-are (without multisampling; the still face is refined after). Beside it, the baseline: what
-the server spends on one such frame (engine + frame message) alone. The p50 of when each
-step was reached after the input: the reply (ok) and values heard, the frame arrived, the
-draw started and was issued.
+WebGL viewport has drawn the frame the server computed for it into its canvas and the GPU
+has finished it (a pixel read back: Chromium's gl.finish does not wait), drawn as a moving
+slider's frames are (the live tier's look, one sample, at the viewport's quick size; the
+still face is refined after). The browser's compositing of the page onto the screen, which
+follows, is not in it. Beside it, the baseline: what the server spends on one such frame
+(engine + frame message) alone. The p50 of when each step was reached after the input: the
+reply (ok) and values heard, the frame arrived, the draw started and was issued; and what
+each moved frame drew (its size, pixels with samples, draw calls).
 """
 from __future__ import annotations
 
@@ -93,6 +95,18 @@ def breakdown(phases: list[dict]) -> dict[str, float]:
     return {name: _percentile([step(p) for p in phases], 0.5) for name, step in steps.items()}
 
 
+def moved_frames(phases: list[dict]) -> dict:
+    """What the moves' frames drew (the page's `viewport.lastDraw`): the size and draw calls
+    of most of them, their pixels' p50 (samples counted) and how many were refined."""
+    def most(name: str):
+        values = [p[name] for p in phases]
+        return max(set(values), key=values.count)
+
+    return {"width": most("width"), "height": most("height"), "draw_calls": most("drawCalls"),
+            "pixels_p50": _percentile([float(p["pixels"]) for p in phases], 0.5),
+            "refined": sum(bool(p["refined"]) for p in phases)}
+
+
 def run(args: argparse.Namespace) -> dict:
     if args.load < 0:
         raise UserError(f"--load must be >= 0, got {args.load}")
@@ -151,13 +165,22 @@ def run(args: argparse.Namespace) -> dict:
             server.close()
     p50, p95 = _percentile(latencies, 0.5), _percentile(latencies, 0.95)
     arrive = _percentile(arrivals, 0.5)
+    parts = breakdown(phases)
+    drawn = moved_frames(phases)
     return {
+        "measured": (f"slider input -> the moved face drawn into the viewport's canvas "
+                     f"({drawn['width']}x{drawn['height']} px, {drawn['draw_calls']} draw calls"
+                     f"{', refined' if drawn['refined'] else ''}) and finished by the GPU (a pixel read back), "
+                     f"compositing onto the screen not included; {len(latencies)} moves with {args.load} "
+                     f"spinning processes, 1-minute load average {load_average:.1f}"),
         "moves": len(latencies),
         "latency_ms": {"p50": p50, "p95": p95, "max": max(latencies),
                        "p50_frame_arrived": arrive, "p50_drawing": p50 - arrive,
                        **{f"p50_{name}": _percentile([p[name] for p in phases], 0.5)
                           for name in ("ok", "values", "values_done", "draw_start", "draw_issued")}},
-        "breakdown_p50_ms": breakdown(phases),
+        "breakdown_p50_ms": parts,
+        "gpu_share_of_p50": parts["gpu"] / p50 if p50 else float("nan"),
+        "moved_frame": drawn,
         "page_per_move": {name: (after[name] - before[name]) / len(latencies) * (1000.0 if "Duration" in name else 1.0)
                           for name in PAGE_METRICS if name in before and name in after},
         "target_p95_ms": TARGET_P95_MS,

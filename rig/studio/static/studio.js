@@ -686,7 +686,7 @@ studio.measureSlider = async (code, moves) => {
                         values_done: studio.heard.values_done - t0, frame: studio.frameArrived.at - t0,
                         decoded: studio.frameArrived.decoded - t0,
                         draw_start: viewport.drawStartedAt - t0, draw_issued: viewport.drawIssuedAt - t0,
-                        finished: t1 - t0});
+                        finished: t1 - t0, ...viewport.lastDraw});
   }
   input.dispatchEvent(new Event("change"));
   return out;
