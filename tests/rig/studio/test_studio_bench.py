@@ -29,6 +29,12 @@ def test_moves_under_load_report_their_breakdown_and_the_pages_own_counts():
     assert set(parts) == {"reply", "frame", "decode", "wait_to_draw", "draw_calls", "gpu"}
     assert all(isinstance(v, float) for v in parts.values())
     assert parts["decode"] >= 0 and parts["gpu"] >= 0
+    assert 0 <= figures["gpu_share_of_p50"] <= 1
+    # the moves' frames are the quick ones (half the canvas each way, one sample), and say so
+    drawn = figures["moved_frame"]
+    assert (drawn["width"], drawn["height"], drawn["pixels_p50"], drawn["refined"]) == (256, 256, 256 * 256, 0)
+    assert drawn["draw_calls"] >= 3          # skin, eyes, strands
+    assert "256x256 px" in figures["measured"] and "compositing onto the screen not included" in figures["measured"]
     page = figures["page_per_move"]
     assert {"RecalcStyleCount", "LayoutCount", "ScriptDuration"} <= set(page)
     assert page["ScriptDuration"] > 0
