@@ -39,7 +39,8 @@ def natural_look(head: Head, palette: Palette) -> tuple[dict[str, Any], list[byt
     from faces_core.render.ao import head_occlusion
     from faces_core.render.eye_surface import eye_surface
     from faces_core.render.lighting import look_settings, studio_light
-    from faces_core.render.natural import LID_POINTS, LIVE_STRANDS, _at_most, live_strands_first, look_uniforms, vertex_data
+    from faces_core.render.natural import (LID_POINTS, LIVE_STRANDS, _at_most, live_strands_first, look_uniforms,
+                                           vertex_data)
     from faces_core.render.regions import lid_margins, skin_regions
 
     eyes = eye_surface(head)
