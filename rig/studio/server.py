@@ -67,10 +67,14 @@ MAX_STATIC_NAME = 255
 
 
 def webgl_shader(name: str) -> str:
-    """One of the renderer's shaders as GLSL ES 3.00 (WebGL2): same code, ES header."""
+    """One of the renderer's shaders as GLSL ES 3.00 (WebGL2): same code, ES header.
+    GLSL ES has no `noperspective`: those values are interpolated as the rest, which is
+    the same under the orthographic camera and a hair's breadth off in perspective."""
+    import re
+
     from faces_core.render.renderer import shader_source
 
-    text = shader_source(name)
+    text = re.sub(r"\bnoperspective\s+", "", shader_source(name))
     header = "#version 300 es\nprecision highp float;\nprecision highp int;\nprecision highp sampler2D;\n"
     return text.replace("#version 330", header, 1)
 

@@ -389,3 +389,14 @@ def test_a_frame_carries_only_what_changed_and_the_page_gets_the_exact_face():
         assert sent == 500 and got_c is None
         np.testing.assert_array_equal(got_p, moved)
         np.testing.assert_array_equal(got_n, normals)
+
+
+def test_a_shader_is_served_as_glsl_es_without_qualifiers_es_lacks(monkeypatch):
+    import faces_core.render.renderer as renderer
+    from rig.studio.server import webgl_shader
+
+    source = "#version 330\nnoperspective out float v_across;\nout vec4 v_color;\nvoid main() {}\n"
+    monkeypatch.setattr(renderer, "shader_source", lambda name: source)
+    text = webgl_shader("hair.vert")
+    assert text.startswith("#version 300 es\nprecision highp float;")
+    assert "noperspective" not in text and "out float v_across;" in text and "out vec4 v_color;" in text
