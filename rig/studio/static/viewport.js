@@ -9,11 +9,9 @@
 // then the brows and lashes as strands (hair.vert poses them from this frame's positions,
 // read from a texture). A quick frame (a drag) is drawn as the live loop's renderer draws
 // (its live tier): the skin lit per vertex (skin_vertex.*), a third of the strands three
-// times as wide; and at half the canvas's pixels each way (the page's CSS scales it up),
-// its facets in an order that keeps neighbours together (software GL shades a corner once
-// for the facets drawn near each other): a fraction of the refined frame's work for
-// software GL. The refined frame after it is full size and per pixel. "faces" draws the
-// thesis look.
+// times as wide; and at half the canvas's pixels each way (the page's CSS scales it up):
+// a fraction of the refined frame's work for software GL. The refined frame after it is
+// full size and per pixel. "faces" draws the thesis look.
 
 const HALF_EXTENT = 0.5, DEPTH_RANGE = 2.0, PERSPECTIVE_DISTANCE = 3.0;
 const ATTRIBUTES = ["in_position", "in_normal", "in_color", "in_surface", "in_crease", "in_rest",
@@ -50,39 +48,6 @@ function transpose(m) {
   const out = new Float32Array(16);
   for (let r = 0; r < 4; r++) for (let c = 0; c < 4; c++) out[c * 4 + r] = m[r * 4 + c];
   return out;
-}
-
-// Facets sorted by their lowest-numbered corner, so that the facets sharing a corner are
-// drawn near each other: software GL (SwiftShader) keeps only the last few shaded corners,
-// and the front-to-back order shades each corner five times over.
-export function nearTogether(triangles) {
-  const facets = triangles.length / 3, lowest = new Uint32Array(facets);
-  for (let f = 0; f < facets; f++) lowest[f] = Math.min(triangles[3 * f], triangles[3 * f + 1], triangles[3 * f + 2]);
-  const order = Array.from({length: facets}, (_, f) => f).sort((a, b) => lowest[a] - lowest[b] || a - b);
-  const out = new triangles.constructor(triangles.length);
-  order.forEach((f, k) => out.set(triangles.subarray(3 * f, 3 * f + 3), 3 * k));
-  return out;
-}
-
-// The facets with a corner marked in `strong` first, then the rest, each part in the
-// order given; and how many indices the first part has (none without `strong`).
-function creasedFirst(triangles, strong) {
-  if (!strong) return [triangles, 0];
-  const facets = triangles.length / 3, creased = new Uint8Array(facets);
-  let count = 0;
-  for (let f = 0; f < facets; f++) {
-    creased[f] = strong[triangles[3 * f]] | strong[triangles[3 * f + 1]] | strong[triangles[3 * f + 2]];
-    count += 3 * creased[f];
-  }
-  const ordered = new triangles.constructor(triangles.length);
-  let k = 0;
-  for (const want of [1, 0]) {      // the creased facets, then the plain ones
-    for (let f = 0; f < facets; f++) {
-      if (creased[f] !== want) continue;
-      ordered[k++] = triangles[3 * f]; ordered[k++] = triangles[3 * f + 1]; ordered[k++] = triangles[3 * f + 2];
-    }
-  }
-  return [ordered, count];
 }
 
 export class Viewport {
@@ -222,22 +187,12 @@ export class Viewport {
       gl.bindVertexArray(null);
       return [v, b];
     };
-    // The skin's facets in front-to-back order (the refined frame's: the depth test rejects
-    // what lies behind before the per-pixel shader runs), the cornea's last; after them the
-    // skin's again for the quick frames, neighbours together (`nearTogether`). Each creased
-    // frame puts the facets touching compressed skin first in both (`orderSkin`).
-    m.skinTriangles = triangles.slice(0, info.skin_indices);
-    const plainSkin = info.skin_indices - info.sclera_indices;
-    m.quickSkinTriangles = new triangles.constructor(info.skin_indices);
-    m.quickSkinTriangles.set(nearTogether(m.skinTriangles.subarray(0, plainSkin)));
-    m.quickSkinTriangles.set(nearTogether(m.skinTriangles.subarray(plainSkin)), plainSkin);
-    m.quickFirst = info.skin_indices + info.cornea_indices;     // where the quick order starts
-    const both = new triangles.constructor(m.quickFirst + info.skin_indices);
-    both.set(triangles.subarray(0, m.quickFirst));
-    both.set(m.quickSkinTriangles, m.quickFirst);
-    [m.faceVao, m.triangleBuffer] = vao(both);
+    [m.faceVao, m.triangleBuffer] = vao(triangles);
     [m.wireVao, m.edgeBuffer] = vao(edges);
     if (ribbonIndices.length) this.setStrands(m, ribbons, ribbonIndices, buf);
+    // The skin's facets in front-to-back order; each creased frame puts those touching
+    // compressed skin first (`orderSkin`), the cornea's stay last.
+    m.skinTriangles = triangles.slice(0, info.skin_indices);
     this.creasedIndexCount = 0;
     this.mesh = m;
     this.headVersion = info.head_version;
@@ -354,25 +309,35 @@ export class Viewport {
   }
 
   // As the renderer's `_order_skin`: the skin facets with a corner compressed beyond
-  // PLAIN_BELOW first (drawn creased), then the rest (drawn plain), each part keeping its
-  // order (front-to-back, and the quick frames' own). Without compression the original
-  // orders come back.
+  // PLAIN_BELOW first (drawn creased), then the rest (drawn plain), each part keeping the
+  // front-to-back order. Without compression the original order comes back.
   orderSkin(compression) {
-    const gl = this.gl, m = this.mesh;
-    let strong = null;
+    const gl = this.gl, m = this.mesh, skin = m.skinTriangles;
+    let ordered = skin, count = 0;
     if (compression) {
       const limit = m.info.plain_below * m.info.plain_below;
-      strong = new Uint8Array(m.n);
+      const strong = new Uint8Array(m.n);
       for (let v = 0, i = 0; v < m.n; v++, i += 3) {
         const x = compression[i], y = compression[i + 1], z = compression[i + 2];
         strong[v] = x * x + y * y + z * z > limit ? 1 : 0;
       }
+      const facets = skin.length / 3, creased = new Uint8Array(facets);
+      for (let f = 0; f < facets; f++) {
+        creased[f] = strong[skin[3 * f]] | strong[skin[3 * f + 1]] | strong[skin[3 * f + 2]];
+        count += 3 * creased[f];
+      }
+      ordered = new skin.constructor(skin.length);
+      let k = 0;
+      for (const want of [1, 0]) {      // the creased facets, then the plain ones
+        for (let f = 0; f < facets; f++) {
+          if (creased[f] !== want) continue;
+          ordered[k++] = skin[3 * f]; ordered[k++] = skin[3 * f + 1]; ordered[k++] = skin[3 * f + 2];
+        }
+      }
     }
-    const [ordered, count] = creasedFirst(m.skinTriangles, strong);
     if (count === 0 && this.creasedIndexCount === 0) return;   // already in the plain order
     gl.bindVertexArray(m.faceVao);          // (the element buffer belongs to the VAO)
     gl.bufferSubData(gl.ELEMENT_ARRAY_BUFFER, 0, ordered);
-    gl.bufferSubData(gl.ELEMENT_ARRAY_BUFFER, m.quickFirst * m.indexSize, creasedFirst(m.quickSkinTriangles, strong)[0]);
     gl.bindVertexArray(null);
     this.creasedIndexCount = count;
   }
@@ -486,10 +451,9 @@ export class Viewport {
     this.drawCalls += 1;
   }
 
-  // The scene: refined (per pixel, all strands, the front-to-back order) or quick.
+  // The scene: refined (per pixel, all strands) or quick (a third of them).
   drawScene(perPixel = true) {
     const gl = this.gl, m = this.mesh;
-    const first = (perPixel ? 0 : m.quickFirst) * m.indexSize;    // where the skin's facets start
     gl.viewport(0, 0, this.canvas.width, this.canvas.height);
     const [r, g, b] = m.info.background, a = this.clearAlpha;
     gl.clearColor(r * a, g * a, b * a, a);
@@ -520,11 +484,11 @@ export class Viewport {
       gl.bindVertexArray(m.faceVao);
       if (creased) {
         this.setUniforms(perPixel ? this.programs.skin : this.programs.vertexFold);
-        this.drawElements(gl.TRIANGLES, creased, m.indexType, first);
+        this.drawElements(gl.TRIANGLES, creased, m.indexType, 0);
       }
       if (skin - sclera > creased) {
         this.setUniforms(perPixel ? this.programs.plainSkin : this.programs.vertexSkin);
-        this.drawElements(gl.TRIANGLES, skin - sclera - creased, m.indexType, first + creased * m.indexSize);
+        this.drawElements(gl.TRIANGLES, skin - sclera - creased, m.indexType, creased * m.indexSize);
       }
       if (sclera + cornea) {
         this.setUniforms(this.programs.eye);
@@ -553,11 +517,11 @@ export class Viewport {
       gl.bindVertexArray(m.faceVao);
       if (creased) {
         this.setUniforms(flat ? this.programs.flat : this.programs.face);
-        this.drawElements(gl.TRIANGLES, creased, m.indexType, first);
+        this.drawElements(gl.TRIANGLES, creased, m.indexType, 0);
       }
       if (skin > creased) {
         this.setUniforms(flat ? this.programs.plainFlat : this.programs.plainFace);
-        this.drawElements(gl.TRIANGLES, skin - creased, m.indexType, first + creased * m.indexSize);
+        this.drawElements(gl.TRIANGLES, skin - creased, m.indexType, creased * m.indexSize);
       }
       if (cornea) {
         this.setUniforms(this.programs.cornea);
