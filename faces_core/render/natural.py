@@ -25,7 +25,7 @@ import numpy as np
 from faces_core.render.ao import head_occlusion
 from faces_core.render.eye_surface import eye_surface
 from faces_core.render.folds import FoldField
-from faces_core.render.hair import RIBBON_INDICES, Strands, head_strands, ribbon_indices, ribbon_vertices
+from faces_core.render.hair import RIBBON_INDICES, head_strands, ribbon_indices, ribbon_vertices
 from faces_core.render.lighting import look_settings, studio_light
 from faces_core.render.palette import Palette
 from faces_core.render.regions import BLENDED_MATERIALS, eye_vertices, lid_margins, skin_regions
@@ -42,14 +42,6 @@ LIVE_STRANDS = 3    # the live tier draws one strand in this many, this many tim
 # as good as the full 24 px walk on `faces bench aa` at 512 px for less of the frame
 LIVE_WALK_STEPS = 3
 EYE_FRONT = -0.35   # eye facets with a corner at least this far forward (cosine from the axis) are drawn
-
-
-def live_strands_first(strands: Strands) -> tuple[Strands, int]:
-    """The strands with every third first, and how many that third is: the live tier draws
-    that third, three times as wide, which keeps the brows' and lashes' coverage at a third
-    of the cost."""
-    order = np.r_[tuple(np.arange(k, strands.count, LIVE_STRANDS) for k in range(LIVE_STRANDS))]
-    return strands.subset(order), len(np.arange(0, strands.count, LIVE_STRANDS))
 
 
 def _at_most(index: np.ndarray, count: int) -> np.ndarray:
@@ -229,7 +221,11 @@ class NaturalLook:
         self.strands = head_strands(head)
         self.hair_objects: tuple = ()
         if self.strands is not None:
-            self.strands, self._live_strands = live_strands_first(self.strands)
+            # every third strand first: the live tier draws that third, three times as wide,
+            # which keeps the brows' and lashes' coverage at a third of the cost
+            order = np.r_[tuple(np.arange(k, self.strands.count, LIVE_STRANDS) for k in range(LIVE_STRANDS))]
+            self.strands = self.strands.subset(order)
+            self._live_strands = len(np.arange(0, self.strands.count, LIVE_STRANDS))
             # this frame's positions of the strands' triangles' corners as a texture, one
             # texel per corner, for hair.vert (a few hundred texels written per frame, not
             # the whole head)
