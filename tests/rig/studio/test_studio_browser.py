@@ -52,6 +52,8 @@ class Page:
         self.settle()
 
     def canvas(self) -> np.ndarray:
+        """The viewport's pixels once its frame is refined (a quick frame is half the size)."""
+        self.page.wait_for_function("studio.viewport.refined", timeout=20_000)
         url = self.js("document.getElementById('viewport').toDataURL('image/png')")
         return np.asarray(Image.open(io.BytesIO(base64.b64decode(url.split(",", 1)[1]))).convert("RGB"))
 
