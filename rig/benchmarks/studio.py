@@ -92,7 +92,8 @@ def breakdown(phases: list[dict]) -> dict[str, float]:
              "decode": lambda p: p["decoded"] - p["frame"], "wait_to_draw": lambda p: p["draw_start"] - p["decoded"],
              "draw_calls": lambda p: p["draw_issued"] - p["draw_start"],
              "gpu": lambda p: p["finished"] - p["draw_issued"]}
-    return {name: _percentile([step(p) for p in phases], 0.5) for name, step in steps.items()}
+    # (as floats: a whole number of milliseconds comes from the page as an int)
+    return {name: float(_percentile([step(p) for p in phases], 0.5)) for name, step in steps.items()}
 
 
 def moved_frames(phases: list[dict]) -> dict:
