@@ -365,7 +365,7 @@ export class Viewport {
       u_blush: Math.min(Math.max(this.tint.blush, 0), 1), u_pallor: Math.min(Math.max(this.tint.pallor, 0), 1),
       u_flat: this.mode === "flat" ? 1 : 0,
       u_pixel: 2.0 / (proj[5] * this.canvas.height), u_positions: 1, u_positions_width: m.texWidth || 1,
-      u_width_scale: 1.0,
+      u_width_scale: 1.0, u_side: 1.0,   // the page draws the skin's front side only
     });
     for (const [name, u] of Object.entries(prog.uniforms)) {
       const v = values[name];
