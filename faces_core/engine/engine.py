@@ -27,7 +27,7 @@ from faces_core.engine import compiled
 from faces_core.engine.compiled import CompiledPull, CompiledStage, add_offsets, agrees_with_kernel
 from faces_core.engine.compression import SurfaceCompression
 from faces_core.engine.expressions import ExpressionLibrary
-from faces_core.engine.eyes import Eye, eye_aim
+from faces_core.engine.eyes import Eye, EyePair, eye_aim
 from faces_core.head.head import Head
 from faces_core.engine.muscles import displacement, prepare_head_muscles
 from faces_core.engine.pose import HeadPose, Jaw
@@ -143,6 +143,7 @@ class Engine:
         self.jaw = Jaw(head)
         self.pose = HeadPose(head)
         self.eyes = (Eye(head, "l"), Eye(head, "r"))
+        self._eye_pair = EyePair(self.eyes) if compiled.AVAILABLE else None
 
     # ----------------------------------------------------------------- set-up
     def _prepare_muscles(self, actions) -> None:
@@ -495,10 +496,16 @@ class Engine:
         compression = self._soft_tissue(pos, level, level_bytes, whole)
 
         eye_inputs = self._eye_inputs(level, whole, targets)
-        for eye, (target, (upper, lower, yaw, pitch, dilation)) in zip(self.eyes, eye_inputs):
-            eye.apply(pos, target, yaw=yaw, pitch=pitch,
-                      pupil=(eye.rest_pupil if pupil is None else pupil) + dilation,
-                      upper=upper, lower=lower)
+        if self._eye_pair is not None:     # both eyes in one compiled call
+            self._eye_pair.apply(pos, [(target, yaw, pitch, (eye.rest_pupil if pupil is None else pupil) + dilation,
+                                        upper, lower)
+                                       for eye, (target, (upper, lower, yaw, pitch, dilation))
+                                       in zip(self.eyes, eye_inputs)])
+        else:
+            for eye, (target, (upper, lower, yaw, pitch, dilation)) in zip(self.eyes, eye_inputs):
+                eye.apply(pos, target, yaw=yaw, pitch=pitch,
+                          pupil=(eye.rest_pupil if pupil is None else pupil) + dilation,
+                          upper=upper, lower=lower)
 
         rotation, shift = whole[2:5], whole[5:8]
         posed = bool(whole[2:8].any())

@@ -400,6 +400,62 @@ class Eye:
             _rotate_about_x(positions, self.lower.indices, self.center, -low * self.lower.weights)
 
 
+class EyePair:
+    """The eyes of a head (left first) for one compiled call per frame: their arrays laid
+    end to end once (compiled.eyes_into reads each eye's at its offsets), so a frame
+    passes a few arrays instead of some thirty per eye. The same steps and numbers as
+    Eye.apply, eye by eye."""
+
+    def __init__(self, eyes: Sequence[Eye]):
+        self.eyes = tuple(eyes)
+        ints, floats = [], []
+        int_bounds, float_bounds, widths = [], [], []
+        for eye in self.eyes:
+            int_parts = (eye.ball, eye.iris_sel, eye.seam_skin, eye.seam_band, eye.seam_band_cols, eye.seam_lids,
+                         eye.seam_near, eye.upper.indices, eye.lower.indices)
+            float_parts = (eye.ball_local, eye.rho, eye.theta, eye.radial, eye.axis, eye.center, eye.seam_skin_rest,
+                           eye.seam_band_weights, eye.seam_skin_floor, eye.seam_near_weight, eye.seam_lid_radius,
+                           eye.upper.weights, eye.lower.weights)
+            int_bounds.append(_bounds(int_parts, sum(len(a) for a in ints)))
+            float_bounds.append(_bounds(float_parts, sum(len(a) for a in floats)))
+            ints += [np.asarray(a, dtype=np.int64).ravel() for a in int_parts]
+            floats += [np.asarray(a, dtype=np.float64).ravel() for a in float_parts]
+            widths.append((eye.seam_band_cols.shape[1], eye.seam_near.shape[1]))
+        self.ints = np.ascontiguousarray(np.concatenate(ints))
+        self.floats = np.ascontiguousarray(np.concatenate(floats))
+        self.int_bounds = np.array(int_bounds, dtype=np.int64)
+        self.float_bounds = np.array(float_bounds, dtype=np.int64)
+        self.widths = np.array(widths, dtype=np.int64).reshape(-1, 2)
+        # per eye: theta_pupil, theta_iris (fixed), then each frame's pupil edge, cos and
+        # sin of alpha and of beta, the upper and lower lids' closing angles
+        self.frame = np.zeros((len(self.eyes), 9))
+        for e, eye in enumerate(self.eyes):
+            self.frame[e, 0], self.frame[e, 1] = eye.theta_pupil, eye.theta_iris
+
+    def apply(self, positions: np.ndarray, inputs: Sequence[tuple]) -> None:
+        """Each eye's Eye.apply(positions, target, yaw, pitch, pupil, upper, lower), for
+        `inputs` (target, yaw, pitch, pupil, upper, lower) one per eye, in one compiled
+        call (positions: float64, C order, in place)."""
+        frame = self.frame
+        for e, (eye, (target, yaw, pitch, pupil, upper, lower)) in enumerate(zip(self.eyes, inputs)):
+            alpha, beta = eye_aim(eye.center, target, yaw, pitch)
+            up, low = eye.lid_angles(upper, lower, beta)
+            row = frame[e]
+            row[2] = eye.pupil_angle(pupil)
+            row[3], row[4], row[5], row[6] = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
+            row[7], row[8] = up, low
+        compiled.eyes_into(positions, self.ints, self.int_bounds, self.floats, self.float_bounds, self.widths,
+                           frame, _X_AXIS)
+
+
+def _bounds(parts: Sequence[np.ndarray], start: int) -> list[int]:
+    """Where each of `parts`, flattened and laid end to end from `start`, begins, and the end."""
+    bounds = [start]
+    for part in parts:
+        bounds.append(bounds[-1] + int(np.asarray(part).size))
+    return bounds
+
+
 def _k_nearest(points: np.ndarray, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     """(distances, indices into `points`), each (len(queries), k), nearest first, by a
     k-d tree, so a dense head's eye costs about what its region holds, not its square."""
