@@ -417,7 +417,7 @@ class Engine:
                     pos[idx] += offset
 
     def _soft_tissue(self, pos: np.ndarray, level: np.ndarray, level_bytes: bytes | None = None,
-                     whole: np.ndarray | None = None) -> np.ndarray:
+                     whole: np.ndarray | None = None, either: np.ndarray | None = None) -> np.ndarray:
         """Muscles, surface drives, compression and bulges, then the jaw, of `level` into
         pos; returns the compression (a new array).
 
@@ -426,8 +426,8 @@ class Engine:
         equal the last frame's, its result is kept, and the same intensities again copy it
         back, the same numbers bit for bit (frames whose intensities change keep nothing,
         so they pay no copy). The eyes and pose, which also follow the gaze and pupil,
-        always run. `level_bytes` and `whole` are level.tobytes() and the whole head's
-        drives, where the caller has them.
+        always run. `level_bytes`, `whole` and `either` are level.tobytes(), the whole
+        head's drives and the stronger side's intensities, where the caller has them.
         """
         held = self._held
         key = (level.tobytes() if level_bytes is None else level_bytes, float(self.head.elasticity),
@@ -450,7 +450,8 @@ class Engine:
         # piling up beside them; before the jaw and the pose, which turn parts of the head
         # rigidly, and the lids, which follow the skin over them.
         compression = self._compression.apply(pos)
-        either = np.maximum(level[0], level[1])   # drives of the whole head follow the stronger side
+        if either is None:   # drives of the whole head follow the stronger side
+            either = np.maximum(level[0], level[1])
         if whole is None:
             whole = self._whole @ either
         self.jaw.apply(pos, float(whole[0]), float(self._thrust @ either),
@@ -492,10 +493,12 @@ class Engine:
             return Frame(last[1].copy(), last[2].copy(), last[3].copy())
 
         pos = self._work
-        whole = self._whole @ np.maximum(level[0], level[1])   # the whole head follows the stronger side
-        compression = self._soft_tissue(pos, level, level_bytes, whole)
+        either = np.maximum(level[0], level[1])   # the whole head follows the stronger side
+        whole = self._whole @ either
+        compression = self._soft_tissue(pos, level, level_bytes, whole, either)
 
-        eye_inputs = self._eye_inputs(level, whole, targets)
+        posed = np.count_nonzero(whole[2:8]) > 0
+        eye_inputs = self._eye_inputs(level, whole, targets, posed)
         if self._eye_pair is not None:     # both eyes in one compiled call
             self._eye_pair.apply(pos, [(target, yaw, pitch, (eye.rest_pupil if pupil is None else pupil) + dilation,
                                         upper, lower)
@@ -508,7 +511,6 @@ class Engine:
                           upper=upper, lower=lower)
 
         rotation, shift = whole[2:5], whole[5:8]
-        posed = bool(whole[2:8].any())
         pose = None
         if posed and compiled.AVAILABLE:    # posed as the positions are stored, in one pass (pos stays unposed)
             pose = self.pose.compiled_arguments(rotation, shift)
@@ -522,25 +524,26 @@ class Engine:
 
 
     def _eye_inputs(self, level: np.ndarray, whole: np.ndarray,
-                    targets: tuple[Sequence[float] | None, Sequence[float] | None]) -> list[tuple]:
+                    targets: tuple[Sequence[float] | None, Sequence[float] | None],
+                    posed: bool | None = None) -> list[tuple]:
         """Each eye's (target, [upper, lower, yaw, pitch, pupil]) from the action units, left
         eye first: the target turned back into the unposed head (the eyes are aimed before
         the head pose is applied; one shared target is turned once), the yaw with the eyes'
         outward turn added (away from the nose on each side)."""
         outward = float(whole[1])
         rotation, shift = whole[2:5], whole[5:8]
-        posed = bool(whole[2:8].any())
+        if posed is None:
+            posed = np.count_nonzero(whole[2:8]) > 0
         per_side = (self._per_side @ level.T).T.tolist()
-        in_head: dict[tuple[float, float, float], np.ndarray] = {}
-        inputs = []
-        for s, target in enumerate(targets):
-            if target is not None and posed:
-                if target not in in_head:
-                    in_head[target] = self.pose.to_head(np.asarray(target, dtype=np.float64), rotation, shift)
-                target = in_head[target]
-            per_side[s][2] += outward if s == 0 else -outward
-            inputs.append((target, per_side[s]))
-        return inputs
+        per_side[0][2] += outward
+        per_side[1][2] -= outward
+        left, right = targets
+        if posed:     # one shared target is turned once
+            shared = left is right or left == right
+            left = None if left is None else self.pose.to_head(np.asarray(left, dtype=np.float64), rotation, shift)
+            right = left if shared else (None if right is None else
+                                         self.pose.to_head(np.asarray(right, dtype=np.float64), rotation, shift))
+        return [(left, per_side[0]), (right, per_side[1])]
 
     def eye_angles(self, intensities: Mapping[str, float], gaze: Gaze = None) -> np.ndarray:
         """(2, 2) each eye's (yaw, pitch) in radians, left eye first, as `evaluate` turns it:

@@ -429,21 +429,36 @@ class EyePair:
         # per eye: theta_pupil, theta_iris (fixed), then each frame's pupil edge, cos and
         # sin of alpha and of beta, the upper and lower lids' closing angles
         self.frame = np.zeros((len(self.eyes), 9))
-        for e, eye in enumerate(self.eyes):
-            self.frame[e, 0], self.frame[e, 1] = eye.theta_pupil, eye.theta_iris
+        self._values: list[list[float]] = [[] for _ in self.eyes]
+        self._centers = [tuple(float(c) for c in eye.center) for eye in self.eyes]
+        self._settings = eye_settings()
+
+    def _aim(self, e: int, target: Sequence[float] | None, yaw: float, pitch: float) -> tuple[float, float]:
+        """eye_aim(eye.center, target, yaw, pitch) of eye e, step for step (the same numbers)."""
+        settings = self._settings
+        alpha = beta = 0.0
+        if target is not None:      # gaze_angles
+            cx, cy, cz = self._centers[e]
+            dx = float(target[0]) - cx
+            dy = float(target[1]) - cy
+            dz = max(float(target[2]) - cz, settings.min_depth)
+            alpha = min(max(math.atan2(dx, dz), -settings.max_yaw), settings.max_yaw)
+            beta = min(max(math.atan2(dy, math.hypot(dx, dz)), -settings.max_pitch), settings.max_pitch)
+        return (min(max(alpha + yaw, -settings.max_yaw), settings.max_yaw),
+                min(max(beta + pitch, -settings.max_pitch), settings.max_pitch))
 
     def apply(self, positions: np.ndarray, inputs: Sequence[tuple]) -> None:
         """Each eye's Eye.apply(positions, target, yaw, pitch, pupil, upper, lower), for
         `inputs` (target, yaw, pitch, pupil, upper, lower) one per eye, in one compiled
         call (positions: float64, C order, in place)."""
-        frame = self.frame
+        values = self._values
         for e, (eye, (target, yaw, pitch, pupil, upper, lower)) in enumerate(zip(self.eyes, inputs)):
-            alpha, beta = eye_aim(eye.center, target, yaw, pitch)
+            alpha, beta = self._aim(e, target, yaw, pitch)
             up, low = eye.lid_angles(upper, lower, beta)
-            row = frame[e]
-            row[2] = eye.pupil_angle(pupil)
-            row[3], row[4], row[5], row[6] = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
-            row[7], row[8] = up, low
+            values[e] = [eye.theta_pupil, eye.theta_iris, eye.pupil_angle(pupil), math.cos(alpha), math.sin(alpha),
+                         math.cos(beta), math.sin(beta), up, low]
+        frame = self.frame
+        frame[:] = values
         compiled.eyes_into(positions, self.ints, self.int_bounds, self.floats, self.float_bounds, self.widths,
                            frame, _X_AXIS)
 
