@@ -190,3 +190,29 @@ def test_the_jaws_turns_made_four_at_a_time_are_those_of_cos_sin_vertex_by_verte
         slow[j] += sideways * jaw._sideways[i]
     assert np.abs(fast - engine._rest).max() > 0.01
     assert np.array_equal(fast, slow)
+
+
+def test_both_eyes_in_one_compiled_call_make_the_frames_of_each_eye_on_its_own():
+    """EyePair (both eyes, their arrays laid end to end) against Eye.apply eye by eye, bit
+    for bit, over changing frames with the eyes' action units, gazes, pupils and a head
+    turn (which turns the gaze targets into the head)."""
+    paired = Engine(load_head())
+    each = Engine(load_head())
+    each._eye_pair = None              # Eye.apply, one compiled call per eye
+    assert paired._eye_pair is not None
+    sequence = [{"AU61": 0.6, "AU45": 0.3}, {"AU64": 0.8, "AU5": 0.5, "AU51": 0.6},
+                {"AU63": 0.4, "AU43": 1.0, "AU53": 0.5, "AU12": 0.7}, {"AU62": 1.0, "AU55": 0.4, "AU26": 0.3},
+                {code: 0.6 for code in paired.codes if code != "AU0"}]
+    gazes = [None, (0.1, 0.05, 1.5), {"l": (0.3, -0.1, 0.8), "r": (-0.2, 0.2, 2.0)}, {"r": (0.0, 0.4, 0.5)}]
+    compared = 0
+    for values in sequence:
+        for gaze in gazes:
+            for pupil in (None, 0.1, 0.9):
+                frame = paired.evaluate(values, gaze=gaze, pupil=pupil)
+                expected = each.evaluate(values, gaze=gaze, pupil=pupil)
+                assert np.array_equal(frame.positions, expected.positions)
+                assert np.array_equal(frame.normals, expected.normals)
+                compared += 1
+    assert compared == 60
+    assert not np.array_equal(paired.evaluate({"AU61": 0.6}, gaze=(0.3, 0.0, 1.0)).positions,
+                              paired.evaluate({"AU61": 0.6}, gaze=(-0.3, 0.0, 1.0)).positions)
