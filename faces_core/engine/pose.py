@@ -102,7 +102,8 @@ class HeadPose:
         self._kind[self.fixed] = 0
         self._kind[self.bending] = 2
         self._weight = np.ascontiguousarray(w)
-        self._last_rotation: tuple[bytes, np.ndarray] = (b"", np.eye(3))   # a frame asks up to three times
+        # (rotation vector as bytes, its matrix, the matrix times the pivot): a frame asks up to three times
+        self._last_rotation: tuple[bytes, np.ndarray, np.ndarray] = (b"", np.eye(3), self.pivot.copy())
 
     @staticmethod
     def rotation(rotation_vector: np.ndarray) -> np.ndarray:
@@ -115,10 +116,15 @@ class HeadPose:
     def _rotation(self, rotation_vector: np.ndarray) -> np.ndarray:
         """rotation(), remembered for the last rotation vector (both eyes' targets and the
         pose of one frame use the same one)."""
+        return self._turned(rotation_vector)[1]
+
+    def _turned(self, rotation_vector: np.ndarray) -> tuple[bytes, np.ndarray, np.ndarray]:
+        """(key, rotation(), rotation() @ pivot), remembered for the last rotation vector."""
         key = np.asarray(rotation_vector, dtype=np.float64).tobytes()
         if self._last_rotation[0] != key:
-            self._last_rotation = (key, self.rotation(rotation_vector))
-        return self._last_rotation[1]
+            r = self.rotation(rotation_vector)
+            self._last_rotation = (key, r, r @ self.pivot)
+        return self._last_rotation
 
     def to_head(self, point: np.ndarray, rotation_vector: np.ndarray, shift: np.ndarray) -> np.ndarray:
         """A world point expressed in the posed head's rest frame (for gaze targets)."""
@@ -131,10 +137,10 @@ class HeadPose:
         rotation_vector = np.asarray(rotation_vector, dtype=np.float64)
         shift = np.asarray(shift, dtype=np.float64)
         angle = math.sqrt(float(rotation_vector @ rotation_vector))   # its norm, as np.linalg.norm makes it
-        if angle < 1e-12 and not shift.any():
+        if angle < 1e-12 and not np.count_nonzero(shift):
             return None
-        r = self._rotation(rotation_vector)
-        offset = self.pivot - r @ self.pivot + shift
+        _, r, turned_pivot = self._turned(rotation_vector)
+        offset = self.pivot - turned_pivot + shift
         axis = rotation_vector / angle if angle >= 1e-12 else np.zeros(3)
         return (self._kind, self._weight, np.ascontiguousarray(r), offset, self.pivot,
                 np.ascontiguousarray(axis, dtype=np.float64), angle if angle >= 1e-12 else 0.0,

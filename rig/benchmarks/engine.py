@@ -200,7 +200,11 @@ def frame_parts_ms(engine, min_time: float) -> dict[str, float]:
     parts["jaw_ms"] = timed(lambda: engine.jaw.apply(work, float(whole[0])))
     per_side = (engine._per_side @ level.T).T.tolist()
 
-    def eyes() -> None:
+    def eyes() -> None:     # as the engine runs them: both in one compiled call where it can
+        if engine._eye_pair is not None:
+            engine._eye_pair.apply(work, [(gaze, yaw, pitch, pupil + dilation, upper, lower)
+                                          for upper, lower, yaw, pitch, dilation in per_side])
+            return
         for s, eye in enumerate(engine.eyes):
             upper, lower, yaw, pitch, dilation = per_side[s]
             eye.apply(work, gaze, yaw=yaw, pitch=pitch, pupil=pupil + dilation, upper=upper, lower=lower)
