@@ -133,6 +133,7 @@ def test_a_photograph_that_is_not_there_or_not_an_image_is_refused(studio_and_fo
         act(studio, action="photo_show", name="notes.png")
     with pytest.raises(UserError, match="not a photograph"):
         act(studio, action="photo_show", name="take.scr")
+    act(studio, action="photo_show", name="photos/front.png")   # laid here: any test order
     with pytest.raises(UserError, match="outside the photograph"):
         act(studio, action="photo_align", name="photos/front.png", points=[[10, 10], [900, 10]])
 
