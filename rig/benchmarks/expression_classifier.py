@@ -16,7 +16,6 @@ import http.server
 import io
 import json
 import os
-import shutil
 import sys
 import tempfile
 import threading
@@ -145,15 +144,9 @@ class ExpressionClassifier:
             raise
 
     def _launch(self):
-        from rig.benchmarks.studio import CHROMIUM_ARGS
+        from rig.benchmarks.studio import CHROMIUM_ARGS, chromium_and_playwright
 
-        chromium = shutil.which("chromium")
-        if chromium is None:
-            raise UserError("the expression classifier needs Debian's chromium (make setup installs it)")
-        try:
-            from playwright.sync_api import sync_playwright
-        except ImportError:
-            raise UserError("the expression classifier needs Playwright for Python (pip install playwright)") from None
+        chromium, sync_playwright = chromium_and_playwright("the expression classifier")
         manager = sync_playwright().start()
         self._own.append(manager.stop)
         profile = tempfile.TemporaryDirectory(prefix="faces-expression-classifier-")

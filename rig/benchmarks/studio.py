@@ -21,6 +21,7 @@ import argparse
 import os
 import shutil
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 from faces_base.errors import UserError
@@ -29,6 +30,19 @@ CHROMIUM_ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swi
                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
                  "--no-first-run"]
 TARGET_P95_MS = 50.0
+
+
+def chromium_and_playwright(needs: str) -> tuple[str, Callable]:
+    """Debian's chromium and Playwright's sync_playwright, or a UserError naming what
+    `needs` them (the benchmarks that drive a page in the browser)."""
+    chromium = shutil.which("chromium")
+    if chromium is None:
+        raise UserError(f"{needs} needs Debian's chromium (make setup installs it)")
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        raise UserError(f"{needs} needs Playwright for Python (pip install playwright)") from None
+    return chromium, sync_playwright
 
 
 def register(parser: argparse.ArgumentParser) -> None:
@@ -119,13 +133,7 @@ def run(args: argparse.Namespace) -> dict:
     from rig.studio.state import Studio
     from rig.studio.workspace import Workspace
 
-    chromium = shutil.which("chromium")
-    if chromium is None:
-        raise UserError("faces bench studio needs Debian's chromium (make setup installs it)")
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        raise UserError("faces bench studio needs Playwright for Python (pip install playwright)") from None
+    chromium, sync_playwright = chromium_and_playwright("faces bench studio")
     if args.moves < 1:
         raise UserError(f"--moves must be >= 1, got {args.moves}")
     with tempfile.TemporaryDirectory(prefix="faces-studio-bench-") as folder:
