@@ -93,3 +93,12 @@ class Head:
         if self.vertex_material is None:
             return np.full(self.vertex_count, name == "skin")
         return self.vertex_material == self.material_names.index(name)
+
+    def materials_mask(self, names: tuple[str, ...] | list[str]) -> np.ndarray:
+        """Boolean mask of the vertices made of any of the materials `names` that this head
+        has (a part a head lacks, such as teeth or a pupil, adds nothing)."""
+        mask = np.zeros(self.vertex_count, dtype=bool)
+        for name in names:
+            if name in self.material_names:
+                mask |= self.material_mask(name)
+        return mask

@@ -91,11 +91,7 @@ def bake_occlusion(positions: np.ndarray, triangles: np.ndarray, reach: float = 
 
 def mouth_parts(head: Head) -> np.ndarray:
     """(N,) bool: the teeth and tongue, which are baked against each other only."""
-    mask = np.zeros(head.vertex_count, dtype=bool)
-    for name in MOUTH_PARTS:
-        if name in head.material_names:
-            mask |= head.material_mask(name)
-    return mask
+    return head.materials_mask(MOUTH_PARTS)
 
 
 def mouth_light(head: Head) -> np.ndarray:

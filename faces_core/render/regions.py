@@ -82,11 +82,7 @@ def _smoothstep(a: float, b: float, x: np.ndarray) -> np.ndarray:
 
 def eye_vertices(head: Head) -> np.ndarray:
     """(N,) bool: the eyeballs' vertices (sclera, iris, pupil)."""
-    mask = np.zeros(head.vertex_count, dtype=bool)
-    for name in EYE_MATERIALS:
-        if name in head.material_names:
-            mask |= head.material_mask(name)
-    return mask
+    return head.materials_mask(EYE_MATERIALS)
 
 
 def lid_margins(head: Head, reach: float = 0.012) -> tuple[np.ndarray, np.ndarray]:

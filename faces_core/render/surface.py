@@ -44,11 +44,7 @@ def blush_weights(head: Head, radius: float) -> np.ndarray:
 
 def cornea_vertices(head: Head) -> np.ndarray:
     """(N,) bool: the vertices under the cornea (pupil and iris), the only shiny ones."""
-    mask = np.zeros(head.vertex_count, dtype=bool)
-    for name in CORNEA_MATERIALS:
-        if name in head.material_names:
-            mask |= head.material_mask(name)
-    return mask
+    return head.materials_mask(CORNEA_MATERIALS)
 
 
 def surface_flags(head: Head, palette: Palette) -> np.ndarray:
