@@ -1,6 +1,8 @@
 """Where a page's time goes in Chromium: a DevTools trace of some moves summarised per
 move (the page's main thread by step, its compositor, raster, the GPU process's WebGL
-commands and its compositing of the window), and the CPU each Chromium process spent.
+commands and its compositing of the window: frames drawn, their render passes, quads and
+damage), the page's composited layers (DevTools' LayerTree) and the CPU each Chromium
+process spent.
 
 With software GL (SwiftShader) the GPU process's rendering runs on SwiftShader's own worker
 threads, which the trace does not see: the GPU main thread only waits for them (the WebGL
@@ -108,7 +110,8 @@ def summary(events: list[dict], moves: int) -> dict:
     """Per move (ms): the page's main thread by step (the rest is script and the
     message handling), the page's compositor thread and raster workers, the GPU process's
     main thread (WebGL commands, the window's composite and swap, raster) and its viz
-    compositor thread; and how many frames the window composited per move."""
+    compositor thread; how many frames the window composited per move, and what they drew
+    (`compositing`)."""
     spans, names = _spans(events)
     per_move = 1.0 / (1000.0 * moves)
     out: dict = {"page_main": {}, "page_compositor": 0.0, "page_raster_workers": 0.0, "gpu_main": {},
@@ -142,7 +145,89 @@ def summary(events: list[dict], moves: int) -> dict:
                 1 for s in thread_spans if s[2] == "SkiaOutputSurfaceImplOnGpu::SwapBuffers") / moves
         elif name == "VizCompositorThread":
             out["viz_compositor"] += busy * per_move
+    out["compositing"] = compositing(events, moves)
     return out
+
+
+def _area(rect: str) -> int:
+    """The pixels of a trace's rectangle text, "x,y wxh"."""
+    found = re.fullmatch(r"\s*-?\d+,-?\d+ (\d+)x(\d+)\s*", rect or "")
+    return int(found.group(1)) * int(found.group(2)) if found else 0
+
+
+def compositing(events: list[dict], moves: int) -> dict:
+    """What the window's compositor (viz) drew: frames per move, render passes and quads
+    per frame (its `DirectRenderer` events), the p50 and largest damage (pixels changed)
+    of a frame, and the ms per move viz spent recording them (its thread) and the GPU
+    process's main thread spent drawing and swapping them (waiting for SwiftShader). A
+    frame is drawn whole whatever its damage where the window cannot swap part of itself
+    (headless SwiftShader reads the whole window back each frame)."""
+    frames = [e for e in events if e.get("name") == "DirectRenderer::DrawFrame" and e.get("ph") == "X"]
+    passes = [e for e in events if e.get("name") == "DirectRenderer::DrawRenderPass" and e.get("ph") == "X"]
+    damage = sorted(_area(e.get("args", {}).get("root_damage_rect", "")) for e in events
+                    if e.get("name") == "DirectRenderer::DrawFrame ProcessForOverlays")
+    swaps = [e for e in events if e.get("name") == "SkiaOutputSurfaceImplOnGpu::SwapBuffers" and e.get("ph") == "X"]
+    count = len(frames)
+    return {"frames_per_move": count / moves,
+            "render_passes_per_frame": len(passes) / count if count else 0.0,
+            "quads_per_frame": sum(e.get("args", {}).get("NumberOfQuads", 0) for e in passes) / count if count else 0.0,
+            "damage_px_p50": damage[len(damage) // 2] if damage else 0,
+            "damage_px_max": damage[-1] if damage else 0,
+            "viz_draw_ms": sum(e["dur"] for e in frames) / 1000.0 / moves,
+            "gpu_draw_and_swap_ms": sum(e["dur"] for e in swaps) / 1000.0 / moves}
+
+
+def _node_name(cdp, backend_node_id: int | None) -> str:
+    """An element as a selector would name it (tag#id.class), or "" for none."""
+    if backend_node_id is None:
+        return ""
+    try:
+        node = cdp.send("DOM.describeNode", {"backendNodeId": backend_node_id})["node"]
+    except Exception:  # noqa: BLE001 - the node went away: unnamed
+        return ""
+    attributes = dict(zip(node.get("attributes", [])[::2], node.get("attributes", [])[1::2]))
+    name = node.get("localName") or node.get("nodeName", "").lower()
+    if attributes.get("id"):
+        name += f"#{attributes['id']}"
+    if attributes.get("class"):
+        name += "".join(f".{c}" for c in attributes["class"].split())
+    return name
+
+
+class Layers:
+    """The page's composited layers, from DevTools' LayerTree domain: `start` before some
+    moves, `stop` after them gives each layer that draws content (the element it is for,
+    its size, why it is composited) and how often it was repainted per move."""
+
+    def __init__(self, cdp):
+        self.cdp = cdp
+        self.last: list[dict] = []
+        cdp.on("LayerTree.layerTreeDidChange", lambda event: self.last.__setitem__(slice(None), event.get("layers") or []))
+        cdp.send("LayerTree.enable")
+        self.before: dict[str, int] = {}
+
+    def _settle(self, page) -> list[dict]:
+        page.wait_for_timeout(300)            # (the sync API delivers the events while it waits)
+        return list(self.last)
+
+    def start(self, page) -> None:
+        self.before = {layer["layerId"]: layer.get("paintCount", 0) for layer in self._settle(page)}
+
+    def stop(self, page, moves: int) -> list[dict]:
+        out = []
+        for layer in self._settle(page):
+            if not layer.get("drawsContent"):
+                continue
+            try:
+                reasons = self.cdp.send("LayerTree.compositingReasons", {"layerId": layer["layerId"]})
+            except Exception:  # noqa: BLE001 - the layer went away
+                reasons = {}
+            out.append({"element": _node_name(self.cdp, layer.get("backendNodeId")),
+                        "width": layer.get("width", 0), "height": layer.get("height", 0),
+                        "reasons": reasons.get("compositingReasonIds", []),
+                        "repaints_per_move": (layer.get("paintCount", 0) - self.before.get(layer["layerId"], 0)) / moves})
+        self.cdp.send("LayerTree.disable")
+        return out
 
 
 def _processes(marker: str) -> dict[int, str]:

@@ -14,6 +14,15 @@ follows, is not in it. Beside it, the baseline: what the server spends on one su
 (engine + frame message) alone. The p50 of when each step was reached after the input: the
 reply (ok) and values heard, the frame arrived, the draw started and was issued; and what
 each moved frame drew (its size, pixels with samples, draw calls).
+
+With `--trace`: where each move's time went (chromium_trace.summary), what the window's
+compositor drew per move (frames, render passes, quads, damage; the GPU process's time
+drawing and swapping them) and the page's composited layers (each element that has one, its
+size, why, how often it was repainted per move, over 10 more moves).
+
+`--window WxH` and `--chromium-flag FLAG` change the browser's window and flags, to bound
+what the page's compositing costs (a smaller window, `--disable-gpu-compositing`): the
+figures are then not the benchmark's own (1280x900, the flags above), and say so.
 """
 from __future__ import annotations
 
@@ -30,6 +39,17 @@ CHROMIUM_ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swi
                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
                  "--no-first-run"]
 TARGET_P95_MS = 50.0
+WINDOW = (1280, 900)
+
+
+def window_size(text: str) -> tuple[int, int]:
+    """`--window WxH`: a window of at least 320x240."""
+    import re
+
+    found = re.fullmatch(r"(\d+)x(\d+)", text.strip())
+    if not found or int(found.group(1)) < 320 or int(found.group(2)) < 240:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT of at least 320x240, like 1280x900, got {text!r}")
+    return int(found.group(1)), int(found.group(2))
 
 
 def chromium_and_playwright(needs: str) -> tuple[str, Callable]:
@@ -47,7 +67,8 @@ def chromium_and_playwright(needs: str) -> tuple[str, Callable]:
 
 def register(parser: argparse.ArgumentParser) -> None:
     parser.epilog = ('examples:\n  faces bench studio\n  faces bench studio --moves 50 --json\n'
-                     '  faces bench studio --load 2 --trace --json')
+                     '  faces bench studio --load 2 --trace --json\n'
+                     '  faces bench studio --window 640x560 --chromium-flag=--disable-gpu-compositing')
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.add_argument("--moves", type=int, default=200, help="slider moves timed (default 200)")
     parser.add_argument("--drag-seconds", type=float, default=2.0,
@@ -56,6 +77,10 @@ def register(parser: argparse.ArgumentParser) -> None:
                         help="keep N more cores busy (N processes spinning) while the moves are timed")
     parser.add_argument("--trace", action="store_true",
                         help="trace the timed moves (Chrome's DevTools trace) and say where each move's time went")
+    parser.add_argument("--window", type=window_size, default=WINDOW, metavar="WxH",
+                        help="the browser's window (default 1280x900; another size is a diagnostic, not the benchmark)")
+    parser.add_argument("--chromium-flag", action="append", default=[], metavar="FLAG",
+                        help="one more chromium flag, like --chromium-flag=--disable-gpu-compositing (a diagnostic)")
     parser.add_argument("--pages", type=int, default=0,
                         help="soak: this many pages moving sliders over WebSockets (no browser)")
     parser.add_argument("--seconds", type=float, default=120.0, help="soak: how long (default 120)")
@@ -90,6 +115,8 @@ class BusyCores:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+
+LAYER_MOVES = 10     # --trace: the moves over which the layers' repaints are counted
 
 #: Chromium's own counters (DevTools Performance.getMetrics), per move
 PAGE_METRICS = ("RecalcStyleCount", "RecalcStyleDuration", "LayoutCount", "LayoutDuration", "ScriptDuration",
@@ -155,7 +182,8 @@ def run(args: argparse.Namespace) -> dict:
             with sync_playwright() as playwright:
                 context = playwright.chromium.launch_persistent_context(
                     str(Path(folder) / "chromium"), executable_path=chromium, headless=True,
-                    args=CHROMIUM_ARGS, viewport={"width": 1280, "height": 900})
+                    args=CHROMIUM_ARGS + list(args.chromium_flag),
+                    viewport={"width": args.window[0], "height": args.window[1]})
                 try:
                     page = context.new_page()
                     page.goto(server.url)
@@ -173,6 +201,12 @@ def run(args: argparse.Namespace) -> dict:
                         load_average = os.getloadavg()[0]
                         arrivals = page.evaluate("studio.arrivals")
                         phases = page.evaluate("studio.phases")
+                        layers = None
+                        if args.trace:                 # on moves of their own: LayerTree adds work
+                            watch = chromium_trace.Layers(cdp)
+                            watch.start(page)
+                            page.evaluate(f"studio.measureSlider('AU12', {LAYER_MOVES})")
+                            layers = watch.stop(page, LAYER_MOVES)
                         fps = page.evaluate(f"studio.dragFps('AU12', {float(args.drag_seconds)})")
                     renderer = page.evaluate("studio.viewport.gl.getParameter(studio.viewport.gl.RENDERER)")
                 finally:
@@ -180,6 +214,9 @@ def run(args: argparse.Namespace) -> dict:
         finally:
             server.close()
     p50, p95 = _percentile(latencies, 0.5), _percentile(latencies, 0.95)
+    diagnostic = ("" if tuple(args.window) == WINDOW and not args.chromium_flag else
+                  f"; a diagnostic, not the benchmark: window {args.window[0]}x{args.window[1]}"
+                  + (f", flags {' '.join(args.chromium_flag)}" if args.chromium_flag else ""))
     arrive = _percentile(arrivals, 0.5)
     parts = breakdown(phases)
     drawn = moved_frames(phases)
@@ -188,7 +225,7 @@ def run(args: argparse.Namespace) -> dict:
                      f"({drawn['width']}x{drawn['height']} px, {drawn['draw_calls']} draw calls"
                      f"{', refined' if drawn['refined'] else ''}) and finished by the GPU (a pixel read back), "
                      f"compositing onto the screen not included; {len(latencies)} moves with {args.load} "
-                     f"spinning processes, 1-minute load average {load_average:.1f}"),
+                     f"spinning processes, 1-minute load average {load_average:.1f}{diagnostic}"),
         "moves": len(latencies),
         "latency_ms": {"p50": p50, "p95": p95, "max": max(latencies),
                        "p50_frame_arrived": arrive, "p50_drawing": p50 - arrive,
@@ -201,8 +238,11 @@ def run(args: argparse.Namespace) -> dict:
                           for name in PAGE_METRICS if name in before and name in after},
         "cpu_ms_per_move": chromium_trace.cpu_per_move(cpu_before, cpu_after, len(latencies)),
         **({"trace_per_move_ms": chromium_trace.summary(events, len(latencies))} if events is not None else {}),
+        **({"composited_layers": layers} if layers is not None else {}),
+        "window": list(args.window),
+        "chromium_flags": list(args.chromium_flag),
         "target_p95_ms": TARGET_P95_MS,
-        "p95_within_target": p95 <= TARGET_P95_MS,
+        "p95_within_target": p95 <= TARGET_P95_MS if not diagnostic else None,
         "load": args.load,
         "drag_fps": fps,
         "baseline": {"server_frame_ms": server_ms},

@@ -224,11 +224,11 @@ function buildBars(bars) {
     let dragging = false;
     input.addEventListener("input", () => {
       const v = parseFloat(input.value);
-      out.textContent = v.toFixed(3);
+      setText(out, v.toFixed(3));
       send({action: "construct", step: makeStep(v), drag: dragging});
       dragging = true;
     });
-    input.addEventListener("change", () => { dragging = false; input.value = rest; out.textContent = String(rest); });
+    input.addEventListener("change", () => { dragging = false; input.value = rest; setText(out, String(rest)); });
     return el("div", {class: "bar"}, el("label", {for: id}, label), input, out);
   };
   const lim = bars.limits;   // each bar's range (the server refuses a step outside it)
@@ -280,7 +280,14 @@ function buildBars(bars) {
 // ------------------------------------------------------------------ state from the server
 // Write to the page only what changed: rewriting even the same text repaints it, which on
 // a software-composited page costs as much as drawing the face.
-function setText(node, text) { if (node.textContent !== text) node.textContent = text; }
+// A text of one node has that node's data changed, not the node replaced: a new node would
+// have its style calculated again on every message (only its layout is needed).
+function setText(node, text) {
+  const only = node.firstChild;
+  if (only && only.nodeType === Node.TEXT_NODE && !only.nextSibling) {
+    if (only.data !== text) only.data = text;
+  } else if (node.textContent !== text) node.textContent = text;
+}
 function setValue(input, value) { if (input.value !== String(value)) input.value = value; }
 
 // A state message carries the fields that changed since the last one (the welcome: all).
