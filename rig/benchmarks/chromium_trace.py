@@ -202,12 +202,19 @@ class Layers:
     def __init__(self, cdp):
         self.cdp = cdp
         self.last: list[dict] = []
-        cdp.on("LayerTree.layerTreeDidChange", lambda event: self.last.__setitem__(slice(None), event.get("layers") or []))
-        cdp.send("LayerTree.enable")
         self.before: dict[str, int] = {}
+        cdp.on("LayerTree.layerTreeDidChange", self._changed)
+        cdp.send("LayerTree.enable")
 
-    def _settle(self, page) -> list[dict]:
+    def _changed(self, event: dict) -> None:
+        self.last = event.get("layers") or []
+
+    def _settle(self, page, timeout: float = 5.0) -> list[dict]:
+        """The layers once the page has been still a moment (and DevTools has sent them)."""
+        deadline = time.monotonic() + timeout
         page.wait_for_timeout(300)            # (the sync API delivers the events while it waits)
+        while not self.last and time.monotonic() < deadline:
+            page.wait_for_timeout(50)
         return list(self.last)
 
     def start(self, page) -> None:
@@ -216,7 +223,7 @@ class Layers:
     def stop(self, page, moves: int) -> list[dict]:
         out = []
         for layer in self._settle(page):
-            if not layer.get("drawsContent"):
+            if not layer.get("drawsContent") or not layer.get("width") or not layer.get("height"):
                 continue
             try:
                 reasons = self.cdp.send("LayerTree.compositingReasons", {"layerId": layer["layerId"]})
@@ -225,7 +232,8 @@ class Layers:
             out.append({"element": _node_name(self.cdp, layer.get("backendNodeId")),
                         "width": layer.get("width", 0), "height": layer.get("height", 0),
                         "reasons": reasons.get("compositingReasonIds", []),
-                        "repaints_per_move": (layer.get("paintCount", 0) - self.before.get(layer["layerId"], 0)) / moves})
+                        "repaints_per_move":
+                            (layer.get("paintCount", 0) - self.before.get(layer["layerId"], 0)) / moves})
         self.cdp.send("LayerTree.disable")
         return out
 

@@ -41,6 +41,8 @@ def test_moves_under_load_report_their_breakdown_and_the_pages_own_counts():
     if figures["cpu_ms_per_move"]:                 # (Linux: from /proc)
         assert figures["cpu_ms_per_move"]["gpu-process"] > 0 and figures["cpu_ms_per_move"]["renderer"] > 0
     assert "trace_per_move_ms" not in figures      # only with --trace
+    assert figures["window"] == [1280, 900] and "diagnostic" not in figures["measured"]
+    assert isinstance(figures["p95_within_target"], bool)
 
 
 def test_trace_says_where_a_moves_time_went():
@@ -55,6 +57,16 @@ def test_trace_says_where_a_moves_time_went():
     assert main["busy"] > 0 and main["gpu_wait"] > 0          # each move reads a pixel back
     assert trace["gpu_main"]["webgl"] > 0                       # the face's draws, in the GPU process
     assert trace["composited_frames_per_move"] >= 1             # every move reaches the screen
+    drawn = trace["compositing"]
+    assert drawn["frames_per_move"] >= 1 and drawn["quads_per_frame"] >= 3     # at least page, canvas, panels
+    assert drawn["render_passes_per_frame"] == 1       # nothing on the page needs a pass of its own
+    assert 0 < drawn["damage_px_p50"] <= drawn["damage_px_max"] <= 1280 * 900
+    layers = {layer["element"]: layer for layer in figures["composited_layers"]}
+    assert "Canvas" in layers["canvas#viewport"]["reasons"]
+    assert layers["section#panels"]["repaints_per_move"] > 0     # the slider's row, in the panel
+    # the page's background holds its colour alone: nothing a move changes repaints it
+    assert layers["#document"]["repaints_per_move"] == 0
+    assert {"header", "div#stage", "div.row"} <= set(layers)
 
 
 def test_busy_cores_spin_until_closed():
@@ -102,6 +114,39 @@ def test_trace_summary_counts_each_steps_own_time_per_move():
     assert got["page_compositor"] == 1.5 and got["viz_compositor"] == 0.5
     assert got["gpu_main"]["webgl"] == 2.0 and got["gpu_main"]["composite_swap"] == 2.5
     assert got["composited_frames_per_move"] == 0.5
+
+
+def test_compositing_counts_the_windows_frames_passes_quads_and_damage():
+    from rig.benchmarks import chromium_trace
+
+    def span(name, ts, dur, **args):
+        return {"ph": "X", "name": name, "pid": 2, "tid": 21, "ts": ts, "dur": dur, "args": args}
+
+    events = [span("DirectRenderer::DrawFrame", 0, 400),
+              span("DirectRenderer::DrawRenderPass", 10, 300, NumberOfQuads=9),
+              span("DirectRenderer::DrawFrame ProcessForOverlays", 5, 0, root_damage_rect="8,34 512x512"),
+              span("DirectRenderer::DrawFrame", 1000, 600),
+              span("DirectRenderer::DrawRenderPass", 1010, 100, NumberOfQuads=3),
+              span("DirectRenderer::DrawRenderPass", 1200, 100, NumberOfQuads=4),
+              span("DirectRenderer::DrawFrame ProcessForOverlays", 1005, 0, root_damage_rect="742,800 382x18"),
+              span("SkiaOutputSurfaceImplOnGpu::SwapBuffers", 500, 20_000)]
+    got = chromium_trace.compositing(events, moves=2)
+    assert got["frames_per_move"] == 1.0 and got["render_passes_per_frame"] == 1.5
+    assert got["quads_per_frame"] == 8.0
+    assert got["damage_px_max"] == 512 * 512 and got["damage_px_p50"] in (512 * 512, 382 * 18)
+    assert got["viz_draw_ms"] == 0.5 and got["gpu_draw_and_swap_ms"] == 10.0
+    assert chromium_trace.compositing([], moves=1)["quads_per_frame"] == 0.0
+
+
+def test_window_is_width_by_height_and_another_one_says_it_is_a_diagnostic():
+    parser = argparse.ArgumentParser()
+    studio.register(parser)
+    args = parser.parse_args(["--window", "640x560", "--chromium-flag=--disable-gpu-compositing"])
+    assert args.window == (640, 560) and args.chromium_flag == ["--disable-gpu-compositing"]
+    assert parser.parse_args([]).window == studio.WINDOW == (1280, 900)
+    for bad in ("640", "64x56", "wide"):
+        with pytest.raises(argparse.ArgumentTypeError, match="WIDTHxHEIGHT"):
+            studio.window_size(bad)
 
 
 def test_cpu_per_move_is_each_processes_difference_per_move():
