@@ -39,6 +39,7 @@ from faces_core.engine.kernels.muscle_pulls import (  # noqa: F401
     LANES, LINEAR, SHEET, SPHINCTER, THREADED_CANDIDATES, THREADED_STAGE, _pull, _pull_linear, _pull_sheet,
     _pull_sphincter, add_offsets, add_zone_offsets, levels_into, muscle_fractions_into, muscle_stage,
     muscle_stage_threaded, tensions_into)
+from faces_core.engine.kernels.muscle_frame import soft_tissue_into, stage_from_rest_into  # noqa: F401
 from faces_core.engine.kernels.turns import jaw_into, rotate_scaled_into, rotate_weighted_into  # noqa: F401
 from faces_core.engine.kernels.eyes import eye_into, eyes_into, hold_seam_into, place_eyeball_into  # noqa: F401
 from faces_core.engine.kernels.surface import (  # noqa: F401
@@ -259,19 +260,45 @@ class CompiledStage:
         widest = int(np.diff(self.starts).max(initial=0))
         self.lane_index = np.zeros(widest, dtype=np.int32)
         self.lanes = np.zeros((LANES, widest))
-        # (step, positions after the muscles before it) of a frame from rest; the fractions
-        # of the muscles before that step are in _kept_fracs (NaN after them,
-        # equal to nothing), the last frame's in _last_fracs (NaN before the first frame).
-        self._kept: tuple[int, np.ndarray] | None = None
+        # The kept positions after the steps before a frame's first change (of a frame from
+        # rest) and that step (-1: none), the fractions of the muscles before it in
+        # _kept_fracs (NaN after them, equal to nothing), the last frame's in _last_fracs
+        # (NaN before the first frame).
         members = len(self.order)
         self._fracs = np.zeros(members)
         self._last_fracs = np.full(members, np.nan)
         self._kept_fracs = np.full(members, np.nan)
+        self._kept_pos = np.zeros((0, 3))
+        self._kept_step = np.full(1, -1, dtype=np.int64)
         # the step of each member, and of "no member changed" (the last, which runs none)
         self._step_of = np.append(np.repeat(np.arange(len(self.steps) - 1), np.diff(self.steps)),
                                   len(self.steps) - 1).astype(np.int64)
+        # what the compiled calls read, made once (compiled.stage_from_rest_into, soft_tissue_into)
+        self.arrays = (self.kinds, self.starts, self.shared, self.idx, self.factor, self.origins, self.a, self.b,
+                       self.n, self.prm, self.steps, self.scratch, self.lane_index, self.lanes)
+        self.state: tuple = ()
         self.threads = 1
         self.use_threads(threads)
+
+    @property
+    def kept_step(self) -> int:
+        """The step a frame from rest whose earlier steps did not change starts at (0: none kept)."""
+        return max(int(self._kept_step[0]), 0)
+
+    def forget(self) -> None:
+        """Keep nothing from the frames before: the next frame from rest runs every step."""
+        self._kept_step[0] = -1
+        self._last_fracs[:] = np.nan
+        self._kept_fracs[:] = np.nan
+
+    def state_for(self, vertex_count: int) -> tuple:
+        """`state` with the kept positions sized for heads of `vertex_count` vertices."""
+        if self._kept_pos.shape[0] != vertex_count:
+            self._kept_pos = np.zeros((vertex_count, 3))
+            self._kept_step[0] = -1
+            self.state = (self.order, self.k, self.c, self._fracs, self._last_fracs, self._kept_fracs,
+                          self._kept_pos, self._kept_step, self._step_of)
+        return self.state
 
     def use_threads(self, threads: int) -> None:
         """Split large muscles over up to `threads` threads (the same frame, bit for bit).
@@ -291,29 +318,14 @@ class CompiledStage:
         steps are the same starts there, the same numbers bit for bit. A frame in which
         every muscle changes keeps nothing.
         """
-        fracs = self._fracs
-        first_last, first_kept = muscle_fractions_into(tensions, self.order, self.k, self.c, float(elasticity),
-                                                       self._last_fracs, self._kept_fracs, fracs)
-        last_step = len(self.steps) - 1
-        if not from_rest:
-            self._run(pos, fracs, 0, last_step)
+        if from_rest:
+            stage_from_rest_into(pos, pos, False, tensions, float(elasticity), self.state_for(pos.shape[0]),
+                                 self.arrays, self.threads)
             return
-        start = 0
-        kept = self._kept
-        if kept is not None and first_kept >= self.steps[kept[0]]:
-            np.copyto(pos, kept[1])
-            start = kept[0]
-        self._fracs, self._last_fracs = self._last_fracs, fracs
-        first = int(self._step_of[first_last])
-        if start < first:            # run to the first change, keep the positions there, run the rest
-            self._run(pos, fracs, start, first)
-            buffer = kept[1] if kept is not None else np.empty_like(pos)
-            np.copyto(buffer, pos)
-            self._kept_fracs[:] = np.nan
-            self._kept_fracs[:self.steps[first]] = fracs[:self.steps[first]]
-            self._kept = (first, buffer)
-            start = first
-        self._run(pos, fracs, start, last_step)
+        fracs = self._fracs
+        muscle_fractions_into(tensions, self.order, self.k, self.c, float(elasticity), self._last_fracs,
+                              self._kept_fracs, fracs)
+        self._run(pos, fracs, 0, len(self.steps) - 1)
 
     def _run(self, pos: np.ndarray, fracs: np.ndarray, first: int, last: int) -> None:
         """Steps first..last-1 (the members self.steps[first]:self.steps[last]), in place."""

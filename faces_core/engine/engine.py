@@ -137,6 +137,8 @@ class Engine:
         self._zone_idx = np.concatenate([np.zeros(0, np.int64)] + [z.indices for z in self._zones]).astype(np.int64)
         self._zone_offsets = np.ascontiguousarray(
             np.concatenate([np.zeros((0, 3))] + [z.offsets for z in self._zones]), dtype=np.float64)
+        self._zone_arrays = (self._zone_starts, self._zone_idx, self._zone_offsets, self._zone_side, self._zone_action)
+        self._tension = np.zeros(self._gain.shape[1])    # a frame's muscle tensions (compiled.soft_tissue_into)
         # The skin's compression is measured where the muscles and surface drives reach.
         reached = [m.indices for step in self._steps for m in step] + [z.indices for z in self._zones]
         self._compression = SurfaceCompression(head, movable=np.concatenate(reached) if reached else None)
@@ -436,12 +438,21 @@ class Engine:
         if held is not None and held[0] == key:
             np.copyto(pos, held[1])
             return held[2].copy()
-        np.copyto(pos, self._rest)
-        self._contract_muscles(pos, self.tensions(level), from_rest=True)
-        if compiled.AVAILABLE:
+        segments = self._segments
+        if compiled.AVAILABLE and len(segments) == 1 and isinstance(segments[0], CompiledStage):
+            # the tensions, muscles (from the rest shape or the steps kept) and surface drives in one call
+            stage = segments[0]
+            compiled.soft_tissue_into(pos, self._rest, np.ascontiguousarray(level), self._gain, self._cap,
+                                      self._tension, float(self.head.elasticity), stage.state_for(len(pos)),
+                                      stage.arrays, stage.threads, self._zone_arrays)
+        elif compiled.AVAILABLE:
+            np.copyto(pos, self._rest)
+            self._contract_muscles(pos, self.tensions(level), from_rest=True)
             compiled.add_zone_offsets(pos, self._zone_starts, self._zone_idx, self._zone_offsets,
                                       np.ascontiguousarray(level), self._zone_side, self._zone_action)
         else:
+            np.copyto(pos, self._rest)
+            self._contract_muscles(pos, self.tensions(level), from_rest=True)
             for zone in self._zones:
                 amount = float(level[zone.side, zone.action])
                 if amount:

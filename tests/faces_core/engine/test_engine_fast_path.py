@@ -108,9 +108,9 @@ def test_muscles_that_did_not_change_are_not_run_again_and_the_frames_are_the_sa
     resumed = []
     for values in sequence:
         frame = engine.evaluate(values, gaze=(0.1, 0.0, 1.5))
-        resumed.append(stage._kept[0] if stage._kept is not None else 0)
+        resumed.append(stage.kept_step)
         expected = fresh.evaluate(values, gaze=(0.1, 0.0, 1.5))
-        fresh._segments[0]._kept = None          # the reference computes every muscle afresh
+        fresh._segments[0].forget()             # the reference computes every muscle afresh
         assert np.array_equal(frame.positions, expected.positions)
         assert np.array_equal(frame.compression, expected.compression)
     assert max(resumed) > 0                         # later frames started after the unchanged steps
