@@ -508,13 +508,16 @@ class Engine:
         whole = self._whole @ either
         compression = self._soft_tissue(pos, level, level_bytes, whole, either)
 
-        posed = np.count_nonzero(whole[2:8]) > 0
+        posed = any(whole[2:8].tolist())    # a turn or a shift of the head (NaN counts, as in count_nonzero)
         eye_inputs = self._eye_inputs(level, whole, targets, posed)
         if self._eye_pair is not None:     # both eyes in one compiled call
-            self._eye_pair.apply(pos, [(target, yaw, pitch, (eye.rest_pupil if pupil is None else pupil) + dilation,
-                                        upper, lower)
-                                       for eye, (target, (upper, lower, yaw, pitch, dilation))
-                                       in zip(self.eyes, eye_inputs)])
+            (left, (l_upper, l_lower, l_yaw, l_pitch, l_dilation)), (right, (r_upper, r_lower, r_yaw, r_pitch,
+                                                                              r_dilation)) = eye_inputs
+            left_eye, right_eye = self.eyes
+            self._eye_pair.apply(pos, ((left, l_yaw, l_pitch, (left_eye.rest_pupil if pupil is None else pupil)
+                                        + l_dilation, l_upper, l_lower),
+                                       (right, r_yaw, r_pitch, (right_eye.rest_pupil if pupil is None else pupil)
+                                        + r_dilation, r_upper, r_lower)))
         else:
             for eye, (target, (upper, lower, yaw, pitch, dilation)) in zip(self.eyes, eye_inputs):
                 eye.apply(pos, target, yaw=yaw, pitch=pitch,
@@ -585,6 +588,9 @@ def _targets(gaze: Gaze) -> tuple[Sequence[float] | None, Sequence[float] | None
     """(left target, right target) from one shared target or {'l': ..., 'r': ...}."""
     if gaze is None:
         return (None, None)
+    if type(gaze) is tuple:     # the usual case, ahead of the Mapping test (an abstract class: slower)
+        point = _point(gaze)
+        return (point, point)
     if isinstance(gaze, Mapping):
         unknown = set(gaze) - {"l", "r"}
         if unknown:
@@ -598,9 +604,10 @@ def _point(value: object) -> tuple[float, float, float] | None:
     if value is None:
         return None
     try:
-        x, y, z = (float(v) for v in value)  # type: ignore[union-attr]
+        x, y, z = value  # type: ignore[misc]
+        x, y, z = float(x), float(y), float(z)
     except (TypeError, ValueError):
         raise UserError(f"gaze target {value!r}: expected three numbers (x, y, z)") from None
-    if not all(math.isfinite(v) for v in (x, y, z)):
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
         raise UserError(f"gaze target {value!r}: expected finite numbers")
     return (x, y, z)

@@ -68,7 +68,7 @@ class Jaw:
         # each vertex's share of a unit slide forward and sideways, made once
         self._thrust = np.ascontiguousarray(np.outer(self.weights, self.forward))
         self._sideways = np.ascontiguousarray(np.outer(self.weights, self.axis))
-        self._turns = np.zeros((2, len(self.indices)))    # the compiled pass's cosines and sines
+        self._turns = np.zeros((5, len(self.indices)))    # the compiled pass's cosines, sines and working rows
 
     def apply(self, positions: np.ndarray, opening: float, thrust: float = 0.0, sideways: float = 0.0) -> None:
         """Open the jaw by `opening` radians (chin down and back), then slide it `thrust` head

@@ -56,42 +56,70 @@ def _cos_sin_series_into(t: np.ndarray, scale: float, cos_out: np.ndarray, sin_o
         sin_out[i] = angle * (low + high * z4 + (_S8 + _S9 * z) * (z4 * z4))
 
 
+@njit(cache=True, error_model="numpy")
+def _turn_rows_into(pos: np.ndarray, idx: np.ndarray, pivot: np.ndarray, axis: np.ndarray,
+                    turns: np.ndarray) -> None:
+    """pos[idx] turned about (pivot, unit axis), vertex i by the cosine turns[0, i] and sine
+    turns[1, i], in three passes: the offsets from the pivot gathered into rows 2-4 of
+    `turns`, turned there with no load or store out of order (which the compiler makes four
+    vertices at a time), then written back. The same expressions as cos_sin's turn, so the
+    same numbers."""
+    kx, ky, kz = axis[0], axis[1], axis[2]
+    px, py, pz = pivot[0], pivot[1], pivot[2]
+    cos, sin, x, y, z = turns[0], turns[1], turns[2], turns[3], turns[4]
+    for i in range(idx.shape[0]):
+        j = idx[i]
+        x[i] = pos[j, 0] - px
+        y[i] = pos[j, 1] - py
+        z[i] = pos[j, 2] - pz
+    for i in range(idx.shape[0]):
+        vx, vy, vz, c, s = x[i], y[i], z[i], cos[i], sin[i]
+        d = (kx * vx + ky * vy + kz * vz) * (1.0 - c)
+        x[i] = px + vx * c + (ky * vz - kz * vy) * s + kx * d
+        y[i] = py + vy * c + (kz * vx - kx * vz) * s + ky * d
+        z[i] = pz + vz * c + (kx * vy - ky * vx) * s + kz * d
+    for i in range(idx.shape[0]):
+        j = idx[i]
+        pos[j, 0] = x[i]
+        pos[j, 1] = y[i]
+        pos[j, 2] = z[i]
+
+
+@njit(cache=True)
+def _slide_into(pos: np.ndarray, idx: np.ndarray, offsets: np.ndarray, amount: float) -> None:
+    """pos[idx] += amount * offsets, in place."""
+    for i in range(idx.shape[0]):
+        j = idx[i]
+        pos[j, 0] += amount * offsets[i, 0]
+        pos[j, 1] += amount * offsets[i, 1]
+        pos[j, 2] += amount * offsets[i, 2]
+
+
 @njit(cache=True)
 def jaw_into(pos: np.ndarray, idx: np.ndarray, pivot: np.ndarray, axis: np.ndarray, weights: np.ndarray,
              opening: float, thrust_offsets: np.ndarray, thrust: float, sideways_offsets: np.ndarray,
              sideways: float, turns: np.ndarray) -> None:
-    """faces_core.engine.pose.Jaw.apply in one pass, in place: each vertex turned by opening
-    times its weight about (pivot, unit axis), then slid by thrust and sideways times its
-    offsets (each step only where its amount is not zero, as Jaw.apply's numpy steps do it).
+    """faces_core.engine.pose.Jaw.apply, in place: each vertex turned by opening times its
+    weight about (pivot, unit axis), then slid by thrust and sideways times its offsets
+    (each step only where its amount is not zero, as Jaw.apply's numpy steps do it), each
+    step a pass of its own over the vertices (the jaw's vertices are distinct, so each one
+    sees the same steps in the same order as in one pass).
 
     When every turn is within 90 degrees (weights at most 1 and an opening to 90 degrees:
     always, on a rigged head) their cosines and sines are made first, four at a time, into
-    `turns` (2, len(idx)), by the series cos_sin uses for them: the same numbers."""
-    kx, ky, kz = axis[0], axis[1], axis[2]
-    largest = 0.0
+    `turns` (5, len(idx): the cosines, the sines, then the working rows of the turn), by
+    the series cos_sin uses for them, and the vertices turned four at a time: the same
+    numbers."""
     if opening != 0.0:
+        largest = 0.0
         for i in range(idx.shape[0]):
             largest = max(largest, abs(opening * weights[i]))
-    series = largest <= HALF_PI
-    if opening != 0.0 and series:
-        _cos_sin_series_into(weights, opening, turns[0], turns[1])
-    for i in range(idx.shape[0]):
-        j = idx[i]
-        if opening != 0.0:
-            vx, vy, vz = pos[j, 0] - pivot[0], pos[j, 1] - pivot[1], pos[j, 2] - pivot[2]
-            if series:
-                c, s = turns[0, i], turns[1, i]
-            else:
-                c, s = cos_sin(opening * weights[i])
-            d = (kx * vx + ky * vy + kz * vz) * (1.0 - c)
-            pos[j, 0] = pivot[0] + vx * c + (ky * vz - kz * vy) * s + kx * d
-            pos[j, 1] = pivot[1] + vy * c + (kz * vx - kx * vz) * s + ky * d
-            pos[j, 2] = pivot[2] + vz * c + (kx * vy - ky * vx) * s + kz * d
-        if thrust != 0.0:
-            pos[j, 0] += thrust * thrust_offsets[i, 0]
-            pos[j, 1] += thrust * thrust_offsets[i, 1]
-            pos[j, 2] += thrust * thrust_offsets[i, 2]
-        if sideways != 0.0:
-            pos[j, 0] += sideways * sideways_offsets[i, 0]
-            pos[j, 1] += sideways * sideways_offsets[i, 1]
-            pos[j, 2] += sideways * sideways_offsets[i, 2]
+        if largest <= HALF_PI:
+            _cos_sin_series_into(weights, opening, turns[0], turns[1])
+            _turn_rows_into(pos, idx, pivot, axis, turns)
+        else:
+            rotate_scaled_into(pos, idx, pivot, axis, weights, opening)
+    if thrust != 0.0:
+        _slide_into(pos, idx, thrust_offsets, thrust)
+    if sideways != 0.0:
+        _slide_into(pos, idx, sideways_offsets, sideways)
