@@ -491,7 +491,7 @@ class Engine:
             if not math.isfinite(pupil):
                 raise UserError(f"pupil must be a number in [0, 1], got {pupil!r}")
             pupil = min(max(pupil, 0.0), 1.0)
-        if not np.count_nonzero(level) and targets == (None, None) and pupil is None:
+        if pupil is None and targets == (None, None) and not np.count_nonzero(level):
             return Frame(self._rest32.copy(), self._rest_normals.copy(),
                          np.zeros((self.head.vertex_count, 3), dtype=np.float32))
 
