@@ -25,8 +25,9 @@ def rotation_matrix(axis: np.ndarray | tuple[float, float, float], angle: float)
     """3x3 rotation by `angle` radians about `axis` (right-handed)."""
     axis = np.asarray(axis, dtype=np.float64)
     axis = axis / np.linalg.norm(axis)
-    x, y, z = axis
-    c, s = np.cos(angle), np.sin(angle)
+    # the products in Python floats: the same IEEE operations as on numpy scalars, cheaper
+    x, y, z = axis.tolist()
+    c, s = float(np.cos(angle)), float(np.sin(angle))
     C = 1.0 - c
     return np.array([
         [c + x * x * C, x * y * C - z * s, x * z * C + y * s],
