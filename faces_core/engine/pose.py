@@ -142,8 +142,8 @@ class HeadPose:
         _, r, turned_pivot = self._turned(rotation_vector)
         offset = self.pivot - turned_pivot + shift
         axis = rotation_vector / angle if angle >= 1e-12 else np.zeros(3)
-        return (self._kind, self._weight, np.ascontiguousarray(r), offset, self.pivot,
-                np.ascontiguousarray(axis, dtype=np.float64), angle if angle >= 1e-12 else 0.0,
+        # r and axis are new C-ordered float64 arrays; the shift may be a caller's view
+        return (self._kind, self._weight, r, offset, self.pivot, axis, angle if angle >= 1e-12 else 0.0,
                 np.ascontiguousarray(shift, dtype=np.float64))
 
     def apply(self, positions: np.ndarray, rotation_vector: np.ndarray, shift: np.ndarray) -> None:
