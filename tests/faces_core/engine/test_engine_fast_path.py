@@ -173,22 +173,27 @@ def test_a_posed_frame_is_stored_as_the_pose_then_the_store_would_make_it(engine
     assert engine.pose.compiled_arguments(np.zeros(3), np.zeros(3)) is None
 
 
-def test_the_jaws_turns_made_four_at_a_time_are_those_of_cos_sin_vertex_by_vertex(engine):
+@pytest.mark.parametrize("opening, thrust, sideways", [(0.486, 0.01, -0.004), (2.2, 0.0, 0.003), (0.0, 0.02, 0.0)])
+def test_the_jaws_turns_made_four_at_a_time_are_those_of_cos_sin_vertex_by_vertex(engine, opening, thrust, sideways):
+    """The series four at a time (turns to 90 degrees), cos_sin vertex by vertex beyond,
+    and a slide alone, each against the same steps in Python floats."""
     jaw = engine.jaw
-    opening, thrust, sideways = 0.486, 0.01, -0.004
     fast = engine._rest.copy()
     jaw.apply(fast, opening, thrust, sideways)
     slow = engine._rest.copy()
     (kx, ky, kz), (px, py, pz) = jaw.axis.tolist(), jaw.pivot.tolist()
     for i, j in enumerate(jaw.indices.tolist()):   # cos_sin per vertex, the same steps in Python floats
-        vx, vy, vz = slow[j, 0] - px, slow[j, 1] - py, slow[j, 2] - pz
-        c, s = compiled.cos_sin(opening * float(jaw.weights[i]))
-        d = (kx * vx + ky * vy + kz * vz) * (1.0 - c)
-        slow[j] = (px + vx * c + (ky * vz - kz * vy) * s + kx * d, py + vy * c + (kz * vx - kx * vz) * s + ky * d,
-                   pz + vz * c + (kx * vy - ky * vx) * s + kz * d)
-        slow[j] += thrust * jaw._thrust[i]
-        slow[j] += sideways * jaw._sideways[i]
-    assert np.abs(fast - engine._rest).max() > 0.01
+        if opening:                                 # each step only where its amount is not zero
+            vx, vy, vz = slow[j, 0] - px, slow[j, 1] - py, slow[j, 2] - pz
+            c, s = compiled.cos_sin(opening * float(jaw.weights[i]))
+            d = (kx * vx + ky * vy + kz * vz) * (1.0 - c)
+            slow[j] = (px + vx * c + (ky * vz - kz * vy) * s + kx * d, py + vy * c + (kz * vx - kx * vz) * s + ky * d,
+                       pz + vz * c + (kx * vy - ky * vx) * s + kz * d)
+        if thrust:
+            slow[j] += thrust * jaw._thrust[i]
+        if sideways:
+            slow[j] += sideways * jaw._sideways[i]
+    assert np.abs(fast - engine._rest).max() > 0.001
     assert np.array_equal(fast, slow)
 
 
