@@ -162,6 +162,11 @@ class Engine:
                     self._gain[1, where[f"{muscle}_r"], a] = gain
         # Combining actions never drives a muscle harder than its strongest single action.
         self._cap = np.maximum(self._gain.max(axis=(0, 2)), 1e-12)
+        # the gains without their zeros, row by row (compiled.listed_tensions_into): of 3 x 40 x
+        # 63 on the default head, a few hundred are not zero
+        rows = self._gain.reshape(3 * m, n)
+        self._gain_listed = (np.concatenate([[0], np.cumsum(np.count_nonzero(rows, axis=1))]).astype(np.int64),
+                             np.nonzero(rows)[1].astype(np.int64), np.ascontiguousarray(rows[rows != 0.0]))
         self._prepared = prepare_head_muscles(self.head)
         self._steps = self._muscle_steps()
         self._segments = self._muscle_segments()
@@ -305,24 +310,28 @@ class Engine:
         """
         self._forget_stale_drives()
         names = tuple(values)
-        matrix = self._drive_matrices.get(names)
-        if matrix is None:
+        drives = self._drive_matrices.get(names)
+        if drives is None:
             try:
                 matrix = self._drive_matrix(names)
             except UserError:
                 return self._intensities_checked(values)
             if len(self._drive_matrices) >= DRIVE_MATRICES_KEPT:
                 self._drive_matrices.pop(next(iter(self._drive_matrices)))
-            self._drive_matrices[names] = matrix
+            # with each name's drives listed without their zeros (compiled.listed_levels_into)
+            drives = (matrix, (np.concatenate([[0], np.cumsum(np.count_nonzero(matrix, axis=1))]).astype(np.int64),
+                               np.nonzero(matrix)[1].astype(np.int64), np.ascontiguousarray(matrix[matrix != 0.0])))
+            self._drive_matrices[names] = drives
+        matrix, listed = drives
         try:
             v = np.fromiter(values.values(), dtype=np.float64, count=len(names))
         except (TypeError, ValueError):
             return self._intensities_checked(values)
         if compiled.AVAILABLE:   # the same sums in one compiled call, names in order
-            out = np.empty(2 * len(self.codes))
-            if not compiled.levels_into(v, matrix, out):
+            out = np.empty((2, len(self.codes)))
+            if not compiled.listed_levels_into(v, *listed, out):
                 return self._intensities_checked(values)
-            return out.reshape(2, len(self.codes))
+            return out
         if not np.isfinite(v).all():
             return self._intensities_checked(values)
         _clip_unit(v)
@@ -383,7 +392,8 @@ class Engine:
         """
         if compiled.AVAILABLE:
             tension = np.empty(self._gain.shape[1])
-            compiled.tensions_into(self._gain, np.ascontiguousarray(level, dtype=np.float64), self._cap, tension)
+            compiled.listed_tensions_into(*self._gain_listed, np.ascontiguousarray(level, dtype=np.float64),
+                                          self._cap, tension)
             return tension
         left, right = level
         tension = self._gain[0] @ left + self._gain[1] @ right + self._gain[2] @ np.minimum(left, right)
@@ -442,7 +452,7 @@ class Engine:
         if compiled.AVAILABLE and len(segments) == 1 and isinstance(segments[0], CompiledStage):
             # the tensions, muscles (from the rest shape or the steps kept) and surface drives in one call
             stage = segments[0]
-            compiled.soft_tissue_into(pos, self._rest, np.ascontiguousarray(level), self._gain, self._cap,
+            compiled.soft_tissue_into(pos, self._rest, np.ascontiguousarray(level), self._gain_listed, self._cap,
                                       self._tension, float(self.head.elasticity), stage.state_for(len(pos)),
                                       stage.arrays, stage.threads, self._zone_arrays)
         elif compiled.AVAILABLE:

@@ -15,8 +15,8 @@ import math
 import numpy as np
 
 from faces_core.engine.kernels.jit import njit
-from faces_core.engine.kernels.muscle_pulls import (add_zone_offsets, muscle_fractions_into, muscle_stage,
-                                                    muscle_stage_threaded, tensions_into)
+from faces_core.engine.kernels.muscle_pulls import (add_zone_offsets, listed_tensions_into, muscle_fractions_into,
+                                                    muscle_stage, muscle_stage_threaded)
 
 
 @njit(cache=True)
@@ -79,14 +79,16 @@ def stage_from_rest_into(pos: np.ndarray, rest: np.ndarray, copy_rest: bool, ten
 
 
 @njit(cache=True)
-def soft_tissue_into(pos: np.ndarray, rest: np.ndarray, level: np.ndarray, gain: np.ndarray, cap: np.ndarray,
+def soft_tissue_into(pos: np.ndarray, rest: np.ndarray, level: np.ndarray, gains: tuple, cap: np.ndarray,
                      tensions: np.ndarray, elasticity: float, state: tuple, arrays: tuple, threads: int,
                      zones: tuple) -> None:
     """A frame's muscles and surface drives from the rest shape into pos: the tensions of
-    `level` (tensions_into, into `tensions`), the muscles (stage_from_rest_into, pos the
-    rest shape or the kept positions), then every surface drive (add_zone_offsets;
-    `zones`: its arguments after pos and before the level, then those after it)."""
-    tensions_into(gain, level, cap, tensions)
+    `level` (listed_tensions_into, `gains` its first three arguments, into `tensions`),
+    the muscles (stage_from_rest_into, pos the rest shape or the kept positions), then
+    every surface drive (add_zone_offsets; `zones`: its arguments after pos and before the
+    level, then those after it)."""
+    starts, actions, gain = gains
+    listed_tensions_into(starts, actions, gain, level, cap, tensions)
     stage_from_rest_into(pos, rest, True, tensions, elasticity, state, arrays, threads)
     starts, idx, offsets, side, action = zones
     add_zone_offsets(pos, starts, idx, offsets, level, side, action)

@@ -409,6 +409,31 @@ def levels_into(values: np.ndarray, matrix: np.ndarray, out: np.ndarray) -> bool
 
 
 @njit(cache=True)
+def listed_levels_into(values: np.ndarray, starts: np.ndarray, columns: np.ndarray, drives: np.ndarray,
+                       out: np.ndarray) -> bool:
+    """levels_into with each name's row of the matrix listed without its zeros (row i is
+    entries starts[i]:starts[i + 1] of `columns` and `drives`, in the columns' order), into
+    out (2, n_actions). The same sums in the same order, less the terms that add +0.0 (an
+    intensity in (0, 1] times a drive of 0), which leave every sum as it is (none is ever
+    -0.0): the same intensities, bit for bit."""
+    for i in range(values.shape[0]):
+        if not math.isfinite(values[i]):
+            return False
+    flat = out.reshape(-1)
+    flat[:] = 0.0
+    for i in range(values.shape[0]):
+        v = min(max(values[i], 0.0), 1.0)
+        values[i] = v
+        if v == 0.0:
+            continue
+        for k in range(starts[i], starts[i + 1]):
+            flat[columns[k]] += v * drives[k]
+    for j in range(flat.shape[0]):
+        flat[j] = min(max(flat[j], 0.0), 1.0)
+    return True
+
+
+@njit(cache=True)
 def tensions_into(gain: np.ndarray, level: np.ndarray, cap: np.ndarray, out: np.ndarray) -> None:
     """Muscle tensions: gain[0] @ left + gain[1] @ right + gain[2] @ min(left, right), each
     at most its cap, into out (level (2, n_actions); gain (3, n_muscles, n_actions)), the
@@ -422,6 +447,29 @@ def tensions_into(gain: np.ndarray, level: np.ndarray, cap: np.ndarray, out: np.
             a += gain[0, i, j] * left
             b += gain[1, i, j] * right
             c += gain[2, i, j] * min(left, right)
+        out[i] = min(a + b + c, cap[i])
+
+
+@njit(cache=True)
+def listed_tensions_into(starts: np.ndarray, actions: np.ndarray, gains: np.ndarray, level: np.ndarray,
+                         cap: np.ndarray, out: np.ndarray) -> None:
+    """tensions_into with each muscle's gains listed without their zeros: row r (left,
+    right, midline) of muscle i is entries starts[r * m + i]:starts[r * m + i + 1] of
+    `actions` and `gains` (m muscles), in the actions' order. The same sums in the same
+    order, less the terms that add +0.0 (a gain of 0 times an intensity in [0, 1]), which
+    leave every sum as it is (none is ever -0.0): the same tensions, bit for bit."""
+    m = out.shape[0]
+    for i in range(m):
+        a = 0.0
+        for k in range(starts[i], starts[i + 1]):
+            a += gains[k] * level[0, actions[k]]
+        b = 0.0
+        for k in range(starts[m + i], starts[m + i + 1]):
+            b += gains[k] * level[1, actions[k]]
+        c = 0.0
+        for k in range(starts[2 * m + i], starts[2 * m + i + 1]):
+            j = actions[k]
+            c += gains[k] * min(level[0, j], level[1, j])
         out[i] = min(a + b + c, cap[i])
 
 

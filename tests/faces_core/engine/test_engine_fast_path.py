@@ -173,6 +173,32 @@ def test_a_posed_frame_is_stored_as_the_pose_then_the_store_would_make_it(engine
     assert engine.pose.compiled_arguments(np.zeros(3), np.zeros(3)) is None
 
 
+def test_the_tensions_from_the_gains_without_their_zeros_are_those_of_every_gain(engine):
+    """listed_tensions_into (the engine's) against tensions_into over the whole gain table,
+    bit for bit, for random intensities with some actions at rest and sides differing."""
+    rng = np.random.default_rng(11)
+    n = len(engine.codes)
+    for _ in range(300):
+        level = rng.uniform(0.0, 1.0, (2, n)) * (rng.uniform(size=(2, n)) < 0.6)
+        dense = np.empty(engine._gain.shape[1])
+        compiled.tensions_into(engine._gain, level, engine._cap, dense)
+        assert np.array_equal(engine.tensions(level), dense)
+    assert len(engine._gain_listed[2]) < engine._gain.size // 10     # most gains are zero
+
+
+def test_the_intensities_from_the_drives_without_their_zeros_are_those_of_every_drive(engine):
+    """listed_levels_into (the engine's) against levels_into over the whole drive matrix,
+    bit for bit, for random values of actions, sided actions and expressions."""
+    rng = np.random.default_rng(12)
+    names = tuple(engine.action_names()[::3])
+    matrix = engine._drive_matrix(names)
+    for _ in range(300):
+        values = rng.uniform(-0.3, 1.3, len(names)) * (rng.uniform(size=len(names)) < 0.7)
+        dense = np.empty(matrix.shape[1])
+        assert compiled.levels_into(values.copy(), matrix, dense)
+        assert np.array_equal(engine.intensities(dict(zip(names, values))), dense.reshape(2, -1))
+
+
 @pytest.mark.parametrize("opening, thrust, sideways", [(0.486, 0.01, -0.004), (2.2, 0.0, 0.003), (0.0, 0.02, 0.0)])
 def test_the_jaws_turns_made_four_at_a_time_are_those_of_cos_sin_vertex_by_vertex(engine, opening, thrust, sideways):
     """The series four at a time (turns to 90 degrees), cos_sin vertex by vertex beyond,
