@@ -137,6 +137,8 @@ class Engine:
         self._zone_idx = np.concatenate([np.zeros(0, np.int64)] + [z.indices for z in self._zones]).astype(np.int64)
         self._zone_offsets = np.ascontiguousarray(
             np.concatenate([np.zeros((0, 3))] + [z.offsets for z in self._zones]), dtype=np.float64)
+        self._zone_arrays = (self._zone_starts, self._zone_idx, self._zone_offsets, self._zone_side, self._zone_action)
+        self._tension = np.zeros(self._gain.shape[1])    # a frame's muscle tensions (compiled.soft_tissue_into)
         # The skin's compression is measured where the muscles and surface drives reach.
         reached = [m.indices for step in self._steps for m in step] + [z.indices for z in self._zones]
         self._compression = SurfaceCompression(head, movable=np.concatenate(reached) if reached else None)
@@ -160,6 +162,11 @@ class Engine:
                     self._gain[1, where[f"{muscle}_r"], a] = gain
         # Combining actions never drives a muscle harder than its strongest single action.
         self._cap = np.maximum(self._gain.max(axis=(0, 2)), 1e-12)
+        # the gains without their zeros, row by row (compiled.listed_tensions_into): of 3 x 40 x
+        # 63 on the default head, a few hundred are not zero
+        rows = self._gain.reshape(3 * m, n)
+        self._gain_listed = (np.concatenate([[0], np.cumsum(np.count_nonzero(rows, axis=1))]).astype(np.int64),
+                             np.nonzero(rows)[1].astype(np.int64), np.ascontiguousarray(rows[rows != 0.0]))
         self._prepared = prepare_head_muscles(self.head)
         self._steps = self._muscle_steps()
         self._segments = self._muscle_segments()
@@ -303,24 +310,28 @@ class Engine:
         """
         self._forget_stale_drives()
         names = tuple(values)
-        matrix = self._drive_matrices.get(names)
-        if matrix is None:
+        drives = self._drive_matrices.get(names)
+        if drives is None:
             try:
                 matrix = self._drive_matrix(names)
             except UserError:
                 return self._intensities_checked(values)
             if len(self._drive_matrices) >= DRIVE_MATRICES_KEPT:
                 self._drive_matrices.pop(next(iter(self._drive_matrices)))
-            self._drive_matrices[names] = matrix
+            # with each name's drives listed without their zeros (compiled.listed_levels_into)
+            drives = (matrix, (np.concatenate([[0], np.cumsum(np.count_nonzero(matrix, axis=1))]).astype(np.int64),
+                               np.nonzero(matrix)[1].astype(np.int64), np.ascontiguousarray(matrix[matrix != 0.0])))
+            self._drive_matrices[names] = drives
+        matrix, listed = drives
         try:
             v = np.fromiter(values.values(), dtype=np.float64, count=len(names))
         except (TypeError, ValueError):
             return self._intensities_checked(values)
         if compiled.AVAILABLE:   # the same sums in one compiled call, names in order
-            out = np.empty(2 * len(self.codes))
-            if not compiled.levels_into(v, matrix, out):
+            out = np.empty((2, len(self.codes)))
+            if not compiled.listed_levels_into(v, *listed, out):
                 return self._intensities_checked(values)
-            return out.reshape(2, len(self.codes))
+            return out
         if not np.isfinite(v).all():
             return self._intensities_checked(values)
         _clip_unit(v)
@@ -381,7 +392,8 @@ class Engine:
         """
         if compiled.AVAILABLE:
             tension = np.empty(self._gain.shape[1])
-            compiled.tensions_into(self._gain, np.ascontiguousarray(level, dtype=np.float64), self._cap, tension)
+            compiled.listed_tensions_into(*self._gain_listed, np.ascontiguousarray(level, dtype=np.float64),
+                                          self._cap, tension)
             return tension
         left, right = level
         tension = self._gain[0] @ left + self._gain[1] @ right + self._gain[2] @ np.minimum(left, right)
@@ -436,12 +448,21 @@ class Engine:
         if held is not None and held[0] == key:
             np.copyto(pos, held[1])
             return held[2].copy()
-        np.copyto(pos, self._rest)
-        self._contract_muscles(pos, self.tensions(level), from_rest=True)
-        if compiled.AVAILABLE:
+        segments = self._segments
+        if compiled.AVAILABLE and len(segments) == 1 and isinstance(segments[0], CompiledStage):
+            # the tensions, muscles (from the rest shape or the steps kept) and surface drives in one call
+            stage = segments[0]
+            compiled.soft_tissue_into(pos, self._rest, np.ascontiguousarray(level), self._gain_listed, self._cap,
+                                      self._tension, float(self.head.elasticity), stage.state_for(len(pos)),
+                                      stage.arrays, stage.threads, self._zone_arrays)
+        elif compiled.AVAILABLE:
+            np.copyto(pos, self._rest)
+            self._contract_muscles(pos, self.tensions(level), from_rest=True)
             compiled.add_zone_offsets(pos, self._zone_starts, self._zone_idx, self._zone_offsets,
                                       np.ascontiguousarray(level), self._zone_side, self._zone_action)
         else:
+            np.copyto(pos, self._rest)
+            self._contract_muscles(pos, self.tensions(level), from_rest=True)
             for zone in self._zones:
                 amount = float(level[zone.side, zone.action])
                 if amount:
@@ -480,7 +501,7 @@ class Engine:
             if not math.isfinite(pupil):
                 raise UserError(f"pupil must be a number in [0, 1], got {pupil!r}")
             pupil = min(max(pupil, 0.0), 1.0)
-        if not np.count_nonzero(level) and targets == (None, None) and pupil is None:
+        if pupil is None and targets == (None, None) and not np.count_nonzero(level):
             return Frame(self._rest32.copy(), self._rest_normals.copy(),
                          np.zeros((self.head.vertex_count, 3), dtype=np.float32))
 
@@ -497,13 +518,16 @@ class Engine:
         whole = self._whole @ either
         compression = self._soft_tissue(pos, level, level_bytes, whole, either)
 
-        posed = np.count_nonzero(whole[2:8]) > 0
+        posed = any(whole[2:8].tolist())    # a turn or a shift of the head (NaN counts, as in count_nonzero)
         eye_inputs = self._eye_inputs(level, whole, targets, posed)
         if self._eye_pair is not None:     # both eyes in one compiled call
-            self._eye_pair.apply(pos, [(target, yaw, pitch, (eye.rest_pupil if pupil is None else pupil) + dilation,
-                                        upper, lower)
-                                       for eye, (target, (upper, lower, yaw, pitch, dilation))
-                                       in zip(self.eyes, eye_inputs)])
+            (left, (l_upper, l_lower, l_yaw, l_pitch, l_dilation)), (right, (r_upper, r_lower, r_yaw, r_pitch,
+                                                                              r_dilation)) = eye_inputs
+            left_eye, right_eye = self.eyes
+            self._eye_pair.apply(pos, ((left, l_yaw, l_pitch, (left_eye.rest_pupil if pupil is None else pupil)
+                                        + l_dilation, l_upper, l_lower),
+                                       (right, r_yaw, r_pitch, (right_eye.rest_pupil if pupil is None else pupil)
+                                        + r_dilation, r_upper, r_lower)))
         else:
             for eye, (target, (upper, lower, yaw, pitch, dilation)) in zip(self.eyes, eye_inputs):
                 eye.apply(pos, target, yaw=yaw, pitch=pitch,
@@ -574,6 +598,9 @@ def _targets(gaze: Gaze) -> tuple[Sequence[float] | None, Sequence[float] | None
     """(left target, right target) from one shared target or {'l': ..., 'r': ...}."""
     if gaze is None:
         return (None, None)
+    if type(gaze) is tuple:     # the usual case, ahead of the Mapping test (an abstract class: slower)
+        point = _point(gaze)
+        return (point, point)
     if isinstance(gaze, Mapping):
         unknown = set(gaze) - {"l", "r"}
         if unknown:
@@ -587,9 +614,10 @@ def _point(value: object) -> tuple[float, float, float] | None:
     if value is None:
         return None
     try:
-        x, y, z = (float(v) for v in value)  # type: ignore[union-attr]
+        x, y, z = value  # type: ignore[misc]
+        x, y, z = float(x), float(y), float(z)
     except (TypeError, ValueError):
         raise UserError(f"gaze target {value!r}: expected three numbers (x, y, z)") from None
-    if not all(math.isfinite(v) for v in (x, y, z)):
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
         raise UserError(f"gaze target {value!r}: expected finite numbers")
     return (x, y, z)

@@ -68,7 +68,7 @@ class Jaw:
         # each vertex's share of a unit slide forward and sideways, made once
         self._thrust = np.ascontiguousarray(np.outer(self.weights, self.forward))
         self._sideways = np.ascontiguousarray(np.outer(self.weights, self.axis))
-        self._turns = np.zeros((2, len(self.indices)))    # the compiled pass's cosines and sines
+        self._turns = np.zeros((5, len(self.indices)))    # the compiled pass's cosines, sines and working rows
 
     def apply(self, positions: np.ndarray, opening: float, thrust: float = 0.0, sideways: float = 0.0) -> None:
         """Open the jaw by `opening` radians (chin down and back), then slide it `thrust` head
@@ -142,8 +142,8 @@ class HeadPose:
         _, r, turned_pivot = self._turned(rotation_vector)
         offset = self.pivot - turned_pivot + shift
         axis = rotation_vector / angle if angle >= 1e-12 else np.zeros(3)
-        return (self._kind, self._weight, np.ascontiguousarray(r), offset, self.pivot,
-                np.ascontiguousarray(axis, dtype=np.float64), angle if angle >= 1e-12 else 0.0,
+        # r and axis are new C-ordered float64 arrays; the shift may be a caller's view
+        return (self._kind, self._weight, r, offset, self.pivot, axis, angle if angle >= 1e-12 else 0.0,
                 np.ascontiguousarray(shift, dtype=np.float64))
 
     def apply(self, positions: np.ndarray, rotation_vector: np.ndarray, shift: np.ndarray) -> None:
