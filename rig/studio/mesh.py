@@ -2,7 +2,8 @@
 
 The mesh (once per head): triangles in the renderer's order (skin facets, then the cornea
 facets its highlight program draws; the page reorders the skin per creased frame as the
-renderer does), the wireframe's edges, per-vertex colours and surface
+renderer does), a quick frame's lighter triangles (the skin decimated, light_skin.py, then
+the same eye facets), the wireframe's edges, per-vertex colours and surface
 flags, and the palette's light and tint numbers; for the natural look its per-vertex
 albedo, skin and eye data, its uniforms and the lid margins (`natural_look`). Per frame: positions and normals (only
 the vertices that changed since the page's last frame, when that is smaller) and the
@@ -22,6 +23,7 @@ from faces_core.render.palette import Palette
 from faces_core.render.renderer import PLAIN_BELOW
 from faces_core.render.regions import eye_vertices
 from faces_core.render.surface import cornea_vertices, surface_flags, unique_edges, vertex_colors
+from rig.studio.light_skin import light_skin
 
 FRAME_MAGIC = 0x46524D31          # "FRM1"
 FRAME_HEADER = struct.Struct("<IIIIffIII")  # magic, seq, head_version, vertex count, blush, pallor,
@@ -87,13 +89,19 @@ def mesh_arrays(head: Head, palette: Palette) -> tuple[dict[str, Any], bytes]:
     # The sclera's facets end the skin part, so the natural look can draw them, with the
     # cornea's, by its eye shader (the faces look draws them with the skin).
     sclera = eye_vertices(head)[by_depth].any(axis=1) & ~cornea
-    ordered = np.concatenate([by_depth[~cornea & ~sclera], by_depth[sclera], by_depth[cornea]]).astype(np.uint32)
+    skin = by_depth[~cornea & ~sclera]
+    ordered = np.concatenate([skin, by_depth[sclera], by_depth[cornea]]).astype(np.uint32)
+    # A quick frame's element buffer: the skin decimated (light_skin.py: a third of its
+    # facets, on its own vertices), then the same sclera and cornea facets.
+    quick_skin = light_skin(head, skin)
+    quick = np.concatenate([quick_skin, by_depth[sclera], by_depth[cornea]]).astype(np.uint32)
     edges = unique_edges(triangles).astype(np.uint32)
     colors = vertex_colors(head, palette).astype(np.float32)
     flags = surface_flags(head, palette).astype(np.float32)
     rest = np.ascontiguousarray(head.positions, dtype=np.float32)     # where creases are laid out
     natural, natural_parts = natural_look(head, palette)
-    parts = [ordered.tobytes(), edges.tobytes(), colors.tobytes(), flags.tobytes(), rest.tobytes(), *natural_parts]
+    parts = [ordered.tobytes(), edges.tobytes(), colors.tobytes(), flags.tobytes(), rest.tobytes(), *natural_parts,
+             quick.tobytes()]
     light = palette.light
     bg = np.asarray(palette.background)
     info = {
@@ -101,6 +109,7 @@ def mesh_arrays(head: Head, palette: Palette) -> tuple[dict[str, Any], bytes]:
         "skin_indices": int((~cornea).sum()) * 3, "cornea_indices": int(cornea.sum()) * 3,
         "edge_indices": int(len(edges)) * 2,
         "sclera_indices": int(sclera.sum()) * 3,
+        "light_skin_indices": int(len(quick_skin)) * 3,    # a quick frame's skin, then its eyes as above
         "natural": natural,
         "plain_below": PLAIN_BELOW,    # compression below which a corner is drawn without creases
         "lengths": [len(p) for p in parts],

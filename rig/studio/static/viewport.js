@@ -10,8 +10,10 @@
 // read from a texture). A quick frame (a drag) is drawn as the live loop's renderer draws
 // (its live tier): the skin lit per vertex (skin_vertex.*) with its back faces culled, a
 // third of the strands three times as wide; and at half the canvas's pixels each way (the
-// page's CSS scales it up): a fraction of the refined frame's work for software GL. The
-// refined frame after it is full size and per pixel. "faces" draws the thesis look.
+// page's CSS scales it up), its skin a third of the facets (the mesh message's lighter
+// element buffer, rig/studio/light_skin.py, on the same vertices): a fraction of the
+// refined frame's work for software GL, which pays per facet. The refined frame after it
+// is full size, per pixel, on the full mesh. "faces" draws the thesis look.
 
 const HALF_EXTENT = 0.5, DEPTH_RANGE = 2.0, PERSPECTIVE_DISTANCE = 3.0;
 const ATTRIBUTES = ["in_position", "in_normal", "in_color", "in_surface", "in_crease", "in_rest",
@@ -75,7 +77,9 @@ export class Viewport {
     this.fullWidth = canvas.width;     // the refined frame's size (the canvas's, as the page made it)
     this.fullHeight = canvas.height;
     this.quickScale = 0.5;     // a quick frame's size each way, of the full size
-    this.lastDraw = null;      // what the last frame drew: refined, width, height, pixels, draw calls, culled
+    this.quickLight = true;    // a quick frame draws the lighter skin (false: the full one, to compare)
+    this.lastDraw = null;      // what the last frame drew: refined, width, height, pixels, draw calls, culled,
+                               // facets (all drawn) and skinFacets (the skin's: the light skin's in a quick frame)
     this.drawn = 0;            // frames drawn (for tests and the benchmark)
     this.lastSeq = 0;          // the seq of the last frame drawn
     this.creasedIndexCount = 0;  // skin indices drawn creased (at the start of the index buffer)
@@ -150,6 +154,7 @@ export class Viewport {
     const colors = part(2, Float32Array), flags = part(3, Float32Array), rest = part(4, Float32Array);
     const albedo = part(5, Float32Array), skinData = part(6, Float32Array), eyeData = part(7, Float32Array);
     const ribbons = part(8, Float32Array), ribbonIndices = part(9, Uint32Array);
+    let quick = part(10, Uint32Array);     // a quick frame's: the skin decimated, then the eyes' facets
     if (this.mesh) this.release();
     const buf = (target, data, usage) => {
       const b = gl.createBuffer();
@@ -162,6 +167,7 @@ export class Viewport {
     if (n <= 65536) {    // 16-bit indices where they suffice: much cheaper for software GL
       triangles = Uint16Array.from(triangles);
       edges = Uint16Array.from(edges);
+      quick = Uint16Array.from(quick);
       m.indexType = gl.UNSIGNED_SHORT;
       m.indexSize = 2;
     }
@@ -192,11 +198,14 @@ export class Viewport {
     };
     [m.faceVao, m.triangleBuffer] = vao(triangles);
     [m.wireVao, m.edgeBuffer] = vao(edges);
+    [m.quickVao, m.quickBuffer] = vao(quick);
     if (ribbonIndices.length) this.setStrands(m, ribbons, ribbonIndices, buf);
     // The skin's facets in front-to-back order; each creased frame puts those touching
     // compressed skin first (`orderSkin`), the cornea's stay last.
     m.skinTriangles = triangles.slice(0, info.skin_indices);
+    m.quickSkinTriangles = quick.slice(0, info.light_skin_indices + info.sclera_indices);
     this.creasedIndexCount = 0;
+    this.quickCreasedIndexCount = 0;
     this.mesh = m;
     this.headVersion = info.head_version;
   }
@@ -248,10 +257,11 @@ export class Viewport {
       gl.deleteTexture(m.hairTexture);
       gl.deleteVertexArray(m.hairVao);
     }
-    [m.motion, m.color, m.surface, m.crease, m.rest, m.albedo, m.skin, m.eye, m.triangleBuffer, m.edgeBuffer]
-      .forEach((b) => gl.deleteBuffer(b));
+    [m.motion, m.color, m.surface, m.crease, m.rest, m.albedo, m.skin, m.eye, m.triangleBuffer, m.edgeBuffer,
+     m.quickBuffer].forEach((b) => gl.deleteBuffer(b));
     gl.deleteVertexArray(m.faceVao);
     gl.deleteVertexArray(m.wireVao);
+    gl.deleteVertexArray(m.quickVao);
     this.mesh = null;
   }
 
@@ -315,17 +325,30 @@ export class Viewport {
 
   // As the renderer's `_order_skin`: the skin facets with a corner compressed beyond
   // PLAIN_BELOW first (drawn creased), then the rest (drawn plain), each part keeping the
-  // front-to-back order. Without compression the original order comes back.
+  // front-to-back order. Without compression the original order comes back. The quick
+  // frame's lighter skin is split the same way (its facets are the full skin's vertices').
   orderSkin(compression) {
-    const gl = this.gl, m = this.mesh, skin = m.skinTriangles;
-    let ordered = skin, count = 0;
+    const m = this.mesh;
+    let strong = null;
     if (compression) {
       const limit = m.info.plain_below * m.info.plain_below;
-      const strong = new Uint8Array(m.n);
+      strong = new Uint8Array(m.n);
       for (let v = 0, i = 0; v < m.n; v++, i += 3) {
         const x = compression[i], y = compression[i + 1], z = compression[i + 2];
         strong[v] = x * x + y * y + z * z > limit ? 1 : 0;
       }
+    }
+    this.creasedIndexCount = this.orderFacets(m.faceVao, m.skinTriangles, strong, this.creasedIndexCount);
+    this.quickCreasedIndexCount = this.orderFacets(m.quickVao, m.quickSkinTriangles, strong,
+                                                   this.quickCreasedIndexCount);
+  }
+
+  // One element buffer's skin (`skin`, at its start) with the facets touching a `strong`
+  // vertex first; returns how many indices those are (`before`: as it was ordered).
+  orderFacets(vao, skin, strong, before) {
+    const gl = this.gl;
+    let ordered = skin, count = 0;
+    if (strong) {
       const facets = skin.length / 3, creased = new Uint8Array(facets);
       for (let f = 0; f < facets; f++) {
         creased[f] = strong[skin[3 * f]] | strong[skin[3 * f + 1]] | strong[skin[3 * f + 2]];
@@ -340,11 +363,11 @@ export class Viewport {
         }
       }
     }
-    if (count === 0 && this.creasedIndexCount === 0) return;   // already in the plain order
-    gl.bindVertexArray(m.faceVao);          // (the element buffer belongs to the VAO)
+    if (count === 0 && before === 0) return 0;   // already in the plain order
+    gl.bindVertexArray(vao);          // (the element buffer belongs to the VAO)
     gl.bufferSubData(gl.ELEMENT_ARRAY_BUFFER, 0, ordered);
     gl.bindVertexArray(null);
-    this.creasedIndexCount = count;
+    return count;
   }
 
   setUniforms(prog) {
@@ -426,6 +449,8 @@ export class Viewport {
     const target = refined ? this.multisampled() : null;
     gl.bindFramebuffer(gl.FRAMEBUFFER, target ? target.fbo : null);
     this.drawCalls = 0;
+    this.facets = 0;
+    this.skinFacets = 0;
     this.culled = false;
     this.drawScene(refined);
     if (target) {
@@ -438,7 +463,8 @@ export class Viewport {
     this.refined = refined;
     const width = this.canvas.width, height = this.canvas.height;
     this.lastDraw = {refined, width, height, pixels: width * height * (target ? target.samples : 1),
-                     drawCalls: this.drawCalls, culled: this.culled};
+                     drawCalls: this.drawCalls, culled: this.culled, facets: this.facets,
+                     skinFacets: this.skinFacets};
     this.drawIssuedAt = performance.now();
     this.drawn += 1;
     this.lastSeq = this.frameSeq;
@@ -455,6 +481,7 @@ export class Viewport {
   drawElements(mode, count, type, offset) {
     this.gl.drawElements(mode, count, type, offset);
     this.drawCalls += 1;
+    if (mode === this.gl.TRIANGLES) this.facets += count / 3;
   }
 
   // The scene: refined (per pixel, all strands) or quick (a third of them).
@@ -468,7 +495,13 @@ export class Viewport {
     gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
     gl.enable(gl.DEPTH_TEST);
     gl.disable(gl.CULL_FACE);
-    const skin = m.info.skin_indices, cornea = m.info.cornea_indices;
+    // A quick frame draws the lighter skin (light_skin.py: a third of the facets, on the
+    // same vertices) but in the wireframe, which shows the mesh itself.
+    const light = !perPixel && this.quickLight && this.mode !== "wire";
+    const faceVao = light ? m.quickVao : m.faceVao;
+    const skin = light ? m.info.light_skin_indices + m.info.sclera_indices : m.info.skin_indices;
+    const creased = light ? this.quickCreasedIndexCount : this.creasedIndexCount;
+    const cornea = m.info.cornea_indices;
     if (this.mode === "wire") {
       // Hidden-line wireframe: the surface fills the depth buffer only, pushed back a little.
       gl.colorMask(false, false, false, false);
@@ -485,9 +518,9 @@ export class Viewport {
     } else if (this.mode === "shaded" && this.look === "natural") {
       // As natural.py: creased skin per pixel with folds, the plain skin, then the eyes
       // (the sclera's facets end the skin part, the cornea's follow) with the eye shader.
-      const creased = this.creasedIndexCount, sclera = m.info.sclera_indices;
+      const sclera = m.info.sclera_indices;
       gl.colorMask(true, true, true, false);    // the shaders put luma in alpha; the canvas keeps 1
-      gl.bindVertexArray(m.faceVao);
+      gl.bindVertexArray(faceVao);
       // a quick frame's skin with its back faces culled, as the live tier's first pass (not
       // its second, for the few facets whose inside can show): a quarter of the facets face
       // away from the front, and software GL pays more per facet here than per pixel
@@ -501,6 +534,7 @@ export class Viewport {
         this.setUniforms(perPixel ? this.programs.plainSkin : this.programs.vertexSkin);
         this.drawElements(gl.TRIANGLES, skin - sclera - creased, m.indexType, creased * m.indexSize);
       }
+      this.skinFacets = (skin - sclera) / 3;
       gl.disable(gl.CULL_FACE);
       if (sclera + cornea) {
         this.setUniforms(this.programs.eye);
@@ -526,8 +560,8 @@ export class Viewport {
       gl.colorMask(true, true, true, true);
     } else {
       // Creased facets first with the normal programs, then the rest with the plain ones.
-      const flat = this.mode === "flat", creased = this.creasedIndexCount;
-      gl.bindVertexArray(m.faceVao);
+      const flat = this.mode === "flat";
+      gl.bindVertexArray(faceVao);
       if (creased) {
         this.setUniforms(flat ? this.programs.flat : this.programs.face);
         this.drawElements(gl.TRIANGLES, creased, m.indexType, 0);
@@ -536,6 +570,7 @@ export class Viewport {
         this.setUniforms(flat ? this.programs.plainFlat : this.programs.plainFace);
         this.drawElements(gl.TRIANGLES, skin - creased, m.indexType, creased * m.indexSize);
       }
+      this.skinFacets = skin / 3;
       if (cornea) {
         this.setUniforms(this.programs.cornea);
         this.drawElements(gl.TRIANGLES, cornea, m.indexType, skin * m.indexSize);
@@ -546,7 +581,7 @@ export class Viewport {
       gl.colorMask(false, false, false, true);
       gl.disable(gl.DEPTH_TEST);
       this.setUniforms(this.programs.wire);
-      gl.bindVertexArray(m.faceVao);
+      gl.bindVertexArray(faceVao);
       this.drawElements(gl.TRIANGLES, skin + cornea, m.indexType, 0);
       gl.colorMask(true, true, true, true);
       gl.enable(gl.DEPTH_TEST);

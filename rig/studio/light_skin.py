@@ -1,0 +1,98 @@
+"""A quick frame's skin: about a third of the skin's facets, on a subset of its vertices.
+
+Software GL (SwiftShader, the studio's headless browser and many a laptop without a GPU)
+pays per facet more than per pixel at a quick frame's 256x256, where the full skin's
+facets cover about 3 pixels each. So a quick frame (a held slider) draws a decimated
+element buffer instead, made once per head from the rest mesh by meshoptimizer's
+simplifier: quadric error, each collapse moving a vertex onto a neighbour that stays, so
+every facet left references vertices of the original mesh and the frames' positions and
+normals serve it unchanged (no per-frame work). The refined frame draws the full skin.
+
+What reads on a face is kept by locking its vertices (never collapsed away, others may
+collapse onto them): the skin's open borders (the mouth opening, the neck), the borders
+between its materials (the lip line, brows, teeth, the mouth's inside), the lid edges
+(skin within `LID_REACH` of an eyeball) and the front view's silhouette (edges between a
+facet facing the viewer and one facing away, in the rest pose). The vertex normals weigh
+in the error too, so the shading's curvature goes last.
+"""
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from faces_core.geometry import vertex_normals
+from faces_core.head.head import Head
+from faces_core.render.regions import eye_vertices
+
+LIGHT_SHARE = 1.0 / 3.0      # of the skin's facets a quick frame draws
+LIGHT_ERROR = 0.01           # at most this deformation (of the mesh's extent): a limit, not the aim
+LID_REACH = 0.004            # m: skin this near an eyeball is the lid's edge, kept
+NORMAL_WEIGHT = 0.5          # the vertex normals' weight in the error, against the position's
+
+_P = ctypes.POINTER
+# meshopt_simplifyWithAttributes (meshoptimizer.h). The Python package's own wrapper of it
+# leaves the C function's argument types unset (its float arguments fail to convert), so
+# it is called through this prototype.
+_SIMPLIFY = ctypes.CFUNCTYPE(
+    ctypes.c_size_t, _P(ctypes.c_uint), _P(ctypes.c_uint), ctypes.c_size_t, _P(ctypes.c_float), ctypes.c_size_t,
+    ctypes.c_size_t, _P(ctypes.c_float), ctypes.c_size_t, _P(ctypes.c_float), ctypes.c_size_t, _P(ctypes.c_ubyte),
+    ctypes.c_size_t, ctypes.c_float, ctypes.c_uint, _P(ctypes.c_float))
+
+
+def _edges(facets: np.ndarray) -> np.ndarray:
+    """(3F, 2) int64 each facet's three edges, low index first."""
+    e = np.concatenate([facets[:, [0, 1]], facets[:, [1, 2]], facets[:, [2, 0]]]).astype(np.int64)
+    return np.sort(e, axis=1)
+
+
+def kept_vertices(head: Head, facets: np.ndarray) -> np.ndarray:
+    """(N,) bool: the vertices of `facets` the light skin keeps (see the module's text)."""
+    pos = np.asarray(head.positions, dtype=np.float64)
+    n = len(pos)
+    edges = _edges(facets)
+    key = edges[:, 0] * n + edges[:, 1]
+    order = np.argsort(key, kind="stable")
+    key = key[order]
+    first = np.r_[True, key[1:] != key[:-1]]
+    counts = np.diff(np.r_[np.flatnonzero(first), len(key)])
+    kept = np.zeros(n, dtype=bool)
+    kept[edges[order][first][counts == 1].ravel()] = True                # open borders
+    if head.vertex_material is not None:
+        material = np.asarray(head.vertex_material)
+        kept[edges[material[edges[:, 0]] != material[edges[:, 1]]].ravel()] = True    # material borders
+    eye = eye_vertices(head)
+    if eye.any():
+        distance, _ = cKDTree(pos[eye]).query(pos[np.unique(facets)])
+        kept[np.unique(facets)[distance < LID_REACH]] = True              # the lids' edges
+    normal = np.cross(pos[facets[:, 1]] - pos[facets[:, 0]], pos[facets[:, 2]] - pos[facets[:, 0]])
+    facing = np.tile(normal[:, 2] > 0, 3)[order]
+    # a shared edge whose two facets face different ways: the silhouette from the front
+    silhouette = ~first & (facing != np.r_[False, facing[:-1]])
+    kept[edges[order][silhouette].ravel()] = True
+    return kept
+
+
+def light_skin(head: Head, facets: np.ndarray, share: float = LIGHT_SHARE) -> np.ndarray:
+    """(K, 3) uint32: `facets` (the skin's, (F, 3)) decimated to about `share` of them,
+    referencing only their own vertices, nearest the viewer first (as the full skin)."""
+    facets = np.ascontiguousarray(facets, dtype=np.uint32).reshape(-1, 3)
+    if len(facets) == 0:
+        return facets
+    from meshoptimizer._loader import lib
+
+    pos = np.ascontiguousarray(head.positions, dtype=np.float32)
+    normals = np.ascontiguousarray(vertex_normals(pos, np.asarray(head.triangles).reshape(-1, 3)), dtype=np.float32)
+    weights = np.full(3, NORMAL_WEIGHT, dtype=np.float32)
+    lock = np.ascontiguousarray(kept_vertices(head, facets), dtype=np.uint8)
+    out = np.zeros(facets.size, dtype=np.uint32)
+    error = ctypes.c_float(0.0)
+    simplify = _SIMPLIFY(("meshopt_simplifyWithAttributes", lib))
+    count = simplify(out.ctypes.data_as(_P(ctypes.c_uint)), facets.ctypes.data_as(_P(ctypes.c_uint)), facets.size,
+                     pos.ctypes.data_as(_P(ctypes.c_float)), len(pos), 12, normals.ctypes.data_as(_P(ctypes.c_float)),
+                     12, weights.ctypes.data_as(_P(ctypes.c_float)), 3, lock.ctypes.data_as(_P(ctypes.c_ubyte)),
+                     max(3, int(round(len(facets) * share)) * 3), LIGHT_ERROR, 0, ctypes.byref(error))
+    light = out[:count].reshape(-1, 3)
+    depth = pos[light][:, :, 2].mean(axis=1)
+    return np.ascontiguousarray(light[np.argsort(-depth, kind="stable")])
