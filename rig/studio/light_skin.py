@@ -30,6 +30,7 @@ LIGHT_SHARE = 1.0 / 3.0      # of the skin's facets a quick frame draws
 LIGHT_ERROR = 0.01           # at most this deformation (of the mesh's extent): a limit, not the aim
 LID_REACH = 0.004            # m: skin this near an eyeball is the lid's edge, kept
 NORMAL_WEIGHT = 0.5          # the vertex normals' weight in the error, against the position's
+SHADING_WEIGHT = 1.0         # the shading's (albedo, occlusion: what a quick frame's colour comes from)
 
 _P = ctypes.POINTER
 # meshopt_simplifyWithAttributes (meshoptimizer.h). The Python package's own wrapper of it
@@ -74,24 +75,30 @@ def kept_vertices(head: Head, facets: np.ndarray) -> np.ndarray:
     return kept
 
 
-def light_skin(head: Head, facets: np.ndarray, share: float = LIGHT_SHARE) -> np.ndarray:
+def light_skin(head: Head, facets: np.ndarray, shading: np.ndarray | None = None,
+               share: float = LIGHT_SHARE) -> np.ndarray:
     """(K, 3) uint32: `facets` (the skin's, (F, 3)) decimated to about `share` of them,
-    referencing only their own vertices, nearest the viewer first (as the full skin)."""
+    referencing only their own vertices, nearest the viewer first (as the full skin).
+    `shading` ((N, k), at most 29 columns: the natural look's albedo and occlusion) weighs
+    in the error with the normals, so where the colour changes keeps its vertices."""
     facets = np.ascontiguousarray(facets, dtype=np.uint32).reshape(-1, 3)
     if len(facets) == 0:
         return facets
     from meshoptimizer._loader import lib
 
     pos = np.ascontiguousarray(head.positions, dtype=np.float32)
-    normals = np.ascontiguousarray(vertex_normals(pos, np.asarray(head.triangles).reshape(-1, 3)), dtype=np.float32)
-    weights = np.full(3, NORMAL_WEIGHT, dtype=np.float32)
+    normals = vertex_normals(pos, np.asarray(head.triangles).reshape(-1, 3))
+    shading = np.zeros((len(pos), 0)) if shading is None else np.asarray(shading).reshape(len(pos), -1)
+    attributes = np.ascontiguousarray(np.hstack([normals, shading]), dtype=np.float32)
+    weights = np.array([NORMAL_WEIGHT] * 3 + [SHADING_WEIGHT] * shading.shape[1], dtype=np.float32)
     lock = np.ascontiguousarray(kept_vertices(head, facets), dtype=np.uint8)
     out = np.zeros(facets.size, dtype=np.uint32)
     error = ctypes.c_float(0.0)
     simplify = _SIMPLIFY(("meshopt_simplifyWithAttributes", lib))
     count = simplify(out.ctypes.data_as(_P(ctypes.c_uint)), facets.ctypes.data_as(_P(ctypes.c_uint)), facets.size,
-                     pos.ctypes.data_as(_P(ctypes.c_float)), len(pos), 12, normals.ctypes.data_as(_P(ctypes.c_float)),
-                     12, weights.ctypes.data_as(_P(ctypes.c_float)), 3, lock.ctypes.data_as(_P(ctypes.c_ubyte)),
+                     pos.ctypes.data_as(_P(ctypes.c_float)), len(pos), 12,
+                     attributes.ctypes.data_as(_P(ctypes.c_float)), attributes.shape[1] * 4,
+                     weights.ctypes.data_as(_P(ctypes.c_float)), len(weights), lock.ctypes.data_as(_P(ctypes.c_ubyte)),
                      max(3, int(round(len(facets) * share)) * 3), LIGHT_ERROR, 0, ctypes.byref(error))
     light = out[:count].reshape(-1, 3)
     depth = pos[light][:, :, 2].mean(axis=1)

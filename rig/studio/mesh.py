@@ -92,14 +92,16 @@ def mesh_arrays(head: Head, palette: Palette) -> tuple[dict[str, Any], bytes]:
     skin = by_depth[~cornea & ~sclera]
     ordered = np.concatenate([skin, by_depth[sclera], by_depth[cornea]]).astype(np.uint32)
     # A quick frame's element buffer: the skin decimated (light_skin.py: a third of its
-    # facets, on its own vertices), then the same sclera and cornea facets.
-    quick_skin = light_skin(head, skin)
+    # facets, on its own vertices, where the colour changes kept), then the same eye facets.
+    natural, natural_parts = natural_look(head, palette)
+    albedo = np.frombuffer(natural_parts[0], dtype=np.float32).reshape(-1, 3)     # (as sent)
+    occlusion = np.frombuffer(natural_parts[1], dtype=np.float32).reshape(-1, 4)[:, :1]
+    quick_skin = light_skin(head, skin, np.hstack([albedo, occlusion]))
     quick = np.concatenate([quick_skin, by_depth[sclera], by_depth[cornea]]).astype(np.uint32)
     edges = unique_edges(triangles).astype(np.uint32)
     colors = vertex_colors(head, palette).astype(np.float32)
     flags = surface_flags(head, palette).astype(np.float32)
     rest = np.ascontiguousarray(head.positions, dtype=np.float32)     # where creases are laid out
-    natural, natural_parts = natural_look(head, palette)
     parts = [ordered.tobytes(), edges.tobytes(), colors.tobytes(), flags.tobytes(), rest.tobytes(), *natural_parts,
              quick.tobytes()]
     light = palette.light
