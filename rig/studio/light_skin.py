@@ -9,11 +9,12 @@ every facet left references vertices of the original mesh and the frames' positi
 normals serve it unchanged (no per-frame work). The refined frame draws the full skin.
 
 What reads on a face is kept by locking its vertices (never collapsed away, others may
-collapse onto them): the skin's open borders (the mouth opening, the neck), the borders
-between its materials (the lip line, brows, teeth, the mouth's inside), the lid edges
-(skin within `LID_REACH` of an eyeball) and the front view's silhouette (edges between a
-facet facing the viewer and one facing away, in the rest pose). The vertex normals weigh
-in the error too, so the shading's curvature goes last.
+collapse onto them): the skin's open borders (the mouth opening, the eye openings the
+lids' edges run round, the neck), the borders between its materials (the lip line, brows,
+teeth, the mouth's inside), the skin within `LID_REACH` of an eyeball (where a lid lies on
+it) and the front view's silhouette (edges between a facet facing the viewer and one facing
+away, in the rest pose). The vertex normals and the natural look's albedo and occlusion
+weigh in the error too, so the shading's curvature and colour go last.
 """
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ from faces_core.render.regions import eye_vertices
 
 LIGHT_SHARE = 1.0 / 3.0      # of the skin's facets a quick frame draws
 LIGHT_ERROR = 0.01           # at most this deformation (of the mesh's extent): a limit, not the aim
-LID_REACH = 0.004            # m: skin this near an eyeball is the lid's edge, kept
+LID_REACH = 0.004            # m: skin this near an eyeball (a lid lying on it) is kept
 NORMAL_WEIGHT = 0.5          # the vertex normals' weight in the error, against the position's
 SHADING_WEIGHT = 1.0         # the shading's (albedo, occlusion: what a quick frame's colour comes from)
 
