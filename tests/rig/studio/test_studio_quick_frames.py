@@ -75,3 +75,87 @@ def test_only_a_quick_frame_culls_the_skins_back_faces(studio_page):
     assert released["refined"] is True and released["culled"] is False
     # culling is left off after the skin: the eyes and strands are drawn as before
     assert page.evaluate("studio.viewport.gl.isEnabled(studio.viewport.gl.CULL_FACE)") is False
+
+
+QUICK = """(light) => { const v = studio.viewport; v.quickLight = light; v.draw(false); v.quickLight = true;
+    return [v.canvas.toDataURL('image/png'), v.lastDraw]; }"""
+
+
+def image(url: str) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(base64.b64decode(url.split(",", 1)[1]))).convert("RGB")).astype(int)
+
+
+def test_a_quick_frame_draws_the_light_skin_close_to_the_full_one(studio_page):
+    page = studio_page
+    page.evaluate("""() => {
+        const i = studio.sliders['AU12'].input;
+        i.value = 0.9; i.dispatchEvent(new Event('input'));
+    }""")
+    page.wait_for_function("studio.viewport.lastSeq >= studio.seq && !studio.viewport.refined", timeout=60_000)
+    info = page.evaluate("studio.viewport.mesh.info")
+    held = page.evaluate("studio.viewport.lastDraw")
+    assert held["skinFacets"] * 3 == info["light_skin_indices"]
+    assert held["skinFacets"] * 3 < 0.4 * (info["skin_indices"] - info["sclera_indices"])
+    light_url, light = page.evaluate(QUICK, True)
+    full_url, full = page.evaluate(QUICK, False)
+    assert light["skinFacets"] == held["skinFacets"] and full["skinFacets"] * 3 == info["skin_indices"] - info["sclera_indices"]
+    assert light["drawCalls"] == full["drawCalls"] == 4 and light["culled"] and full["culled"]
+    # the same eyes and strands, a third of the skin's facets
+    assert full["facets"] - light["facets"] == full["skinFacets"] - light["skinFacets"]
+    light_image, full_image = image(light_url), image(full_url)
+    difference = np.abs(light_image - full_image)
+    # per-vertex light on larger facets: close to the full quick frame (measured 0.7 of 255 on
+    # average), the face's outline the same to a few pixels of 65,536
+    assert 0 < difference.mean() < 1.5
+    background = light_image[2, 2]
+    covered = [np.abs(im - background).sum(axis=2) > 30 for im in (light_image, full_image)]
+    assert (covered[0] ^ covered[1]).sum() < 0.002 * covered[1].sum()
+    # the refined frame is drawn from the full mesh, as before
+    page.evaluate("studio.sliders['AU12'].input.dispatchEvent(new Event('change'))")
+    page.wait_for_function("studio.viewport.refined", timeout=60_000)
+    released = page.evaluate("studio.viewport.lastDraw")
+    assert released["skinFacets"] * 3 == info["skin_indices"] - info["sclera_indices"]
+    assert released["facets"] - released["skinFacets"] > full["facets"] - full["skinFacets"]   # all the strands
+
+
+def test_a_quick_frame_draws_the_light_skins_creased_facets_first(studio_page):
+    page = studio_page
+    page.evaluate("""() => {
+        const i = studio.sliders['AU4'].input;
+        i.value = 1.0; i.dispatchEvent(new Event('input'));
+    }""")
+    page.wait_for_function("studio.viewport.lastSeq >= studio.seq && !studio.viewport.refined", timeout=60_000)
+    full, light = page.evaluate("[studio.viewport.creasedIndexCount, studio.viewport.quickCreasedIndexCount]")
+    info = page.evaluate("studio.viewport.mesh.info")
+    assert 0 < light < full < info["skin_indices"]            # the brow's creases, on fewer facets
+    assert light < info["light_skin_indices"]
+    # the light buffer's creased facets each touch compressed skin: a vertex of the full
+    # buffer's creased facets (the same compressed vertices split both)
+    touching = page.evaluate("""([full, light]) => {
+        const v = studio.viewport, m = v.mesh, gl = v.gl;
+        const read = (vao, count) => {
+            const out = new m.skinTriangles.constructor(count);
+            gl.bindVertexArray(vao);
+            gl.getBufferSubData(gl.ELEMENT_ARRAY_BUFFER, 0, out);
+            gl.bindVertexArray(null);
+            return out;
+        };
+        const creased = new Set(read(m.faceVao, full));
+        const quick = read(m.quickVao, light);
+        let touching = 0;
+        for (let f = 0; f < light; f += 3) {
+            if (creased.has(quick[f]) || creased.has(quick[f + 1]) || creased.has(quick[f + 2])) touching += 1;
+        }
+        return touching * 3;
+    }""", [full, light])
+    assert touching == light
+    # no compression: both buffers back in their plain order
+    assert page.evaluate("""() => {
+        const v = studio.viewport;
+        v.orderSkin(null);
+        return [v.creasedIndexCount, v.quickCreasedIndexCount];
+    }""") == [0, 0]
+    page.evaluate("""() => {
+        const i = studio.sliders['AU4'].input;
+        i.value = 0; i.dispatchEvent(new Event('input')); i.dispatchEvent(new Event('change'));
+    }""")
