@@ -12,8 +12,9 @@ What reads on a face is kept by locking its vertices (never collapsed away, othe
 collapse onto them): the skin's open borders (the mouth opening, the eye openings the
 lids' edges run round, the neck), the borders between its materials (the lip line, brows,
 teeth, the mouth's inside), the skin within `LID_REACH` of an eyeball (where a lid lies on
-it) and the front view's silhouette (edges between a facet facing the viewer and one facing
-away, in the rest pose). The vertex normals and the natural look's albedo and occlusion
+it) and the front view's outline (the silhouette's edges, between a facet facing the viewer
+and one facing away in the rest pose, at the ends of their row or column of the skin: the
+insides of the ears and nostrils are left to the error). The vertex normals and the natural look's albedo and occlusion
 weigh in the error too, so the shading's curvature and colour go last.
 """
 from __future__ import annotations
@@ -30,6 +31,7 @@ from faces_core.render.regions import eye_vertices
 LIGHT_SHARE = 1.0 / 3.0      # of the skin's facets a quick frame draws
 LIGHT_ERROR = 0.01           # at most this deformation (of the mesh's extent): a limit, not the aim
 LID_REACH = 0.004            # m: skin this near an eyeball (a lid lying on it) is kept
+OUTLINE_CELLS = 128          # rows and columns the outline is found in (a quick frame: 256 pixels)
 NORMAL_WEIGHT = 0.5          # the vertex normals' weight in the error, against the position's
 SHADING_WEIGHT = 1.0         # the shading's (albedo, occlusion: what a quick frame's colour comes from)
 
@@ -70,10 +72,31 @@ def kept_vertices(head: Head, facets: np.ndarray) -> np.ndarray:
         kept[np.unique(facets)[distance < LID_REACH]] = True              # the lids' edges
     normal = np.cross(pos[facets[:, 1]] - pos[facets[:, 0]], pos[facets[:, 2]] - pos[facets[:, 0]])
     facing = np.tile(normal[:, 2] > 0, 3)[order]
-    # a shared edge whose two facets face different ways: the silhouette from the front
+    # a shared edge whose two facets face different ways: a silhouette from the front
     silhouette = ~first & (facing != np.r_[False, facing[:-1]])
-    kept[edges[order][silhouette].ravel()] = True
+    on = np.zeros(n, dtype=bool)
+    on[edges[order][silhouette].ravel()] = True
+    kept |= on & _on_outline(pos, np.unique(facets))      # its outer outline, not the ears' or nostrils' insides
     return kept
+
+
+def _on_outline(pos: np.ndarray, vertices: np.ndarray, cells: int = OUTLINE_CELLS) -> np.ndarray:
+    """(N,) bool: which of `vertices` lie on the front view's outline: within a cell of
+    the leftmost or rightmost of their row's vertices, or the top or bottom of their
+    column's, `cells` rows and columns across the vertices' extent."""
+    xy = pos[vertices, :2]
+    lo, size = xy.min(axis=0), max(float(np.ptp(xy, axis=0).max()), 1e-12) / cells
+    cell = np.minimum(((xy - lo) / size).astype(np.int64), cells)
+    out = np.zeros(len(pos), dtype=bool)
+    for along, across in ((0, 1), (1, 0)):      # rows (left and right ends), then columns
+        band = cell[:, across]
+        low = np.full(cells + 1, np.inf)
+        high = np.full(cells + 1, -np.inf)
+        np.minimum.at(low, band, xy[:, along])
+        np.maximum.at(high, band, xy[:, along])
+        end = (xy[:, along] <= low[band] + size) | (xy[:, along] >= high[band] - size)
+        out[vertices[end]] = True
+    return out
 
 
 def light_skin(head: Head, facets: np.ndarray, shading: np.ndarray | None = None,

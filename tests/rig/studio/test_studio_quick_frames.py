@@ -98,7 +98,8 @@ def test_a_quick_frame_draws_the_light_skin_close_to_the_full_one(studio_page):
     assert held["skinFacets"] * 3 < 0.4 * (info["skin_indices"] - info["sclera_indices"])
     light_url, light = page.evaluate(QUICK, True)
     full_url, full = page.evaluate(QUICK, False)
-    assert light["skinFacets"] == held["skinFacets"] and full["skinFacets"] * 3 == info["skin_indices"] - info["sclera_indices"]
+    assert light["skinFacets"] == held["skinFacets"]
+    assert full["skinFacets"] * 3 == info["skin_indices"] - info["sclera_indices"]
     assert light["drawCalls"] == full["drawCalls"] == 4 and light["culled"] and full["culled"]
     # the same eyes and strands, a third of the skin's facets
     assert full["facets"] - light["facets"] == full["skinFacets"] - light["skinFacets"]
