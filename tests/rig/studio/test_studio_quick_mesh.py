@@ -124,3 +124,17 @@ def test_no_facets_give_no_light_skin():
     from faces_core.head.default import build_default_head
 
     assert light_skin(build_default_head(), np.zeros((0, 3), dtype=np.uint32)).shape == (0, 3)
+
+
+def test_a_head_without_materials_gets_a_light_skin_with_its_borders():
+    import dataclasses
+
+    from faces_core.head.default import build_default_head
+
+    head = dataclasses.replace(build_default_head(), vertex_material=None)
+    facets = np.asarray(head.triangles, dtype=np.uint32).reshape(-1, 3)
+    light = light_skin(head, facets)
+    assert 0.30 < len(light) / len(facets) < 0.37 and np.isin(light, facets).all()
+    edges, counts = np.unique(_edges(facets), axis=0, return_counts=True)
+    light_edges = {tuple(e) for e in np.unique(_edges(light), axis=0)}
+    assert all(tuple(e) in light_edges for e in edges[counts == 1])
