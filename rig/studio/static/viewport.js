@@ -495,9 +495,9 @@ export class Viewport {
     gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
     gl.enable(gl.DEPTH_TEST);
     gl.disable(gl.CULL_FACE);
-    // A quick frame draws the lighter skin (light_skin.py: a third of the facets, on the
-    // same vertices) but in the wireframe, which shows the mesh itself.
-    const light = !perPixel && this.quickLight && this.mode !== "wire";
+    // A shaded quick frame draws the lighter skin (light_skin.py: a third of the facets, on
+    // the same vertices); flat and wire show the mesh's own facets, so keep them.
+    const light = !perPixel && this.quickLight && this.mode === "shaded";
     const faceVao = light ? m.quickVao : m.faceVao;
     const skin = light ? m.info.light_skin_indices + m.info.sclera_indices : m.info.skin_indices;
     const creased = light ? this.quickCreasedIndexCount : this.creasedIndexCount;

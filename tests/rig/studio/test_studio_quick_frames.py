@@ -160,3 +160,22 @@ def test_a_quick_frame_draws_the_light_skins_creased_facets_first(studio_page):
         const i = studio.sliders['AU4'].input;
         i.value = 0; i.dispatchEvent(new Event('input')); i.dispatchEvent(new Event('change'));
     }""")
+
+
+def test_flat_and_wire_quick_frames_keep_the_full_skin_the_faces_look_draws_the_light_one(studio_page):
+    page = studio_page
+    drawn = page.evaluate("""() => {
+        const v = studio.viewport, out = {};
+        for (const [look, mode] of [["faces", "shaded"], ["natural", "flat"], ["natural", "wire"]]) {
+            v.look = look; v.mode = mode; v.draw(false);
+            out[`${look} ${mode}`] = v.lastDraw;
+        }
+        v.look = "natural"; v.mode = "shaded";
+        return out;
+    }""")
+    info = page.evaluate("studio.viewport.mesh.info")
+    # the faces look draws the sclera with the skin
+    assert drawn["faces shaded"]["skinFacets"] * 3 == info["light_skin_indices"] + info["sclera_indices"]
+    assert drawn["natural flat"]["skinFacets"] * 3 == info["skin_indices"]           # its facets are what it shows
+    full_facets = (info["skin_indices"] + info["cornea_indices"]) // 3
+    assert drawn["natural wire"]["facets"] == full_facets                          # the depth pass: the full mesh
