@@ -33,7 +33,8 @@ FRAME_HEADER = struct.Struct("<IIIIffIII")  # magic, seq, head_version, vertex c
 
 def natural_look(head: Head, palette: Palette) -> tuple[dict[str, Any], list[bytes]]:
     """The natural look's per-head data for the page (faces_core/render/natural.py): its
-    uniforms, the light's directions (head coordinates) and SH, the lid margins, and the
+    uniforms, the light's directions (head coordinates) and SH, the lid margins (sorted by x
+    and split between the eyes, as the renderer's eye program reads them), and the
     arrays albedo (rgb), skin (occlusion, roughness, wet, skin) and eye (direction, 1),
     then the brows' and lashes' ribbon vertices (hair.py, 16 float32 each) and their
     triangles (uint32): the refined frame's, then the live tier's (a quick frame's), all
@@ -54,12 +55,19 @@ def natural_look(head: Head, palette: Palette) -> tuple[dict[str, Any], list[byt
     eye[:, :3] = eyes.directions
     eye[:, 3] = eye_vertices(head)
     upper, lower = lid_margins(head, reach=0.008)
+    # as the renderer's eye program (LID_SPLIT): each lid's points sorted by x, those of the
+    # eye on the -x side first, so a vertex measures only its own eye's lids
+    rest = np.asarray(head.positions)
+    split_x = float(rest[eye[:, 3] > 0, 0].mean()) if eye[:, 3].any() else 0.0
+    upper_lid, lower_lid = (lid[np.argsort(rest[lid, 0], kind="stable")]
+                            for lid in (_at_most(np.flatnonzero(m > 0), LID_POINTS) for m in (upper, lower)))
     info = {
         "uniforms": {k: list(v) if isinstance(v, tuple) else v for k, v in look_uniforms(palette, light, eyes).items()},
         "key": light.key.tolist(), "fill": light.fill.tolist(), "rim": light.rim.tolist(),
         "sh": light.sh.astype(np.float32).reshape(-1).tolist(),
-        "upper_lid": _at_most(np.flatnonzero(upper > 0), LID_POINTS).tolist(),
-        "lower_lid": _at_most(np.flatnonzero(lower > 0), LID_POINTS).tolist(),
+        "upper_lid": upper_lid.tolist(), "lower_lid": lower_lid.tolist(), "eye_split_x": split_x,
+        "upper_split": int((rest[upper_lid, 0] < split_x).sum()),
+        "lower_split": int((rest[lower_lid, 0] < split_x).sum()),
     }
     strands, live = head_strands(head), 0
     if strands is not None:      # in the renderer's order (NaturalLook): the live tier's first

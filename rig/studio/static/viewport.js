@@ -107,7 +107,9 @@ export class Viewport {
       vertexSkin: this.program(withoutCreases(src["skin_vertex.vert"]), withoutCreases(src["skin_vertex.frag"])),
       vertexFold: this.program(src["skin_vertex.vert"], src["skin_vertex.frag"]),
       plainSkin: this.program(withoutCreases(src["natural.vert"]), withoutCreases(src["skin.frag"])),
-      eye: this.program(withoutCreases(src["natural.vert"]).replace("#define CREASES 0", "#define CREASES 0\n#define LID_SHADOW 1"),
+      // as the renderer's eye program: each eye vertex measures only its own eye's lids
+      eye: this.program(withoutCreases(src["natural.vert"]).replace("#define CREASES 0",
+                                                                    "#define CREASES 0\n#define LID_SHADOW 1\n#define LID_SPLIT 1"),
                         src["eye.frag"]),
       hair: this.program(src["hair.vert"], src["hair.frag"]),
     };
@@ -388,6 +390,7 @@ export class Viewport {
     const values = Object.assign({}, info.uniforms, nat.uniforms, lids, {
       u_key_dir: rotate(nat.key), u_fill_dir: rotate(nat.fill), u_rim_dir: rotate(nat.rim),
       "u_sh[0]": nat.sh, u_sheen: 1.0, u_upper_count: nat.upper_lid.length, u_lower_count: nat.lower_lid.length,
+      u_eye_split_x: nat.eye_split_x, u_upper_split: nat.upper_split, u_lower_split: nat.lower_split,
       u_view: transpose(view), u_proj: transpose(proj), u_to_light: toLight,
       u_perspective: this.projection === "perspective" ? 1 : 0,
       u_blush: Math.min(Math.max(this.tint.blush, 0), 1), u_pallor: Math.min(Math.max(this.tint.pallor, 0), 1),

@@ -138,3 +138,15 @@ def test_a_head_without_materials_gets_a_light_skin_with_its_borders():
     edges, counts = np.unique(_edges(facets), axis=0, return_counts=True)
     light_edges = {tuple(e) for e in np.unique(_edges(light), axis=0)}
     assert all(tuple(e) in light_edges for e in edges[counts == 1])
+
+
+def test_the_lid_points_come_sorted_by_x_and_split_between_the_eyes(head_mesh):
+    head, _, _, info, _, _ = head_mesh
+    natural, x = info["natural"], np.asarray(head.positions)[:, 0]
+    for name in ("upper", "lower"):
+        points = np.asarray(natural[f"{name}_lid"])
+        split = natural[f"{name}_split"]
+        assert len(points) > 10 and (np.diff(x[points]) >= 0).all()
+        # (the eye program's LID_SPLIT: a vertex reads only its own eye's lid points)
+        assert (x[points[:split]] < natural["eye_split_x"]).all() and (x[points[split:]] >= natural["eye_split_x"]).all()
+        assert 0 < split < len(points)
