@@ -148,5 +148,6 @@ def test_the_lid_points_come_sorted_by_x_and_split_between_the_eyes(head_mesh):
         split = natural[f"{name}_split"]
         assert len(points) > 10 and (np.diff(x[points]) >= 0).all()
         # (the eye program's LID_SPLIT: a vertex reads only its own eye's lid points)
-        assert (x[points[:split]] < natural["eye_split_x"]).all() and (x[points[split:]] >= natural["eye_split_x"]).all()
+        between = natural["eye_split_x"]
+        assert (x[points[:split]] < between).all() and (x[points[split:]] >= between).all()
         assert 0 < split < len(points)
