@@ -139,7 +139,8 @@ export class Viewport {
     return {p, uniforms};
   }
 
-  // The mesh message: "MSH1", uint32 JSON length, JSON, triangles, edges, colours, flags.
+  // The mesh message: "MSH1", uint32 JSON length, JSON, triangles, edges, colours, flags,
+  // rest positions, the natural look's arrays and strands, then a quick frame's triangles.
   setMesh(buffer) {
     const gl = this.gl;
     const view = new DataView(buffer);
