@@ -2,7 +2,8 @@
 
 The mesh (once per head): triangles in the renderer's order (skin facets, then the cornea
 facets its highlight program draws; the page reorders the skin per creased frame as the
-renderer does), the wireframe's edges, per-vertex colours and surface
+renderer does), a quick frame's lighter triangles (the skin decimated, light_skin.py, then
+the same eye facets), the wireframe's edges, per-vertex colours and surface
 flags, and the palette's light and tint numbers; for the natural look its per-vertex
 albedo, skin and eye data, its uniforms and the lid margins (`natural_look`). Per frame: positions and normals (only
 the vertices that changed since the page's last frame, when that is smaller) and the
@@ -22,6 +23,7 @@ from faces_core.render.palette import Palette
 from faces_core.render.renderer import PLAIN_BELOW
 from faces_core.render.regions import eye_vertices
 from faces_core.render.surface import cornea_vertices, surface_flags, unique_edges, vertex_colors
+from rig.studio.light_skin import light_skin
 
 FRAME_MAGIC = 0x46524D31          # "FRM1"
 FRAME_HEADER = struct.Struct("<IIIIffIII")  # magic, seq, head_version, vertex count, blush, pallor,
@@ -31,7 +33,8 @@ FRAME_HEADER = struct.Struct("<IIIIffIII")  # magic, seq, head_version, vertex c
 
 def natural_look(head: Head, palette: Palette) -> tuple[dict[str, Any], list[bytes]]:
     """The natural look's per-head data for the page (faces_core/render/natural.py): its
-    uniforms, the light's directions (head coordinates) and SH, the lid margins, and the
+    uniforms, the light's directions (head coordinates) and SH, the lid margins (sorted by x
+    and split between the eyes, as the renderer's eye program reads them), and the
     arrays albedo (rgb), skin (occlusion, roughness, wet, skin) and eye (direction, 1),
     then the brows' and lashes' ribbon vertices (hair.py, 16 float32 each) and their
     triangles (uint32): the refined frame's, then the live tier's (a quick frame's), all
@@ -52,12 +55,19 @@ def natural_look(head: Head, palette: Palette) -> tuple[dict[str, Any], list[byt
     eye[:, :3] = eyes.directions
     eye[:, 3] = eye_vertices(head)
     upper, lower = lid_margins(head, reach=0.008)
+    # as the renderer's eye program (LID_SPLIT): each lid's points sorted by x, those of the
+    # eye on the -x side first, so a vertex measures only its own eye's lids
+    rest = np.asarray(head.positions)
+    split_x = float(rest[eye[:, 3] > 0, 0].mean()) if eye[:, 3].any() else 0.0
+    upper_lid, lower_lid = (lid[np.argsort(rest[lid, 0], kind="stable")]
+                            for lid in (_at_most(np.flatnonzero(m > 0), LID_POINTS) for m in (upper, lower)))
     info = {
         "uniforms": {k: list(v) if isinstance(v, tuple) else v for k, v in look_uniforms(palette, light, eyes).items()},
         "key": light.key.tolist(), "fill": light.fill.tolist(), "rim": light.rim.tolist(),
         "sh": light.sh.astype(np.float32).reshape(-1).tolist(),
-        "upper_lid": _at_most(np.flatnonzero(upper > 0), LID_POINTS).tolist(),
-        "lower_lid": _at_most(np.flatnonzero(lower > 0), LID_POINTS).tolist(),
+        "upper_lid": upper_lid.tolist(), "lower_lid": lower_lid.tolist(), "eye_split_x": split_x,
+        "upper_split": int((rest[upper_lid, 0] < split_x).sum()),
+        "lower_split": int((rest[lower_lid, 0] < split_x).sum()),
     }
     strands, live = head_strands(head), 0
     if strands is not None:      # in the renderer's order (NaturalLook): the live tier's first
@@ -87,13 +97,21 @@ def mesh_arrays(head: Head, palette: Palette) -> tuple[dict[str, Any], bytes]:
     # The sclera's facets end the skin part, so the natural look can draw them, with the
     # cornea's, by its eye shader (the faces look draws them with the skin).
     sclera = eye_vertices(head)[by_depth].any(axis=1) & ~cornea
-    ordered = np.concatenate([by_depth[~cornea & ~sclera], by_depth[sclera], by_depth[cornea]]).astype(np.uint32)
+    skin = by_depth[~cornea & ~sclera]
+    ordered = np.concatenate([skin, by_depth[sclera], by_depth[cornea]]).astype(np.uint32)
+    # A quick frame's element buffer: the skin decimated (light_skin.py: a third of its
+    # facets, on its own vertices, where the colour changes kept), then the same eye facets.
+    natural, natural_parts = natural_look(head, palette)
+    albedo = np.frombuffer(natural_parts[0], dtype=np.float32).reshape(-1, 3)     # (as sent)
+    occlusion = np.frombuffer(natural_parts[1], dtype=np.float32).reshape(-1, 4)[:, :1]
+    quick_skin = light_skin(head, skin, np.hstack([albedo, occlusion]))
+    quick = np.concatenate([quick_skin, by_depth[sclera], by_depth[cornea]]).astype(np.uint32)
     edges = unique_edges(triangles).astype(np.uint32)
     colors = vertex_colors(head, palette).astype(np.float32)
     flags = surface_flags(head, palette).astype(np.float32)
     rest = np.ascontiguousarray(head.positions, dtype=np.float32)     # where creases are laid out
-    natural, natural_parts = natural_look(head, palette)
-    parts = [ordered.tobytes(), edges.tobytes(), colors.tobytes(), flags.tobytes(), rest.tobytes(), *natural_parts]
+    parts = [ordered.tobytes(), edges.tobytes(), colors.tobytes(), flags.tobytes(), rest.tobytes(), *natural_parts,
+             quick.tobytes()]
     light = palette.light
     bg = np.asarray(palette.background)
     info = {
@@ -101,6 +119,7 @@ def mesh_arrays(head: Head, palette: Palette) -> tuple[dict[str, Any], bytes]:
         "skin_indices": int((~cornea).sum()) * 3, "cornea_indices": int(cornea.sum()) * 3,
         "edge_indices": int(len(edges)) * 2,
         "sclera_indices": int(sclera.sum()) * 3,
+        "light_skin_indices": int(len(quick_skin)) * 3,    # a quick frame's skin, then its eyes as above
         "natural": natural,
         "plain_below": PLAIN_BELOW,    # compression below which a corner is drawn without creases
         "lengths": [len(p) for p in parts],
