@@ -6,6 +6,8 @@ STAMP  := $(VENV)/.installed
 GL_DEBS := libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri libgbm1
 # The studio's browser tests drive Debian's chromium (Playwright never downloads a browser).
 BROWSER_DEBS := chromium
+# meshoptimizer (the studio's quick-frame skin) is published as source: pip builds it with these.
+BUILD_DEBS := g++ python3-dev
 OUT    ?= out
 
 .PHONY: setup demo lint test bench docs dist clean gl-libs gltf-validator
@@ -28,9 +30,9 @@ gltf-validator: $(STAMP)
 
 # Headless OpenGL (EGL + Mesa llvmpipe) comes from Debian packages, not from PyPI.
 gl-libs:
-	@missing=""; for p in $(GL_DEBS) $(BROWSER_DEBS); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	@missing=""; for p in $(GL_DEBS) $(BROWSER_DEBS) $(BUILD_DEBS); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
 	if [ -n "$$missing" ]; then \
-	  echo "Installing Debian packages for headless OpenGL and the browser tests:$$missing"; \
+	  echo "Installing Debian packages for headless OpenGL, the browser tests and building meshoptimizer:$$missing"; \
 	  SUDO=""; [ "$$(id -u)" = 0 ] || SUDO="sudo"; \
 	  ( $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq $$missing ) || \
 	  { echo "ERROR: could not install$$missing. Install them with your package manager (apt-get install$$missing) and run make again."; exit 1; }; \
