@@ -36,7 +36,8 @@ export class Digitise {
     this.token = token ? `token=${encodeURIComponent(token)}` : "";
     this.build();
     this.overlay = el("canvas", {id: "merged", width: 512, height: 512, title: "the merged head, turning"});
-    this.overlay.style.cssText = "position:absolute; left:0; top:0; display:none; pointer-events:none;";
+    // over the viewport (z-index 1) and a photograph behind or over it (backdrop.js: 0 to 3)
+    this.overlay.style.cssText = "position:absolute; left:0; top:0; z-index:4; display:none; pointer-events:none;";
     face.style.position = "relative";
     face.prepend(this.overlay);
     this.turnStart = performance.now();
