@@ -27,6 +27,8 @@ from faces_base.fields import is_number
 from faces_base.textfile import read_toml_file
 from faces_core.data import DATA_DIR
 from faces_core.engine import compiled
+from faces_core.engine.kernels.compression import crease_threaded_into
+from faces_core.engine.kernels.jit import THREADED_VERTICES
 from faces_core.head.head import Head
 
 SETTINGS_FILE = DATA_DIR / "skin.toml"
@@ -75,9 +77,11 @@ def corner_fade(head: Head, reach: float) -> np.ndarray:
 class SurfaceCompression:
     """Per-vertex compression of one head's skin, with the set-up done once."""
 
-    def __init__(self, head: Head, settings: dict | None = None, movable: np.ndarray | None = None):
+    def __init__(self, head: Head, settings: dict | None = None, movable: np.ndarray | None = None,
+                 threads: int = 1):
         """`movable` lists the vertices the deformations measured can move (None: all);
-        only the edges touching them are measured each frame."""
+        only the edges touching them are measured each frame. `threads` > 1 splits the
+        compiled pass over threads on a dense head (use_threads)."""
         settings = settings or read_settings()
         comp, bulge = settings["compression"], settings["bulge"]
         self.dead_zone = float(comp["dead_zone"])
@@ -147,7 +151,24 @@ class SurfaceCompression:
         self._local_bulge = self.bulge_weight[self.vertices].astype(np.float32)
         self._no_bulge = np.zeros(len(self.vertices), dtype=np.float32)
         self._local_normals = self.rest_normals[self.vertices].astype(np.float32)
+        self.threads = 1
         self.use_compiled = compiled.AVAILABLE and self._compiled_agrees()
+        self.use_threads(threads)
+
+    def use_threads(self, threads: int) -> None:
+        """Run the compiled pass on up to `threads` threads (numba's at most) on a head of
+        THREADED_VERTICES vertices or more, the same numbers bit for bit: each vertex's
+        edges listed in ascending order, so its sums are gathered term for term as the
+        one-thread pass adds them edge by edge."""
+        wanted = max(1, min(int(threads), compiled.get_num_threads()))
+        self.threads = wanted if self.use_compiled and self.count >= THREADED_VERTICES else 1
+        if self.threads > 1 and not hasattr(self, "_vertex_edges"):
+            ends = self._local_edges.ravel()
+            order = np.argsort(ends, kind="stable")            # by vertex, then edge (ascending)
+            self._vertex_edges = (order // 2).astype(np.int32)
+            self._first_edge = np.concatenate(
+                [[0], np.cumsum(np.bincount(ends, minlength=len(self.vertices)))]).astype(np.int64)
+            self._strength = np.empty(len(self._local_edges))
 
     # ------------------------------------------------------------------ per frame
     def apply(self, positions: np.ndarray) -> np.ndarray:
@@ -168,6 +189,12 @@ class SurfaceCompression:
 
     def _crease(self, p: np.ndarray, bulge: np.ndarray) -> np.ndarray:
         out = np.zeros((self.count, 3), dtype=np.float32)
+        if self.threads > 1:
+            crease_threaded_into(p, self._vertices32, self._local_rest, self._local_edges, self._inverse_length,
+                                 self._onset, self._edge_direction, self._local_inverse_degree, self.dead_zone,
+                                 self.scale, bulge, self._local_normals, self._local, self._moved, self._first_edge,
+                                 self._vertex_edges, self._strength, out, self.threads)
+            return out
         compiled.crease_into(p, self._vertices32, self._local_rest, self._local_edges, self._inverse_length,
                              self._onset, self._edge_direction, self._local_inverse_degree, self.dead_zone, self.scale,
                              bulge, self._local_normals, self._local, self._moved, self._sum, out)

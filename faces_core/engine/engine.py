@@ -85,9 +85,11 @@ class Engine:
 
     def __init__(self, head: Head, table: ActionTable | None = None,
                  expressions: ExpressionLibrary | None = None, threads: int = 1):
-        """`threads` > 1 splits each large muscle over that many threads on a dense head
-        (faces_core.engine.compiled.CompiledStage.use_threads): the same frames, faster on
-        a machine with idle cores, slower on one whose cores are all busy."""
+        """`threads` > 1 runs a dense head's frame on up to that many threads: each large
+        muscle split over them (faces_core.engine.compiled.CompiledStage.use_threads), and
+        the compression and bulges, the eyes, the float32 store with the pose and the
+        normals (their use_threads): the same frames bit for bit, faster on a machine with
+        idle cores, slower on one whose cores are all busy."""
         self.head = head
         self.threads = threads
         self.table = table or ActionTable.default()
@@ -109,7 +111,7 @@ class Engine:
         self._last_frame: tuple[tuple, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._last_key: tuple | None = None        # of the last frame, kept or not
         self._last_soft_key: tuple | None = None   # of the last soft tissue, kept or not
-        self._normals = SurfaceNormals(head.triangles, head.vertex_count)
+        self._normals = SurfaceNormals(head.triangles, head.vertex_count, threads)
         self._rest_normals = self._normals.compute(self._rest32)
         self._resolved: dict[str, list[tuple[int, tuple[int, ...], float]]] = {}
         self._drive_matrices: dict[tuple, np.ndarray] = {}
@@ -139,11 +141,12 @@ class Engine:
             np.concatenate([np.zeros((0, 3))] + [z.offsets for z in self._zones]), dtype=np.float64)
         # The skin's compression is measured where the muscles and surface drives reach.
         reached = [m.indices for step in self._steps for m in step] + [z.indices for z in self._zones]
-        self._compression = SurfaceCompression(head, movable=np.concatenate(reached) if reached else None)
+        self._compression = SurfaceCompression(head, movable=np.concatenate(reached) if reached else None,
+                                               threads=threads)
         self.jaw = Jaw(head)
         self.pose = HeadPose(head)
         self.eyes = (Eye(head, "l"), Eye(head, "r"))
-        self._eye_pair = EyePair(self.eyes) if compiled.AVAILABLE else None
+        self._eye_pair = EyePair(self.eyes, threads) if compiled.AVAILABLE else None
 
     # ----------------------------------------------------------------- set-up
     def _prepare_muscles(self, actions) -> None:

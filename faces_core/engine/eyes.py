@@ -35,6 +35,8 @@ from pathlib import Path
 import numpy as np
 
 from faces_core.engine import compiled
+from faces_core.engine.kernels.eyes import eyes_threaded_into
+from faces_core.engine.kernels.jit import THREADED_VERTICES
 from faces_core.head.head import Head
 from faces_core.engine.pose import rotate_in_place
 from faces_base.textfile import read_toml_file, toml_line
@@ -172,6 +174,7 @@ class Eye:
 
     def __init__(self, head: Head, side: str):
         self.side = side
+        self.vertex_count = head.vertex_count
         key = f"eye_center_{side}"
         if key not in head.anchors:
             raise UserError(f"head {head.name!r} has no anchor {key!r}: the eyes need their centres")
@@ -404,9 +407,10 @@ class EyePair:
     """The eyes of a head (left first) for one compiled call per frame: their arrays laid
     end to end once (compiled.eyes_into reads each eye's at its offsets), so a frame
     passes a few arrays instead of some thirty per eye. The same steps and numbers as
-    Eye.apply, eye by eye."""
+    Eye.apply, eye by eye. With `threads` > 1 on a dense head, eyes that share no vertex
+    run on two threads (compiled.eyes_threaded_into): the same numbers."""
 
-    def __init__(self, eyes: Sequence[Eye]):
+    def __init__(self, eyes: Sequence[Eye], threads: int = 1):
         self.eyes = tuple(eyes)
         ints, floats = [], []
         int_bounds, float_bounds, widths = [], [], []
@@ -432,6 +436,16 @@ class EyePair:
         self._values: list[list[float]] = [[] for _ in self.eyes]
         self._centers = [tuple(float(c) for c in eye.center) for eye in self.eyes]
         self._settings = eye_settings()
+        self.threads = 1
+        self.use_threads(threads)
+
+    def use_threads(self, threads: int) -> None:
+        """The eyes on threads of their own where `threads` > 1 (and numba has two), the
+        head is dense (THREADED_VERTICES vertices or more) and no vertex is moved or read by
+        more than one eye; otherwise one after the other."""
+        wanted = max(1, min(int(threads), compiled.get_num_threads(), len(self.eyes)))
+        dense = len(self.eyes) > 1 and self.eyes[0].vertex_count >= THREADED_VERTICES
+        self.threads = wanted if compiled.AVAILABLE and dense and _apart(self.eyes) else 1
 
     def _aim(self, e: int, target: Sequence[float] | None, yaw: float, pitch: float) -> tuple[float, float]:
         """eye_aim(eye.center, target, yaw, pitch) of eye e, step for step (the same numbers)."""
@@ -459,8 +473,22 @@ class EyePair:
                          math.cos(beta), math.sin(beta), up, low]
         frame = self.frame
         frame[:] = values
-        compiled.eyes_into(positions, self.ints, self.int_bounds, self.floats, self.float_bounds, self.widths,
-                           frame, _X_AXIS)
+        run = eyes_threaded_into if self.threads > 1 else compiled.eyes_into
+        run(positions, self.ints, self.int_bounds, self.floats, self.float_bounds, self.widths, frame, _X_AXIS)
+
+
+def _apart(eyes: Sequence[Eye]) -> bool:
+    """True when no vertex is moved or read by two of the eyes (eyeball, seam skin and
+    lids, upper and lower lid): then each eye's steps touch nothing the others do."""
+    seen: set[int] = set()
+    for eye in eyes:
+        touched = set(np.concatenate([np.asarray(a, dtype=np.int64).ravel() for a in
+                                      (eye.ball, eye.seam_skin, eye.seam_lids, eye.upper.indices,
+                                       eye.lower.indices)]).tolist())
+        if touched & seen:
+            return False
+        seen |= touched
+    return True
 
 
 def _bounds(parts: Sequence[np.ndarray], start: int) -> list[int]:

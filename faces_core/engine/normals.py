@@ -3,17 +3,24 @@
 Same result as faces_core.geometry.vertex_normals (area-weighted, unit length, +z for
 isolated vertices): compiled (faces_core.engine.compiled) where numba is installed,
 otherwise with the triangle-to-vertex bookkeeping precomputed, so a frame costs three
-gathers, a cross product and one segmented sum.
+gathers, a cross product and one segmented sum. With `threads` > 1 on a dense head
+(THREADED_VERTICES or more) the compiled normals and the float32 store run split over
+threads: each vertex's facets listed once, in ascending order, so its sum is gathered with
+the same terms in the same order as the one-thread loop adds them (the same bits).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from faces_core.engine import compiled
+from faces_core.engine.kernels.jit import THREADED_VERTICES, get_num_threads
+from faces_core.engine.kernels.surface import stored_threaded_into, vertex_normals_threaded_into
+
+
 class SurfaceNormals:
     """Area-weighted unit vertex normals for one triangle list and vertex count."""
 
-    def __init__(self, triangles: np.ndarray, vertex_count: int):
+    def __init__(self, triangles: np.ndarray, vertex_count: int, threads: int = 1):
         tri = np.asarray(triangles, dtype=np.intp).reshape(-1, 3)
         self.count = int(vertex_count)
         self.corners = [np.ascontiguousarray(tri[:, k]) for k in range(3)]
@@ -30,6 +37,22 @@ class SurfaceNormals:
         self._out = np.zeros((self.count, 3), dtype=np.float32)
         self._out[:, 2] = 1.0
         self._triangles = np.ascontiguousarray(tri)
+        self.threads = 1
+        self.use_threads(threads)
+
+    def use_threads(self, threads: int) -> None:
+        """Compute on up to `threads` threads (numba's at most) where the mesh is dense
+        (THREADED_VERTICES vertices or more): on a smaller one waking a second thread costs
+        more than it saves. The vertex-to-facets listing is made the first time."""
+        wanted = max(1, min(int(threads), get_num_threads()))
+        self.threads = wanted if compiled.AVAILABLE and self.count >= THREADED_VERTICES and len(self.used) else 1
+        if self.threads > 1 and not hasattr(self, "_first_facet"):
+            corner_vertex = self._triangles.ravel()
+            order = np.argsort(corner_vertex, kind="stable")      # by vertex, then facet (ascending)
+            self._facets = (order // 3).astype(np.int32)
+            self._first_facet = np.concatenate(
+                [[0], np.cumsum(np.bincount(corner_vertex, minlength=self.count))]).astype(np.int64)
+            self._faces = np.empty((len(self._triangles), 3), dtype=np.float32)
 
     def stored_and_normals(self, positions: np.ndarray, pose: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
         """`positions` (float64) as float32 and their unit normals: new arrays, in one
@@ -41,7 +64,13 @@ class SurfaceNormals:
                 and positions.flags.c_contiguous:
             stored = np.empty((self.count, 3), dtype=np.float32)
             out = np.empty((self.count, 3), dtype=np.float32)   # the kernel writes every row
-            if pose is None:
+            if self.threads > 1:
+                if pose is None:
+                    stored_threaded_into(positions, False, *_NO_POSE, stored, self.threads)
+                else:
+                    stored_threaded_into(positions, True, *pose, stored, self.threads)
+                self._threaded_normals(stored, out)
+            elif pose is None:
                 compiled.positions_and_normals_into(positions, self._triangles, stored, out)
             else:
                 compiled.posed_positions_and_normals_into(positions, *pose, self._triangles, stored, out)
@@ -57,7 +86,10 @@ class SurfaceNormals:
         p = np.asarray(positions, dtype=np.float32)
         if compiled.AVAILABLE and len(self.used):
             out = np.empty((self.count, 3), dtype=np.float32)  # the kernel writes every row
-            compiled.vertex_normals_into(np.ascontiguousarray(p), self._triangles, out)
+            if self.threads > 1:
+                self._threaded_normals(np.ascontiguousarray(p), out)
+            else:
+                compiled.vertex_normals_into(np.ascontiguousarray(p), self._triangles, out)
             return out
         out = self._out.copy()
         if not len(self.used):
@@ -78,3 +110,12 @@ class SurfaceNormals:
         summed[~good] = (0.0, 0.0, 1.0)
         out[self.used] = summed
         return out
+
+    def _threaded_normals(self, positions: np.ndarray, out: np.ndarray) -> None:
+        vertex_normals_threaded_into(positions, self._triangles, self._first_facet, self._facets, self._faces, out,
+                                     self.threads)
+
+
+# stand-ins for the pose's arguments when the positions are stored unposed
+_NO_POSE = (np.zeros(0, dtype=np.int8), np.zeros(0), np.eye(3), np.zeros(3), np.zeros(3), np.zeros(3), 0.0,
+            np.zeros(3))

@@ -1,5 +1,6 @@
 """Compiled eyes: each eyeball placed with its pupil, the seam round its lids held, the lids
-turned; both eyes of a head in one call (faces_core.engine.eyes.EyePair lays them out).
+turned; both eyes of a head in one call (faces_core.engine.eyes.EyePair lays them out),
+one after the other or, on a dense head, on two threads.
 """
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import math
 
 import numpy as np
 
-from faces_core.engine.kernels.jit import njit
+from faces_core.engine.kernels.jit import njit, prange
 from faces_core.engine.kernels.turns import rotate_scaled_into
 
 @njit(cache=True)
@@ -103,43 +104,60 @@ def eyes_into(pos: np.ndarray, ints: np.ndarray, int_bounds: np.ndarray, floats:
     frame's theta_pupil, theta_iris, pupil edge, cos and sin of alpha, of beta, upper
     and lower lid angles. The same steps and numbers as eye_into, eye by eye."""
     for e in range(frame.shape[0]):
-        ib, fb = int_bounds[e], float_bounds[e]
-        ball = ints[ib[0]:ib[1]]
-        iris = ints[ib[1]:ib[2]]
-        skin = ints[ib[2]:ib[3]]
-        band = ints[ib[3]:ib[4]]
-        band_cols = ints[ib[4]:ib[5]].reshape((band.shape[0], widths[e, 0]))
-        lids = ints[ib[5]:ib[6]]
-        near = ints[ib[6]:ib[7]].reshape((lids.shape[0], widths[e, 1]))
-        upper = ints[ib[7]:ib[8]]
-        lower = ints[ib[8]:ib[9]]
-        local = floats[fb[0]:fb[1]].reshape((ball.shape[0], 3))
-        rho = floats[fb[1]:fb[2]]
-        theta = floats[fb[2]:fb[3]]
-        radial = floats[fb[3]:fb[4]].reshape((iris.shape[0], 3))
-        axis = floats[fb[4]:fb[5]]
-        center = floats[fb[5]:fb[6]]
-        skin_rest = floats[fb[6]:fb[7]].reshape((skin.shape[0], 3))
-        band_weights = floats[fb[7]:fb[8]].reshape((band.shape[0], widths[e, 0]))
-        skin_floor = floats[fb[8]:fb[9]]
-        near_weight = floats[fb[9]:fb[10]].reshape((lids.shape[0], widths[e, 1]))
-        lid_floor = floats[fb[10]:fb[11]]
-        upper_weights = floats[fb[11]:fb[12]]
-        lower_weights = floats[fb[12]:fb[13]]
-        f = frame[e]
-        ca, sa, cb, sb = f[3], f[4], f[5], f[6]
-        r = np.empty((3, 3))    # faces_core.engine.eyes.eye_rotation, term for term
-        r[0, 0], r[0, 1], r[0, 2] = ca, -sa * sb, sa * cb
-        r[1, 0], r[1, 1], r[1, 2] = 0.0, cb, sb
-        r[2, 0], r[2, 1], r[2, 2] = -sa, -ca * sb, ca * cb
-        place_eyeball_into(pos, ball, local, iris, rho, theta, radial, axis, f[0], f[1], f[2], r, center)
-        if skin.shape[0]:
-            hold_seam_into(pos, center, skin, skin_rest, band, band_cols, band_weights, skin_floor, lids, near,
-                           near_weight, lid_floor)
-        if f[7] != 0.0:
-            rotate_scaled_into(pos, upper, center, x_axis, upper_weights, f[7])
-        if f[8] != 0.0:
-            rotate_scaled_into(pos, lower, center, x_axis, lower_weights, -f[8])
+        _eye_of_pair(pos, e, ints, int_bounds, floats, float_bounds, widths, frame, x_axis)
+
+
+@njit(cache=True, parallel=True)
+def eyes_threaded_into(pos: np.ndarray, ints: np.ndarray, int_bounds: np.ndarray, floats: np.ndarray,
+                       float_bounds: np.ndarray, widths: np.ndarray, frame: np.ndarray, x_axis: np.ndarray) -> None:
+    """eyes_into with the eyes on threads of their own, for eyes that share no vertex
+    (faces_core.engine.eyes.EyePair checks): each eye reads and writes only its own
+    vertices, so the frame is the same, bit for bit, whichever eye runs first."""
+    for e in prange(frame.shape[0]):
+        _eye_of_pair(pos, e, ints, int_bounds, floats, float_bounds, widths, frame, x_axis)
+
+
+@njit(cache=True)
+def _eye_of_pair(pos: np.ndarray, e: int, ints: np.ndarray, int_bounds: np.ndarray, floats: np.ndarray,
+                 float_bounds: np.ndarray, widths: np.ndarray, frame: np.ndarray, x_axis: np.ndarray) -> None:
+    """Eye e of eyes_into."""
+    ib, fb = int_bounds[e], float_bounds[e]
+    ball = ints[ib[0]:ib[1]]
+    iris = ints[ib[1]:ib[2]]
+    skin = ints[ib[2]:ib[3]]
+    band = ints[ib[3]:ib[4]]
+    band_cols = ints[ib[4]:ib[5]].reshape((band.shape[0], widths[e, 0]))
+    lids = ints[ib[5]:ib[6]]
+    near = ints[ib[6]:ib[7]].reshape((lids.shape[0], widths[e, 1]))
+    upper = ints[ib[7]:ib[8]]
+    lower = ints[ib[8]:ib[9]]
+    local = floats[fb[0]:fb[1]].reshape((ball.shape[0], 3))
+    rho = floats[fb[1]:fb[2]]
+    theta = floats[fb[2]:fb[3]]
+    radial = floats[fb[3]:fb[4]].reshape((iris.shape[0], 3))
+    axis = floats[fb[4]:fb[5]]
+    center = floats[fb[5]:fb[6]]
+    skin_rest = floats[fb[6]:fb[7]].reshape((skin.shape[0], 3))
+    band_weights = floats[fb[7]:fb[8]].reshape((band.shape[0], widths[e, 0]))
+    skin_floor = floats[fb[8]:fb[9]]
+    near_weight = floats[fb[9]:fb[10]].reshape((lids.shape[0], widths[e, 1]))
+    lid_floor = floats[fb[10]:fb[11]]
+    upper_weights = floats[fb[11]:fb[12]]
+    lower_weights = floats[fb[12]:fb[13]]
+    f = frame[e]
+    ca, sa, cb, sb = f[3], f[4], f[5], f[6]
+    r = np.empty((3, 3))    # faces_core.engine.eyes.eye_rotation, term for term
+    r[0, 0], r[0, 1], r[0, 2] = ca, -sa * sb, sa * cb
+    r[1, 0], r[1, 1], r[1, 2] = 0.0, cb, sb
+    r[2, 0], r[2, 1], r[2, 2] = -sa, -ca * sb, ca * cb
+    place_eyeball_into(pos, ball, local, iris, rho, theta, radial, axis, f[0], f[1], f[2], r, center)
+    if skin.shape[0]:
+        hold_seam_into(pos, center, skin, skin_rest, band, band_cols, band_weights, skin_floor, lids, near,
+                       near_weight, lid_floor)
+    if f[7] != 0.0:
+        rotate_scaled_into(pos, upper, center, x_axis, upper_weights, f[7])
+    if f[8] != 0.0:
+        rotate_scaled_into(pos, lower, center, x_axis, lower_weights, -f[8])
 
 
 @njit(cache=True)

@@ -6,6 +6,11 @@ faces_core.engine.compiled.AVAILABLE and uses its numpy kernels).
 """
 from __future__ import annotations
 
+# Vertices from which the frame's steps after the muscles (compression and bulges, eyes,
+# the float32 store, normals) run split over threads when an Engine is given threads > 1:
+# on a smaller head waking a second thread costs more than the work it takes over.
+THREADED_VERTICES = 17_000
+
 try:
     from numba import get_num_threads, njit, prange
     AVAILABLE = True
