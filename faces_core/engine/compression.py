@@ -29,6 +29,7 @@ from faces_core.data import DATA_DIR
 from faces_core.engine import compiled
 from faces_core.engine.kernels.compression import crease_threaded_into
 from faces_core.engine.kernels.jit import THREADED_VERTICES
+from faces_core.engine.normals import rows_by_vertex
 from faces_core.head.head import Head
 
 SETTINGS_FILE = DATA_DIR / "skin.toml"
@@ -163,11 +164,7 @@ class SurfaceCompression:
         wanted = max(1, min(int(threads), compiled.get_num_threads()))
         self.threads = wanted if self.use_compiled and self.count >= THREADED_VERTICES else 1
         if self.threads > 1 and not hasattr(self, "_vertex_edges"):
-            ends = self._local_edges.ravel()
-            order = np.argsort(ends, kind="stable")            # by vertex, then edge (ascending)
-            self._vertex_edges = (order // 2).astype(np.int32)
-            self._first_edge = np.concatenate(
-                [[0], np.cumsum(np.bincount(ends, minlength=len(self.vertices)))]).astype(np.int64)
+            self._first_edge, self._vertex_edges = rows_by_vertex(self._local_edges, len(self.vertices))
             self._strength = np.empty(len(self._local_edges))
 
     # ------------------------------------------------------------------ per frame

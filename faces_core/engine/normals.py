@@ -17,6 +17,16 @@ from faces_core.engine.kernels.jit import THREADED_VERTICES, get_num_threads
 from faces_core.engine.kernels.surface import stored_threaded_into, vertex_normals_threaded_into
 
 
+def rows_by_vertex(rows: np.ndarray, vertex_count: int) -> tuple[np.ndarray, np.ndarray]:
+    """(first, listed): the rows of `rows` (facets, edges: vertex indices) that each vertex
+    is in, vertex v's being listed[first[v]:first[v + 1]] in ascending order, a row as
+    often as it holds v; the order in which a loop over the rows meets the vertex."""
+    rows = np.asarray(rows)
+    order = np.argsort(rows.ravel(), kind="stable")      # by vertex, then row (ascending)
+    first = np.concatenate([[0], np.cumsum(np.bincount(rows.ravel(), minlength=vertex_count))])
+    return first.astype(np.int64), (order // max(rows.shape[1], 1)).astype(np.int32)
+
+
 class SurfaceNormals:
     """Area-weighted unit vertex normals for one triangle list and vertex count."""
 
@@ -47,11 +57,7 @@ class SurfaceNormals:
         wanted = max(1, min(int(threads), get_num_threads()))
         self.threads = wanted if compiled.AVAILABLE and self.count >= THREADED_VERTICES and len(self.used) else 1
         if self.threads > 1 and not hasattr(self, "_first_facet"):
-            corner_vertex = self._triangles.ravel()
-            order = np.argsort(corner_vertex, kind="stable")      # by vertex, then facet (ascending)
-            self._facets = (order // 3).astype(np.int32)
-            self._first_facet = np.concatenate(
-                [[0], np.cumsum(np.bincount(corner_vertex, minlength=self.count))]).astype(np.int64)
+            self._first_facet, self._facets = rows_by_vertex(self._triangles, self.count)
             self._faces = np.empty((len(self._triangles), 3), dtype=np.float32)
 
     def stored_and_normals(self, positions: np.ndarray, pose: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:

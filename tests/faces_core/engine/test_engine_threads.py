@@ -1,0 +1,118 @@
+"""A dense head's frame on threads (Engine(head, threads=2)): the muscles, compression and
+bulges, eyes, float32 store with the pose and normals split over threads give the frames
+of one thread, bit for bit; a small head keeps one thread."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from faces_core import load_head
+from faces_core.engine import compiled
+from faces_core.engine.compression import SurfaceCompression
+from faces_core.engine.engine import Engine
+from faces_core.engine.eyes import EyePair, _apart
+from faces_core.engine.kernels.compression import crease_threaded_into
+from faces_core.engine.kernels.jit import THREADED_VERTICES
+from faces_core.engine.kernels.surface import vertex_normals_into, vertex_normals_threaded_into
+from faces_core.engine.normals import rows_by_vertex
+from faces_core.head.subdivide import subdivide_to
+
+needs_numba = pytest.mark.skipif(not compiled.AVAILABLE, reason="needs numba")
+needs_two_threads = pytest.mark.skipif(not compiled.AVAILABLE or compiled.get_num_threads() < 2,
+                                       reason="needs numba and two threads")
+
+# Frames that change from one to the next (and one repeated, which the engine keeps):
+# every action, smiles with the jaw and head turning, brows and blinks, one gaze per eye.
+FRAMES = [
+    ({"happiness": 0.8, "AU4": 0.6, "AU26": 0.4, "AU20L": 0.7, "AU23": 0.3, "AU51": 0.5}, (0.1, 0.0, 1.5), 0.4),
+    ({"happiness": 0.7, "AU4": 0.6, "AU26": 0.5, "AU20L": 0.7, "AU23": 0.3, "AU53": 0.4}, (0.2, 0.1, 1.2), 0.6),
+    ({"AU1": 0.9, "AU2": 0.9, "AU12": 0.5, "AU45": 0.7, "AU9": 0.6}, {"l": (0.3, 0.0, 1.0), "r": (-0.1, 0.2, 2.0)},
+     0.2),
+    ({"AU1": 0.9, "AU2": 0.9, "AU12": 0.5, "AU45": 0.7, "AU9": 0.6}, (0.0, 0.0, 2.0), None),
+    ({"AU1": 0.9, "AU2": 0.9, "AU12": 0.5, "AU45": 0.7, "AU9": 0.6}, (0.0, 0.0, 2.0), None),
+    (None, (0.1, 0.05, 1.5), 0.6),      # every action of the table
+]
+
+
+@pytest.fixture(scope="module")
+def dense_head():
+    return subdivide_to(load_head(), THREADED_VERTICES)
+
+
+@needs_two_threads
+def test_a_dense_heads_frames_on_two_threads_are_those_of_one(dense_head):
+    one, two = Engine(dense_head), Engine(dense_head, threads=2)
+    assert two._normals.threads == 2 and two._compression.threads == 2 and two._eye_pair.threads == 2
+    assert all(s.threads == 2 for s in two._segments if isinstance(s, compiled.CompiledStage))
+    assert one._normals.threads == one._compression.threads == one._eye_pair.threads == 1
+    every = {code: 0.6 for code in one.codes if code != "AU0"}
+    for values, gaze, pupil in FRAMES:
+        values = every if values is None else values
+        a = one.evaluate(values, gaze=gaze, pupil=pupil)
+        b = two.evaluate(values, gaze=gaze, pupil=pupil)
+        assert np.array_equal(a.positions, b.positions)
+        assert np.array_equal(a.normals, b.normals)
+        assert np.array_equal(a.compression, b.compression)
+        assert np.abs(a.positions - dense_head.positions).max() > 0.005      # the face moved
+        assert np.abs(a.compression).max() > 0.0                            # and was squeezed
+
+
+@needs_numba
+def test_a_small_head_keeps_one_thread():
+    engine = Engine(load_head(), threads=2)
+    assert engine.head.vertex_count < THREADED_VERTICES
+    assert engine._normals.threads == engine._compression.threads == engine._eye_pair.threads == 1
+
+
+@needs_numba
+@pytest.mark.parametrize("threads", [1, 2, 3])
+def test_gathered_normals_are_the_scattered_ones_bit_for_bit(threads):
+    """Each vertex's facets in ascending order, a facet twice where it has the vertex at two
+    corners, a vertex on no facet (+z), sums that cancel: the same float32 bits."""
+    rng = np.random.default_rng(3)
+    count = 400
+    tri = rng.integers(0, count - 1, size=(1500, 3))            # the last vertex is on no facet
+    tri[::50, 1] = tri[::50, 0]                                  # degenerate facets
+    pos = rng.standard_normal((count, 3)).astype(np.float32)
+    first, facets = rows_by_vertex(tri, count)
+    assert list(facets[first[tri[0, 0]]:first[tri[0, 0] + 1]]) == sorted(np.flatnonzero(tri == tri[0, 0]) // 3)
+    expected = np.empty((count, 3), dtype=np.float32)
+    vertex_normals_into(pos, tri, expected)
+    got = np.full((count, 3), np.nan, dtype=np.float32)
+    vertex_normals_threaded_into(pos, tri, first, facets, np.empty((len(tri), 3), dtype=np.float32), got, threads)
+    assert np.array_equal(got, expected)
+    assert np.array_equal(got[-1], [0.0, 0.0, 1.0])
+
+
+@needs_numba
+@pytest.mark.parametrize("threads", [2, 3])
+def test_threaded_compression_is_the_one_thread_pass_bit_for_bit(dense_head, threads):
+    one = SurfaceCompression(dense_head)
+    squeezed = np.asarray(dense_head.positions, dtype=np.float64) * np.array([0.97, 0.95, 1.0])
+    squeezed[::5] = dense_head.positions[::5]        # some vertices left at rest
+    expected_positions = squeezed.copy()
+    expected = one.apply(expected_positions)
+    first, edges = rows_by_vertex(one._local_edges, len(one.vertices))
+    got_positions = squeezed.copy()
+    got = np.zeros_like(expected)
+    crease_threaded_into(got_positions, one._vertices32, one._local_rest, one._local_edges, one._inverse_length,
+                         one._onset, one._edge_direction, one._local_inverse_degree, one.dead_zone, one.scale,
+                         one._local_bulge, one._local_normals, one._local, one._moved, first, edges,
+                         np.empty(len(one._local_edges)), got, threads)
+    assert np.abs(expected).max() > 0.1 and np.abs(expected_positions - squeezed).max() > 0.0
+    assert np.array_equal(got, expected)
+    assert np.array_equal(got_positions, expected_positions)
+
+
+@needs_numba
+def test_eyes_that_share_a_vertex_run_one_after_the_other(dense_head):
+    engine = Engine(dense_head)
+    left, right = engine.eyes
+    assert _apart((left, right))
+    shared = right.seam_skin.copy()
+    right.seam_skin = np.concatenate([shared, left.ball[:1]])
+    try:
+        assert not _apart((left, right))
+        assert EyePair((left, right), threads=2).threads == 1
+    finally:
+        right.seam_skin = shared
