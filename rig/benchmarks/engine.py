@@ -19,15 +19,20 @@ held_gaze_ms holds the intensities while the gaze moves every frame: the engine 
 its muscles, surface drives, compression and jaw (faces_core.engine.engine,
 Engine._soft_tissue) and runs only the eyes, pose and normals; muscle_ms changes the
 intensities every frame, so it reuses nothing.
-threaded_ms (heads of 17k vertices and more) is muscle_ms with the engine's muscles split
-over every core numba uses (Engine(head, threads=...)); on a machine whose cores are busy
-with other work it is slower, not faster.
+threaded_ms (heads of 17k vertices and more, THREADED_VERTICES) is muscle_ms with the
+engine's frame on every core numba uses (Engine(head, threads=...)): each large muscle split
+over the threads, then the compression and bulges, both eyes (one a thread), the float32
+store with the head pose and the normals (docs/engine-speed.md, "The frame on threads");
+alternated_threaded and threaded_parts are alternated and parts for that engine. On a
+machine whose cores are busy with other work it is slower, not faster: every parallel
+region waits for a core.
 alternated holds the same two figures measured frame by frame in turn, an engine frame
 (intensities changing) then a blendshape frame with normals, for the same time: on a
 machine whose load changes from one second to the next, their ratio (of medians, and of
 10th percentiles) is the one to read, as both saw the same load.
 parts splits a frame by what it does (frame_parts_ms): muscles per kind, compression and
-bulges, jaw, eyes and their seam, pose, normals.
+bulges, jaw, eyes and their seam, pose, normals, and the frame's last step as it runs
+(store_and_normals: the positions posed as they are stored in float32, then their normals).
 compression_ms is the part of a frame that measures the skin's compression and pushes out
 its bulges (faces_core.engine.compression; the renderer's creases).
 muscle_path says whether the muscles ran compiled (faces_core.engine.compiled) or, for
@@ -42,6 +47,7 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from faces_core.engine.kernels.jit import THREADED_VERTICES
 from rig.benchmarks.report import time_per_call
 from faces_base.errors import UserError
 
@@ -147,7 +153,9 @@ def _figures(head, min_time: float) -> tuple[dict, object]:
     held_gaze = _held_gaze_ms(engine, min_time)
     parts = frame_parts_ms(engine, min_time)
     threads = _threads()
-    threaded = _engine_ms(head, min_time, threads)[0] if threads > 1 and head.vertex_count >= 17_000 else None
+    threaded, threaded_engine = None, None
+    if threads > 1 and head.vertex_count >= THREADED_VERTICES:
+        threaded, threaded_engine = _engine_ms(head, min_time, threads)
     return {"vertices": head.vertex_count, "muscle_path": muscle_path(engine), "muscle_ms": ms,
             "compression_ms": _compression_ms(engine, min_time),
             "blendshape_ms": base, "ratio_muscle_to_blendshape": ms / base,
@@ -157,7 +165,9 @@ def _figures(head, min_time: float) -> tuple[dict, object]:
             "held_gaze_ms": held_gaze, "ratio_held_gaze_to_blendshape_normals": held_gaze / base_normals,
             "threaded_ms": threaded if threaded is not None else "skipped (one thread, or under 17k vertices)",
             "threads": threads, "alternated": _alternated(engine, head, min_time), "parts": parts,
-            **({"ratio_threaded_to_blendshape_normals": threaded / base_normals} if threaded else {})}, engine
+            **({"ratio_threaded_to_blendshape_normals": threaded / base_normals,
+                "alternated_threaded": _alternated(threaded_engine, head, min_time),
+                "threaded_parts": frame_parts_ms(threaded_engine, min_time)} if threaded else {})}, engine
 
 
 def _threads() -> int:
@@ -170,7 +180,9 @@ def frame_parts_ms(engine, min_time: float) -> dict[str, float]:
     """Where one every-action frame goes, part by part, each timed on its own from the
     positions it works on in a frame: the muscles by kind (the other kinds at rest), the
     surface drives, compression and bulges, the jaw, the eyes (and of them the seam round
-    the lids), the head pose and the normals."""
+    the lids), the head pose, the normals, and the last step as the frame runs it (the
+    positions posed as they are stored, then their normals), on the engine's threads."""
+    from faces_core.engine import compiled
     from faces_core.engine.compiled import CompiledStage, SHEET, LINEAR, SPHINCTER
 
     values = every_action(engine)
@@ -214,6 +226,8 @@ def frame_parts_ms(engine, min_time: float) -> dict[str, float]:
     parts["pose_ms"] = timed(lambda: engine.pose.apply(work, whole[2:5], whole[5:8]))
     positions = work.astype(np.float32)
     parts["normals_ms"] = timed(lambda: engine._normals.compute(positions))
+    pose = engine.pose.compiled_arguments(whole[2:5], whole[5:8]) if compiled.AVAILABLE else None
+    parts["store_and_normals_ms"] = timed(lambda: engine._normals.stored_and_normals(work, pose))
     return parts
 
 

@@ -58,3 +58,20 @@ def test_bad_sizes_are_refused():
     for bad in ("ten", "0"):
         with pytest.raises(UserError, match="--sizes"):
             bench.run(parser.parse_args(["--sizes", bad, "--min-time", "0.01", "--no-reference"]))
+
+
+def test_a_dense_head_reports_its_frame_on_threads():
+    """At THREADED_VERTICES and more, with two threads, threaded_ms comes with its ratio, its
+    alternated pairs and its parts (store_and_normals among them)."""
+    import pytest
+    from faces_core.engine.kernels.jit import THREADED_VERTICES
+    from faces_core.head.subdivide import subdivide_to
+
+    if not compiled.AVAILABLE or compiled.get_num_threads() < 2:
+        pytest.skip("needs numba and two threads")
+    head = subdivide_to(load_head(), THREADED_VERTICES)
+    figures, _ = bench._figures(head, 0.01)
+    assert figures["threads"] >= 2 and figures["threaded_ms"] > 0
+    assert figures["ratio_threaded_to_blendshape_normals"] == figures["threaded_ms"] / figures["blendshape_normals_ms"]
+    assert figures["alternated_threaded"]["pairs"] >= 20 and figures["alternated_threaded"]["muscle_ms"] > 0
+    assert figures["threaded_parts"]["store_and_normals_ms"] > 0 and figures["parts"]["store_and_normals_ms"] > 0
