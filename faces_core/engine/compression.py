@@ -165,7 +165,7 @@ class SurfaceCompression:
         self.threads = wanted if self.use_compiled and self.count >= THREADED_VERTICES else 1
         if self.threads > 1 and not hasattr(self, "_vertex_edges"):
             self._first_edge, self._vertex_edges = rows_by_vertex(self._local_edges, len(self.vertices))
-            self._strength = np.empty(len(self._local_edges))
+            self._strength = np.empty((len(self._local_edges), 4))
 
     # ------------------------------------------------------------------ per frame
     def apply(self, positions: np.ndarray) -> np.ndarray:
@@ -189,8 +189,8 @@ class SurfaceCompression:
         if self.threads > 1:
             crease_threaded_into(p, self._vertices32, self._local_rest, self._local_edges, self._inverse_length,
                                  self._onset, self._edge_direction, self._local_inverse_degree, self.dead_zone,
-                                 self.scale, bulge, self._local_normals, self._local, self._moved, self._first_edge,
-                                 self._vertex_edges, self._strength, out, self.threads)
+                                 self.scale, bulge, self._local_normals, self._local, self._moved, self._sum,
+                                 self._first_edge, self._vertex_edges, self._strength, out, self.threads)
             return out
         compiled.crease_into(p, self._vertices32, self._local_rest, self._local_edges, self._inverse_length,
                              self._onset, self._edge_direction, self._local_inverse_degree, self.dead_zone, self.scale,

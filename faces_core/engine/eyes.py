@@ -408,7 +408,7 @@ class EyePair:
     end to end once (compiled.eyes_into reads each eye's at its offsets), so a frame
     passes a few arrays instead of some thirty per eye. The same steps and numbers as
     Eye.apply, eye by eye. With `threads` > 1 on a dense head, eyes that share no vertex
-    run on two threads (compiled.eyes_threaded_into): the same numbers."""
+    run on two threads (kernels.eyes.eyes_threaded_into): the same numbers."""
 
     def __init__(self, eyes: Sequence[Eye], threads: int = 1):
         self.eyes = tuple(eyes)

@@ -1,5 +1,8 @@
 """Compiled skin compression and bulges (faces_core.engine.compression) in one pass, on one
-thread or split over threads (crease_threaded_into, for a dense head: the same numbers)."""
+thread or split over threads (crease_threaded_into, for a dense head: the same numbers).
+
+The steps shared by both work on a range of vertices per call: a call per vertex would pay
+for passing its arrays each time."""
 from __future__ import annotations
 
 import math
@@ -11,54 +14,54 @@ from faces_core.engine.kernels.surface import _span
 
 
 @njit(cache=True)
-def _read_vertex(pos: np.ndarray, vertices: np.ndarray, rest: np.ndarray, local: np.ndarray, moved: np.ndarray,
-                 k: int) -> None:
-    """Vertex k of the pass: its position into local[k], whether it left its rest into moved[k]."""
-    v = vertices[k]
-    x, y, z = pos[v, 0], pos[v, 1], pos[v, 2]
-    local[k, 0] = x
-    local[k, 1] = y
-    local[k, 2] = z
-    moved[k] = x != rest[k, 0] or y != rest[k, 1] or z != rest[k, 2]
+def _read_vertices(pos: np.ndarray, vertices: np.ndarray, rest: np.ndarray, local: np.ndarray, moved: np.ndarray,
+                   acc: np.ndarray, lo: int, hi: int) -> None:
+    """Vertices lo..hi-1 of the pass: each one's position into local, whether it left its
+    rest into moved, its sums in acc set to 0."""
+    for k in range(lo, hi):
+        v = vertices[k]
+        x, y, z = pos[v, 0], pos[v, 1], pos[v, 2]
+        local[k, 0] = x
+        local[k, 1] = y
+        local[k, 2] = z
+        moved[k] = x != rest[k, 0] or y != rest[k, 1] or z != rest[k, 2]
+        acc[k, 0] = 0.0
+        acc[k, 1] = 0.0
+        acc[k, 2] = 0.0
+        acc[k, 3] = 0.0
 
 
 @njit(cache=True)
-def _edge_compression(edges: np.ndarray, local: np.ndarray, moved: np.ndarray, inverse_length: np.ndarray,
-                      onset: np.ndarray, dead_zone: float, scale: float, e: int) -> float:
-    """Edge e's compression strength: 0 where neither end moved or it is not shorter
-    than its onset, otherwise what may still be 0 or less (within the dead zone)."""
-    i, j = edges[e, 0], edges[e, 1]
-    if not (moved[i] or moved[j]):
+def _strength(squared: float, onset: float, inverse_length: float, dead_zone: float, scale: float) -> float:
+    """An edge's compression strength from its squared length: 0 at or above its onset,
+    otherwise what may still be 0 or less (within the dead zone)."""
+    if squared >= onset:
         return 0.0
-    dx, dy, dz = local[j, 0] - local[i, 0], local[j, 1] - local[i, 1], local[j, 2] - local[i, 2]
-    squared = dx * dx + dy * dy + dz * dz
-    if squared >= onset[e]:
-        return 0.0
-    c = (1.0 - math.sqrt(squared) * inverse_length[e] - dead_zone) * scale
-    return c
+    return (1.0 - math.sqrt(squared) * inverse_length - dead_zone) * scale
 
 
 @njit(cache=True)
-def _write_vertex(pos: np.ndarray, vertices: np.ndarray, inverse_degree: np.ndarray, bulge: np.ndarray,
-                  normals: np.ndarray, out: np.ndarray, k: int, strength: float, x: float, y: float,
-                  z: float) -> None:
-    """Vertex k's compression (summed strength, weighted direction) into out, its bulge into pos."""
-    if strength <= 0.0:
-        return
-    norm = math.sqrt(x ** 2 + y ** 2 + z ** 2)
-    if norm <= 1e-12:
-        return
-    v = vertices[k]
-    s = strength * inverse_degree[k] / norm
-    out[v, 0] = s * x
-    out[v, 1] = s * y
-    out[v, 2] = s * z
-    w = bulge[k]
-    if w != 0.0:    # the strength as stored (float32), as the numpy bulge reads it
-        b = w * min(math.sqrt(float(out[v, 0]) ** 2 + float(out[v, 1]) ** 2 + float(out[v, 2]) ** 2), 1.5)
-        pos[v, 0] += b * normals[k, 0]
-        pos[v, 1] += b * normals[k, 1]
-        pos[v, 2] += b * normals[k, 2]
+def _write_vertices(pos: np.ndarray, vertices: np.ndarray, inverse_degree: np.ndarray, bulge: np.ndarray,
+                    normals: np.ndarray, acc: np.ndarray, out: np.ndarray, lo: int, hi: int) -> None:
+    """Vertices lo..hi-1: each one's compression (acc: summed strength, weighted direction)
+    into out, its bulge into pos."""
+    for k in range(lo, hi):
+        if acc[k, 0] <= 0.0:
+            continue
+        norm = math.sqrt(acc[k, 1] ** 2 + acc[k, 2] ** 2 + acc[k, 3] ** 2)
+        if norm <= 1e-12:
+            continue
+        v = vertices[k]
+        s = acc[k, 0] * inverse_degree[k] / norm
+        out[v, 0] = s * acc[k, 1]
+        out[v, 1] = s * acc[k, 2]
+        out[v, 2] = s * acc[k, 3]
+        w = bulge[k]
+        if w != 0.0:    # the strength as stored (float32), as the numpy bulge reads it
+            b = w * min(math.sqrt(float(out[v, 0]) ** 2 + float(out[v, 1]) ** 2 + float(out[v, 2]) ** 2), 1.5)
+            pos[v, 0] += b * normals[k, 0]
+            pos[v, 1] += b * normals[k, 1]
+            pos[v, 2] += b * normals[k, 2]
 
 
 @njit(cache=True)
@@ -76,17 +79,15 @@ def crease_into(pos: np.ndarray, vertices: np.ndarray, rest: np.ndarray, edges: 
     weighted direction of each vertex. Per edge: 1 / its rest length and the squared
     length below which it counts as compressed (`onset`: no square root for the others).
     An edge's compression goes to those of its ends that moved, edge by edge."""
-    for k in range(vertices.shape[0]):
-        _read_vertex(pos, vertices, rest, local, moved, k)
-        acc[k, 0] = 0.0
-        acc[k, 1] = 0.0
-        acc[k, 2] = 0.0
-        acc[k, 3] = 0.0
+    _read_vertices(pos, vertices, rest, local, moved, acc, 0, vertices.shape[0])
     for e in range(edges.shape[0]):
-        c = _edge_compression(edges, local, moved, inverse_length, onset, dead_zone, scale, e)
+        i, j = edges[e, 0], edges[e, 1]
+        if not (moved[i] or moved[j]):
+            continue
+        dx, dy, dz = local[j, 0] - local[i, 0], local[j, 1] - local[i, 1], local[j, 2] - local[i, 2]
+        c = _strength(dx * dx + dy * dy + dz * dz, onset[e], inverse_length[e], dead_zone, scale)
         if c <= 0.0:
             continue
-        i, j = edges[e, 0], edges[e, 1]
         cx, cy, cz = c * direction[e, 0], c * direction[e, 1], c * direction[e, 2]
         if moved[i]:
             acc[i, 0] += c
@@ -98,9 +99,45 @@ def crease_into(pos: np.ndarray, vertices: np.ndarray, rest: np.ndarray, edges: 
             acc[j, 1] += cx
             acc[j, 2] += cy
             acc[j, 3] += cz
-    for k in range(vertices.shape[0]):
-        _write_vertex(pos, vertices, inverse_degree, bulge, normals, out, k, acc[k, 0], acc[k, 1], acc[k, 2],
-                      acc[k, 3])
+    _write_vertices(pos, vertices, inverse_degree, bulge, normals, acc, out, 0, vertices.shape[0])
+
+
+@njit(cache=True)
+def _edge_strengths_into(edges: np.ndarray, local: np.ndarray, moved: np.ndarray, onset: np.ndarray,
+                         inverse_length: np.ndarray, direction: np.ndarray, dead_zone: float, scale: float,
+                         strength: np.ndarray, lo: int, hi: int) -> None:
+    """Edges lo..hi-1: each one's strength c into strength[e, 0] (0 where neither end
+    moved) and, where c > 0, c times its direction into strength[e, 1:4], as crease_into
+    makes them."""
+    for e in range(lo, hi):
+        i, j = edges[e, 0], edges[e, 1]
+        c = 0.0
+        if moved[i] or moved[j]:
+            dx, dy, dz = local[j, 0] - local[i, 0], local[j, 1] - local[i, 1], local[j, 2] - local[i, 2]
+            c = _strength(dx * dx + dy * dy + dz * dz, onset[e], inverse_length[e], dead_zone, scale)
+        strength[e, 0] = c
+        if c > 0.0:
+            strength[e, 1] = c * direction[e, 0]
+            strength[e, 2] = c * direction[e, 1]
+            strength[e, 3] = c * direction[e, 2]
+
+
+@njit(cache=True)
+def _gathered_sums(moved: np.ndarray, first_edge: np.ndarray, vertex_edges: np.ndarray, strength: np.ndarray,
+                   acc: np.ndarray, lo: int, hi: int) -> None:
+    """Vertices lo..hi-1 that moved: the strengths (and weighted directions) of their
+    squeezed edges summed into acc in their listed order."""
+    for k in range(lo, hi):
+        if not moved[k]:
+            continue
+        for f in range(first_edge[k], first_edge[k + 1]):
+            e = vertex_edges[f]
+            if strength[e, 0] <= 0.0:
+                continue
+            acc[k, 0] += strength[e, 0]
+            acc[k, 1] += strength[e, 1]
+            acc[k, 2] += strength[e, 2]
+            acc[k, 3] += strength[e, 3]
 
 
 @njit(cache=True, parallel=True)
@@ -108,36 +145,23 @@ def crease_threaded_into(pos: np.ndarray, vertices: np.ndarray, rest: np.ndarray
                          inverse_length: np.ndarray, onset: np.ndarray, direction: np.ndarray,
                          inverse_degree: np.ndarray, dead_zone: float, scale: float,
                          bulge: np.ndarray, normals: np.ndarray, local: np.ndarray, moved: np.ndarray,
-                         first_edge: np.ndarray, vertex_edges: np.ndarray, strength: np.ndarray,
+                         acc: np.ndarray, first_edge: np.ndarray, vertex_edges: np.ndarray, strength: np.ndarray,
                          out: np.ndarray, threads: int) -> None:
     """crease_into split over `threads` threads, the same numbers bit for bit: the vertices
-    read, a share per thread; each edge's strength into strength (E,), a share of the
-    edges per thread; then each vertex's sums gathered from its edges
-    vertex_edges[first_edge[k]:first_edge[k + 1]] in ascending order (the same terms, in
-    the same order, as crease_into adds them edge by edge) and written with its bulge, a
-    share of the vertices per thread."""
+    read, a share per thread; each edge's strength c and c times its direction into
+    strength (E, 4), a share of the edges per thread; then each vertex's sums gathered
+    from its edges vertex_edges[first_edge[k]:first_edge[k + 1]] in ascending order (the
+    same terms, in the same order, as crease_into adds them edge by edge) and written with
+    its bulge, a share of the vertices per thread."""
     n = vertices.shape[0]
     for part in prange(threads):
         lo, hi = _span(n, part, threads)
-        for k in range(lo, hi):
-            _read_vertex(pos, vertices, rest, local, moved, k)
+        _read_vertices(pos, vertices, rest, local, moved, acc, lo, hi)
     for part in prange(threads):
         lo, hi = _span(edges.shape[0], part, threads)
-        for e in range(lo, hi):
-            strength[e] = _edge_compression(edges, local, moved, inverse_length, onset, dead_zone, scale, e)
+        _edge_strengths_into(edges, local, moved, onset, inverse_length, direction, dead_zone, scale, strength,
+                             lo, hi)
     for part in prange(threads):
         lo, hi = _span(n, part, threads)
-        for k in range(lo, hi):
-            if not moved[k]:
-                continue
-            s = x = y = z = 0.0
-            for f in range(first_edge[k], first_edge[k + 1]):
-                e = vertex_edges[f]
-                c = strength[e]
-                if c <= 0.0:
-                    continue
-                s += c
-                x += c * direction[e, 0]
-                y += c * direction[e, 1]
-                z += c * direction[e, 2]
-            _write_vertex(pos, vertices, inverse_degree, bulge, normals, out, k, s, x, y, z)
+        _gathered_sums(moved, first_edge, vertex_edges, strength, acc, lo, hi)
+        _write_vertices(pos, vertices, inverse_degree, bulge, normals, acc, out, lo, hi)

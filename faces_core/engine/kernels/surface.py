@@ -19,31 +19,34 @@ def _span(count: int, part: int, parts: int) -> tuple[int, int]:
 
 
 @njit(cache=True)
-def _posed_row(pos: np.ndarray, j: int, kind: np.ndarray, weight: np.ndarray, r: np.ndarray, offset: np.ndarray,
-               pivot: np.ndarray, axis: np.ndarray, angle: float, shift: np.ndarray, out: np.ndarray) -> None:
-    """Vertex j of posed_into."""
-    x, y, z = pos[j, 0], pos[j, 1], pos[j, 2]
-    if kind[j] == 1:
-        out[j, 0] = r[0, 0] * x + r[0, 1] * y + r[0, 2] * z + offset[0]
-        out[j, 1] = r[1, 0] * x + r[1, 1] * y + r[1, 2] * z + offset[1]
-        out[j, 2] = r[2, 0] * x + r[2, 1] * y + r[2, 2] * z + offset[2]
-    elif kind[j] == 2:
-        w = weight[j]
-        if angle != 0.0:
-            kx, ky, kz = axis[0], axis[1], axis[2]
-            vx, vy, vz = x - pivot[0], y - pivot[1], z - pivot[2]
-            c, s = cos_sin(angle * w)
-            d = (kx * vx + ky * vy + kz * vz) * (1.0 - c)
-            x = pivot[0] + vx * c + (ky * vz - kz * vy) * s + kx * d
-            y = pivot[1] + vy * c + (kz * vx - kx * vz) * s + ky * d
-            z = pivot[2] + vz * c + (kx * vy - ky * vx) * s + kz * d
-        out[j, 0] = x + w * shift[0]
-        out[j, 1] = y + w * shift[1]
-        out[j, 2] = z + w * shift[2]
-    else:
-        out[j, 0] = x
-        out[j, 1] = y
-        out[j, 2] = z
+def _posed_rows(pos: np.ndarray, lo: int, hi: int, kind: np.ndarray, weight: np.ndarray, r: np.ndarray,
+                offset: np.ndarray, pivot: np.ndarray, axis: np.ndarray, angle: float, shift: np.ndarray,
+                out: np.ndarray) -> None:
+    """Vertices lo..hi-1 of posed_into (one call per range: a call per vertex would pay
+    for passing its arrays each time)."""
+    kx, ky, kz = axis[0], axis[1], axis[2]
+    for j in range(lo, hi):
+        x, y, z = pos[j, 0], pos[j, 1], pos[j, 2]
+        if kind[j] == 1:
+            out[j, 0] = r[0, 0] * x + r[0, 1] * y + r[0, 2] * z + offset[0]
+            out[j, 1] = r[1, 0] * x + r[1, 1] * y + r[1, 2] * z + offset[1]
+            out[j, 2] = r[2, 0] * x + r[2, 1] * y + r[2, 2] * z + offset[2]
+        elif kind[j] == 2:
+            w = weight[j]
+            if angle != 0.0:
+                vx, vy, vz = x - pivot[0], y - pivot[1], z - pivot[2]
+                c, s = cos_sin(angle * w)
+                d = (kx * vx + ky * vy + kz * vz) * (1.0 - c)
+                x = pivot[0] + vx * c + (ky * vz - kz * vy) * s + kx * d
+                y = pivot[1] + vy * c + (kz * vx - kx * vz) * s + ky * d
+                z = pivot[2] + vz * c + (kx * vy - ky * vx) * s + kz * d
+            out[j, 0] = x + w * shift[0]
+            out[j, 1] = y + w * shift[1]
+            out[j, 2] = z + w * shift[2]
+        else:
+            out[j, 0] = x
+            out[j, 1] = y
+            out[j, 2] = z
 
 
 @njit(cache=True)
@@ -53,8 +56,7 @@ def posed_into(pos: np.ndarray, kind: np.ndarray, weight: np.ndarray, r: np.ndar
     float32 store): vertices of kind 1 turned by r and moved by offset (the head), of kind 2
     turned about (pivot, unit axis) by angle times their weight and shifted by that share of
     shift (the neck), of kind 0 kept as they are."""
-    for j in range(pos.shape[0]):
-        _posed_row(pos, j, kind, weight, r, offset, pivot, axis, angle, shift, out)
+    _posed_rows(pos, 0, pos.shape[0], kind, weight, r, offset, pivot, axis, angle, shift, out)
 
 
 @njit(cache=True)
@@ -65,36 +67,34 @@ def pose_into(pos: np.ndarray, kind: np.ndarray, weight: np.ndarray, r: np.ndarr
 
 
 @njit(cache=True)
-def _facet_normal(pos: np.ndarray, tri: np.ndarray, t: int) -> tuple:
-    """Facet t's normal times twice its area, in pos's precision: (b - a) x (c - a)."""
-    i, j, k = tri[t, 0], tri[t, 1], tri[t, 2]
-    bx, by, bz = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
-    cx, cy, cz = pos[k, 0] - pos[i, 0], pos[k, 1] - pos[i, 1], pos[k, 2] - pos[i, 2]
-    return by * cz - bz * cy, bz * cx - bx * cz, bx * cy - by * cx
-
-
-@njit(cache=True)
-def _unit_row(out: np.ndarray, v: int, x: np.float32, y: np.float32, z: np.float32) -> None:
-    """out[v] = (x, y, z) scaled to unit length; +z where it has none."""
-    length = math.sqrt(x ** 2 + y ** 2 + z ** 2)
-    if length < 1e-12:
-        out[v, 0] = 0.0
-        out[v, 1] = 0.0
-        out[v, 2] = 1.0
-    else:
-        out[v, 0] = x / length
-        out[v, 1] = y / length
-        out[v, 2] = z / length
+def _unit_rows(out: np.ndarray, lo: int, hi: int) -> None:
+    """Rows lo..hi-1 of out (float32 sums of facet normals) scaled to unit length; +z
+    where a row has none."""
+    for v in range(lo, hi):
+        length = math.sqrt(out[v, 0] ** 2 + out[v, 1] ** 2 + out[v, 2] ** 2)
+        if length < 1e-12:
+            out[v, 0] = 0.0
+            out[v, 1] = 0.0
+            out[v, 2] = 1.0
+        else:
+            out[v, 0] /= length
+            out[v, 1] /= length
+            out[v, 2] /= length
 
 
 @njit(cache=True)
 def vertex_normals_into(pos: np.ndarray, tri: np.ndarray, out: np.ndarray) -> None:
     """Area-weighted unit vertex normals of pos (float32) into out; +z where undefined.
-    Each facet's normal is added to its corners' rows, facet by facet (float32 sums)."""
+    Each facet's normal (b - a) x (c - a) is added to its corners' rows, facet by facet
+    (float32 sums)."""
     out[:, :] = 0.0
     for t in range(tri.shape[0]):
-        nx, ny, nz = _facet_normal(pos, tri, t)
         i, j, k = tri[t, 0], tri[t, 1], tri[t, 2]
+        bx, by, bz = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
+        cx, cy, cz = pos[k, 0] - pos[i, 0], pos[k, 1] - pos[i, 1], pos[k, 2] - pos[i, 2]
+        nx = by * cz - bz * cy
+        ny = bz * cx - bx * cz
+        nz = bx * cy - by * cx
         out[i, 0] += nx
         out[i, 1] += ny
         out[i, 2] += nz
@@ -104,8 +104,37 @@ def vertex_normals_into(pos: np.ndarray, tri: np.ndarray, out: np.ndarray) -> No
         out[k, 0] += nx
         out[k, 1] += ny
         out[k, 2] += nz
-    for v in range(out.shape[0]):
-        _unit_row(out, v, out[v, 0], out[v, 1], out[v, 2])
+    _unit_rows(out, 0, out.shape[0])
+
+
+@njit(cache=True)
+def _facet_normals_into(pos: np.ndarray, tri: np.ndarray, faces: np.ndarray, lo: int, hi: int) -> None:
+    """Facets lo..hi-1's normals into faces, as vertex_normals_into makes them."""
+    for t in range(lo, hi):
+        i, j, k = tri[t, 0], tri[t, 1], tri[t, 2]
+        bx, by, bz = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
+        cx, cy, cz = pos[k, 0] - pos[i, 0], pos[k, 1] - pos[i, 1], pos[k, 2] - pos[i, 2]
+        faces[t, 0] = by * cz - bz * cy
+        faces[t, 1] = bz * cx - bx * cz
+        faces[t, 2] = bx * cy - by * cx
+
+
+@njit(cache=True)
+def _gathered_rows(faces: np.ndarray, first_facet: np.ndarray, facets: np.ndarray, out: np.ndarray, lo: int,
+                   hi: int) -> None:
+    """Rows lo..hi-1 of out: each vertex's facet normals summed in its listed order, from 0."""
+    for v in range(lo, hi):
+        x = np.float32(0.0)
+        y = np.float32(0.0)
+        z = np.float32(0.0)
+        for f in range(first_facet[v], first_facet[v + 1]):
+            t = facets[f]
+            x += faces[t, 0]
+            y += faces[t, 1]
+            z += faces[t, 2]
+        out[v, 0] = x
+        out[v, 1] = y
+        out[v, 2] = z
 
 
 @njit(cache=True, parallel=True)
@@ -114,28 +143,16 @@ def vertex_normals_threaded_into(pos: np.ndarray, tri: np.ndarray, first_facet: 
     """vertex_normals_into split over `threads` threads, the same numbers bit for bit:
     the facets' normals into faces (T, 3) float32, a share of the facets per thread; then
     each vertex's sum gathered from facets[first_facet[v]:first_facet[v + 1]], its facets
-    in ascending order (each as often as it is a corner), a share of the vertices per
-    thread. The same float32 terms added in the same order, from 0, as the facet-by-facet
-    loop adds them to that vertex's row."""
+    in ascending order (each as often as it is a corner), and made unit, a share of the
+    vertices per thread. The same float32 terms added in the same order, from 0, as the
+    facet-by-facet loop adds them to that vertex's row."""
     for part in prange(threads):
         lo, hi = _span(tri.shape[0], part, threads)
-        for t in range(lo, hi):
-            nx, ny, nz = _facet_normal(pos, tri, t)
-            faces[t, 0] = nx
-            faces[t, 1] = ny
-            faces[t, 2] = nz
+        _facet_normals_into(pos, tri, faces, lo, hi)
     for part in prange(threads):
         lo, hi = _span(out.shape[0], part, threads)
-        for v in range(lo, hi):
-            x = np.float32(0.0)
-            y = np.float32(0.0)
-            z = np.float32(0.0)
-            for f in range(first_facet[v], first_facet[v + 1]):
-                t = facets[f]
-                x += faces[t, 0]
-                y += faces[t, 1]
-                z += faces[t, 2]
-            _unit_row(out, v, x, y, z)
+        _gathered_rows(faces, first_facet, facets, out, lo, hi)
+        _unit_rows(out, lo, hi)
 
 
 @njit(cache=True)
@@ -170,8 +187,7 @@ def stored_threaded_into(pos: np.ndarray, posed: bool, kind: np.ndarray, weight:
     for part in prange(threads):
         lo, hi = _span(pos.shape[0], part, threads)
         if posed:
-            for j in range(lo, hi):
-                _posed_row(pos, j, kind, weight, r, offset, pivot, axis, angle, shift, positions)
+            _posed_rows(pos, lo, hi, kind, weight, r, offset, pivot, axis, angle, shift, positions)
         else:
             for j in range(lo, hi):
                 positions[j, 0] = pos[j, 0]

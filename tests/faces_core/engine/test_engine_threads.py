@@ -97,8 +97,8 @@ def test_threaded_compression_is_the_one_thread_pass_bit_for_bit(dense_head, thr
     got = np.zeros_like(expected)
     crease_threaded_into(got_positions, one._vertices32, one._local_rest, one._local_edges, one._inverse_length,
                          one._onset, one._edge_direction, one._local_inverse_degree, one.dead_zone, one.scale,
-                         one._local_bulge, one._local_normals, one._local, one._moved, first, edges,
-                         np.empty(len(one._local_edges)), got, threads)
+                         one._local_bulge, one._local_normals, one._local, one._moved, np.empty_like(one._sum),
+                         first, edges, np.empty((len(one._local_edges), 4)), got, threads)
     assert np.abs(expected).max() > 0.1 and np.abs(expected_positions - squeezed).max() > 0.0
     assert np.array_equal(got, expected)
     assert np.array_equal(got_positions, expected_positions)
