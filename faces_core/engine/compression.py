@@ -29,7 +29,6 @@ from faces_core.data import DATA_DIR
 from faces_core.engine import compiled
 from faces_core.engine.kernels.compression import crease_threaded_into
 from faces_core.engine.kernels.jit import THREADED_VERTICES
-from faces_core.engine.normals import rows_by_vertex
 from faces_core.head.head import Head
 
 SETTINGS_FILE = DATA_DIR / "skin.toml"
@@ -158,14 +157,35 @@ class SurfaceCompression:
 
     def use_threads(self, threads: int) -> None:
         """Run the compiled pass on up to `threads` threads (numba's at most) on a head of
-        THREADED_VERTICES vertices or more, the same numbers bit for bit: each vertex's
-        edges listed in ascending order, so its sums are gathered term for term as the
-        one-thread pass adds them edge by edge."""
+        THREADED_VERTICES vertices or more, the same numbers bit for bit: the skin cut
+        into that many parts across x (the face's left and right for two), each part's
+        vertices summed by a thread over the edges that touch them, in their order."""
         wanted = max(1, min(int(threads), compiled.get_num_threads()))
         self.threads = wanted if self.use_compiled and self.count >= THREADED_VERTICES else 1
-        if self.threads > 1 and not hasattr(self, "_vertex_edges"):
-            self._first_edge, self._vertex_edges = rows_by_vertex(self._local_edges, len(self.vertices))
-            self._strength = np.empty((len(self._local_edges), 4))
+        if self.threads > 1 and getattr(self, "_parts", 0) != self.threads:
+            self._cut_in_parts(self.threads)
+
+    def _cut_in_parts(self, parts: int) -> None:
+        """Number the pass's vertices part by part (parts of equal size by rest x) and list
+        each part's edges: the compiled arrays are permuted, the edges keep their order,
+        so the one-thread pass gives the same numbers on them too."""
+        n = len(self._vertices32)
+        by_x = np.argsort(self._local_rest[:, 0], kind="stable")
+        part = np.empty(n, dtype=np.int64)
+        part[by_x] = np.arange(n) * parts // max(n, 1)
+        order = np.lexsort((np.arange(n), part))              # part by part, in the old order within
+        renumber = np.empty(n, dtype=np.int64)
+        renumber[order] = np.arange(n)
+        for name in ("_vertices32", "_local_rest", "_local_inverse_degree", "_local_bulge", "_no_bulge",
+                     "_local_normals"):
+            setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
+        self._local_edges = np.ascontiguousarray(renumber[self._local_edges].astype(np.int32))
+        self._part_first = np.searchsorted(part[order], np.arange(parts + 1)).astype(np.int64)
+        edge_part = part[order][self._local_edges]           # the part of each end
+        lists = [np.flatnonzero((edge_part == p).any(axis=1)) for p in range(parts)]
+        self._edge_first = np.concatenate([[0], np.cumsum([len(e) for e in lists])]).astype(np.int64)
+        self._part_edges = np.concatenate(lists).astype(np.int32)
+        self._parts = parts
 
     # ------------------------------------------------------------------ per frame
     def apply(self, positions: np.ndarray) -> np.ndarray:
@@ -190,7 +210,7 @@ class SurfaceCompression:
             crease_threaded_into(p, self._vertices32, self._local_rest, self._local_edges, self._inverse_length,
                                  self._onset, self._edge_direction, self._local_inverse_degree, self.dead_zone,
                                  self.scale, bulge, self._local_normals, self._local, self._moved, self._sum,
-                                 self._first_edge, self._vertex_edges, self._strength, out, self.threads)
+                                 self._part_first, self._edge_first, self._part_edges, out)
             return out
         compiled.crease_into(p, self._vertices32, self._local_rest, self._local_edges, self._inverse_length,
                              self._onset, self._edge_direction, self._local_inverse_degree, self.dead_zone, self.scale,

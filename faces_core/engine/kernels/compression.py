@@ -10,7 +10,6 @@ import math
 import numpy as np
 
 from faces_core.engine.kernels.jit import njit, prange
-from faces_core.engine.kernels.surface import _span
 
 
 @njit(cache=True)
@@ -103,41 +102,32 @@ def crease_into(pos: np.ndarray, vertices: np.ndarray, rest: np.ndarray, edges: 
 
 
 @njit(cache=True)
-def _edge_strengths_into(edges: np.ndarray, local: np.ndarray, moved: np.ndarray, onset: np.ndarray,
-                         inverse_length: np.ndarray, direction: np.ndarray, dead_zone: float, scale: float,
-                         strength: np.ndarray, lo: int, hi: int) -> None:
-    """Edges lo..hi-1: each one's strength c into strength[e, 0] (0 where neither end
-    moved) and, where c > 0, c times its direction into strength[e, 1:4], as crease_into
-    makes them."""
-    for e in range(lo, hi):
+def _part_sums(edges: np.ndarray, local: np.ndarray, moved: np.ndarray, onset: np.ndarray,
+               inverse_length: np.ndarray, direction: np.ndarray, dead_zone: float, scale: float,
+               acc: np.ndarray, lo: int, hi: int, part_edges: np.ndarray) -> None:
+    """crease_into's edge loop for the vertices lo..hi-1 alone, over `part_edges`: the edges
+    that touch them, in ascending order; each edge's compression added to those of its
+    ends that moved and are in lo..hi-1. So each of them is summed as crease_into sums it."""
+    for f in range(part_edges.shape[0]):
+        e = part_edges[f]
         i, j = edges[e, 0], edges[e, 1]
-        c = 0.0
-        if moved[i] or moved[j]:
-            dx, dy, dz = local[j, 0] - local[i, 0], local[j, 1] - local[i, 1], local[j, 2] - local[i, 2]
-            c = _strength(dx * dx + dy * dy + dz * dz, onset[e], inverse_length[e], dead_zone, scale)
-        strength[e, 0] = c
-        if c > 0.0:
-            strength[e, 1] = c * direction[e, 0]
-            strength[e, 2] = c * direction[e, 1]
-            strength[e, 3] = c * direction[e, 2]
-
-
-@njit(cache=True)
-def _gathered_sums(moved: np.ndarray, first_edge: np.ndarray, vertex_edges: np.ndarray, strength: np.ndarray,
-                   acc: np.ndarray, lo: int, hi: int) -> None:
-    """Vertices lo..hi-1 that moved: the strengths (and weighted directions) of their
-    squeezed edges summed into acc in their listed order."""
-    for k in range(lo, hi):
-        if not moved[k]:
+        if not (moved[i] or moved[j]):
             continue
-        for f in range(first_edge[k], first_edge[k + 1]):
-            e = vertex_edges[f]
-            if strength[e, 0] <= 0.0:
-                continue
-            acc[k, 0] += strength[e, 0]
-            acc[k, 1] += strength[e, 1]
-            acc[k, 2] += strength[e, 2]
-            acc[k, 3] += strength[e, 3]
+        dx, dy, dz = local[j, 0] - local[i, 0], local[j, 1] - local[i, 1], local[j, 2] - local[i, 2]
+        c = _strength(dx * dx + dy * dy + dz * dz, onset[e], inverse_length[e], dead_zone, scale)
+        if c <= 0.0:
+            continue
+        cx, cy, cz = c * direction[e, 0], c * direction[e, 1], c * direction[e, 2]
+        if moved[i] and lo <= i < hi:
+            acc[i, 0] += c
+            acc[i, 1] += cx
+            acc[i, 2] += cy
+            acc[i, 3] += cz
+        if moved[j] and lo <= j < hi:
+            acc[j, 0] += c
+            acc[j, 1] += cx
+            acc[j, 2] += cy
+            acc[j, 3] += cz
 
 
 @njit(cache=True, parallel=True)
@@ -145,23 +135,19 @@ def crease_threaded_into(pos: np.ndarray, vertices: np.ndarray, rest: np.ndarray
                          inverse_length: np.ndarray, onset: np.ndarray, direction: np.ndarray,
                          inverse_degree: np.ndarray, dead_zone: float, scale: float,
                          bulge: np.ndarray, normals: np.ndarray, local: np.ndarray, moved: np.ndarray,
-                         acc: np.ndarray, first_edge: np.ndarray, vertex_edges: np.ndarray, strength: np.ndarray,
-                         out: np.ndarray, threads: int) -> None:
-    """crease_into split over `threads` threads, the same numbers bit for bit: the vertices
-    read, a share per thread; each edge's strength c and c times its direction into
-    strength (E, 4), a share of the edges per thread; then each vertex's sums gathered
-    from its edges vertex_edges[first_edge[k]:first_edge[k + 1]] in ascending order (the
-    same terms, in the same order, as crease_into adds them edge by edge) and written with
-    its bulge, a share of the vertices per thread."""
-    n = vertices.shape[0]
-    for part in prange(threads):
-        lo, hi = _span(n, part, threads)
-        _read_vertices(pos, vertices, rest, local, moved, acc, lo, hi)
-    for part in prange(threads):
-        lo, hi = _span(edges.shape[0], part, threads)
-        _edge_strengths_into(edges, local, moved, onset, inverse_length, direction, dead_zone, scale, strength,
-                             lo, hi)
-    for part in prange(threads):
-        lo, hi = _span(n, part, threads)
-        _gathered_sums(moved, first_edge, vertex_edges, strength, acc, lo, hi)
+                         acc: np.ndarray, part_first: np.ndarray, edge_first: np.ndarray, part_edges: np.ndarray,
+                         out: np.ndarray) -> None:
+    """crease_into split over threads, one part of the skin each, the same numbers bit for
+    bit. Part p is the vertices part_first[p]..part_first[p + 1]-1 (the skin numbered part
+    by part) and the edges that touch them, part_edges[edge_first[p]:edge_first[p + 1]] in
+    ascending order: each part reads its vertices, then runs the edge loop over its edges
+    for its own vertices alone (an edge between two parts is measured by both) and writes
+    their compression and bulges. A vertex's edges are added in the order crease_into adds
+    them, so its sums are the same; parts cut across little skin have few shared edges."""
+    for p in prange(part_first.shape[0] - 1):
+        _read_vertices(pos, vertices, rest, local, moved, acc, part_first[p], part_first[p + 1])
+    for p in prange(part_first.shape[0] - 1):
+        lo, hi = part_first[p], part_first[p + 1]
+        _part_sums(edges, local, moved, onset, inverse_length, direction, dead_zone, scale, acc, lo, hi,
+                   part_edges[edge_first[p]:edge_first[p + 1]])
         _write_vertices(pos, vertices, inverse_degree, bulge, normals, acc, out, lo, hi)

@@ -85,21 +85,30 @@ def test_gathered_normals_are_the_scattered_ones_bit_for_bit(threads):
 
 
 @needs_numba
-@pytest.mark.parametrize("threads", [2, 3])
-def test_threaded_compression_is_the_one_thread_pass_bit_for_bit(dense_head, threads):
-    one = SurfaceCompression(dense_head)
+@pytest.mark.parametrize("parts", [2, 3])
+def test_compression_in_parts_is_the_one_thread_pass_bit_for_bit(dense_head, parts):
+    """The skin cut into parts (its vertices renumbered part by part, each part summed over
+    the edges that touch it): the same compression and bulges as the one-thread pass, and
+    the one-thread pass the same on the renumbered arrays."""
+    compression = SurfaceCompression(dense_head)
     squeezed = np.asarray(dense_head.positions, dtype=np.float64) * np.array([0.97, 0.95, 1.0])
     squeezed[::5] = dense_head.positions[::5]        # some vertices left at rest
     expected_positions = squeezed.copy()
-    expected = one.apply(expected_positions)
-    first, edges = rows_by_vertex(one._local_edges, len(one.vertices))
+    expected = compression.apply(expected_positions)
+    assert np.abs(expected).max() > 0.1 and np.abs(expected_positions - squeezed).max() > 0.0
+    compression._cut_in_parts(parts)
+    shared = compression._edge_first[-1] - len(compression._local_edges)
+    assert 0 < shared < 0.05 * len(compression._local_edges)     # few edges between the parts
+    renumbered_positions = squeezed.copy()
+    assert np.array_equal(compression._crease(renumbered_positions, compression._local_bulge), expected)
+    assert np.array_equal(renumbered_positions, expected_positions)
+    c = compression
     got_positions = squeezed.copy()
     got = np.zeros_like(expected)
-    crease_threaded_into(got_positions, one._vertices32, one._local_rest, one._local_edges, one._inverse_length,
-                         one._onset, one._edge_direction, one._local_inverse_degree, one.dead_zone, one.scale,
-                         one._local_bulge, one._local_normals, one._local, one._moved, np.empty_like(one._sum),
-                         first, edges, np.empty((len(one._local_edges), 4)), got, threads)
-    assert np.abs(expected).max() > 0.1 and np.abs(expected_positions - squeezed).max() > 0.0
+    crease_threaded_into(got_positions, c._vertices32, c._local_rest, c._local_edges, c._inverse_length, c._onset,
+                         c._edge_direction, c._local_inverse_degree, c.dead_zone, c.scale, c._local_bulge,
+                         c._local_normals, c._local, c._moved, c._sum, c._part_first, c._edge_first,
+                         c._part_edges, got)
     assert np.array_equal(got, expected)
     assert np.array_equal(got_positions, expected_positions)
 
