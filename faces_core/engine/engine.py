@@ -111,7 +111,7 @@ class Engine:
         self._last_frame: tuple[tuple, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._last_key: tuple | None = None        # of the last frame, kept or not
         self._last_soft_key: tuple | None = None   # of the last soft tissue, kept or not
-        self._normals = SurfaceNormals(head.triangles, head.vertex_count, threads)
+        self._normals = SurfaceNormals(head.triangles, head.vertex_count, threads, head.positions)
         self._rest_normals = self._normals.compute(self._rest32)
         self._resolved: dict[str, list[tuple[int, tuple[int, ...], float]]] = {}
         self._drive_matrices: dict[tuple, np.ndarray] = {}

@@ -5,8 +5,9 @@ isolated vertices): compiled (faces_core.engine.compiled) where numba is install
 otherwise with the triangle-to-vertex bookkeeping precomputed, so a frame costs three
 gathers, a cross product and one segmented sum. With `threads` > 1 on a dense head
 (THREADED_VERTICES or more) the compiled normals and the float32 store run split over
-threads: each vertex's facets listed once, in ascending order, so its sum is gathered with
-the same terms in the same order as the one-thread loop adds them (the same bits).
+threads: the mesh cut into parts across x (given its rest positions), each part's vertices
+summed by a thread over the facets that touch them, in their order, so each sum has the
+same terms in the same order as the one-thread loop adds them (the same bits).
 """
 from __future__ import annotations
 
@@ -17,20 +18,15 @@ from faces_core.engine.kernels.jit import THREADED_VERTICES, get_num_threads
 from faces_core.engine.kernels.surface import stored_threaded_into, vertex_normals_threaded_into
 
 
-def rows_by_vertex(rows: np.ndarray, vertex_count: int) -> tuple[np.ndarray, np.ndarray]:
-    """(first, listed): the rows of `rows` (facets, edges: vertex indices) that each vertex
-    is in, vertex v's being listed[first[v]:first[v + 1]] in ascending order, a row as
-    often as it holds v; the order in which a loop over the rows meets the vertex."""
-    rows = np.asarray(rows)
-    order = np.argsort(rows.ravel(), kind="stable")      # by vertex, then row (ascending)
-    first = np.concatenate([[0], np.cumsum(np.bincount(rows.ravel(), minlength=vertex_count))])
-    return first.astype(np.int64), (order // max(rows.shape[1], 1)).astype(np.int32)
-
-
 class SurfaceNormals:
     """Area-weighted unit vertex normals for one triangle list and vertex count."""
 
-    def __init__(self, triangles: np.ndarray, vertex_count: int, threads: int = 1):
+    def __init__(self, triangles: np.ndarray, vertex_count: int, threads: int = 1,
+                 positions: np.ndarray | None = None):
+        """`threads` > 1: see use_threads; `positions` (the rest shape) say where to cut the
+        mesh into parts for them (by vertex number without them: the same normals, more
+        facets shared between the parts)."""
+        self._where = None if positions is None else np.asarray(positions, dtype=np.float64).reshape(-1, 3)[:, 0]
         tri = np.asarray(triangles, dtype=np.intp).reshape(-1, 3)
         self.count = int(vertex_count)
         self.corners = [np.ascontiguousarray(tri[:, k]) for k in range(3)]
@@ -53,12 +49,28 @@ class SurfaceNormals:
     def use_threads(self, threads: int) -> None:
         """Compute on up to `threads` threads (numba's at most) where the mesh is dense
         (THREADED_VERTICES vertices or more): on a smaller one waking a second thread costs
-        more than it saves. The vertex-to-facets listing is made the first time."""
+        more than it saves. The mesh is cut into that many parts the first time."""
         wanted = max(1, min(int(threads), get_num_threads()))
         self.threads = wanted if compiled.AVAILABLE and self.count >= THREADED_VERTICES and len(self.used) else 1
-        if self.threads > 1 and not hasattr(self, "_first_facet"):
-            self._first_facet, self._facets = rows_by_vertex(self._triangles, self.count)
-            self._faces = np.empty((len(self._triangles), 3), dtype=np.float32)
+        if self.threads > 1 and getattr(self, "_parts", 0) != self.threads:
+            self._cut_in_parts(self.threads)
+
+    def _cut_in_parts(self, parts: int) -> None:
+        """Parts of equal vertex count by rest x (the face's left and right for two; by
+        vertex number without positions): each one's vertices and, in ascending order, the
+        facets with a corner among them."""
+        where = self._where if self._where is not None else np.arange(self.count, dtype=np.float64)
+        part = np.empty(self.count, dtype=np.int32)
+        part[np.argsort(where, kind="stable")] = np.arange(self.count) * parts // self.count
+        corner_part = part[self._triangles]
+        facets = [np.flatnonzero((corner_part == p).any(axis=1)) for p in range(parts)]
+        rows = [np.flatnonzero(part == p) for p in range(parts)]
+        self._part_of = part
+        self._facet_first = np.concatenate([[0], np.cumsum([len(f) for f in facets])]).astype(np.int64)
+        self._part_facets = np.concatenate(facets).astype(np.int32)
+        self._row_first = np.concatenate([[0], np.cumsum([len(r) for r in rows])]).astype(np.int64)
+        self._part_rows = np.concatenate(rows).astype(np.int32)
+        self._parts = parts
 
     def stored_and_normals(self, positions: np.ndarray, pose: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
         """`positions` (float64) as float32 and their unit normals: new arrays, in one
@@ -118,8 +130,8 @@ class SurfaceNormals:
         return out
 
     def _threaded_normals(self, positions: np.ndarray, out: np.ndarray) -> None:
-        vertex_normals_threaded_into(positions, self._triangles, self._first_facet, self._facets, self._faces, out,
-                                     self.threads)
+        vertex_normals_threaded_into(positions, self._triangles, self._part_of, self._facet_first, self._part_facets,
+                                     self._row_first, self._part_rows, out)
 
 
 # stand-ins for the pose's arguments when the positions are stored unposed

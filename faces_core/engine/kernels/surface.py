@@ -67,19 +67,12 @@ def pose_into(pos: np.ndarray, kind: np.ndarray, weight: np.ndarray, r: np.ndarr
 
 
 @njit(cache=True)
-def _unit_rows(out: np.ndarray, lo: int, hi: int) -> None:
-    """Rows lo..hi-1 of out (float32 sums of facet normals) scaled to unit length; +z
-    where a row has none."""
-    for v in range(lo, hi):
-        length = math.sqrt(out[v, 0] ** 2 + out[v, 1] ** 2 + out[v, 2] ** 2)
-        if length < 1e-12:
-            out[v, 0] = 0.0
-            out[v, 1] = 0.0
-            out[v, 2] = 1.0
-        else:
-            out[v, 0] /= length
-            out[v, 1] /= length
-            out[v, 2] /= length
+def _unit(x: np.float32, y: np.float32, z: np.float32) -> tuple:
+    """A vertex's summed facet normals (float32) scaled to unit length; +z where they have none."""
+    length = math.sqrt(x ** 2 + y ** 2 + z ** 2)
+    if length < 1e-12:
+        return 0.0, 0.0, 1.0
+    return x / length, y / length, z / length
 
 
 @njit(cache=True)
@@ -104,55 +97,60 @@ def vertex_normals_into(pos: np.ndarray, tri: np.ndarray, out: np.ndarray) -> No
         out[k, 0] += nx
         out[k, 1] += ny
         out[k, 2] += nz
-    _unit_rows(out, 0, out.shape[0])
+    for v in range(out.shape[0]):
+        out[v, 0], out[v, 1], out[v, 2] = _unit(out[v, 0], out[v, 1], out[v, 2])
 
 
 @njit(cache=True)
-def _facet_normals_into(pos: np.ndarray, tri: np.ndarray, faces: np.ndarray, lo: int, hi: int) -> None:
-    """Facets lo..hi-1's normals into faces, as vertex_normals_into makes them."""
-    for t in range(lo, hi):
+def _part_normals(pos: np.ndarray, tri: np.ndarray, part_of: np.ndarray, part: int, facets: np.ndarray,
+                  rows: np.ndarray, out: np.ndarray) -> None:
+    """vertex_normals_into for the vertices `rows` (those of part `part`) alone, over
+    `facets`: the facets that have a corner among them, in ascending order; each facet's
+    normal added to those of its corners in the part. So each of them is summed as
+    vertex_normals_into sums it."""
+    for f in range(rows.shape[0]):
+        v = rows[f]
+        out[v, 0] = 0.0
+        out[v, 1] = 0.0
+        out[v, 2] = 0.0
+    for f in range(facets.shape[0]):
+        t = facets[f]
         i, j, k = tri[t, 0], tri[t, 1], tri[t, 2]
         bx, by, bz = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
         cx, cy, cz = pos[k, 0] - pos[i, 0], pos[k, 1] - pos[i, 1], pos[k, 2] - pos[i, 2]
-        faces[t, 0] = by * cz - bz * cy
-        faces[t, 1] = bz * cx - bx * cz
-        faces[t, 2] = bx * cy - by * cx
-
-
-@njit(cache=True)
-def _gathered_rows(faces: np.ndarray, first_facet: np.ndarray, facets: np.ndarray, out: np.ndarray, lo: int,
-                   hi: int) -> None:
-    """Rows lo..hi-1 of out: each vertex's facet normals summed in its listed order, from 0."""
-    for v in range(lo, hi):
-        x = np.float32(0.0)
-        y = np.float32(0.0)
-        z = np.float32(0.0)
-        for f in range(first_facet[v], first_facet[v + 1]):
-            t = facets[f]
-            x += faces[t, 0]
-            y += faces[t, 1]
-            z += faces[t, 2]
-        out[v, 0] = x
-        out[v, 1] = y
-        out[v, 2] = z
+        nx = by * cz - bz * cy
+        ny = bz * cx - bx * cz
+        nz = bx * cy - by * cx
+        if part_of[i] == part:
+            out[i, 0] += nx
+            out[i, 1] += ny
+            out[i, 2] += nz
+        if part_of[j] == part:
+            out[j, 0] += nx
+            out[j, 1] += ny
+            out[j, 2] += nz
+        if part_of[k] == part:
+            out[k, 0] += nx
+            out[k, 1] += ny
+            out[k, 2] += nz
+    for f in range(rows.shape[0]):
+        v = rows[f]
+        out[v, 0], out[v, 1], out[v, 2] = _unit(out[v, 0], out[v, 1], out[v, 2])
 
 
 @njit(cache=True, parallel=True)
-def vertex_normals_threaded_into(pos: np.ndarray, tri: np.ndarray, first_facet: np.ndarray, facets: np.ndarray,
-                                 faces: np.ndarray, out: np.ndarray, threads: int) -> None:
-    """vertex_normals_into split over `threads` threads, the same numbers bit for bit:
-    the facets' normals into faces (T, 3) float32, a share of the facets per thread; then
-    each vertex's sum gathered from facets[first_facet[v]:first_facet[v + 1]], its facets
-    in ascending order (each as often as it is a corner), and made unit, a share of the
-    vertices per thread. The same float32 terms added in the same order, from 0, as the
-    facet-by-facet loop adds them to that vertex's row."""
-    for part in prange(threads):
-        lo, hi = _span(tri.shape[0], part, threads)
-        _facet_normals_into(pos, tri, faces, lo, hi)
-    for part in prange(threads):
-        lo, hi = _span(out.shape[0], part, threads)
-        _gathered_rows(faces, first_facet, facets, out, lo, hi)
-        _unit_rows(out, lo, hi)
+def vertex_normals_threaded_into(pos: np.ndarray, tri: np.ndarray, part_of: np.ndarray, facet_first: np.ndarray,
+                                 part_facets: np.ndarray, row_first: np.ndarray, part_rows: np.ndarray,
+                                 out: np.ndarray) -> None:
+    """vertex_normals_into split over threads, one part of the mesh each, the same numbers
+    bit for bit: part p is the vertices part_rows[row_first[p]:row_first[p + 1]] (part_of
+    gives each vertex's part) and the facets with a corner among them,
+    part_facets[facet_first[p]:facet_first[p + 1]] in ascending order; a facet across two
+    parts is measured by both. Each vertex's facets are added in the order
+    vertex_normals_into adds them, from 0, in float32, so its sum is the same."""
+    for p in prange(row_first.shape[0] - 1):
+        _part_normals(pos, tri, part_of, p, part_facets[facet_first[p]:facet_first[p + 1]],
+                      part_rows[row_first[p]:row_first[p + 1]], out)
 
 
 @njit(cache=True)

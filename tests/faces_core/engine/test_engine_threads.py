@@ -14,7 +14,7 @@ from faces_core.engine.eyes import EyePair, _apart
 from faces_core.engine.kernels.compression import crease_threaded_into
 from faces_core.engine.kernels.jit import THREADED_VERTICES
 from faces_core.engine.kernels.surface import vertex_normals_into, vertex_normals_threaded_into
-from faces_core.engine.normals import rows_by_vertex
+from faces_core.engine.normals import SurfaceNormals
 from faces_core.head.subdivide import subdivide_to
 
 needs_numba = pytest.mark.skipif(not compiled.AVAILABLE, reason="needs numba")
@@ -65,23 +65,34 @@ def test_a_small_head_keeps_one_thread():
 
 
 @needs_numba
-@pytest.mark.parametrize("threads", [1, 2, 3])
-def test_gathered_normals_are_the_scattered_ones_bit_for_bit(threads):
-    """Each vertex's facets in ascending order, a facet twice where it has the vertex at two
-    corners, a vertex on no facet (+z), sums that cancel: the same float32 bits."""
+@pytest.mark.parametrize("parts", [1, 2, 3])
+@pytest.mark.parametrize("cut_by_position", [True, False])
+def test_normals_in_parts_are_the_one_thread_normals_bit_for_bit(parts, cut_by_position):
+    """Each part's vertices summed over the facets that touch them, a facet twice where it
+    has a vertex at two corners, a vertex on no facet (+z), sums that cancel: the same
+    float32 bits as the facet-by-facet loop."""
     rng = np.random.default_rng(3)
     count = 400
     tri = rng.integers(0, count - 1, size=(1500, 3))            # the last vertex is on no facet
     tri[::50, 1] = tri[::50, 0]                                  # degenerate facets
     pos = rng.standard_normal((count, 3)).astype(np.float32)
-    first, facets = rows_by_vertex(tri, count)
-    assert list(facets[first[tri[0, 0]]:first[tri[0, 0] + 1]]) == sorted(np.flatnonzero(tri == tri[0, 0]) // 3)
+    surface = SurfaceNormals(tri, count, positions=pos if cut_by_position else None)
+    surface._cut_in_parts(parts)
+    assert sorted(surface._part_rows) == list(range(count))      # every vertex in one part
     expected = np.empty((count, 3), dtype=np.float32)
-    vertex_normals_into(pos, tri, expected)
+    vertex_normals_into(pos, surface._triangles, expected)
     got = np.full((count, 3), np.nan, dtype=np.float32)
-    vertex_normals_threaded_into(pos, tri, first, facets, np.empty((len(tri), 3), dtype=np.float32), got, threads)
+    vertex_normals_threaded_into(pos, surface._triangles, surface._part_of, surface._facet_first,
+                                 surface._part_facets, surface._row_first, surface._part_rows, got)
     assert np.array_equal(got, expected)
     assert np.array_equal(got[-1], [0.0, 0.0, 1.0])
+
+
+def test_a_dense_heads_parts_share_few_facets(dense_head):
+    surface = SurfaceNormals(dense_head.triangles, dense_head.vertex_count, positions=dense_head.positions)
+    surface._cut_in_parts(2)
+    shared = len(surface._part_facets) - len(surface._triangles)
+    assert 0 < shared < 0.05 * len(surface._triangles)        # measured 2 % at 17k vertices
 
 
 @needs_numba
