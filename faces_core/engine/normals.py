@@ -3,17 +3,30 @@
 Same result as faces_core.geometry.vertex_normals (area-weighted, unit length, +z for
 isolated vertices): compiled (faces_core.engine.compiled) where numba is installed,
 otherwise with the triangle-to-vertex bookkeeping precomputed, so a frame costs three
-gathers, a cross product and one segmented sum.
+gathers, a cross product and one segmented sum. With `threads` > 1 on a dense head
+(THREADED_VERTICES or more) the compiled normals and the float32 store run split over
+threads: the mesh cut into parts across x (given its rest positions), each part's vertices
+summed by a thread over the facets that touch them, in their order, so each sum has the
+same terms in the same order as the one-thread loop adds them (the same bits).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from faces_core.engine import compiled
+from faces_core.engine.kernels.jit import THREADED_VERTICES, get_num_threads
+from faces_core.engine.kernels.surface import stored_threaded_into, vertex_normals_threaded_into
+
+
 class SurfaceNormals:
     """Area-weighted unit vertex normals for one triangle list and vertex count."""
 
-    def __init__(self, triangles: np.ndarray, vertex_count: int):
+    def __init__(self, triangles: np.ndarray, vertex_count: int, threads: int = 1,
+                 positions: np.ndarray | None = None):
+        """`threads` > 1: see use_threads; `positions` (the rest shape) say where to cut the
+        mesh into parts for them (by vertex number without them: the same normals, more
+        facets shared between the parts)."""
+        self._where = None if positions is None else np.asarray(positions, dtype=np.float64).reshape(-1, 3)[:, 0]
         tri = np.asarray(triangles, dtype=np.intp).reshape(-1, 3)
         self.count = int(vertex_count)
         self.corners = [np.ascontiguousarray(tri[:, k]) for k in range(3)]
@@ -30,6 +43,34 @@ class SurfaceNormals:
         self._out = np.zeros((self.count, 3), dtype=np.float32)
         self._out[:, 2] = 1.0
         self._triangles = np.ascontiguousarray(tri)
+        self.threads = 1
+        self.use_threads(threads)
+
+    def use_threads(self, threads: int) -> None:
+        """Compute on up to `threads` threads (numba's at most) where the mesh is dense
+        (THREADED_VERTICES vertices or more): on a smaller one waking a second thread costs
+        more than it saves. The mesh is cut into that many parts the first time."""
+        wanted = max(1, min(int(threads), get_num_threads()))
+        self.threads = wanted if compiled.AVAILABLE and self.count >= THREADED_VERTICES and len(self.used) else 1
+        if self.threads > 1 and getattr(self, "_parts", 0) != self.threads:
+            self._cut_in_parts(self.threads)
+
+    def _cut_in_parts(self, parts: int) -> None:
+        """Parts of equal vertex count by rest x (the face's left and right for two; by
+        vertex number without positions): each one's vertices and, in ascending order, the
+        facets with a corner among them."""
+        where = self._where if self._where is not None else np.arange(self.count, dtype=np.float64)
+        part = np.empty(self.count, dtype=np.int32)
+        part[np.argsort(where, kind="stable")] = np.arange(self.count) * parts // self.count
+        corner_part = part[self._triangles]
+        facets = [np.flatnonzero((corner_part == p).any(axis=1)) for p in range(parts)]
+        rows = [np.flatnonzero(part == p) for p in range(parts)]
+        self._part_of = part
+        self._facet_first = np.concatenate([[0], np.cumsum([len(f) for f in facets])]).astype(np.int64)
+        self._part_facets = np.concatenate(facets).astype(np.int32)
+        self._row_first = np.concatenate([[0], np.cumsum([len(r) for r in rows])]).astype(np.int64)
+        self._part_rows = np.concatenate(rows).astype(np.int32)
+        self._parts = parts
 
     def stored_and_normals(self, positions: np.ndarray, pose: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
         """`positions` (float64) as float32 and their unit normals: new arrays, in one
@@ -41,7 +82,13 @@ class SurfaceNormals:
                 and positions.flags.c_contiguous:
             stored = np.empty((self.count, 3), dtype=np.float32)
             out = np.empty((self.count, 3), dtype=np.float32)   # the kernel writes every row
-            if pose is None:
+            if self.threads > 1:
+                if pose is None:
+                    stored_threaded_into(positions, False, *_NO_POSE, stored, self.threads)
+                else:
+                    stored_threaded_into(positions, True, *pose, stored, self.threads)
+                self._threaded_normals(stored, out)
+            elif pose is None:
                 compiled.positions_and_normals_into(positions, self._triangles, stored, out)
             else:
                 compiled.posed_positions_and_normals_into(positions, *pose, self._triangles, stored, out)
@@ -57,7 +104,10 @@ class SurfaceNormals:
         p = np.asarray(positions, dtype=np.float32)
         if compiled.AVAILABLE and len(self.used):
             out = np.empty((self.count, 3), dtype=np.float32)  # the kernel writes every row
-            compiled.vertex_normals_into(np.ascontiguousarray(p), self._triangles, out)
+            if self.threads > 1:
+                self._threaded_normals(np.ascontiguousarray(p), out)
+            else:
+                compiled.vertex_normals_into(np.ascontiguousarray(p), self._triangles, out)
             return out
         out = self._out.copy()
         if not len(self.used):
@@ -78,3 +128,12 @@ class SurfaceNormals:
         summed[~good] = (0.0, 0.0, 1.0)
         out[self.used] = summed
         return out
+
+    def _threaded_normals(self, positions: np.ndarray, out: np.ndarray) -> None:
+        vertex_normals_threaded_into(positions, self._triangles, self._part_of, self._facet_first, self._part_facets,
+                                     self._row_first, self._part_rows, out)
+
+
+# stand-ins for the pose's arguments when the positions are stored unposed
+_NO_POSE = (np.zeros(0, dtype=np.int8), np.zeros(0), np.eye(3), np.zeros(3), np.zeros(3), np.zeros(3), 0.0,
+            np.zeros(3))
