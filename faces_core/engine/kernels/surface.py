@@ -75,6 +75,15 @@ def _unit(x: np.float32, y: np.float32, z: np.float32) -> tuple:
     return x / length, y / length, z / length
 
 
+@njit(cache=True, inline="always")
+def _facet_normal(pos: np.ndarray, i: int, j: int, k: int) -> tuple[float, float, float]:
+    """Facet (i, j, k)'s normal (b - a) x (c - a), its length twice its area (inlined where
+    it is used, so no call per facet)."""
+    bx, by, bz = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
+    cx, cy, cz = pos[k, 0] - pos[i, 0], pos[k, 1] - pos[i, 1], pos[k, 2] - pos[i, 2]
+    return by * cz - bz * cy, bz * cx - bx * cz, bx * cy - by * cx
+
+
 @njit(cache=True)
 def vertex_normals_into(pos: np.ndarray, tri: np.ndarray, out: np.ndarray) -> None:
     """Area-weighted unit vertex normals of pos (float32) into out; +z where undefined.
@@ -83,11 +92,7 @@ def vertex_normals_into(pos: np.ndarray, tri: np.ndarray, out: np.ndarray) -> No
     out[:, :] = 0.0
     for t in range(tri.shape[0]):
         i, j, k = tri[t, 0], tri[t, 1], tri[t, 2]
-        bx, by, bz = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
-        cx, cy, cz = pos[k, 0] - pos[i, 0], pos[k, 1] - pos[i, 1], pos[k, 2] - pos[i, 2]
-        nx = by * cz - bz * cy
-        ny = bz * cx - bx * cz
-        nz = bx * cy - by * cx
+        nx, ny, nz = _facet_normal(pos, i, j, k)
         out[i, 0] += nx
         out[i, 1] += ny
         out[i, 2] += nz
@@ -116,11 +121,7 @@ def _part_normals(pos: np.ndarray, tri: np.ndarray, part_of: np.ndarray, part: i
     for f in range(facets.shape[0]):
         t = facets[f]
         i, j, k = tri[t, 0], tri[t, 1], tri[t, 2]
-        bx, by, bz = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
-        cx, cy, cz = pos[k, 0] - pos[i, 0], pos[k, 1] - pos[i, 1], pos[k, 2] - pos[i, 2]
-        nx = by * cz - bz * cy
-        ny = bz * cx - bx * cz
-        nz = bx * cy - by * cx
+        nx, ny, nz = _facet_normal(pos, i, j, k)
         if part_of[i] == part:
             out[i, 0] += nx
             out[i, 1] += ny

@@ -16,6 +16,13 @@ def canvas(page) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(base64.b64decode(url.split(",", 1)[1]))).convert("RGB")).astype(int)
 
 
+def hold(page, code: str, value: float) -> None:
+    """Move slider `code` to `value` without letting it go, and wait for its quick frame."""
+    page.evaluate("([c, v]) => { const i = studio.sliders[c].input; i.value = v; "
+                  "i.dispatchEvent(new Event('input')); }", [code, value])
+    page.wait_for_function("studio.viewport.lastSeq >= studio.seq && !studio.viewport.refined", timeout=60_000)
+
+
 @pytest.fixture
 def studio_page(browser, studio_server):
     """A page of the studio, its first frame drawn."""
@@ -62,11 +69,7 @@ def test_a_held_slider_is_drawn_quickly_and_refined_on_release(studio_page):
 
 def test_only_a_quick_frame_culls_the_skins_back_faces(studio_page):
     page = studio_page
-    page.evaluate("""() => {
-        const i = studio.sliders['AU12'].input;
-        i.value = 0.7; i.dispatchEvent(new Event('input'));
-    }""")
-    page.wait_for_function("studio.viewport.lastSeq >= studio.seq && !studio.viewport.refined", timeout=60_000)
+    hold(page, "AU12", 0.7)
     held = page.evaluate("studio.viewport.lastDraw")
     page.evaluate("studio.sliders['AU12'].input.dispatchEvent(new Event('change'))")
     page.wait_for_function("studio.viewport.refined", timeout=60_000)
@@ -87,11 +90,7 @@ def image(url: str) -> np.ndarray:
 
 def test_a_quick_frame_draws_the_light_skin_close_to_the_full_one(studio_page):
     page = studio_page
-    page.evaluate("""() => {
-        const i = studio.sliders['AU12'].input;
-        i.value = 0.9; i.dispatchEvent(new Event('input'));
-    }""")
-    page.wait_for_function("studio.viewport.lastSeq >= studio.seq && !studio.viewport.refined", timeout=60_000)
+    hold(page, "AU12", 0.9)
     info = page.evaluate("studio.viewport.mesh.info")
     held = page.evaluate("studio.viewport.lastDraw")
     assert held["skinFacets"] * 3 == info["light_skin_indices"]
@@ -121,11 +120,7 @@ def test_a_quick_frame_draws_the_light_skin_close_to_the_full_one(studio_page):
 
 def test_a_quick_frame_draws_the_light_skins_creased_facets_first(studio_page):
     page = studio_page
-    page.evaluate("""() => {
-        const i = studio.sliders['AU4'].input;
-        i.value = 1.0; i.dispatchEvent(new Event('input'));
-    }""")
-    page.wait_for_function("studio.viewport.lastSeq >= studio.seq && !studio.viewport.refined", timeout=60_000)
+    hold(page, "AU4", 1.0)
     full, light = page.evaluate("[studio.viewport.creasedIndexCount, studio.viewport.quickCreasedIndexCount]")
     info = page.evaluate("studio.viewport.mesh.info")
     assert 0 < light < full < info["skin_indices"]            # the brow's creases, on fewer facets
