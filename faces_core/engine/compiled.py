@@ -37,8 +37,8 @@ from faces_core.engine.kernels.series import (  # noqa: F401
     COS_TAYLOR, HALF_PI, SIN_TAYLOR, _cos_half_pi, _cos_small, _fall_off, acos_near, cos_sin)
 from faces_core.engine.kernels.muscle_pulls import (  # noqa: F401
     LANES, LINEAR, SHEET, SPHINCTER, THREADED_CANDIDATES, THREADED_STAGE, _pull, _pull_linear, _pull_sheet,
-    _pull_sphincter, add_offsets, add_zone_offsets, levels_into, listed_levels_into, listed_tensions_into,
-    muscle_fractions_into, muscle_stage, muscle_stage_threaded, tensions_into)
+    _pull_sphincter, add_offsets, add_zone_offsets, listed_levels_into, listed_tensions_into,
+    muscle_fractions_into, muscle_stage, muscle_stage_threaded)
 from faces_core.engine.kernels.muscle_frame import soft_tissue_into, stage_from_rest_into  # noqa: F401
 from faces_core.engine.kernels.turns import jaw_into, rotate_scaled_into, rotate_weighted_into  # noqa: F401
 from faces_core.engine.kernels.eyes import eye_into, eyes_into, hold_seam_into, place_eyeball_into  # noqa: F401

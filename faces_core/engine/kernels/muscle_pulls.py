@@ -388,34 +388,16 @@ def muscle_stage_threaded(pos: np.ndarray, kinds: np.ndarray, starts: np.ndarray
 
 
 @njit(cache=True)
-def levels_into(values: np.ndarray, matrix: np.ndarray, out: np.ndarray) -> bool:
-    """Per-side action intensities of one frame: `values` (one per name) clipped to [0, 1]
-    in place, summed name by name through `matrix` (names, 2 n_actions) into out
-    (2 n_actions), each clipped to [0, 1]. False (out untouched) if a value is not finite."""
-    for i in range(values.shape[0]):
-        if not math.isfinite(values[i]):
-            return False
-    out[:] = 0.0
-    for i in range(values.shape[0]):
-        v = min(max(values[i], 0.0), 1.0)
-        values[i] = v
-        if v == 0.0:
-            continue
-        for j in range(matrix.shape[1]):
-            out[j] += v * matrix[i, j]
-    for j in range(out.shape[0]):
-        out[j] = min(max(out[j], 0.0), 1.0)
-    return True
-
-
-@njit(cache=True)
 def listed_levels_into(values: np.ndarray, starts: np.ndarray, columns: np.ndarray, drives: np.ndarray,
                        out: np.ndarray) -> bool:
-    """levels_into with each name's row of the matrix listed without its zeros (row i is
-    entries starts[i]:starts[i + 1] of `columns` and `drives`, in the columns' order), into
-    out (2, n_actions). The same sums in the same order, less the terms that add +0.0 (an
-    intensity in (0, 1] times a drive of 0), which leave every sum as it is (none is ever
-    -0.0): the same intensities, bit for bit."""
+    """Per-side action intensities of one frame: `values` (one per name) clipped to [0, 1]
+    in place, summed name by name through the drive matrix (names, 2 n_actions), each
+    name's row listed without its zeros (row i is entries starts[i]:starts[i + 1] of
+    `columns` and `drives`, in the columns' order), into
+    out (2, n_actions), each clipped to [0, 1]; False (out untouched) if a value is not
+    finite. The sums of the whole matrix row by row, in the same order, less the terms that
+    add +0.0 (an intensity in (0, 1] times a drive of 0), which leave every sum as it is
+    (none is ever -0.0): the same intensities, bit for bit."""
     for i in range(values.shape[0]):
         if not math.isfinite(values[i]):
             return False
@@ -434,26 +416,10 @@ def listed_levels_into(values: np.ndarray, starts: np.ndarray, columns: np.ndarr
 
 
 @njit(cache=True)
-def tensions_into(gain: np.ndarray, level: np.ndarray, cap: np.ndarray, out: np.ndarray) -> None:
-    """Muscle tensions: gain[0] @ left + gain[1] @ right + gain[2] @ min(left, right), each
-    at most its cap, into out (level (2, n_actions); gain (3, n_muscles, n_actions)), the
-    actions summed in order."""
-    for i in range(gain.shape[1]):
-        a = 0.0
-        b = 0.0
-        c = 0.0
-        for j in range(gain.shape[2]):
-            left, right = level[0, j], level[1, j]
-            a += gain[0, i, j] * left
-            b += gain[1, i, j] * right
-            c += gain[2, i, j] * min(left, right)
-        out[i] = min(a + b + c, cap[i])
-
-
-@njit(cache=True)
 def listed_tensions_into(starts: np.ndarray, actions: np.ndarray, gains: np.ndarray, level: np.ndarray,
                          cap: np.ndarray, out: np.ndarray) -> None:
-    """tensions_into with each muscle's gains listed without their zeros: row r (left,
+    """Muscle tensions: gain[0] @ left + gain[1] @ right + gain[2] @ min(left, right), each
+    at most its cap, into out, with each muscle's gains listed without their zeros: row r (left,
     right, midline) of muscle i is entries starts[r * m + i]:starts[r * m + i + 1] of
     `actions` and `gains` (m muscles), in the actions' order. The same sums in the same
     order, less the terms that add +0.0 (a gain of 0 times an intensity in [0, 1]), which

@@ -173,21 +173,46 @@ def test_a_posed_frame_is_stored_as_the_pose_then_the_store_would_make_it(engine
     assert engine.pose.compiled_arguments(np.zeros(3), np.zeros(3)) is None
 
 
+def every_gain_tensions(gain: np.ndarray, level: np.ndarray, cap: np.ndarray, out: np.ndarray) -> None:
+    """The tensions summed over every gain, zeros too, in the actions' order (float64, as
+    the compiled loops add: no fused multiply-adds)."""
+    for i in range(gain.shape[1]):
+        a = b = c = 0.0
+        for j in range(gain.shape[2]):
+            left, right = level[0, j], level[1, j]
+            a += gain[0, i, j] * left
+            b += gain[1, i, j] * right
+            c += gain[2, i, j] * min(left, right)
+        out[i] = min(a + b + c, cap[i])
+
+
+def every_drive_levels(values: np.ndarray, matrix: np.ndarray, out: np.ndarray) -> None:
+    """The intensities summed through every drive of the matrix, zeros too, name by name."""
+    out[:] = 0.0
+    for i in range(values.shape[0]):
+        v = min(max(float(values[i]), 0.0), 1.0)
+        if v == 0.0:
+            continue
+        for j in range(matrix.shape[1]):
+            out[j] += v * matrix[i, j]
+    np.clip(out, 0.0, 1.0, out=out)
+
+
 def test_the_tensions_from_the_gains_without_their_zeros_are_those_of_every_gain(engine):
-    """listed_tensions_into (the engine's) against tensions_into over the whole gain table,
+    """listed_tensions_into (the engine's) against every gain of the whole table summed in order,
     bit for bit, for random intensities with some actions at rest and sides differing."""
     rng = np.random.default_rng(11)
     n = len(engine.codes)
     for _ in range(300):
         level = rng.uniform(0.0, 1.0, (2, n)) * (rng.uniform(size=(2, n)) < 0.6)
         dense = np.empty(engine._gain.shape[1])
-        compiled.tensions_into(engine._gain, level, engine._cap, dense)
+        every_gain_tensions(engine._gain, level, engine._cap, dense)
         assert np.array_equal(engine.tensions(level), dense)
     assert len(engine._gain_listed[2]) < engine._gain.size // 10     # most gains are zero
 
 
 def test_the_intensities_from_the_drives_without_their_zeros_are_those_of_every_drive(engine):
-    """listed_levels_into (the engine's) against levels_into over the whole drive matrix,
+    """listed_levels_into (the engine's) against every drive of the whole matrix summed in order,
     bit for bit, for random values of actions, sided actions and expressions."""
     rng = np.random.default_rng(12)
     names = tuple(engine.action_names()[::3])
@@ -195,7 +220,7 @@ def test_the_intensities_from_the_drives_without_their_zeros_are_those_of_every_
     for _ in range(300):
         values = rng.uniform(-0.3, 1.3, len(names)) * (rng.uniform(size=len(names)) < 0.7)
         dense = np.empty(matrix.shape[1])
-        assert compiled.levels_into(values.copy(), matrix, dense)
+        every_drive_levels(values.copy(), matrix, dense)
         assert np.array_equal(engine.intensities(dict(zip(names, values))), dense.reshape(2, -1))
 
 

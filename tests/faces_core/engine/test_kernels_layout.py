@@ -12,7 +12,7 @@ KERNELS = {
                "_fall_off"],
     "muscle_pulls": ["LINEAR", "SPHINCTER", "SHEET", "LANES", "THREADED_STAGE", "THREADED_CANDIDATES",
                      "_pull", "_pull_linear", "_pull_sphincter", "_pull_sheet", "add_offsets", "add_zone_offsets",
-                     "muscle_stage", "muscle_stage_threaded", "levels_into", "tensions_into",
+                     "muscle_stage", "muscle_stage_threaded",
                      "muscle_fractions_into", "listed_tensions_into", "listed_levels_into"],
     "muscle_frame": ["soft_tissue_into", "stage_from_rest_into"],
     "turns": ["rotate_weighted_into", "rotate_scaled_into", "jaw_into"],
