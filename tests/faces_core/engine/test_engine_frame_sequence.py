@@ -6,13 +6,17 @@ changes the next. The sequence changes every action, then a few (the muscles kep
 the first change), holds them (the frame copied, the soft tissue kept under a moving
 gaze), poses the head and not, aims each eye on its own target, and rests.
 
-The digests are of this machine's numpy and numba builds; `record_digests()` writes them
-again (python -c "from test_engine_frame_sequence import record_digests; record_digests()"
-from tests/faces_core/engine) when a change is meant to move the frames."""
+The digests are of the numpy, numba and BLAS builds and the processor kind they were
+recorded on (the file says which): elsewhere the matrix products may round differently, so
+the digests are not compared there (the test is skipped, saying why); the fresh-engine
+check runs everywhere. `record_digests()` writes them again (python -c "from
+test_engine_frame_sequence import record_digests; record_digests()" from
+tests/faces_core/engine) when a change is meant to move the frames."""
 from __future__ import annotations
 
 import hashlib
 import json
+import platform
 from pathlib import Path
 
 import numpy as np
@@ -68,13 +72,29 @@ def sequence_digests() -> list[list[str]]:
             for values, gaze, pupil in frame_inputs(engine.codes)]
 
 
+def builds() -> dict[str, str]:
+    """What the frames' last bits depend on besides the engine's code."""
+    import numba
+    from threadpoolctl import threadpool_info
+
+    blas = [f"{i.get('internal_api')} {i.get('version')} {i.get('architecture')}"
+            for i in threadpool_info() if i.get("user_api") == "blas"]
+    return {"machine": platform.machine(), "numpy": np.__version__, "numba": numba.__version__,
+            "blas": ", ".join(blas)}
+
+
 def record_digests() -> None:
     DIGESTS.parent.mkdir(exist_ok=True)
-    DIGESTS.write_text(json.dumps(sequence_digests(), indent=1) + "\n")
+    DIGESTS.write_text(json.dumps({"builds": builds(), "frames": sequence_digests()}, indent=1) + "\n")
 
 
 def test_a_changing_sequence_of_frames_is_the_recorded_one_bit_for_bit():
-    expected = json.loads(DIGESTS.read_text())
+    recorded = json.loads(DIGESTS.read_text())
+    here = builds()
+    if recorded["builds"] != here:
+        pytest.skip(f"the digests were recorded with {recorded['builds']}, this is {here}: "
+                    "their last bits may differ")
+    expected = recorded["frames"]
     got = sequence_digests()
     assert len(got) == len(expected)
     for k, (frame, pinned) in enumerate(zip(got, expected)):
