@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from faces_core.engine import compiled
-from faces_core.engine.kernels.eyes import eyes_threaded_into
+from faces_core.engine.kernels.eyes import FRAME_FIXED, FRAME_INPUTS, eyes_threaded_into
 from faces_core.engine.kernels.jit import THREADED_VERTICES
 from faces_core.head.head import Head
 from faces_core.engine.pose import rotate_in_place
@@ -430,12 +430,17 @@ class EyePair:
         self.int_bounds = np.array(int_bounds, dtype=np.int64)
         self.float_bounds = np.array(float_bounds, dtype=np.int64)
         self.widths = np.array(widths, dtype=np.int64).reshape(-1, 2)
-        # per eye: theta_pupil, theta_iris (fixed), then each frame's pupil edge, cos and
-        # sin of alpha and of beta, the upper and lower lids' closing angles
-        self.frame = np.zeros((len(self.eyes), 9))
-        self._values: list[list[float]] = [[] for _ in self.eyes]
+        # per eye: its fixed numbers, set once, then each frame's aim, pupil and lid amounts
+        # (kernels.eyes.FRAME_FIXED, FRAME_INPUTS), which the compiled call turns into the
+        # pupil's edge and the lids' closing angles
+        settings = eye_settings()
+        self.frame = np.zeros((len(self.eyes), len(FRAME_FIXED) + len(FRAME_INPUTS)))
+        self.frame[:, :len(FRAME_FIXED)] = [
+            [eye.theta_pupil, eye.theta_iris, eye.theta_min, eye.theta_max, eye.upper.close, eye.lower.close,
+             settings.max_lid_raise, settings.upper_lid_follow, settings.lower_lid_follow] for eye in self.eyes]
+        self._inputs = self.frame[:, len(FRAME_FIXED):]
         self._centers = [tuple(float(c) for c in eye.center) for eye in self.eyes]
-        self._settings = eye_settings()
+        self._settings = settings
         self.threads = 1
         self.use_threads(threads)
 
@@ -465,16 +470,11 @@ class EyePair:
         """Each eye's Eye.apply(positions, target, yaw, pitch, pupil, upper, lower), for
         `inputs` (target, yaw, pitch, pupil, upper, lower) one per eye, in one compiled
         call (positions: float64, C order, in place)."""
-        values = self._values
-        for e, (eye, (target, yaw, pitch, pupil, upper, lower)) in enumerate(zip(self.eyes, inputs)):
-            alpha, beta = self._aim(e, target, yaw, pitch)
-            up, low = eye.lid_angles(upper, lower, beta)
-            values[e] = [eye.theta_pupil, eye.theta_iris, eye.pupil_angle(pupil), math.cos(alpha), math.sin(alpha),
-                         math.cos(beta), math.sin(beta), up, low]
-        frame = self.frame
-        frame[:] = values
+        aim = self._aim
+        self._inputs[:] = [[*aim(e, target, yaw, pitch), float(pupil), float(upper), float(lower)]
+                           for e, (target, yaw, pitch, pupil, upper, lower) in enumerate(inputs)]
         run = eyes_threaded_into if self.threads > 1 else compiled.eyes_into
-        run(positions, self.ints, self.int_bounds, self.floats, self.float_bounds, self.widths, frame, _X_AXIS)
+        run(positions, self.ints, self.int_bounds, self.floats, self.float_bounds, self.widths, self.frame, _X_AXIS)
 
 
 def _apart(eyes: Sequence[Eye]) -> bool:

@@ -11,6 +11,14 @@ import numpy as np
 from faces_core.engine.kernels.jit import njit, prange
 from faces_core.engine.kernels.turns import rotate_scaled_into
 
+# A row of eyes_into's `frame`: each eye's fixed numbers (its pupil's and iris's angles, the
+# pupil's smallest and largest, the lids' full closing angles, the lids' largest raise and
+# how far they follow the eye's pitch), then the frame's inputs (the eye's aim, pupil
+# dilation and lid amounts).
+FRAME_FIXED = ("theta_pupil", "theta_iris", "theta_min", "theta_max", "upper_close", "lower_close",
+               "max_lid_raise", "upper_lid_follow", "lower_lid_follow")
+FRAME_INPUTS = ("alpha", "beta", "pupil", "upper", "lower")
+
 @njit(cache=True)
 def _push_out(pos: np.ndarray, v: int, center: np.ndarray, x: float, y: float, z: float, floor: float) -> None:
     """pos[v] = center + (x, y, z), pushed out along its ray to at least `floor` from center."""
@@ -100,9 +108,11 @@ def eyes_into(pos: np.ndarray, ints: np.ndarray, int_bounds: np.ndarray, floats:
     lids, nearest skin, upper lid, lower lid; its float arrays floats[float_bounds[e, s]:
     ...] for s = eyeball (rest, own frame), rho, theta, radial, axis, centre, seam skin
     rest, band weights, skin floor, nearest weights, lid radius, upper lid weights, lower
-    lid weights; widths[e] the band's and the nearest skin's columns; frame[e] this
-    frame's theta_pupil, theta_iris, pupil edge, cos and sin of alpha, of beta, upper
-    and lower lid angles. The same steps and numbers as eye_into, eye by eye."""
+    lid weights; widths[e] the band's and the nearest skin's columns; frame[e] the eye's
+    fixed numbers (FRAME_FIXED) then this frame's (FRAME_INPUTS): its aim alpha and
+    beta (radians), pupil dilation and lid amounts, of which the pupil's edge and the
+    lids' closing angles are worked out here as Eye.pupil_angle and Eye.lid_angles do.
+    The same steps and numbers as eye_into, eye by eye."""
     for e in range(frame.shape[0]):
         _eye_of_pair(pos, e, ints, int_bounds, floats, float_bounds, widths, frame, x_axis)
 
@@ -145,19 +155,50 @@ def _eye_of_pair(pos: np.ndarray, e: int, ints: np.ndarray, int_bounds: np.ndarr
     upper_weights = floats[fb[11]:fb[12]]
     lower_weights = floats[fb[12]:fb[13]]
     f = frame[e]
-    ca, sa, cb, sb = f[3], f[4], f[5], f[6]
+    theta_pupil, theta_iris, theta_min, theta_max = f[0], f[1], f[2], f[3]
+    alpha, beta = f[9], f[10]
+    edge = theta_min + _py_min(_py_max(f[11], 0.0), 1.0) * (theta_max - theta_min)
+    up, low = _lid_angles(f[12], f[13], beta, f[4], f[5], f[6], f[7], f[8])
+    ca, sa, cb, sb = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
     r = np.empty((3, 3))    # faces_core.engine.eyes.eye_rotation, term for term
     r[0, 0], r[0, 1], r[0, 2] = ca, -sa * sb, sa * cb
     r[1, 0], r[1, 1], r[1, 2] = 0.0, cb, sb
     r[2, 0], r[2, 1], r[2, 2] = -sa, -ca * sb, ca * cb
-    place_eyeball_into(pos, ball, local, iris, rho, theta, radial, axis, f[0], f[1], f[2], r, center)
+    place_eyeball_into(pos, ball, local, iris, rho, theta, radial, axis, theta_pupil, theta_iris, edge, r, center)
     if skin.shape[0]:
         hold_seam_into(pos, center, skin, skin_rest, band, band_cols, band_weights, skin_floor, lids, near,
                        near_weight, lid_floor)
-    if f[7] != 0.0:
-        rotate_scaled_into(pos, upper, center, x_axis, upper_weights, f[7])
-    if f[8] != 0.0:
-        rotate_scaled_into(pos, lower, center, x_axis, lower_weights, -f[8])
+    if up != 0.0:
+        rotate_scaled_into(pos, upper, center, x_axis, upper_weights, up)
+    if low != 0.0:
+        rotate_scaled_into(pos, lower, center, x_axis, lower_weights, -low)
+
+
+@njit(cache=True)
+def _py_min(a: float, b: float) -> float:
+    """Python's min(a, b): a unless b is smaller (so min(-0.0, 0.0) is -0.0, as in Python)."""
+    return b if b < a else a
+
+
+@njit(cache=True)
+def _py_max(a: float, b: float) -> float:
+    """Python's max(a, b): a unless b is larger."""
+    return b if b > a else a
+
+
+@njit(cache=True)
+def _lid_angles(upper: float, lower: float, beta: float, upper_close: float, lower_close: float,
+                max_raise: float, upper_follow: float, lower_follow: float) -> tuple:
+    """faces_core.engine.eyes.Eye.lid_angles, step for step (the same numbers)."""
+    upper = _py_min(_py_max(upper, -max_raise), 1.0)
+    lower = _py_min(_py_max(lower, -1.0), 1.0)
+    follow = 1.0 - _py_max(upper, 0.0)
+    up = upper * upper_close - upper_follow * beta * follow
+    low = lower * lower_close + lower_follow * beta * follow
+    low = _py_min(low, upper_close)
+    up = _py_min(up, upper_close - _py_max(low, 0.0))
+    up = _py_max(up, -max_raise * upper_close - upper_follow * abs(beta))
+    return up, low
 
 
 @njit(cache=True)
