@@ -35,7 +35,8 @@ from pathlib import Path
 import numpy as np
 
 from faces_core.engine import compiled
-from faces_core.engine.kernels.eyes import FRAME_FIXED, FRAME_INPUTS, eyes_threaded_into
+from faces_core.engine.kernels.eyes import (AIMED, FRAME_FIXED, FRAME_INPUTS, NO_TARGET, TARGET,
+                                           eyes_threaded_into, python_hypot_into)
 from faces_core.engine.kernels.jit import THREADED_VERTICES
 from faces_core.head.head import Head
 from faces_core.engine.pose import rotate_in_place
@@ -437,7 +438,10 @@ class EyePair:
         self.frame = np.zeros((len(self.eyes), len(FRAME_FIXED) + len(FRAME_INPUTS)))
         self.frame[:, :len(FRAME_FIXED)] = [
             [eye.theta_pupil, eye.theta_iris, eye.theta_min, eye.theta_max, eye.upper.close, eye.lower.close,
-             settings.max_lid_raise, settings.upper_lid_follow, settings.lower_lid_follow] for eye in self.eyes]
+             settings.max_lid_raise, settings.upper_lid_follow, settings.lower_lid_follow, settings.max_yaw,
+             settings.max_pitch, settings.min_depth] for eye in self.eyes]
+        # the aim in the compiled call only where its hypot is CPython's, bit for bit
+        self.compiled_aim = compiled.AVAILABLE and _compiled_hypot_is_pythons()
         self._inputs = self.frame[:, len(FRAME_FIXED):]
         self._centers = [tuple(float(c) for c in eye.center) for eye in self.eyes]
         self._settings = settings
@@ -470,11 +474,29 @@ class EyePair:
         """Each eye's Eye.apply(positions, target, yaw, pitch, pupil, upper, lower), for
         `inputs` (target, yaw, pitch, pupil, upper, lower) one per eye, in one compiled
         call (positions: float64, C order, in place)."""
-        aim = self._aim
-        self._inputs[:] = [[*aim(e, target, yaw, pitch), float(pupil), float(upper), float(lower)]
-                           for e, (target, yaw, pitch, pupil, upper, lower) in enumerate(inputs)]
+        if self.compiled_aim:
+            self._inputs[:] = [[NO_TARGET, 0.0, 0.0, 0.0, yaw, pitch, pupil, upper, lower] if target is None else
+                               [TARGET, target[0], target[1], target[2], yaw, pitch, pupil, upper, lower]
+                               for target, yaw, pitch, pupil, upper, lower in inputs]
+        else:
+            aim = self._aim
+            self._inputs[:] = [[AIMED, 0.0, 0.0, 0.0, *aim(e, target, yaw, pitch), pupil, upper, lower]
+                               for e, (target, yaw, pitch, pupil, upper, lower) in enumerate(inputs)]
         run = eyes_threaded_into if self.threads > 1 else compiled.eyes_into
         run(positions, self.ints, self.int_bounds, self.floats, self.float_bounds, self.widths, self.frame, _X_AXIS)
+
+
+@cache
+def _compiled_hypot_is_pythons() -> bool:
+    """True when the compiled python_hypot gives math.hypot's numbers on 20,000 aims of
+    eyes at targets near and far (as it does on CPython 3.11; another version of its
+    algorithm would show here, and the aim would then stay in Python)."""
+    rng = np.random.default_rng(0)
+    dx = np.concatenate([rng.uniform(-3.0, 3.0, 10_000), rng.uniform(-0.05, 0.05, 10_000)])
+    dz = np.concatenate([rng.uniform(1e-3, 5.0, 10_000), rng.uniform(1e-3, 0.5, 10_000)])
+    got = np.empty_like(dx)
+    python_hypot_into(dx, dz, got)
+    return got.tolist() == [math.hypot(x, z) for x, z in zip(dx.tolist(), dz.tolist())]
 
 
 def _apart(eyes: Sequence[Eye]) -> bool:

@@ -16,8 +16,11 @@ from faces_core.engine.kernels.turns import rotate_scaled_into
 # how far they follow the eye's pitch), then the frame's inputs (the eye's aim, pupil
 # dilation and lid amounts).
 FRAME_FIXED = ("theta_pupil", "theta_iris", "theta_min", "theta_max", "upper_close", "lower_close",
-               "max_lid_raise", "upper_lid_follow", "lower_lid_follow")
-FRAME_INPUTS = ("alpha", "beta", "pupil", "upper", "lower")
+               "max_lid_raise", "upper_lid_follow", "lower_lid_follow", "max_yaw", "max_pitch", "min_depth")
+# aim: NO_TARGET (straight ahead), TARGET (at target x, y, z) or AIMED (yaw and pitch are
+# the eye's final angles, worked out in Python); then the action units' yaw and pitch
+FRAME_INPUTS = ("aim", "x", "y", "z", "yaw", "pitch", "pupil", "upper", "lower")
+NO_TARGET, TARGET, AIMED = 0.0, 1.0, 2.0
 
 @njit(cache=True)
 def _push_out(pos: np.ndarray, v: int, center: np.ndarray, x: float, y: float, z: float, floor: float) -> None:
@@ -109,9 +112,10 @@ def eyes_into(pos: np.ndarray, ints: np.ndarray, int_bounds: np.ndarray, floats:
     ...] for s = eyeball (rest, own frame), rho, theta, radial, axis, centre, seam skin
     rest, band weights, skin floor, nearest weights, lid radius, upper lid weights, lower
     lid weights; widths[e] the band's and the nearest skin's columns; frame[e] the eye's
-    fixed numbers (FRAME_FIXED) then this frame's (FRAME_INPUTS): its aim alpha and
-    beta (radians), pupil dilation and lid amounts, of which the pupil's edge and the
-    lids' closing angles are worked out here as Eye.pupil_angle and Eye.lid_angles do.
+    fixed numbers (FRAME_FIXED) then this frame's (FRAME_INPUTS): its target, the action
+    units' yaw and pitch, pupil dilation and lid amounts, from which the aim, the pupil's
+    edge and the lids' closing angles are worked out here as eye_aim, Eye.pupil_angle and
+    Eye.lid_angles do.
     The same steps and numbers as eye_into, eye by eye."""
     for e in range(frame.shape[0]):
         _eye_of_pair(pos, e, ints, int_bounds, floats, float_bounds, widths, frame, x_axis)
@@ -156,9 +160,21 @@ def _eye_of_pair(pos: np.ndarray, e: int, ints: np.ndarray, int_bounds: np.ndarr
     lower_weights = floats[fb[12]:fb[13]]
     f = frame[e]
     theta_pupil, theta_iris, theta_min, theta_max = f[0], f[1], f[2], f[3]
-    alpha, beta = f[9], f[10]
-    edge = theta_min + _py_min(_py_max(f[11], 0.0), 1.0) * (theta_max - theta_min)
-    up, low = _lid_angles(f[12], f[13], beta, f[4], f[5], f[6], f[7], f[8])
+    max_yaw, max_pitch = f[9], f[10]
+    if f[12] == AIMED:
+        alpha, beta = f[16], f[17]
+    else:    # faces_core.engine.eyes.eye_aim, step for step
+        alpha = beta = 0.0
+        if f[12] == TARGET:
+            dx = f[13] - center[0]
+            dy = f[14] - center[1]
+            dz = _py_max(f[15] - center[2], f[11])
+            alpha = _py_min(_py_max(math.atan2(dx, dz), -max_yaw), max_yaw)
+            beta = _py_min(_py_max(math.atan2(dy, python_hypot(dx, dz)), -max_pitch), max_pitch)
+        alpha = _py_min(_py_max(alpha + f[16], -max_yaw), max_yaw)
+        beta = _py_min(_py_max(beta + f[17], -max_pitch), max_pitch)
+    edge = theta_min + _py_min(_py_max(f[18], 0.0), 1.0) * (theta_max - theta_min)
+    up, low = _lid_angles(f[19], f[20], beta, f[4], f[5], f[6], f[7], f[8])
     ca, sa, cb, sb = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
     r = np.empty((3, 3))    # faces_core.engine.eyes.eye_rotation, term for term
     r[0, 0], r[0, 1], r[0, 2] = ca, -sa * sb, sa * cb
@@ -172,6 +188,57 @@ def _eye_of_pair(pos: np.ndarray, e: int, ints: np.ndarray, int_bounds: np.ndarr
         rotate_scaled_into(pos, upper, center, x_axis, upper_weights, up)
     if low != 0.0:
         rotate_scaled_into(pos, lower, center, x_axis, lower_weights, -low)
+
+
+@njit(cache=True)
+def _exact_product(x: float, y: float) -> tuple:
+    """(x * y rounded, the rest), exactly: Dekker's product by Veltkamp's split."""
+    t = x * 134217729.0     # 2 ** 27 + 1
+    xh = t - (t - x)
+    xl = x - xh
+    t = y * 134217729.0
+    yh = t - (t - y)
+    yl = y - yh
+    p = xh * yh
+    q = xh * yl + xl * yh
+    z = p + q
+    return z, p - z + q + xl * yl
+
+
+@njit(cache=True)
+def python_hypot(a: float, b: float) -> float:
+    """math.hypot(a, b) as CPython works it out (its vector_norm: the squares summed
+    without loss, a square root and one correction), not the C library's hypot, which
+    numba calls and which differs in the last bit now and then. For finite a, b that are
+    not both subnormal (the eyes' aim: the depth is at least min_depth); EyePair checks
+    it against math.hypot before it uses it."""
+    a, b = abs(a), abs(b)
+    largest = b if b > a else a
+    if largest == 0.0:
+        return largest
+    scale = math.ldexp(1.0, -math.frexp(largest)[1])
+    total, low_products, low_sums = 1.0, 0.0, 0.0
+    for x in (a * scale, b * scale):
+        hi, lo = _exact_product(x, x)
+        s = total + hi
+        low_sums += (total - s) + hi
+        total = s
+        low_products += lo
+    h = math.sqrt(total - 1.0 + (low_products + low_sums))
+    hi, lo = _exact_product(-h, h)
+    s = total + hi
+    low_sums += (total - s) + hi
+    total = s
+    low_products += lo
+    h += (total - 1.0 + (low_products + low_sums)) / (2.0 * h)
+    return h / scale
+
+
+@njit(cache=True)
+def python_hypot_into(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """out[i] = python_hypot(a[i], b[i])."""
+    for i in range(a.shape[0]):
+        out[i] = python_hypot(a[i], b[i])
 
 
 @njit(cache=True)

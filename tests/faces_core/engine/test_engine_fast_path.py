@@ -248,18 +248,23 @@ def test_the_jaws_turns_made_four_at_a_time_are_those_of_cos_sin_vertex_by_verte
     assert np.array_equal(fast, slow)
 
 
-def test_both_eyes_in_one_compiled_call_make_the_frames_of_each_eye_on_its_own():
-    """EyePair (both eyes, their arrays laid end to end) against Eye.apply eye by eye, bit
-    for bit, over changing frames with the eyes' action units, gazes, pupils and a head
-    turn (which turns the gaze targets into the head)."""
+@pytest.mark.parametrize("compiled_aim", [True, False], ids=["aim-compiled", "aim-in-python"])
+def test_both_eyes_in_one_compiled_call_make_the_frames_of_each_eye_on_its_own(compiled_aim):
+    """EyePair (both eyes, their arrays laid end to end, the aim, pupil and lid angles
+    worked out in its compiled call, or the aim in Python) against Eye.apply eye by eye,
+    bit for bit, over changing frames with the eyes' action units, gazes (one behind the
+    eyes, clamped to their depth), pupils and a head turn (which turns the gaze targets
+    into the head)."""
     paired = Engine(load_head())
     each = Engine(load_head())
     each._eye_pair = None              # Eye.apply, one compiled call per eye
-    assert paired._eye_pair is not None
+    assert paired._eye_pair is not None and paired._eye_pair.compiled_aim
+    paired._eye_pair.compiled_aim = compiled_aim
     sequence = [{"AU61": 0.6, "AU45": 0.3}, {"AU64": 0.8, "AU5": 0.5, "AU51": 0.6},
                 {"AU63": 0.4, "AU43": 1.0, "AU53": 0.5, "AU12": 0.7}, {"AU62": 1.0, "AU55": 0.4, "AU26": 0.3},
                 {code: 0.6 for code in paired.codes if code != "AU0"}]
-    gazes = [None, (0.1, 0.05, 1.5), {"l": (0.3, -0.1, 0.8), "r": (-0.2, 0.2, 2.0)}, {"r": (0.0, 0.4, 0.5)}]
+    gazes = [None, (0.1, 0.05, 1.5), {"l": (0.3, -0.1, 0.8), "r": (-0.2, 0.2, 2.0)}, {"r": (0.0, 0.4, 0.5)},
+             (0.02, -0.01, -1.0)]
     compared = 0
     for values in sequence:
         for gaze in gazes:
@@ -269,6 +274,23 @@ def test_both_eyes_in_one_compiled_call_make_the_frames_of_each_eye_on_its_own()
                 assert np.array_equal(frame.positions, expected.positions)
                 assert np.array_equal(frame.normals, expected.normals)
                 compared += 1
-    assert compared == 60
+    assert compared == 75
     assert not np.array_equal(paired.evaluate({"AU61": 0.6}, gaze=(0.3, 0.0, 1.0)).positions,
                               paired.evaluate({"AU61": 0.6}, gaze=(-0.3, 0.0, 1.0)).positions)
+
+
+def test_the_eyes_compiled_hypot_gives_pythons_numbers():
+    """kernels.eyes.python_hypot against math.hypot, bit for bit, on a million aims near
+    and far and on edge values (zeros, equal sides, the smallest depth, large and tiny
+    sides): so the aim can move into the compiled call without changing a frame."""
+    from faces_core.engine.kernels.eyes import python_hypot_into
+
+    rng = np.random.default_rng(7)
+    a = np.concatenate([rng.uniform(-3.0, 3.0, 500_000), rng.uniform(-1e-3, 1e-3, 250_000),
+                        rng.standard_normal(250_000) * 1e6, [0.0, -0.0, 1.0, 3.0, 1e-3, 1e300, 1e-300]])
+    b = np.concatenate([rng.uniform(1e-3, 5.0, 500_000), np.full(250_000, 1e-3),
+                        rng.standard_normal(250_000) * 1e-6, [0.0, 0.0, 1.0, 4.0, 1e-3, 1e300, 1e-300]])
+    got = np.empty_like(a)
+    python_hypot_into(a, b, got)
+    expected = np.array([math.hypot(x, y) for x, y in zip(a.tolist(), b.tolist())])
+    assert np.array_equal(got.view(np.int64), expected.view(np.int64))
