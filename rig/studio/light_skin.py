@@ -108,14 +108,26 @@ def light_skin(head: Head, facets: np.ndarray, shading: np.ndarray | None = None
     facets = np.ascontiguousarray(facets, dtype=np.uint32).reshape(-1, 3)
     if len(facets) == 0:
         return facets
-    from meshoptimizer._loader import lib
-
     pos = np.ascontiguousarray(head.positions, dtype=np.float32)
     normals = vertex_normals(pos, np.asarray(head.triangles).reshape(-1, 3))
     shading = np.zeros((len(pos), 0)) if shading is None else np.asarray(shading).reshape(len(pos), -1)
-    attributes = np.ascontiguousarray(np.hstack([normals, shading]), dtype=np.float32)
-    weights = np.array([NORMAL_WEIGHT] * 3 + [SHADING_WEIGHT] * shading.shape[1], dtype=np.float32)
-    lock = np.ascontiguousarray(kept_vertices(head, facets), dtype=np.uint8)
+    attributes = np.hstack([normals, shading])
+    weights = np.array([NORMAL_WEIGHT] * 3 + [SHADING_WEIGHT] * shading.shape[1])
+    lock = kept_vertices(head, facets)
+    light = _simplify(pos, facets, attributes, weights, lock, share, LIGHT_ERROR)
+    depth = pos[light][:, :, 2].mean(axis=1)
+    return np.ascontiguousarray(light[np.argsort(-depth, kind="stable")])
+
+
+def _simplify(pos: np.ndarray, facets: np.ndarray, attributes: np.ndarray, weights: np.ndarray,
+              lock: np.ndarray, share: float, error_limit: float) -> np.ndarray:
+    """(K, 3) uint32: meshoptimizer's simplifier on `facets`, the `lock`ed vertices kept."""
+    from meshoptimizer._loader import lib
+
+    facets = np.ascontiguousarray(facets, dtype=np.uint32)
+    attributes = np.ascontiguousarray(attributes, dtype=np.float32)
+    weights = np.ascontiguousarray(weights, dtype=np.float32)
+    lock = np.ascontiguousarray(lock, dtype=np.uint8)
     out = np.zeros(facets.size, dtype=np.uint32)
     error = ctypes.c_float(0.0)
     simplify = _SIMPLIFY(("meshopt_simplifyWithAttributes", lib))
@@ -123,7 +135,56 @@ def light_skin(head: Head, facets: np.ndarray, shading: np.ndarray | None = None
                      pos.ctypes.data_as(_P(ctypes.c_float)), len(pos), 12,
                      attributes.ctypes.data_as(_P(ctypes.c_float)), attributes.shape[1] * 4,
                      weights.ctypes.data_as(_P(ctypes.c_float)), len(weights), lock.ctypes.data_as(_P(ctypes.c_ubyte)),
-                     max(3, int(round(len(facets) * share)) * 3), LIGHT_ERROR, 0, ctypes.byref(error))
-    light = out[:count].reshape(-1, 3)
+                     max(3, int(round(len(facets) * share)) * 3), error_limit, 0, ctypes.byref(error))
+    return out[:count].reshape(-1, 3)
+
+
+EYE_SHARE = 0.5              # of the sclera's and the cornea's facets a quick frame draws
+EYE_ERROR = 0.005            # their deformation's limit (of the mesh's extent: about a millimetre)
+LID_EDGE_REACH = 0.002       # m: eyeball this near a lid's edge (where the eye's outline is) is kept
+OPENING_REACH = 0.015        # m: the skin's open borders this near an eyeball are the lids' edges
+DIRECTION_WEIGHT = 1.0       # the eye directions' weight (the iris and pupil are drawn from them)
+
+
+def eye_kept_vertices(head: Head, facets: np.ndarray) -> np.ndarray:
+    """(N,) bool: the vertices of the eye `facets` (a sclera's or a cornea's) the light
+    eyes keep: their open borders (the limbus, the sclera's rim round the cornea), the
+    borders between materials (iris and pupil) and the eyeball along the lids' edges (each
+    edge vertex's nearest, and all within `LID_EDGE_REACH`)."""
+    pos = np.asarray(head.positions, dtype=np.float64)
+    n = len(pos)
+    kept = np.zeros(n, dtype=bool)
+    edges, counts = np.unique(_edges(facets), axis=0, return_counts=True)
+    kept[edges[counts == 1].ravel()] = True                                  # open borders
+    if head.vertex_material is not None:
+        material = np.asarray(head.vertex_material)
+        kept[edges[material[edges[:, 0]] != material[edges[:, 1]]].ravel()] = True    # iris and pupil
+    eye = eye_vertices(head)
+    triangles = np.asarray(head.triangles, dtype=np.int64).reshape(-1, 3)
+    around = triangles[~eye[triangles].any(axis=1)]                          # the skin's facets
+    skin_edges, skin_counts = np.unique(_edges(around), axis=0, return_counts=True)
+    border = np.unique(skin_edges[skin_counts == 1])
+    ball = cKDTree(pos[eye])
+    opening = border[ball.query(pos[border])[0] < OPENING_REACH]             # the lids' edges
+    if len(opening):
+        vertices = np.unique(facets)
+        kept[vertices[cKDTree(pos[vertices]).query(pos[opening])[1]]] = True        # each's nearest
+        kept[vertices[cKDTree(pos[opening]).query(pos[vertices])[0] < LID_EDGE_REACH]] = True
+    return kept
+
+
+def light_eyes(head: Head, facets: np.ndarray, directions: np.ndarray, share: float = EYE_SHARE) -> np.ndarray:
+    """(K, 3) uint32: eye `facets` (a sclera's or a cornea's, (F, 3)) decimated to about
+    `share` of them, on their own vertices, nearest the viewer first. `directions` ((N, 3):
+    where each vertex lies on its eye, what the eye program draws the iris and pupil from)
+    weigh in the error with the normals."""
+    facets = np.ascontiguousarray(facets, dtype=np.uint32).reshape(-1, 3)
+    if len(facets) == 0:
+        return facets
+    pos = np.ascontiguousarray(head.positions, dtype=np.float32)
+    normals = vertex_normals(pos, np.asarray(head.triangles).reshape(-1, 3))
+    attributes = np.hstack([normals, np.asarray(directions).reshape(len(pos), 3)])
+    weights = np.array([NORMAL_WEIGHT] * 3 + [DIRECTION_WEIGHT] * 3)
+    light = _simplify(pos, facets, attributes, weights, eye_kept_vertices(head, facets), share, EYE_ERROR)
     depth = pos[light][:, :, 2].mean(axis=1)
     return np.ascontiguousarray(light[np.argsort(-depth, kind="stable")])

@@ -3,7 +3,7 @@
 The mesh (once per head): triangles in the renderer's order (skin facets, then the cornea
 facets its highlight program draws; the page reorders the skin per creased frame as the
 renderer does), a quick frame's lighter triangles (the skin decimated, light_skin.py, then
-the same eye facets), the wireframe's edges, per-vertex colours and surface
+the sclera's and the cornea's, decimated too), the wireframe's edges, per-vertex colours and surface
 flags, and the palette's light and tint numbers; for the natural look its per-vertex
 albedo, skin and eye data, its uniforms and the lid margins (`natural_look`). Per frame: positions and normals (only
 the vertices that changed since the page's last frame, when that is smaller) and the
@@ -23,7 +23,7 @@ from faces_core.render.palette import Palette
 from faces_core.render.renderer import PLAIN_BELOW
 from faces_core.render.regions import eye_vertices
 from faces_core.render.surface import cornea_vertices, surface_flags, unique_edges, vertex_colors
-from rig.studio.light_skin import light_skin
+from rig.studio.light_skin import light_eyes, light_skin
 
 FRAME_MAGIC = 0x46524D31          # "FRM1"
 FRAME_HEADER = struct.Struct("<IIIIffIII")  # magic, seq, head_version, vertex count, blush, pallor,
@@ -105,7 +105,12 @@ def mesh_arrays(head: Head, palette: Palette) -> tuple[dict[str, Any], bytes]:
     albedo = np.frombuffer(natural_parts[0], dtype=np.float32).reshape(-1, 3)     # (as sent)
     occlusion = np.frombuffer(natural_parts[1], dtype=np.float32).reshape(-1, 4)[:, :1]
     quick_skin = light_skin(head, skin, np.hstack([albedo, occlusion]))
-    quick = np.concatenate([quick_skin, by_depth[sclera], by_depth[cornea]]).astype(np.uint32)
+    # ... then the sclera's and the cornea's facets, each decimated (light_eyes: about half,
+    # the limbus, the pupil's edge and the eyeball along the lids' edges kept)
+    directions = np.frombuffer(natural_parts[2], dtype=np.float32).reshape(-1, 4)[:, :3]
+    quick_sclera = light_eyes(head, by_depth[sclera], directions)
+    quick_cornea = light_eyes(head, by_depth[cornea], directions)
+    quick = np.concatenate([quick_skin, quick_sclera, quick_cornea]).astype(np.uint32)
     edges = unique_edges(triangles).astype(np.uint32)
     colors = vertex_colors(head, palette).astype(np.float32)
     flags = surface_flags(head, palette).astype(np.float32)
@@ -119,7 +124,8 @@ def mesh_arrays(head: Head, palette: Palette) -> tuple[dict[str, Any], bytes]:
         "skin_indices": int((~cornea).sum()) * 3, "cornea_indices": int(cornea.sum()) * 3,
         "edge_indices": int(len(edges)) * 2,
         "sclera_indices": int(sclera.sum()) * 3,
-        "light_skin_indices": int(len(quick_skin)) * 3,    # a quick frame's skin, then its eyes as above
+        "light_skin_indices": int(len(quick_skin)) * 3,    # a quick frame's skin, then its sclera and cornea
+        "light_sclera_indices": int(len(quick_sclera)) * 3, "light_cornea_indices": int(len(quick_cornea)) * 3,
         "natural": natural,
         "plain_below": PLAIN_BELOW,    # compression below which a corner is drawn without creases
         "lengths": [len(p) for p in parts],

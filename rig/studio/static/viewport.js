@@ -157,7 +157,7 @@ export class Viewport {
     const colors = part(2, Float32Array), flags = part(3, Float32Array), rest = part(4, Float32Array);
     const albedo = part(5, Float32Array), skinData = part(6, Float32Array), eyeData = part(7, Float32Array);
     const ribbons = part(8, Float32Array), ribbonIndices = part(9, Uint32Array);
-    let quick = part(10, Uint32Array);     // a quick frame's: the skin decimated, then the eyes' facets
+    let quick = part(10, Uint32Array);     // a quick frame's: the skin, the sclera, the cornea, decimated
     if (this.mesh) this.release();
     const buf = (target, data, usage) => {
       const b = gl.createBuffer();
@@ -206,7 +206,7 @@ export class Viewport {
     // The skin's facets in front-to-back order; each creased frame puts those touching
     // compressed skin first (`orderSkin`), the cornea's stay last.
     m.skinTriangles = triangles.slice(0, info.skin_indices);
-    m.quickSkinTriangles = quick.slice(0, info.light_skin_indices + info.sclera_indices);
+    m.quickSkinTriangles = quick.slice(0, info.light_skin_indices + info.light_sclera_indices);
     this.creasedIndexCount = 0;
     this.quickCreasedIndexCount = 0;
     this.mesh = m;
@@ -503,9 +503,12 @@ export class Viewport {
     // the same vertices); flat and wire show the mesh's own facets, so keep them.
     const light = !perPixel && this.quickLight && this.mode === "shaded";
     const faceVao = light ? m.quickVao : m.faceVao;
-    const skin = light ? m.info.light_skin_indices + m.info.sclera_indices : m.info.skin_indices;
+    // Its sclera and cornea are decimated too (light_eyes: the limbus, the pupil's edge and
+    // the eyeball along the lids' edges kept), in the same split.
+    const sclera = light ? m.info.light_sclera_indices : m.info.sclera_indices;
+    const skin = light ? m.info.light_skin_indices + sclera : m.info.skin_indices;
     const creased = light ? this.quickCreasedIndexCount : this.creasedIndexCount;
-    const cornea = m.info.cornea_indices;
+    const cornea = light ? m.info.light_cornea_indices : m.info.cornea_indices;
     if (this.mode === "wire") {
       // Hidden-line wireframe: the surface fills the depth buffer only, pushed back a little.
       gl.colorMask(false, false, false, false);
@@ -522,7 +525,6 @@ export class Viewport {
     } else if (this.mode === "shaded" && this.look === "natural") {
       // As natural.py: creased skin per pixel with folds, the plain skin, then the eyes
       // (the sclera's facets end the skin part, the cornea's follow) with the eye shader.
-      const sclera = m.info.sclera_indices;
       gl.colorMask(true, true, true, false);    // the shaders put luma in alpha; the canvas keeps 1
       gl.bindVertexArray(faceVao);
       // a quick frame's skin with its back faces culled, as the live tier's first pass (not

@@ -1,13 +1,14 @@
-"""The quick frame's lighter skin (rig/studio/light_skin.py) and how the mesh message sends
-it: a third of the skin's facets, on the skin's own vertices, covering the same face, its
-lip line, mouth opening, lids and borders between materials kept."""
+"""The quick frame's lighter skin and eyes (rig/studio/light_skin.py) and how the mesh
+message sends them: a third of the skin's facets, on the skin's own vertices, covering the
+same face, its lip line, mouth opening, lids and borders between materials kept; about half
+of the sclera's and the cornea's, the limbus, the pupil's edge and the lids' edges kept."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from faces_core.render.palette import Palette
-from rig.studio.light_skin import LID_REACH, _edges, light_skin
+from rig.studio.light_skin import LID_EDGE_REACH, LID_REACH, _edges, light_eyes, light_skin
 from rig.studio.mesh import mesh_arrays
 
 
@@ -112,12 +113,72 @@ def test_the_lip_line_mouth_opening_lids_and_material_borders_are_kept(head_mesh
     assert np.isin(touching, light).all()
 
 
-def test_the_mesh_message_sends_the_light_skin_then_the_same_eye_facets(head_mesh):
+def eye_parts(full, quick, skin, light, info):
+    """(full sclera, full cornea, light sclera, light cornea) facets of the two buffers."""
+    sclera, cornea = info["sclera_indices"] // 3, info["cornea_indices"] // 3
+    light_sclera = info["light_sclera_indices"] // 3
+    return (full[len(skin):len(skin) + sclera], full[len(skin) + sclera:],
+            quick[len(light):len(light) + light_sclera], quick[len(light) + light_sclera:])
+
+
+def test_the_mesh_message_sends_the_light_skin_then_the_light_sclera_and_cornea(head_mesh):
     _, skin, light, info, full, quick = head_mesh
     assert info["light_skin_indices"] == light.size
-    assert len(quick) == len(light) + info["sclera_indices"] // 3 + info["cornea_indices"] // 3
-    np.testing.assert_array_equal(quick[len(light):], full[len(skin):])
+    assert len(quick) == len(light) + (info["light_sclera_indices"] + info["light_cornea_indices"]) // 3
+    assert len(full) == len(skin) + (info["sclera_indices"] + info["cornea_indices"]) // 3
     assert info["lengths"][10] == quick.nbytes
+
+
+def test_the_light_eyes_are_fewer_facets_on_their_own_eyes_vertices(head_mesh):
+    head, skin, light, info, full, quick = head_mesh
+    sclera, cornea, light_sclera, light_cornea = eye_parts(full, quick, skin, light, info)
+    assert len(light_sclera) < 0.7 * len(sclera) and len(light_cornea) < 0.75 * len(cornea)
+    assert np.isin(light_sclera, sclera).all() and np.isin(light_cornea, cornea).all()
+    pos = np.asarray(head.positions)
+    for part in (light_sclera, light_cornea):
+        assert len(np.unique(np.sort(part, axis=1), axis=0)) == len(part)
+        assert (np.diff(pos[part][:, :, 2].mean(axis=1)) <= 1e-9).all()     # nearest the viewer first
+
+
+def test_the_light_eyes_keep_the_limbus_the_pupils_edge_and_the_lids_edges(head_mesh):
+    head, skin, light, info, full, quick = head_mesh
+    sclera, cornea, light_sclera, light_cornea = eye_parts(full, quick, skin, light, info)
+
+    def open_edges(facets):
+        edges, counts = np.unique(_edges(facets), axis=0, return_counts=True)
+        return {tuple(e) for e in edges[counts == 1]}
+
+    # the cornea's rim (the limbus) and the sclera's round it, edge for edge
+    assert len(open_edges(cornea)) > 20 and open_edges(light_cornea) == open_edges(cornea)
+    assert open_edges(light_sclera) == open_edges(sclera)
+    material = np.asarray(head.vertex_material)
+    pupil = list(head.material_names).index("pupil")
+    edges, counts = np.unique(_edges(cornea), axis=0, return_counts=True)
+    on_pupil = (material[edges] == pupil).sum(axis=1)
+    # the pupil's edge: its own disc's rim, or its border with the iris
+    pupil_edge = edges[((on_pupil == 2) & (counts == 1)) | (on_pupil == 1)]
+    light_edges = {tuple(e) for e in np.unique(_edges(light_cornea), axis=0)}
+    assert len(pupil_edge) > 10 and all(tuple(e) in light_edges for e in pupil_edge)
+    # the eyeball along the lids' edges (the eye openings' borders): every vertex kept
+    from scipy.spatial import cKDTree
+
+    pos = np.asarray(head.positions)
+    eyeball = np.unique(np.concatenate([sclera, cornea]))
+    openings = np.unique([v for e in open_edges(skin) for v in e])
+    openings = openings[cKDTree(pos[eyeball]).query(pos[openings])[0] < 0.015]
+    assert len(openings) > 40
+    for part, light_part in ((sclera, light_sclera), (cornea, light_cornea)):
+        vertices = np.unique(part)
+        near = np.union1d(vertices[cKDTree(pos[vertices]).query(pos[openings])[1]],
+                          vertices[cKDTree(pos[openings]).query(pos[vertices])[0] < LID_EDGE_REACH])
+        assert len(near) > 10 and np.isin(near, light_part).all()
+
+
+def test_no_eye_facets_give_no_light_eyes():
+    from faces_core.head.default import build_default_head
+
+    head = build_default_head()
+    assert light_eyes(head, np.zeros((0, 3), dtype=np.uint32), np.zeros((head.vertex_count, 3))).shape == (0, 3)
 
 
 def test_no_facets_give_no_light_skin():
