@@ -78,6 +78,7 @@ export class Viewport {
     this.fullHeight = canvas.height;
     this.quickScale = 0.5;     // a quick frame's size each way, of the full size
     this.quickLight = true;    // a quick frame draws the lighter skin (false: the full one, to compare)
+    this.quickLightEyes = true;    // ... and, with it, the lighter eyes (false: the full eyes, to compare)
     this.lastDraw = null;      // what the last frame drew: refined, width, height, pixels, draw calls, culled,
                                // facets (all drawn) and skinFacets (the skin's: the light skin's in a quick frame)
     this.drawn = 0;            // frames drawn (for tests and the benchmark)
@@ -542,7 +543,12 @@ export class Viewport {
       }
       this.skinFacets = (skin - sclera) / 3;
       gl.disable(gl.CULL_FACE);
-      if (sclera + cornea) {
+      if (light && !this.quickLightEyes) {     // the full eyes, from the full buffer
+        this.setUniforms(this.programs.eye);
+        gl.bindVertexArray(m.faceVao);
+        const eyes = m.info.sclera_indices + m.info.cornea_indices;
+        this.drawElements(gl.TRIANGLES, eyes, m.indexType, (m.info.skin_indices - m.info.sclera_indices) * m.indexSize);
+      } else if (sclera + cornea) {
         this.setUniforms(this.programs.eye);
         this.drawElements(gl.TRIANGLES, sclera + cornea, m.indexType, (skin - sclera) * m.indexSize);
       }

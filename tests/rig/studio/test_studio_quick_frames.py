@@ -82,6 +82,8 @@ def test_only_a_quick_frame_culls_the_skins_back_faces(studio_page):
 
 QUICK = """(light) => { const v = studio.viewport; v.quickLight = light; v.draw(false); v.quickLight = true;
     return [v.canvas.toDataURL('image/png'), v.lastDraw]; }"""
+EYES = """(light) => { const v = studio.viewport; v.quickLightEyes = light; v.draw(false); v.quickLightEyes = true;
+    return [v.canvas.toDataURL('image/png'), v.lastDraw]; }"""
 
 
 def image(url: str) -> np.ndarray:
@@ -100,8 +102,10 @@ def test_a_quick_frame_draws_the_light_skin_close_to_the_full_one(studio_page):
     assert light["skinFacets"] == held["skinFacets"]
     assert full["skinFacets"] * 3 == info["skin_indices"] - info["sclera_indices"]
     assert light["drawCalls"] == full["drawCalls"] == 4 and light["culled"] and full["culled"]
-    # the same eyes and strands, a third of the skin's facets
-    assert full["facets"] - light["facets"] == full["skinFacets"] - light["skinFacets"]
+    # the lighter eyes, the same strands, a third of the skin's facets
+    eyes = (info["sclera_indices"] + info["cornea_indices"]) // 3
+    light_eyes = (info["light_sclera_indices"] + info["light_cornea_indices"]) // 3
+    assert full["facets"] - light["facets"] == full["skinFacets"] - light["skinFacets"] + eyes - light_eyes
     light_image, full_image = image(light_url), image(full_url)
     difference = np.abs(light_image - full_image)
     # per-vertex light on larger facets: close to the full quick frame (measured 0.7 of 255 on
@@ -170,7 +174,37 @@ def test_flat_and_wire_quick_frames_keep_the_full_skin_the_faces_look_draws_the_
     }""")
     info = page.evaluate("studio.viewport.mesh.info")
     # the faces look draws the sclera with the skin
-    assert drawn["faces shaded"]["skinFacets"] * 3 == info["light_skin_indices"] + info["sclera_indices"]
+    assert drawn["faces shaded"]["skinFacets"] * 3 == info["light_skin_indices"] + info["light_sclera_indices"]
     assert drawn["natural flat"]["skinFacets"] * 3 == info["skin_indices"]           # its facets are what it shows
     full_facets = (info["skin_indices"] + info["cornea_indices"]) // 3
     assert drawn["natural wire"]["facets"] == full_facets                          # the depth pass: the full mesh
+
+
+def test_a_quick_frame_draws_the_lighter_eyes_close_to_the_full_ones(studio_page):
+    page = studio_page
+    hold(page, "AU12", 0.9)
+    info = page.evaluate("studio.viewport.mesh.info")
+    light_url, light = page.evaluate(EYES, True)
+    full_url, full = page.evaluate(EYES, False)
+    eyes = (info["sclera_indices"] + info["cornea_indices"]) // 3
+    light_eyes = (info["light_sclera_indices"] + info["light_cornea_indices"]) // 3
+    assert light_eyes < 0.8 * eyes
+    assert full["facets"] - light["facets"] == eyes - light_eyes
+    assert light["skinFacets"] == full["skinFacets"] and light["drawCalls"] == full["drawCalls"] == 4
+    light_image, full_image = image(light_url), image(full_url)
+    difference = np.abs(light_image - full_image)
+    # only the eyes change: the pixels that differ are few, in one small box on each side
+    changed = difference.sum(axis=2) > 0
+    assert 0 < changed.sum() < 0.02 * changed.size
+    ys, xs = np.nonzero(changed)
+    middle = (xs.min() + xs.max()) / 2
+    for side in (xs < middle, xs >= middle):
+        box = (slice(ys[side].min(), ys[side].max() + 1), slice(xs[side].min(), xs[side].max() + 1))
+        assert box[0].stop - box[0].start < 40 and box[1].stop - box[1].start < 50
+        # per pixel from the same eye directions, on fewer facets: close to the full eyes
+        # (measured 1.9 and 2.4 of 255 on average within the default head's boxes)
+        assert difference[box].mean() < 5.0
+        # the pupil (its darkest pixels) and the highlight (the brightest) still there
+        for im in (light_image, full_image):
+            luma = im[box].sum(axis=2)
+            assert luma.min() < 150 and luma.max() > 450, (luma.min(), luma.max())
