@@ -115,7 +115,7 @@ def test_the_lip_line_mouth_opening_lids_and_material_borders_are_kept(head_mesh
 
 def eye_parts(full, quick, skin, light, info):
     """(full sclera, full cornea, light sclera, light cornea) facets of the two buffers."""
-    sclera, cornea = info["sclera_indices"] // 3, info["cornea_indices"] // 3
+    sclera = info["sclera_indices"] // 3
     light_sclera = info["light_sclera_indices"] // 3
     return (full[len(skin):len(skin) + sclera], full[len(skin) + sclera:],
             quick[len(light):len(light) + light_sclera], quick[len(light) + light_sclera:])
