@@ -378,3 +378,68 @@ def test_zoom_pan_drag_and_the_puck_keys(browser, server, workspace, tmp_path):
     done = read_view(workspace / "front.view")
     assert done.points[2] is None and tab.view("front")["finished"]
     assert not tab.errors, tab.errors
+
+
+# six points of a half face, model (x, y, z), and its facets: not the reference mesh, so not rigged
+HALF_FACE = [(0.0, 0.3, 0.4), (0.2, 0.3, 0.3), (0.0, 0.0, 0.48), (0.25, 0.05, 0.3), (0.0, -0.3, 0.4),
+             (0.3, -0.2, 0.0)]
+HALF_FACETS = "3 1 3 4\n3 1 4 2\n3 3 5 4\n3 4 5 6\n3 2 4 6\n"
+
+
+def png_pixels(url: str) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(base64.b64decode(url.split(",", 1)[1]))).convert("RGB"))
+
+
+def test_a_merge_not_rigged_turns_over_the_viewport_and_says_why(browser, server, workspace, tmp_path):
+    """Six points of another mesh merged: the studio's head cannot be fitted to them, so the
+    merged head turns on a canvas of its own where the viewport is. What the page shows
+    there (its composited pixels, not the canvases' own) is that canvas, not the viewport
+    beneath it, and the page says why the merge is not rigged."""
+    for name in ("front", "side"):
+        Image.new("RGB", (800, 800), (80, 70, 60)).save(tmp_path / f"{name}.png")
+    (workspace / "mask.facets").write_text(HALF_FACETS)
+    tab = Tab(browser, server)
+    for name in ("front", "side"):
+        tab.select(name)
+        tab.upload(name, tmp_path / f"{name}.png")
+        tab.click((100.0, 100.0))                      # the frame: model (h, y) (0, 0.5) front, (0.5, 0.5) side,
+        tab.click((700.0, 700.0))                      # (0.5, -0.5) front, (-0.5, -0.5) side: h = x, or z
+        for x, y, z in HALF_FACE:
+            tab.click((100.0 + x * 1200.0 if name == "front" else 100.0 + (0.5 - z) * 600.0, 100.0 + (0.5 - y) * 600.0))
+    before = tab.viewport()
+    tab.page.click("#dg-merge")
+    tab.answered(timeout=60_000)
+    merged = tab.js("studio.state.digitise.merged")
+    assert merged["rigged"] is None and "the reference mesh's 18 are needed" in merged["unrigged"], merged
+    assert tab.js("document.getElementById('dg-rigged').textContent") == f"not rigged: {merged['unrigged']}"
+    tab.page.wait_for_function("getComputedStyle(document.getElementById('merged')).display === 'block'")
+    viewport = tab.viewport()
+    assert np.abs(viewport.astype(float) - before).mean() < 1.0            # the studio's own head, unchanged
+    box = tab.page.locator("#viewport").bounding_box()
+    assert tab.page.locator("#merged").bounding_box() == box
+
+    def seen() -> np.ndarray:
+        """The page's pixels where the viewport is, as the user sees them."""
+        tab.js("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+        return np.asarray(Image.open(io.BytesIO(tab.page.screenshot(clip=box))).convert("RGB")).astype(float)
+
+    shown = seen()
+    overlay = png_pixels(tab.js("document.getElementById('merged').toDataURL('image/png')")).astype(float)
+    tab.js("document.getElementById('merged').style.visibility = 'hidden'")
+    beneath = seen()
+    tab.js("document.getElementById('merged').style.visibility = ''")
+    Image.fromarray(np.hstack([shown, overlay, beneath]).astype(np.uint8)).save(tmp_path / "digitise_unrigged_seen.png")
+    assert shown.shape == overlay.shape == viewport.shape
+
+    def apart(a, b) -> float:
+        return float(np.abs(a - b).mean())
+
+    assert apart(beneath, viewport) < 2.0                   # the place is the viewport's, its head beneath
+    assert apart(shown, beneath) > 10.0, "the viewport is seen, not the merged head over it"
+    label = np.s_[:24, :160]                                # "merged: subject.pts", still while the head turns
+    assert apart(overlay[label], beneath[label]) > 5.0
+    assert apart(shown[label], overlay[label]) < 1.0
+    # the head turns between the screenshot and the overlay's own pixels: nearer them than the viewport's
+    assert apart(shown, overlay) < apart(shown, viewport) / 2, (apart(shown, overlay), apart(shown, viewport))
+    tab.shot(tmp_path / "digitise_unrigged.png")
+    assert not tab.errors, tab.errors
