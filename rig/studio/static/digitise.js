@@ -423,7 +423,10 @@ export class Digitise {
     if (c.width !== view.width || c.height !== view.height) { c.width = view.width; c.height = view.height; }
     c.style.width = `${view.clientWidth}px`; c.style.height = `${view.clientHeight}px`;
     const g = c.getContext("2d");
-    g.fillStyle = "#000"; g.fillRect(0, 0, c.width, c.height);
+    // the viewport's own background, so the overlay reads as the viewport showing another head
+    const bg = this.studio.viewport?.mesh?.info.background ?? [0, 0, 0];
+    g.fillStyle = `rgb(${bg.map((v) => Math.round(v * 255)).join(", ")})`;
+    g.fillRect(0, 0, c.width, c.height);
     const a = ((t - this.turnStart) / 1000 * TURN_DEG_PER_S) * Math.PI / 180;
     this.orbit = a;
     const cos = Math.cos(a), sin = Math.sin(a), s = Math.min(c.width, c.height);
