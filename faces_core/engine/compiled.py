@@ -36,7 +36,7 @@ from faces_core.engine.kernels.jit import AVAILABLE, get_num_threads, njit, pran
 from faces_core.engine.kernels.series import (  # noqa: F401
     COS_TAYLOR, HALF_PI, SIN_TAYLOR, _cos_half_pi, _cos_small, _fall_off, acos_near, cos_sin)
 from faces_core.engine.kernels.muscle_pulls import (  # noqa: F401
-    LANES, LINEAR, SHEET, SPHINCTER, THREADED_CANDIDATES, THREADED_STAGE, _pull, _pull_linear, _pull_sheet,
+    LANES, LINEAR, SHEET, SPHINCTER, THREADED_STAGE, _pull, _pull_linear, _pull_sheet,
     _pull_sphincter, add_offsets, add_zone_offsets, listed_levels_into, listed_tensions_into,
     muscle_fractions_into, muscle_stage, muscle_stage_threaded)
 from faces_core.engine.kernels.muscle_frame import soft_tissue_into, stage_from_rest_into  # noqa: F401
@@ -254,12 +254,7 @@ class CompiledStage:
         self.c = np.array([pull.c if pull.c is not None else 1.0 for pull in pulls])
         self.steps = np.concatenate([[0], np.cumsum([len(step) for step in steps])]).astype(np.int64)
         self.scratch = np.zeros((len(self.idx), 3))
-        # the pulls' working rows, as long as the largest muscle's candidates (reused by
-        # each muscle: a frame's lanes stay in the cache instead of streaming through
-        # rows as long as every candidate of every muscle)
-        widest = int(np.diff(self.starts).max(initial=0))
-        self.lane_index = np.zeros(widest, dtype=np.int32)
-        self.lanes = np.zeros((LANES, widest))
+        self._built = (self.idx.copy(), self.factor.copy())   # the one-thread order (use_threads)
         # The kept positions after the steps before a frame's first change (of a frame from
         # rest) and that step (-1: none), the fractions of the muscles before it in
         # _kept_fracs (NaN after them, equal to nothing), the last frame's in _last_fracs
@@ -273,11 +268,7 @@ class CompiledStage:
         # the step of each member, and of "no member changed" (the last, which runs none)
         self._step_of = np.append(np.repeat(np.arange(len(self.steps) - 1), np.diff(self.steps)),
                                   len(self.steps) - 1).astype(np.int64)
-        # what the compiled calls read, made once (compiled.stage_from_rest_into, soft_tissue_into)
-        self.arrays = (self.kinds, self.starts, self.shared, self.idx, self.factor, self.origins, self.a, self.b,
-                       self.n, self.prm, self.steps, self.scratch, self.lane_index, self.lanes)
         self.state: tuple = ()
-        self.threads = 1
         self.use_threads(threads)
 
     @property
@@ -301,11 +292,46 @@ class CompiledStage:
         return self.state
 
     def use_threads(self, threads: int) -> None:
-        """Split large muscles over up to `threads` threads (the same frame, bit for bit).
-        Only where the muscles are many vertices (a dense head): on the default head a
-        frame's muscles take less time than waking a second thread for each of them."""
+        """Run the stage on up to `threads` threads (the same frame, bit for bit). Only
+        where the muscles are many vertices (a dense head): on the default head a frame's
+        muscles take less time than waking a second thread."""
         wanted = max(1, min(int(threads), get_num_threads()))
-        self.threads = wanted if AVAILABLE and len(self.idx) >= THREADED_STAGE else 1
+        self._lay_out(wanted if AVAILABLE and len(self.idx) >= THREADED_STAGE else 1)
+
+    def _lay_out(self, parts: int) -> None:
+        """The candidates in `parts` parts for muscle_stage_threaded (one part: the
+        one-thread order). Each vertex is owned by one part: the vertices in blocks of
+        OWNED_BLOCK indices dealt in turn to the part with the fewest candidates so far
+        (each muscle's candidates then fall in about equal shares); within each muscle's
+        own and shared candidates, those of part 0 first, then part 1's, each in their
+        order (`bounds`), and each part's lane columns from lane_first."""
+        self.threads = parts
+        idx, factor = self._built
+        members = len(self.kinds)
+        owner = _owners(idx, parts)
+        order = np.arange(len(idx))
+        self.bounds = np.zeros((members, 2, parts + 1), dtype=np.int64)
+        for m in range(members):
+            for r, (first, last) in enumerate(((self.starts[m], self.shared[m]), (self.shared[m], self.starts[m + 1]))):
+                of = owner[idx[first:last]]
+                order[first:last] = first + np.argsort(of, kind="stable")
+                self.bounds[m, r] = first + np.concatenate([[0], np.cumsum(np.bincount(of, minlength=parts))])
+        self.idx[:] = idx[order]
+        self.factor[:] = factor[order]
+        # the pulls' working rows, as long as the largest muscle's candidates (reused by
+        # each muscle: a frame's lanes stay in the cache instead of streaming through
+        # rows as long as every candidate of every muscle); on threads, as long as each
+        # part's largest range, one after the other
+        widest = int(np.diff(self.starts).max(initial=0))
+        widths = np.diff(self.bounds, axis=2).max(axis=(0, 1), initial=0)
+        self.lane_first = np.concatenate([[0], np.cumsum(widths)]).astype(np.int64) if parts > 1 else \
+            np.array([0, widest], dtype=np.int64)
+        self.lane_index = np.zeros(max(widest, int(self.lane_first[-1])), dtype=np.int32)
+        self.lanes = np.zeros((LANES, len(self.lane_index)))
+        # what the compiled calls read, made once (compiled.stage_from_rest_into, soft_tissue_into)
+        self.arrays = (self.kinds, self.starts, self.shared, self.idx, self.factor, self.origins, self.a, self.b,
+                       self.n, self.prm, self.steps, self.scratch, self.lane_index, self.lanes, self.bounds,
+                       self.lane_first)
 
     def apply(self, pos: np.ndarray, tensions: np.ndarray, elasticity: float, from_rest: bool = False) -> None:
         """Contract every muscle at its tension (tensions in the head's muscle order), in place.
@@ -335,10 +361,29 @@ class CompiledStage:
         if self.threads > 1:
             muscle_stage_threaded(pos, self.kinds, self.starts, self.shared, self.idx, self.factor, self.origins,
                                   self.a, self.b, self.n, self.prm, fracs, steps, self.scratch, self.lane_index,
-                                  self.lanes, self.threads)
+                                  self.lanes, self.bounds, self.lane_first)
             return
         muscle_stage(pos, self.kinds, self.starts, self.shared, self.idx, self.factor, self.origins, self.a, self.b,
                      self.n, self.prm, fracs, steps, self.scratch, self.lane_index, self.lanes)
+
+
+OWNED_BLOCK = 64   # vertex indices a part owns together (24 cache lines of positions: few shared by two threads)
+
+
+def _owners(idx: np.ndarray, parts: int) -> np.ndarray:
+    """Each vertex's part (up to the largest in idx): blocks of OWNED_BLOCK vertex indices,
+    in order, each to the part with the fewest candidates so far (the first of them on a tie)."""
+    vertices = int(idx.max(initial=-1)) + 1
+    if parts == 1:
+        return np.zeros(vertices, dtype=np.int64)
+    counts = np.bincount(idx, minlength=vertices)
+    blocks = np.add.reduceat(counts, np.arange(0, vertices, OWNED_BLOCK)) if vertices else counts
+    load = np.zeros(parts, dtype=np.int64)
+    block_owner = np.empty(len(blocks), dtype=np.int64)
+    for k, count in enumerate(blocks):
+        block_owner[k] = t = int(np.argmin(load))
+        load[t] += count
+    return np.repeat(block_owner, OWNED_BLOCK)[:vertices]
 
 
 def _shared_last(step: list[tuple[int, CompiledPull, np.ndarray, np.ndarray]]

@@ -33,10 +33,11 @@ def _run_steps(pos: np.ndarray, fracs: np.ndarray, first: int, last: int, arrays
     """Muscle steps first..last-1 of a stage (`arrays`: CompiledStage.arrays), in place."""
     if first >= last:
         return
-    kinds, starts, shared, idx, factor, origins, a, b, n, prm, steps, scratch, lane_index, lanes = arrays
+    kinds, starts, shared, idx, factor, origins, a, b, n, prm, steps, scratch, lane_index, lanes, bounds, lane_first = \
+        arrays
     if threads > 1:
         muscle_stage_threaded(pos, kinds, starts, shared, idx, factor, origins, a, b, n, prm, fracs,
-                              steps[first:last + 1], scratch, lane_index, lanes, threads)
+                              steps[first:last + 1], scratch, lane_index, lanes, bounds, lane_first)
         return
     muscle_stage(pos, kinds, starts, shared, idx, factor, origins, a, b, n, prm, fracs, steps[first:last + 1],
                  scratch, lane_index, lanes)

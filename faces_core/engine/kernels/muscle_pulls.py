@@ -245,9 +245,9 @@ def _pull(kind: int, pos: np.ndarray, idx: np.ndarray, factor: np.ndarray, out: 
     muscle with its angular fall-off fitted, a sphincter and a sheet go by _pull_linear,
     _pull_sphincter and _pull_sheet (the same tests, vertices four at a time), through
     `lanes` (LANES rows) and lane_index from column lane0 (the range's first candidate
-    less the muscle's: the buffers are as long as the largest muscle's candidates and
-    every muscle reuses them; the arrays whole and the range as numbers, only the lanes
-    sliced per call); the
+    less the muscle's, or a thread's first column in muscle_stage_threaded: the buffers
+    are as long as the largest muscle's candidates and every muscle reuses them; the
+    arrays whole and the range as numbers, only the lanes sliced per call); the
     loop below is the linear muscle's whose cone the polynomial does not fit.
     """
     if kind == LINEAR and prm[m, 8] > 0.0:
@@ -347,7 +347,6 @@ def muscle_stage(pos: np.ndarray, kinds: np.ndarray, starts: np.ndarray, shared:
 
 
 THREADED_STAGE = 40_000      # candidates in all, from which a stage runs threaded (a head of about 17k vertices)
-THREADED_CANDIDATES = 4096   # a muscle with fewer candidates runs on one thread (a split costs more)
 
 
 @njit(cache=True, parallel=True)
@@ -355,36 +354,28 @@ def muscle_stage_threaded(pos: np.ndarray, kinds: np.ndarray, starts: np.ndarray
                           idx: np.ndarray, factor: np.ndarray, origins: np.ndarray, a: np.ndarray,
                           b: np.ndarray, n: np.ndarray, prm: np.ndarray, fracs: np.ndarray,
                           steps: np.ndarray, scratch: np.ndarray, lane_index: np.ndarray, lanes: np.ndarray,
-                          threads: int) -> None:
-    """muscle_stage with each large muscle's candidates split over `threads` threads.
+                          bounds: np.ndarray, lane_first: np.ndarray) -> None:
+    """muscle_stage in one parallel region for the whole stage, each part moving the vertices it owns.
 
-    A muscle's candidates are distinct vertices and each one's pull reads and writes only
-    its own row, so the chunks are independent and the frame is the same, bit for bit;
-    the muscles still run one after another, as each reads what the last one moved."""
-    for s in range(steps.shape[0] - 1):
-        for m in range(steps[s], steps[s + 1]):
-            if fracs[m] <= 0.0:
-                continue
-            lo, mid, hi = starts[m], shared[m], starts[m + 1]
-            if hi - lo < THREADED_CANDIDATES:    # no parallel region: waking the threads costs more
-                _pull(kinds[m], pos, idx, factor, scratch, lo, mid, origins, a, b, n, prm, m, fracs[m], True,
-                      lane_index, lanes, 0)
-                _pull(kinds[m], pos, idx, factor, scratch, mid, hi, origins, a, b, n, prm, m, fracs[m], False,
-                      lane_index, lanes, mid - lo)
-                continue
-            chunks = threads
-            for c in prange(chunks):
-                for part in range(2):            # its own vertices, then those it shares
-                    first, last = (lo, mid) if part == 0 else (mid, hi)
-                    size = last - first
-                    a0 = first + (size * c) // chunks
-                    a1 = first + (size * (c + 1)) // chunks
-                    _pull(kinds[m], pos, idx, factor, scratch, a0, a1, origins, a, b, n, prm, m, fracs[m],
-                          part == 0, lane_index, lanes, a0 - lo)
-        for m in range(steps[s], steps[s + 1]):
-            if fracs[m] > 0.0:
-                mid, hi = shared[m], starts[m + 1]
-                add_offsets(pos, idx[mid:hi], scratch[mid:hi])
+    Every vertex has one owner part (CompiledStage.use_threads), and each muscle's own and
+    shared candidates are ordered by owner: part t's are idx[bounds[m, r, t]:bounds[m, r, t + 1]]
+    (r = 0 own, 1 shared), its lane columns from lane_first[t]. A pull reads and writes
+    only its own vertex's row (and its scratch row), so part t does to each vertex it owns
+    what the one-thread stage does, in the same order, step after step, with no wait for
+    the other parts: the threads wake once a stage instead of once per large muscle, and
+    the frame is the same, bit for bit."""
+    for t in prange(bounds.shape[2] - 1):
+        lane0 = lane_first[t]
+        for s in range(steps.shape[0] - 1):
+            for m in range(steps[s], steps[s + 1]):
+                if fracs[m] > 0.0:
+                    for r in range(2):           # its own vertices (moved at once), then those it shares
+                        _pull(kinds[m], pos, idx, factor, scratch, bounds[m, r, t], bounds[m, r, t + 1], origins,
+                              a, b, n, prm, m, fracs[m], r == 0, lane_index, lanes, lane0)
+            for m in range(steps[s], steps[s + 1]):
+                if fracs[m] > 0.0:
+                    first, last = bounds[m, 1, t], bounds[m, 1, t + 1]
+                    add_offsets(pos, idx[first:last], scratch[first:last])
 
 
 @njit(cache=True)

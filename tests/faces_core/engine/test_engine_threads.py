@@ -58,6 +58,47 @@ def test_a_dense_heads_frames_on_two_threads_are_those_of_one(dense_head):
 
 
 @needs_numba
+@pytest.mark.parametrize("parts", [2, 3])
+def test_the_muscle_stage_in_parts_is_the_one_thread_stage_bit_for_bit(dense_head, parts):
+    """The stage in one parallel region, each part moving the vertices it owns: every
+    vertex's candidates, in every muscle and in both its ranges (its own, those it shares
+    with another muscle of its step), lie in one part's rows, each part's lane columns are
+    its own, and the muscles move the face as on one thread, bit for bit; with three parts
+    on two threads too."""
+    engine = Engine(dense_head)
+    stage = engine._segments[0]
+    assert isinstance(stage, compiled.CompiledStage) and stage.threads == 1
+    values = {code: 0.6 for code in engine.codes if code != "AU0"}
+    tension, elasticity = engine.tensions(engine.intensities(values)), engine.head.elasticity
+    expected = engine._rest.copy()
+    stage.apply(expected, tension, elasticity)
+    one_thread_idx = stage.idx.copy()
+    stage._lay_out(parts)
+    assert stage.threads == parts and stage.bounds.shape == (len(stage.kinds), 2, parts + 1)
+    owner = np.full(dense_head.vertex_count, -1)
+    for m in range(len(stage.kinds)):
+        for r in range(2):
+            for t in range(parts):
+                rows = stage.idx[stage.bounds[m, r, t]:stage.bounds[m, r, t + 1]]
+                assert np.all((owner[rows] == -1) | (owner[rows] == t))
+                owner[rows] = t
+        first, last = stage.starts[m], stage.starts[m + 1]
+        assert np.array_equal(np.sort(stage.idx[first:last]), np.sort(one_thread_idx[first:last]))
+    shared = np.diff(stage.bounds[:, 1], axis=1)        # vertices two muscles of a step pull, in every part
+    assert np.all(shared.sum(axis=0) > 0)
+    assert np.all(np.diff(stage.bounds, axis=2) <= np.diff(stage.lane_first))
+    assert not np.array_equal(stage.idx, one_thread_idx)
+    got = engine._rest.copy()
+    stage.apply(got, tension, elasticity)
+    assert np.abs(got - engine._rest).max() > 0.005
+    assert np.array_equal(got, expected)
+    for _ in range(2):        # from the rest shape, in one compiled call, then with the steps kept
+        got = engine._rest.copy()
+        stage.apply(got, tension, elasticity, from_rest=True)
+        assert np.array_equal(got, expected)
+
+
+@needs_numba
 def test_a_small_head_keeps_one_thread():
     engine = Engine(load_head(), threads=2)
     assert engine.head.vertex_count < THREADED_VERTICES

@@ -10,7 +10,7 @@ from faces_core.engine import compiled
 KERNELS = {
     "series": ["HALF_PI", "COS_TAYLOR", "SIN_TAYLOR", "_cos_small", "_cos_half_pi", "cos_sin", "acos_near",
                "_fall_off"],
-    "muscle_pulls": ["LINEAR", "SPHINCTER", "SHEET", "LANES", "THREADED_STAGE", "THREADED_CANDIDATES",
+    "muscle_pulls": ["LINEAR", "SPHINCTER", "SHEET", "LANES", "THREADED_STAGE",
                      "_pull", "_pull_linear", "_pull_sphincter", "_pull_sheet", "add_offsets", "add_zone_offsets",
                      "muscle_stage", "muscle_stage_threaded",
                      "muscle_fractions_into", "listed_tensions_into", "listed_levels_into"],
