@@ -73,14 +73,22 @@ def sequence_digests() -> list[list[str]]:
 
 
 def builds() -> dict[str, str]:
-    """What the frames' last bits depend on besides the engine's code."""
+    """What the frames' last bits depend on besides the engine's code: numpy's own BLAS
+    (another package's, which the suite may have loaded too, does not take part)."""
     import numba
     from threadpoolctl import threadpool_info
 
-    blas = [f"{i.get('internal_api')} {i.get('version')} {i.get('architecture')}"
-            for i in threadpool_info() if i.get("user_api") == "blas"]
+    loaded = [i for i in threadpool_info() if i.get("user_api") == "blas"]
+    numpy_dir = Path(np.__file__).resolve().parent
+    own = [i for i in loaded if _numpys(Path(i.get("filepath", "")).resolve(), numpy_dir)]
+    blas = [f"{i.get('internal_api')} {i.get('version')} {i.get('architecture')}" for i in own or loaded]
     return {"machine": platform.machine(), "numpy": np.__version__, "numba": numba.__version__,
             "blas": ", ".join(blas)}
+
+
+def _numpys(library: Path, numpy_dir: Path) -> bool:
+    """True for a library numpy's wheel carries (numpy.libs beside it, or inside it)."""
+    return library.is_relative_to(numpy_dir) or library.is_relative_to(numpy_dir.parent / "numpy.libs")
 
 
 def record_digests() -> None:
