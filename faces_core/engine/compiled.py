@@ -39,7 +39,7 @@ from faces_core.engine.kernels.muscle_pulls import (  # noqa: F401
     LANES, LINEAR, SHEET, SPHINCTER, THREADED_STAGE, _pull, _pull_linear, _pull_sheet,
     _pull_sphincter, add_offsets, add_zone_offsets, listed_levels_into, listed_tensions_into,
     muscle_fractions_into, muscle_stage, muscle_stage_threaded)
-from faces_core.engine.kernels.muscle_frame import soft_tissue_into, stage_from_rest_into  # noqa: F401
+from faces_core.engine.kernels.muscle_frame import run_steps, soft_tissue_into, stage_from_rest_into  # noqa: F401
 from faces_core.engine.kernels.turns import jaw_into, rotate_scaled_into, rotate_weighted_into  # noqa: F401
 from faces_core.engine.kernels.eyes import eye_into, eyes_into, hold_seam_into, place_eyeball_into  # noqa: F401
 from faces_core.engine.kernels.surface import (  # noqa: F401
@@ -351,20 +351,7 @@ class CompiledStage:
         fracs = self._fracs
         muscle_fractions_into(tensions, self.order, self.k, self.c, float(elasticity), self._last_fracs,
                               self._kept_fracs, fracs)
-        self._run(pos, fracs, 0, len(self.steps) - 1)
-
-    def _run(self, pos: np.ndarray, fracs: np.ndarray, first: int, last: int) -> None:
-        """Steps first..last-1 (the members self.steps[first]:self.steps[last]), in place."""
-        if first >= last:
-            return
-        steps = self.steps[first:last + 1]
-        if self.threads > 1:
-            muscle_stage_threaded(pos, self.kinds, self.starts, self.shared, self.idx, self.factor, self.origins,
-                                  self.a, self.b, self.n, self.prm, fracs, steps, self.scratch, self.lane_index,
-                                  self.lanes, self.bounds, self.lane_first)
-            return
-        muscle_stage(pos, self.kinds, self.starts, self.shared, self.idx, self.factor, self.origins, self.a, self.b,
-                     self.n, self.prm, fracs, steps, self.scratch, self.lane_index, self.lanes)
+        run_steps(pos, fracs, 0, len(self.steps) - 1, self.arrays, self.threads)
 
 
 OWNED_BLOCK = 64   # vertex indices a part owns together (24 cache lines of positions: few shared by two threads)

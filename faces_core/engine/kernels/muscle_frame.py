@@ -29,7 +29,7 @@ def _copy(dst: np.ndarray, src: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def _run_steps(pos: np.ndarray, fracs: np.ndarray, first: int, last: int, arrays: tuple, threads: int) -> None:
+def run_steps(pos: np.ndarray, fracs: np.ndarray, first: int, last: int, arrays: tuple, threads: int) -> None:
     """Muscle steps first..last-1 of a stage (`arrays`: CompiledStage.arrays), in place."""
     if first >= last:
         return
@@ -70,13 +70,13 @@ def stage_from_rest_into(pos: np.ndarray, rest: np.ndarray, copy_rest: bool, ten
     _copy(last_fracs, fracs)
     first = step_of[first_last]
     if start < first:            # run to the first change, keep the positions there, run the rest
-        _run_steps(pos, fracs, start, first, arrays, threads)
+        run_steps(pos, fracs, start, first, arrays, threads)
         _copy(kept_pos, pos)
         kept_fracs[:] = math.nan
         kept_fracs[:steps[first]] = fracs[:steps[first]]
         kept_step[0] = first
         start = first
-    _run_steps(pos, fracs, start, last_step, arrays, threads)
+    run_steps(pos, fracs, start, last_step, arrays, threads)
 
 
 @njit(cache=True)
