@@ -167,9 +167,7 @@ class Engine:
         self._cap = np.maximum(self._gain.max(axis=(0, 2)), 1e-12)
         # the gains without their zeros, row by row (compiled.listed_tensions_into): of 3 x 40 x
         # 63 on the default head, a few hundred are not zero
-        rows = self._gain.reshape(3 * m, n)
-        self._gain_listed = (np.concatenate([[0], np.cumsum(np.count_nonzero(rows, axis=1))]).astype(np.int64),
-                             np.nonzero(rows)[1].astype(np.int64), np.ascontiguousarray(rows[rows != 0.0]))
+        self._gain_listed = _without_zeros(self._gain.reshape(3 * m, n))
         self._prepared = prepare_head_muscles(self.head)
         self._steps = self._muscle_steps()
         self._segments = self._muscle_segments()
@@ -322,8 +320,7 @@ class Engine:
             if len(self._drive_matrices) >= DRIVE_MATRICES_KEPT:
                 self._drive_matrices.pop(next(iter(self._drive_matrices)))
             # with each name's drives listed without their zeros (compiled.listed_levels_into)
-            drives = (matrix, (np.concatenate([[0], np.cumsum(np.count_nonzero(matrix, axis=1))]).astype(np.int64),
-                               np.nonzero(matrix)[1].astype(np.int64), np.ascontiguousarray(matrix[matrix != 0.0])))
+            drives = (matrix, _without_zeros(matrix))
             self._drive_matrices[names] = drives
         matrix, listed = drives
         try:
@@ -595,6 +592,13 @@ def _side_fade(x: np.ndarray, side: str) -> np.ndarray:
     """
     t = np.clip(((x if side == "l" else -x) + MIDLINE_BAND) / (2.0 * MIDLINE_BAND), 0.0, 1.0)
     return t * t * (3.0 - 2.0 * t)
+
+
+def _without_zeros(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A matrix's entries that are not zero, row by row: where each row's start (R + 1),
+    their columns and their values (compiled.listed_levels_into, listed_tensions_into)."""
+    return (np.concatenate([[0], np.cumsum(np.count_nonzero(rows, axis=1))]).astype(np.int64),
+            np.nonzero(rows)[1].astype(np.int64), np.ascontiguousarray(rows[rows != 0.0]))
 
 
 def _targets(gaze: Gaze) -> tuple[Sequence[float] | None, Sequence[float] | None]:
