@@ -45,6 +45,7 @@ from faces_core.engine.kernels.eyes import eye_into, eyes_into, hold_seam_into, 
 from faces_core.engine.kernels.surface import (  # noqa: F401
     pose_into, posed_positions_and_normals_into, positions_and_normals_into, vertex_normals_into)
 from faces_core.engine.kernels.compression import crease_into  # noqa: F401
+from faces_core.engine.parts import threads_to_use
 
 AGREEMENT = 1e-9  # head units: largest difference from the numpy kernel accepted
 PARAMETERS = 20   # numbers per muscle in a compiled pull's parameter row
@@ -295,8 +296,7 @@ class CompiledStage:
         """Run the stage on up to `threads` threads (the same frame, bit for bit). Only
         where the muscles are many vertices (a dense head): on the default head a frame's
         muscles take less time than waking a second thread."""
-        wanted = max(1, min(int(threads), get_num_threads()))
-        self._lay_out(wanted if AVAILABLE and len(self.idx) >= THREADED_STAGE else 1)
+        self._lay_out(threads_to_use(threads, AVAILABLE and len(self.idx) >= THREADED_STAGE))
 
     def _lay_out(self, parts: int) -> None:
         """The candidates in `parts` parts for muscle_stage_threaded (one part: the

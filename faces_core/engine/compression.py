@@ -29,6 +29,7 @@ from faces_core.data import DATA_DIR
 from faces_core.engine import compiled
 from faces_core.engine.kernels.compression import crease_threaded_into
 from faces_core.engine.kernels.jit import THREADED_VERTICES
+from faces_core.engine.parts import parts_across, threads_to_use, touching
 from faces_core.head.head import Head
 
 SETTINGS_FILE = DATA_DIR / "skin.toml"
@@ -160,8 +161,7 @@ class SurfaceCompression:
         THREADED_VERTICES vertices or more, the same numbers bit for bit: the skin cut
         into that many parts across x (the face's left and right for two), each part's
         vertices summed by a thread over the edges that touch them, in their order."""
-        wanted = max(1, min(int(threads), compiled.get_num_threads()))
-        self.threads = wanted if self.use_compiled and self.count >= THREADED_VERTICES else 1
+        self.threads = threads_to_use(threads, self.use_compiled and self.count >= THREADED_VERTICES)
         if self.threads > 1 and getattr(self, "_parts", 0) != self.threads:
             self._cut_in_parts(self.threads)
 
@@ -170,9 +170,7 @@ class SurfaceCompression:
         each part's edges: the compiled arrays are permuted, the edges keep their order,
         so the one-thread pass gives the same numbers on them too."""
         n = len(self._vertices32)
-        by_x = np.argsort(self._local_rest[:, 0], kind="stable")
-        part = np.empty(n, dtype=np.int64)
-        part[by_x] = np.arange(n) * parts // max(n, 1)
+        part = parts_across(self._local_rest[:, 0], parts)
         order = np.lexsort((np.arange(n), part))              # part by part, in the old order within
         renumber = np.empty(n, dtype=np.int64)
         renumber[order] = np.arange(n)
@@ -181,10 +179,7 @@ class SurfaceCompression:
             setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
         self._local_edges = np.ascontiguousarray(renumber[self._local_edges].astype(np.int32))
         self._part_first = np.searchsorted(part[order], np.arange(parts + 1)).astype(np.int64)
-        edge_part = part[order][self._local_edges]           # the part of each end
-        lists = [np.flatnonzero((edge_part == p).any(axis=1)) for p in range(parts)]
-        self._edge_first = np.concatenate([[0], np.cumsum([len(e) for e in lists])]).astype(np.int64)
-        self._part_edges = np.concatenate(lists).astype(np.int32)
+        self._edge_first, self._part_edges = touching(part[order][self._local_edges], parts)   # by their ends' parts
         self._parts = parts
 
     # ------------------------------------------------------------------ per frame

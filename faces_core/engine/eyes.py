@@ -38,6 +38,7 @@ from faces_core.engine import compiled
 from faces_core.engine.kernels.eyes import (AIMED, FRAME_FIXED, FRAME_INPUTS, NO_TARGET, TARGET,
                                            eyes_threaded_into, python_hypot_into)
 from faces_core.engine.kernels.jit import THREADED_VERTICES
+from faces_core.engine.parts import threads_to_use
 from faces_core.head.head import Head
 from faces_core.engine.pose import rotate_in_place
 from faces_base.textfile import read_toml_file, toml_line
@@ -452,9 +453,9 @@ class EyePair:
         """The eyes on threads of their own where `threads` > 1 (and numba has two), the
         head is dense (THREADED_VERTICES vertices or more) and no vertex is moved or read by
         more than one eye; otherwise one after the other."""
-        wanted = max(1, min(int(threads), compiled.get_num_threads(), len(self.eyes)))
         dense = len(self.eyes) > 1 and self.eyes[0].vertex_count >= THREADED_VERTICES
-        self.threads = wanted if compiled.AVAILABLE and dense and _apart(self.eyes) else 1
+        self.threads = threads_to_use(min(int(threads), len(self.eyes)), compiled.AVAILABLE and dense
+                                      and _apart(self.eyes))
 
     def _aim(self, e: int, target: Sequence[float] | None, yaw: float, pitch: float) -> tuple[float, float]:
         """eye_aim(eye.center, target, yaw, pitch) of eye e, step for step (the same numbers)."""

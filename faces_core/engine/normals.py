@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from faces_core.engine import compiled
-from faces_core.engine.kernels.jit import THREADED_VERTICES, get_num_threads
+from faces_core.engine.kernels.jit import THREADED_VERTICES
+from faces_core.engine.parts import parts_across, threads_to_use, touching
 from faces_core.engine.kernels.surface import stored_threaded_into, vertex_normals_threaded_into
 
 
@@ -50,8 +51,8 @@ class SurfaceNormals:
         """Compute on up to `threads` threads (numba's at most) where the mesh is dense
         (THREADED_VERTICES vertices or more): on a smaller one waking a second thread costs
         more than it saves. The mesh is cut into that many parts the first time."""
-        wanted = max(1, min(int(threads), get_num_threads()))
-        self.threads = wanted if compiled.AVAILABLE and self.count >= THREADED_VERTICES and len(self.used) else 1
+        self.threads = threads_to_use(threads, compiled.AVAILABLE and self.count >= THREADED_VERTICES
+                                      and len(self.used) > 0)
         if self.threads > 1 and getattr(self, "_parts", 0) != self.threads:
             self._cut_in_parts(self.threads)
 
@@ -60,16 +61,10 @@ class SurfaceNormals:
         vertex number without positions): each one's vertices and, in ascending order, the
         facets with a corner among them."""
         where = self._where if self._where is not None else np.arange(self.count, dtype=np.float64)
-        part = np.empty(self.count, dtype=np.int32)
-        part[np.argsort(where, kind="stable")] = np.arange(self.count) * parts // self.count
-        corner_part = part[self._triangles]
-        facets = [np.flatnonzero((corner_part == p).any(axis=1)) for p in range(parts)]
-        rows = [np.flatnonzero(part == p) for p in range(parts)]
+        part = parts_across(where, parts).astype(np.int32)
         self._part_of = part
-        self._facet_first = np.concatenate([[0], np.cumsum([len(f) for f in facets])]).astype(np.int64)
-        self._part_facets = np.concatenate(facets).astype(np.int32)
-        self._row_first = np.concatenate([[0], np.cumsum([len(r) for r in rows])]).astype(np.int64)
-        self._part_rows = np.concatenate(rows).astype(np.int32)
+        self._facet_first, self._part_facets = touching(part[self._triangles], parts)
+        self._row_first, self._part_rows = touching(part[:, None], parts)
         self._parts = parts
 
     def stored_and_normals(self, positions: np.ndarray, pose: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
