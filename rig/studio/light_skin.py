@@ -51,21 +51,28 @@ def _edges(facets: np.ndarray) -> np.ndarray:
     return np.sort(e, axis=1)
 
 
+def _borders(head: Head, facets: np.ndarray) -> np.ndarray:
+    """(N,) bool: the vertices on the open borders of `facets` (an edge of one facet only)
+    and on the borders between the head's materials."""
+    kept = np.zeros(head.vertex_count, dtype=bool)
+    edges, counts = np.unique(_edges(facets), axis=0, return_counts=True)
+    kept[edges[counts == 1].ravel()] = True                                  # open borders
+    if head.vertex_material is not None:
+        material = np.asarray(head.vertex_material)
+        kept[edges[material[edges[:, 0]] != material[edges[:, 1]]].ravel()] = True    # material borders
+    return kept
+
+
 def kept_vertices(head: Head, facets: np.ndarray) -> np.ndarray:
     """(N,) bool: the vertices of `facets` the light skin keeps (see the module's text)."""
     pos = np.asarray(head.positions, dtype=np.float64)
     n = len(pos)
+    kept = _borders(head, facets)
     edges = _edges(facets)
     key = edges[:, 0] * n + edges[:, 1]
     order = np.argsort(key, kind="stable")
     key = key[order]
     first = np.r_[True, key[1:] != key[:-1]]
-    counts = np.diff(np.r_[np.flatnonzero(first), len(key)])
-    kept = np.zeros(n, dtype=bool)
-    kept[edges[order][first][counts == 1].ravel()] = True                # open borders
-    if head.vertex_material is not None:
-        material = np.asarray(head.vertex_material)
-        kept[edges[material[edges[:, 0]] != material[edges[:, 1]]].ravel()] = True    # material borders
     eye = eye_vertices(head)
     if eye.any():
         distance, _ = cKDTree(pos[eye]).query(pos[np.unique(facets)])
@@ -108,25 +115,24 @@ def light_skin(head: Head, facets: np.ndarray, shading: np.ndarray | None = None
     facets = np.ascontiguousarray(facets, dtype=np.uint32).reshape(-1, 3)
     if len(facets) == 0:
         return facets
-    pos = np.ascontiguousarray(head.positions, dtype=np.float32)
-    normals = vertex_normals(pos, np.asarray(head.triangles).reshape(-1, 3))
-    shading = np.zeros((len(pos), 0)) if shading is None else np.asarray(shading).reshape(len(pos), -1)
-    attributes = np.hstack([normals, shading])
-    weights = np.array([NORMAL_WEIGHT] * 3 + [SHADING_WEIGHT] * shading.shape[1])
-    lock = kept_vertices(head, facets)
-    light = _simplify(pos, facets, attributes, weights, lock, share, LIGHT_ERROR)
-    depth = pos[light][:, :, 2].mean(axis=1)
-    return np.ascontiguousarray(light[np.argsort(-depth, kind="stable")])
+    shading = np.zeros((head.vertex_count, 0)) if shading is None else \
+        np.asarray(shading).reshape(head.vertex_count, -1)
+    return _decimated(head, facets, shading, [SHADING_WEIGHT] * shading.shape[1], kept_vertices(head, facets), share,
+                      LIGHT_ERROR)
 
 
-def _simplify(pos: np.ndarray, facets: np.ndarray, attributes: np.ndarray, weights: np.ndarray,
-              lock: np.ndarray, share: float, error_limit: float) -> np.ndarray:
-    """(K, 3) uint32: meshoptimizer's simplifier on `facets`, the `lock`ed vertices kept."""
+def _decimated(head: Head, facets: np.ndarray, extra: np.ndarray, extra_weights: list[float], lock: np.ndarray,
+               share: float, error_limit: float) -> np.ndarray:
+    """(K, 3) uint32: meshoptimizer's simplifier on `facets` ((F, 3) uint32), the `lock`ed
+    vertices kept, the rest shape's vertex normals and the `extra` per-vertex attributes
+    weighing in the error; nearest the viewer first."""
     from meshoptimizer._loader import lib
 
+    pos = np.ascontiguousarray(head.positions, dtype=np.float32)
+    normals = vertex_normals(pos, np.asarray(head.triangles).reshape(-1, 3))
+    attributes = np.ascontiguousarray(np.hstack([normals, extra]), dtype=np.float32)
+    weights = np.array([NORMAL_WEIGHT] * 3 + list(extra_weights), dtype=np.float32)
     facets = np.ascontiguousarray(facets, dtype=np.uint32)
-    attributes = np.ascontiguousarray(attributes, dtype=np.float32)
-    weights = np.ascontiguousarray(weights, dtype=np.float32)
     lock = np.ascontiguousarray(lock, dtype=np.uint8)
     out = np.zeros(facets.size, dtype=np.uint32)
     error = ctypes.c_float(0.0)
@@ -136,7 +142,9 @@ def _simplify(pos: np.ndarray, facets: np.ndarray, attributes: np.ndarray, weigh
                      attributes.ctypes.data_as(_P(ctypes.c_float)), attributes.shape[1] * 4,
                      weights.ctypes.data_as(_P(ctypes.c_float)), len(weights), lock.ctypes.data_as(_P(ctypes.c_ubyte)),
                      max(3, int(round(len(facets) * share)) * 3), error_limit, 0, ctypes.byref(error))
-    return out[:count].reshape(-1, 3)
+    light = out[:count].reshape(-1, 3)
+    depth = pos[light][:, :, 2].mean(axis=1)
+    return np.ascontiguousarray(light[np.argsort(-depth, kind="stable")])
 
 
 EYE_SHARE = 0.5              # of the sclera's and the cornea's facets a quick frame draws
@@ -152,13 +160,7 @@ def eye_kept_vertices(head: Head, facets: np.ndarray) -> np.ndarray:
     borders between materials (iris and pupil) and the eyeball along the lids' edges (each
     edge vertex's nearest, and all within `LID_EDGE_REACH`)."""
     pos = np.asarray(head.positions, dtype=np.float64)
-    n = len(pos)
-    kept = np.zeros(n, dtype=bool)
-    edges, counts = np.unique(_edges(facets), axis=0, return_counts=True)
-    kept[edges[counts == 1].ravel()] = True                                  # open borders
-    if head.vertex_material is not None:
-        material = np.asarray(head.vertex_material)
-        kept[edges[material[edges[:, 0]] != material[edges[:, 1]]].ravel()] = True    # iris and pupil
+    kept = _borders(head, facets)                    # the limbus, the rim, iris and pupil
     eye = eye_vertices(head)
     triangles = np.asarray(head.triangles, dtype=np.int64).reshape(-1, 3)
     around = triangles[~eye[triangles].any(axis=1)]                          # the skin's facets
@@ -181,10 +183,5 @@ def light_eyes(head: Head, facets: np.ndarray, directions: np.ndarray, share: fl
     facets = np.ascontiguousarray(facets, dtype=np.uint32).reshape(-1, 3)
     if len(facets) == 0:
         return facets
-    pos = np.ascontiguousarray(head.positions, dtype=np.float32)
-    normals = vertex_normals(pos, np.asarray(head.triangles).reshape(-1, 3))
-    attributes = np.hstack([normals, np.asarray(directions).reshape(len(pos), 3)])
-    weights = np.array([NORMAL_WEIGHT] * 3 + [DIRECTION_WEIGHT] * 3)
-    light = _simplify(pos, facets, attributes, weights, eye_kept_vertices(head, facets), share, EYE_ERROR)
-    depth = pos[light][:, :, 2].mean(axis=1)
-    return np.ascontiguousarray(light[np.argsort(-depth, kind="stable")])
+    return _decimated(head, facets, np.asarray(directions).reshape(head.vertex_count, 3), [DIRECTION_WEIGHT] * 3,
+                      eye_kept_vertices(head, facets), share, EYE_ERROR)
