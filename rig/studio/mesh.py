@@ -100,7 +100,7 @@ def mesh_arrays(head: Head, palette: Palette) -> tuple[dict[str, Any], bytes]:
     skin = by_depth[~cornea & ~sclera]
     ordered = np.concatenate([skin, by_depth[sclera], by_depth[cornea]]).astype(np.uint32)
     # A quick frame's element buffer: the skin decimated (light_skin.py: a third of its
-    # facets, on its own vertices, where the colour changes kept), then the same eye facets.
+    # facets, on its own vertices, where the colour changes kept) ...
     natural, natural_parts = natural_look(head, palette)
     albedo = np.frombuffer(natural_parts[0], dtype=np.float32).reshape(-1, 3)     # (as sent)
     occlusion = np.frombuffer(natural_parts[1], dtype=np.float32).reshape(-1, 4)[:, :1]
