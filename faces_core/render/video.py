@@ -16,6 +16,9 @@ from faces_base.errors import UserError
 from faces_base.textfile import new_file_mode
 
 VIDEO_SUFFIXES: tuple[str, ...] = (".mp4", ".gif")
+#: x264's speed presets, fastest first (each slower one spends more time for a smaller file)
+X264_PRESETS: tuple[str, ...] = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow",
+                                 "slower", "veryslow")
 log = logging.getLogger(__name__)
 
 
@@ -32,8 +35,13 @@ class VideoWriter:
 
     An exception inside the `with` block discards the partial file."""
 
-    def __init__(self, path: str | os.PathLike, fps: float):
+    def __init__(self, path: str | os.PathLike, fps: float, preset: str | None = None):
+        """`preset`: x264's speed preset for an MP4 ("veryfast" for frames made live, where
+        the encoder shares the machine with the show; None: x264's own, "medium")."""
         self.path = check_video_path(path)
+        if preset is not None and preset not in X264_PRESETS:
+            raise UserError(f"x264 preset must be one of {', '.join(X264_PRESETS)}, got {preset!r}")
+        self.preset = preset
         if not fps > 0:
             raise UserError(f"fps must be positive, got {fps}")
         self.fps = float(fps)
@@ -68,7 +76,8 @@ class VideoWriter:
                 self._mp4 = imageio.get_writer(
                     self._tmp, format="FFMPEG", mode="I", fps=self.fps, codec="libx264",
                     pixelformat="yuv420p", macro_block_size=1, ffmpeg_log_level="error",
-                    output_params=["-movflags", "+faststart"])
+                    output_params=["-movflags", "+faststart",
+                                   *(["-preset", self.preset] if self.preset else [])])
             self._mp4.append_data(_even(image))
         self.frame_count += 1
 

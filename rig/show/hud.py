@@ -7,6 +7,8 @@ the window and the video show the same HUD.
 """
 from __future__ import annotations
 
+import functools
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -71,21 +73,46 @@ def hud_lines(state: HudState) -> list[str]:
     return lines
 
 
+@functools.cache
+def hud_font() -> ImageFont.FreeTypeFont | ImageFont.ImageFont:
+    """Pillow's default font, loaded once."""
+    return ImageFont.load_default()
+
+
+@functools.lru_cache(maxsize=512)
+def text_mask(text: str) -> tuple[Image.Image, int, int]:
+    """A text's coverage in the HUD's font (mode L) and where it sits from the point it is
+    drawn at. Drawn once: from frame to frame most of the HUD's words are the same, and
+    drawing a text costs more than the rest of the HUD."""
+    font = hud_font()
+    left, top, right, bottom = font.getbbox(text)
+    left, top, right, bottom = min(math.floor(left), 0), min(math.floor(top), 0), math.ceil(right), math.ceil(bottom)
+    mask = Image.new("L", (max(1, right - left), max(1, bottom - top)))
+    ImageDraw.Draw(mask).text((-left, -top), text, fill=255, font=font)
+    return mask, left, top
+
+
+def draw_text(canvas: Image.Image, xy: tuple[int, int], text: str, fill: tuple[int, int, int]) -> None:
+    """`ImageDraw.text(xy, text, fill)` in the HUD's font, pixel for pixel, from the text's cached coverage."""
+    mask, left, top = text_mask(text)
+    canvas.paste(fill, (xy[0] + left, xy[1] + top), mask)
+
+
 def draw_hud(image: np.ndarray, state: HudState) -> np.ndarray:
     """A copy of `image` (h, w, 3 uint8) with the HUD drawn over it."""
     canvas = Image.fromarray(np.ascontiguousarray(image))
     draw = ImageDraw.Draw(canvas, "RGBA")
-    font = ImageFont.load_default()
+    font = hud_font()
     width, height = canvas.size
     line_h = 12
     # top panel: timing and devices
     top = hud_lines(HudState(**{**state.__dict__, "recording": False}))
     draw.rectangle((0, 0, width, line_h * len(top) + 4), fill=PANEL + (150,))
-    draw.text((4, 2), top[0], fill=TEXT, font=font)
+    draw_text(canvas, (4, 2), top[0], TEXT)
     x = 4
     for name, up, dropped in state.devices:
         label = device_label(name, up, dropped)
-        draw.text((x, 2 + line_h), label, fill=OK if up else LOST, font=font)
+        draw_text(canvas, (x, 2 + line_h), label, OK if up else LOST)
         x += int(draw.textlength(label, font=font)) + 10
     # recording state, top right under the panel
     if state.recording:
@@ -93,7 +120,7 @@ def draw_hud(image: np.ndarray, state: HudState) -> np.ndarray:
         w = int(draw.textlength(label, font=font))
         y = line_h * len(top) + 8
         draw.ellipse((width - w - 22, y + 1, width - w - 12, y + 11), fill=REC)
-        draw.text((width - w - 6, y), label, fill=REC, font=font)
+        draw_text(canvas, (width - w - 6, y), label, REC)
     # meters, bottom left
     active = active_targets(state.values, state.rests)[:MAX_METERS]
     bar_w = max(40, width // 4)
@@ -102,7 +129,7 @@ def draw_hud(image: np.ndarray, state: HudState) -> np.ndarray:
         draw.rectangle((0, y - 2, bar_w + 70, height), fill=PANEL + (120,))
     for target in active:
         fraction = meter_fraction(target, float(state.values[target]))
-        draw.text((4, y), target[:10], fill=TEXT, font=font)
+        draw_text(canvas, (4, y), target[:10], TEXT)
         x0 = 66
         draw.rectangle((x0, y + 2, x0 + bar_w, y + line_h - 2), outline=DIM)
         draw.rectangle((x0, y + 2, x0 + int(round(bar_w * fraction)), y + line_h - 2), fill=METER)

@@ -9,7 +9,9 @@ once for the window and the video, and gives the status line its text.
 from __future__ import annotations
 
 import os
+import queue
 import sys
+import threading
 import time as _time
 from collections.abc import Callable
 from pathlib import Path
@@ -28,6 +30,10 @@ if TYPE_CHECKING:
 #: how often the status line is rewritten on a terminal, and written as a new line off one (a log)
 STATUS_EVERY_S = 0.25
 STATUS_LOG_EVERY_S = 5.0
+#: x264's preset for a video written while the show runs (faces_core.render.video.X264_PRESETS)
+LIVE_PRESET = "veryfast"
+#: frames waiting for the video's encoder, at most (the show waits beyond this, never drops one)
+MAX_QUEUED_BYTES = 64 << 20
 #: frame images kept for the storyboard (one every this many seconds), and at most this many
 STORYBOARD_EVERY_S = 0.5
 MAX_IMAGES = 64
@@ -83,24 +89,71 @@ class Hud(ShowListener):
 
 
 class VideoOutput(ShowListener):
-    """Frames (with the HUD, when given one) appended to a video file as they are made."""
+    """Frames (with the HUD, when given one) appended to a video file as they are made.
 
-    def __init__(self, path: str | os.PathLike, fps: float, hud: Hud | None = None):
+    The encoder runs beside the show, on a thread of its own, so a frame never waits for it
+    (unless `MAX_QUEUED_BYTES` of frames are waiting: then the show waits rather than lose
+    one). A frame slot the show made no frame in (a missed slot; a still face in a
+    low-latency show) shows the frame before it again, so the video keeps the show's time.
+    An MP4 is encoded with x264's `LIVE_PRESET`, which leaves the show more of the machine
+    than x264's default would."""
+
+    def __init__(self, path: str | os.PathLike, fps: float, hud: Hud | None = None,
+                 preset: str | None = LIVE_PRESET):
         from faces_core.render.video import VideoWriter
 
-        self.writer = VideoWriter(path, fps)
+        self.writer = VideoWriter(path, fps, preset=preset)
         self.hud = hud
         self.path = Path(self.writer.path)
+        self._held: tuple[int, np.ndarray] | None = None     # the newest frame: its slots are not all known yet
+        self._queue: queue.Queue | None = None
+        self._thread: threading.Thread | None = None
+        self._failure: BaseException | None = None
 
     def frame_made(self, report: FrameReport, image: np.ndarray | None, loop: PerformanceLoop) -> None:
-        if image is not None:
-            self.writer.append(self.hud.drawn() if self.hud is not None else image)
+        if image is None:
+            return
+        image = self.hud.drawn() if self.hud is not None else image
+        if self._held is not None:
+            frame, held = self._held
+            self._write(held, max(1, report.frame - frame))
+        self._held = (report.frame, image)
+
+    def _write(self, image: np.ndarray, slots: int) -> None:
+        if self._failure is not None:
+            raise self._failure
+        if self._queue is None:
+            self._queue = queue.Queue(maxsize=max(2, MAX_QUEUED_BYTES // max(1, image.nbytes)))
+            self._thread = threading.Thread(target=self._encode, name="faces-video", daemon=True)
+            self._thread.start()
+        self._queue.put((image, slots))
+
+    def _encode(self) -> None:
+        """The encoder's thread: each image once for every slot it holds, until None."""
+        while (item := self._queue.get()) is not None:
+            if self._failure is None:
+                image, slots = item
+                try:
+                    for _ in range(slots):
+                        self.writer.append(image)
+                except BaseException as exc:  # noqa: BLE001 - told to the show at its next frame
+                    self._failure = exc
 
     @property
     def written(self) -> bool:
         return self.path.is_file()
 
     def stopped(self, loop: PerformanceLoop) -> None:
+        held, self._held = self._held, None
+        if held is not None and self._failure is None:
+            self._write(held[1], 1)
+        if self._thread is not None:
+            self._queue.put(None)
+            self._thread.join()
+            self._thread = None
+        if self._failure is not None:
+            self.writer._discard()
+            raise self._failure
         if self.writer.frame_count:
             self.writer.close()
         else:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 from PIL import ImageDraw
 
-from rig.show.hud import HudState, device_label, draw_hud, hud_lines
+from rig.show.hud import HudState, draw_text, device_label, draw_hud, hud_font, hud_lines, text_mask
 
 STATE = HudState(values={"AU12": 0.5}, rests={"AU12": 0.0}, fps=60.0, frame_ms=5.0, latency_p50_ms=7.0,
                  latency_p99_ms=9.0, devices=[("faders", True, 0), ("box", False, 3)], recording=False)
@@ -19,6 +19,7 @@ def test_device_labels_drawn_are_the_status_lines(monkeypatch):
         return text(self, xy, words, *args, **kwargs)
 
     monkeypatch.setattr(ImageDraw.ImageDraw, "text", recording_text)
+    text_mask.cache_clear()                  # each text is drawn the first time it is shown
     draw_hud(np.zeros((120, 160, 3), np.uint8), STATE)
     status = hud_lines(STATE)[1].split("  ")
     assert status == ["faders:ok", "box:LOST drop 3"]
@@ -28,3 +29,17 @@ def test_device_labels_drawn_are_the_status_lines(monkeypatch):
 def test_device_label():
     assert device_label("faders", True, 0) == "faders:ok"
     assert device_label("box", False, 3) == "box:LOST drop 3"
+
+
+def test_a_text_drawn_once_and_shown_again_is_the_text_pillow_draws():
+    from PIL import Image
+
+    background = np.random.default_rng(3).integers(0, 256, (40, 220, 3), dtype=np.uint8)
+    for words, colour in (("59.8 fps  frame 9.5 ms", (235, 235, 235)), ("box:LOST drop 3", (230, 70, 60)),
+                          ("gaze.y", (90, 200, 90)), ("Qj|_(", (230, 40, 40))):
+        for _ in range(2):                   # drawn, then from the cache
+            ours = Image.fromarray(background.copy())
+            draw_text(ours, (5, 7), words, colour)
+            pillow = Image.fromarray(background.copy())
+            ImageDraw.Draw(pillow, "RGBA").text((5, 7), words, fill=colour, font=hud_font())
+            assert np.array_equal(np.asarray(ours), np.asarray(pillow)), words

@@ -106,6 +106,9 @@ def test_four_simulators_into_a_take_and_its_script(four_device_take):
     script = read_facial_script(result.script)
     assert playback_error(script, take) <= 0.01 + 1e-9
     assert result.video is not None and result.video.stat().st_size > 0
+    import imageio.v2 as imageio
+    with imageio.get_reader(result.video) as video:      # a slot without a frame shows the one before
+        assert video.count_frames() == take.frames[-1] - take.frames[0] + 1
     assert result.storyboard is not None and result.storyboard.is_file()
     assert result.stats.frames == len(take.frames)
     assert result.summary["latency"]["p50_ms"] is not None
