@@ -15,7 +15,7 @@ import threading
 import time as _time
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
@@ -34,37 +34,50 @@ STATUS_LOG_EVERY_S = 5.0
 LIVE_PRESET = "veryfast"
 #: frames waiting for the video's encoder, at most (the show waits beyond this, never drops one)
 MAX_QUEUED_BYTES = 64 << 20
+#: how often the HUD's figures (frame rate, frame time, latency, elapsed) are taken afresh, in show seconds
+FIGURES_EVERY_S = 0.25
 #: frame images kept for the storyboard (one every this many seconds), and at most this many
 STORYBOARD_EVERY_S = 0.5
 MAX_IMAGES = 64
 
 
-def hud_state(report: FrameReport, loop: PerformanceLoop, take: TakeRecording | None = None) -> HudState:
-    """The HUD's content for one frame of a running loop (REC while `take` records)."""
-    from rig.mapping.targets import rest_value
-
+def hud_figures(report: FrameReport, loop: PerformanceLoop, take: TakeRecording | None = None) -> dict[str, Any]:
+    """The HUD's figures at one frame: frame rate, frame time, latency p50/p99, the take's elapsed time."""
     stats = loop.stats
     recent = list(stats.recent_latency_ms)
-    fps = (stats.frames - 1) / report.time if report.time > 0 and stats.frames > 1 else loop.fps
-    rests = {t: rest_value(t) for t in report.values}
+    return {"fps": (stats.frames - 1) / report.time if report.time > 0 and stats.frames > 1 else loop.fps,
+            "frame_ms": report.frame_ms,
+            "latency_p50_ms": float(np.percentile(recent, 50)) if recent else None,
+            "latency_p99_ms": float(np.percentile(recent, 99)) if recent else None,
+            "elapsed": report.time if take is not None else 0.0}
+
+
+def hud_state(report: FrameReport, loop: PerformanceLoop, take: TakeRecording | None = None,
+              figures: dict[str, Any] | None = None) -> HudState:
+    """The HUD's content for one frame of a running loop (REC while `take` records), with
+    `figures` (`hud_figures`) of this frame or an earlier one."""
+    from rig.mapping.targets import rest_value
+
     return HudState(
-        values=report.values, rests=rests, fps=fps, frame_ms=report.frame_ms,
-        latency_p50_ms=float(np.percentile(recent, 50)) if recent else None,
-        latency_p99_ms=float(np.percentile(recent, 99)) if recent else None,
+        values=report.values, rests={t: rest_value(t) for t in report.values},
         devices=[(s.name, s.connected, s.dropped) for s in loop.status.values()],
         recording=take is not None and take.recording, take_name=take.name if take is not None else "",
-        elapsed=report.time if take is not None else 0.0)
+        **(figures if figures is not None else hud_figures(report, loop, take)))
 
 
 class Hud(ShowListener):
     """The heads-up display of the latest frame: its state and the frame drawn with it,
-    each made at most once a frame, when an output first asks."""
+    each made at most once a frame, when an output first asks. Its meters, devices and REC
+    follow every frame; its figures (`hud_figures`) are taken afresh every
+    `FIGURES_EVERY_S` of the show, so they can be read, and so the HUD's texts are mostly
+    ones already drawn (hud.text_mask)."""
 
     def __init__(self, take: TakeRecording | None = None):
         self.take = take
         self._frame: tuple[FrameReport, np.ndarray | None, PerformanceLoop] | None = None
         self._state: HudState | None = None
         self._drawn: np.ndarray | None = None
+        self._figures: tuple[float, dict[str, Any]] | None = None     # (show time taken, figures)
 
     def frame_made(self, report: FrameReport, image: np.ndarray | None, loop: PerformanceLoop) -> None:
         self._frame, self._state, self._drawn = (report, image, loop), None, None
@@ -75,7 +88,9 @@ class Hud(ShowListener):
             if self._frame is None:
                 raise UserError("the HUD has no frame yet")
             report, _, loop = self._frame
-            self._state = hud_state(report, loop, self.take)
+            if self._figures is None or not 0.0 <= report.time - self._figures[0] < FIGURES_EVERY_S:
+                self._figures = (report.time, hud_figures(report, loop, self.take))
+            self._state = hud_state(report, loop, self.take, self._figures[1])
         return self._state
 
     def drawn(self) -> np.ndarray:
