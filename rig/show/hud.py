@@ -98,40 +98,51 @@ def draw_text(canvas: Image.Image, xy: tuple[int, int], text: str, fill: tuple[i
     canvas.paste(fill, (xy[0] + left, xy[1] + top), mask)
 
 
+@functools.lru_cache(maxsize=512)
+def text_length(text: str) -> int:
+    """A text's advance in the HUD's font, whole pixels (as `ImageDraw.textlength`, truncated)."""
+    return int(hud_font().getlength(text))
+
+
 def draw_hud(image: np.ndarray, state: HudState) -> np.ndarray:
-    """A copy of `image` (h, w, 3 uint8) with the HUD drawn over it."""
-    canvas = Image.fromarray(np.ascontiguousarray(image))
-    draw = ImageDraw.Draw(canvas, "RGBA")
-    font = hud_font()
-    width, height = canvas.size
+    """A copy of `image` (h, w, 3 uint8) with the HUD drawn over it. Only the bands the
+    HUD covers (the top, with REC under it; the meters at the bottom) go through Pillow."""
+    out = np.array(image, dtype=np.uint8, order="C")
+    height, width = out.shape[:2]
     line_h = 12
-    # top panel: timing and devices
+    # top panel: timing and devices; the recording state top right under it
     top = hud_lines(HudState(**{**state.__dict__, "recording": False}))
+    rec_y = line_h * len(top) + 8
+    band = Image.fromarray(out[:min(height, rec_y + 2 * line_h if state.recording else line_h * len(top) + 2 * line_h)])
+    draw = ImageDraw.Draw(band, "RGBA")
     draw.rectangle((0, 0, width, line_h * len(top) + 4), fill=PANEL + (150,))
-    draw_text(canvas, (4, 2), top[0], TEXT)
+    draw_text(band, (4, 2), top[0], TEXT)
     x = 4
     for name, up, dropped in state.devices:
         label = device_label(name, up, dropped)
-        draw_text(canvas, (x, 2 + line_h), label, OK if up else LOST)
-        x += int(draw.textlength(label, font=font)) + 10
-    # recording state, top right under the panel
+        draw_text(band, (x, 2 + line_h), label, OK if up else LOST)
+        x += text_length(label) + 10
     if state.recording:
         label = f"REC {state.take_name} {state.elapsed:.1f}s"
-        w = int(draw.textlength(label, font=font))
-        y = line_h * len(top) + 8
-        draw.ellipse((width - w - 22, y + 1, width - w - 12, y + 11), fill=REC)
-        draw_text(canvas, (width - w - 6, y), label, REC)
+        w = text_length(label)
+        draw.ellipse((width - w - 22, rec_y + 1, width - w - 12, rec_y + 11), fill=REC)
+        draw_text(band, (width - w - 6, rec_y), label, REC)
+    out[:band.height] = np.asarray(band)
     # meters, bottom left
     active = active_targets(state.values, state.rests)[:MAX_METERS]
-    bar_w = max(40, width // 4)
-    y = height - 4 - line_h * len(active)
     if active:
-        draw.rectangle((0, y - 2, bar_w + 70, height), fill=PANEL + (120,))
-    for target in active:
-        fraction = meter_fraction(target, float(state.values[target]))
-        draw_text(canvas, (4, y), target[:10], TEXT)
-        x0 = 66
-        draw.rectangle((x0, y + 2, x0 + bar_w, y + line_h - 2), outline=DIM)
-        draw.rectangle((x0, y + 2, x0 + int(round(bar_w * fraction)), y + line_h - 2), fill=METER)
-        y += line_h
-    return np.asarray(canvas)
+        bar_w = max(40, width // 4)
+        y = height - 4 - line_h * len(active)
+        y0 = max(0, y - 2)                      # the meters' band: what they draw, in its own rows
+        meters = Image.fromarray(out[y0:])
+        draw = ImageDraw.Draw(meters, "RGBA")
+        draw.rectangle((0, y - 2 - y0, bar_w + 70, height - y0), fill=PANEL + (120,))
+        for target in active:
+            fraction = meter_fraction(target, float(state.values[target]))
+            draw_text(meters, (4, y - y0), target[:10], TEXT)
+            x0 = 66
+            draw.rectangle((x0, y + 2 - y0, x0 + bar_w, y + line_h - 2 - y0), outline=DIM)
+            draw.rectangle((x0, y + 2 - y0, x0 + int(round(bar_w * fraction)), y + line_h - 2 - y0), fill=METER)
+            y += line_h
+        out[y0:] = np.asarray(meters)
+    return out
