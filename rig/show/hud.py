@@ -113,7 +113,7 @@ def draw_hud(image: np.ndarray, state: HudState) -> np.ndarray:
     # top panel: timing and devices; the recording state top right under it
     top = hud_lines(HudState(**{**state.__dict__, "recording": False}))
     rec_y = line_h * len(top) + 8
-    band = Image.fromarray(out[:min(height, rec_y + 2 * line_h if state.recording else line_h * len(top) + 2 * line_h)])
+    band = Image.fromarray(out[:min(height, rec_y + 2 * line_h)])     # the panel, and REC's row under it
     draw = ImageDraw.Draw(band, "RGBA")
     draw.rectangle((0, 0, width, line_h * len(top) + 4), fill=PANEL + (150,))
     draw_text(band, (4, 2), top[0], TEXT)
