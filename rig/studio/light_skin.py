@@ -73,17 +73,18 @@ def kept_vertices(head: Head, facets: np.ndarray) -> np.ndarray:
     order = np.argsort(key, kind="stable")
     key = key[order]
     first = np.r_[True, key[1:] != key[:-1]]
+    vertices = np.unique(facets)
     eye = eye_vertices(head)
     if eye.any():
-        distance, _ = cKDTree(pos[eye]).query(pos[np.unique(facets)])
-        kept[np.unique(facets)[distance < LID_REACH]] = True              # the lids' edges
+        distance, _ = cKDTree(pos[eye]).query(pos[vertices])
+        kept[vertices[distance < LID_REACH]] = True              # the lids' edges
     normal = np.cross(pos[facets[:, 1]] - pos[facets[:, 0]], pos[facets[:, 2]] - pos[facets[:, 0]])
     facing = np.tile(normal[:, 2] > 0, 3)[order]
     # a shared edge whose two facets face different ways: a silhouette from the front
     silhouette = ~first & (facing != np.r_[False, facing[:-1]])
     on = np.zeros(n, dtype=bool)
     on[edges[order][silhouette].ravel()] = True
-    kept |= on & _on_outline(pos, np.unique(facets))      # its outer outline, not the ears' or nostrils' insides
+    kept |= on & _on_outline(pos, vertices)      # its outer outline, not the ears' or nostrils' insides
     return kept
 
 
