@@ -12,8 +12,15 @@ slider's frames are (the live tier's look, one sample, at the viewport's quick s
 still face is refined after). The browser's compositing of the page onto the screen, which
 follows, is not in it. Beside it, the baseline: what the server spends on one such frame
 (engine + frame message) alone. The p50 of when each step was reached after the input: the
-reply (ok) and values heard, the frame arrived, the draw started and was issued; and what
-each moved frame drew (its size, pixels with samples, draw calls).
+frame arrived, the draw started and was issued; and what each moved frame drew (its size,
+pixels with samples, draw calls).
+
+Beside it too, the floor: the same number of moves in the same browser under the same
+load, with the page showing nothing but its viewport and the viewport cleared instead of
+drawn (FLOOR_CSS, FLOOR_DRAW). What is left is the browser's, the server's and the
+machine's: the message both ways, a cleared canvas read back, the window composited. No
+page that draws the face moves faster than its floor, so the ratio to it says how much of
+a move is the page's own.
 
 With `--trace`: where each move's time went (chromium_trace.summary), what the window's
 compositor drew per move (frames, render passes, quads, damage; the GPU process's time
@@ -123,16 +130,52 @@ PAGE_METRICS = ("RecalcStyleCount", "RecalcStyleDuration", "LayoutCount", "Layou
                 "TaskDuration")
 
 
+#: the floor's page: its viewport alone (the header, the panels and the mode row not shown)
+FLOOR_CSS = "body > header, #panels, #face > .row { display: none !important; }"
+#: the floor's viewport: cleared, not drawn (an own property over the class's method;
+#: deleting it draws the face again)
+FLOOR_DRAW = """(on) => {
+  const viewport = studio.viewport;
+  if (!on) { delete viewport.drawScene; return; }
+  viewport.drawScene = function () {
+    const gl = this.gl;
+    gl.viewport(0, 0, this.canvas.width, this.canvas.height);
+    gl.clearColor(0, 0, 0, 1);
+    gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
+  };
+}"""
+
+
+def floor_moves(page, moves: int) -> tuple[list[float], int]:
+    """The floor's latencies (ms) over `moves` moves, and the draw calls its frames made;
+    the page is as it was afterwards."""
+    style = page.add_style_tag(content=FLOOR_CSS)
+    page.evaluate(FLOOR_DRAW, True)
+    try:
+        page.evaluate("studio.measureSlider('AU12', 10)")           # warm up
+        latencies = page.evaluate(f"studio.measureSlider('AU12', {int(moves)})")
+        draw_calls = max(p["drawCalls"] for p in page.evaluate("studio.phases"))
+    finally:
+        page.evaluate(FLOOR_DRAW, False)
+        style.evaluate("element => element.remove()")
+    return latencies, draw_calls
+
+
 def page_metrics(cdp) -> dict[str, float]:
     return {m["name"]: float(m["value"]) for m in cdp.send("Performance.getMetrics")["metrics"]
             if m["name"] in PAGE_METRICS}
 
 
 def breakdown(phases: list[dict]) -> dict[str, float]:
-    """Where a move's time goes, p50 of each step's own share (ms): input to the server's
-    reply heard, to the frame arriving, decoding it (buffers uploaded), waiting for the
-    draw, issuing the draw calls, and the GPU finishing them."""
-    steps = {"reply": lambda p: p["values"], "frame": lambda p: p["frame"] - p["values"],
+    """Where a move's time goes, p50 of each step's own share (ms): input to the frame
+    arriving (the server's work, the wire both ways, and what the page's main thread did
+    before it could read it), decoding it (buffers uploaded), waiting for the draw,
+    issuing the draw calls, and the GPU finishing them.
+
+    The server's reply and values follow the frame they go with (server.py's
+    publication), so a move reads its own only after it has ended; those a move hears
+    are the previous move's, and are not a step of its own way."""
+    steps = {"frame": lambda p: p["frame"],
              "decode": lambda p: p["decoded"] - p["frame"], "wait_to_draw": lambda p: p["draw_start"] - p["decoded"],
              "draw_calls": lambda p: p["draw_issued"] - p["draw_start"],
              "gpu": lambda p: p["finished"] - p["draw_issued"]}
@@ -169,9 +212,13 @@ def run(args: argparse.Namespace) -> dict:
         raise UserError(f"--moves must be >= 1, got {args.moves}")
     with tempfile.TemporaryDirectory(prefix="faces-studio-bench-") as folder:
         studio = Studio(Workspace(folder))
-        studio.expressions.editor.set("AU12", 0.5)
+        calls = [0]
 
         def server_frame() -> bytes:
+            # a move's frame: AU12 another value each call, so the engine's held frame
+            # (nothing changed) is never what is timed
+            calls[0] += 1
+            studio.expressions.editor.set("AU12", 0.3 + 0.01 * (calls[0] % 40))
             frame, tint = studio.frame()
             return frame_message(frame.positions, frame.normals, 0, 0, tint)
 
@@ -207,6 +254,7 @@ def run(args: argparse.Namespace) -> dict:
                             watch.start(page)
                             page.evaluate(f"studio.measureSlider('AU12', {LAYER_MOVES})")
                             layers = watch.stop(page, LAYER_MOVES)
+                        floor, floor_draw_calls = floor_moves(page, args.moves)
                         fps = page.evaluate(f"studio.dragFps('AU12', {float(args.drag_seconds)})")
                     renderer = page.evaluate("studio.viewport.gl.getParameter(studio.viewport.gl.RENDERER)")
                 finally:
@@ -214,6 +262,7 @@ def run(args: argparse.Namespace) -> dict:
         finally:
             server.close()
     p50, p95 = _percentile(latencies, 0.5), _percentile(latencies, 0.95)
+    floor_p50, floor_p95 = _percentile(floor, 0.5), _percentile(floor, 0.95)
     diagnostic = ("" if tuple(args.window) == WINDOW and not args.chromium_flag else
                   f"; a diagnostic, not the benchmark: window {args.window[0]}x{args.window[1]}"
                   + (f", flags {' '.join(args.chromium_flag)}" if args.chromium_flag else ""))
@@ -230,7 +279,7 @@ def run(args: argparse.Namespace) -> dict:
         "latency_ms": {"p50": p50, "p95": p95, "max": max(latencies),
                        "p50_frame_arrived": arrive, "p50_drawing": p50 - arrive,
                        **{f"p50_{name}": _percentile([p[name] for p in phases], 0.5)
-                          for name in ("ok", "values", "values_done", "draw_start", "draw_issued")}},
+                          for name in ("draw_start", "draw_issued")}},
         "breakdown_p50_ms": parts,
         "gpu_share_of_p50": parts["gpu"] / p50 if p50 else float("nan"),
         "moved_frame": drawn,
@@ -245,8 +294,13 @@ def run(args: argparse.Namespace) -> dict:
         "p95_within_target": p95 <= TARGET_P95_MS if not diagnostic else None,
         "load": args.load,
         "drag_fps": fps,
-        "baseline": {"server_frame_ms": server_ms},
-        "ratio": {"p50_to_server_frame": p50 / server_ms if server_ms else float("nan")},
+        "baseline": {"server_frame_ms": server_ms,
+                     "floor": {"measured": (f"the same {len(floor)} moves with the page showing its viewport "
+                                            f"alone, cleared and not drawn ({floor_draw_calls} draw calls)"),
+                               "p50": floor_p50, "p95": floor_p95, "max": max(floor)}},
+        "ratio": {"p50_to_server_frame": p50 / server_ms if server_ms else float("nan"),
+                  "p50_to_floor": p50 / floor_p50 if floor_p50 else float("nan"),
+                  "p95_to_floor": p95 / floor_p95 if floor_p95 else float("nan")},
         "vertices": studio.head.vertex_count,
         "load_average_1min": load_average,      # the machine's other work shows here
         "webgl_renderer": renderer,

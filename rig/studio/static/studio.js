@@ -14,7 +14,7 @@ const LAWS = {
 
 const studio = {
   seq: 0, state: null, layout: null, errors: [], messages: [], sliders: {}, drags: new Set(),
-  playing: null, selected: null, panel: "actions", heard: {},
+  playing: null, selected: null, panel: "actions",
 };
 window.studio = studio;
 let readyResolve;
@@ -93,9 +93,7 @@ function connect() {
   };
   ws.onmessage = (event) => {
     if (event.data instanceof ArrayBuffer) return onBinary(event.data);
-    const at = performance.now();
     const msg = JSON.parse(event.data);
-    studio.heard[msg.type] = at;      // when each kind of message last came (the benchmark's figures)
     if (msg.type === "welcome") {
       // A new connection counts its messages afresh, as the server does for it.
       studio.seq = 0; studio.lastOk = null; viewport.lastSeq = 0; studio.state = null;
@@ -118,7 +116,6 @@ function connect() {
       }
       studio.lastOk = msg;
     }
-    studio.heard[`${msg.type}_done`] = performance.now();
   };
 }
 
@@ -690,8 +687,7 @@ studio.measureSlider = async (code, moves) => {
     const t1 = performance.now();
     out.push(t1 - t0);
     studio.arrivals.push(studio.frameArrived.at - t0);
-    studio.phases.push({ok: studio.heard.ok - t0, values: studio.heard.values - t0,
-                        values_done: studio.heard.values_done - t0, frame: studio.frameArrived.at - t0,
+    studio.phases.push({frame: studio.frameArrived.at - t0,
                         decoded: studio.frameArrived.decoded - t0,
                         draw_start: viewport.drawStartedAt - t0, draw_issued: viewport.drawIssuedAt - t0,
                         finished: t1 - t0, ...viewport.lastDraw});

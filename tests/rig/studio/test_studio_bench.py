@@ -26,7 +26,8 @@ def test_moves_under_load_report_their_breakdown_and_the_pages_own_counts():
     latency = figures["latency_ms"]
     assert 0 < latency["p50"] <= latency["p95"] <= latency["max"]
     parts = figures["breakdown_p50_ms"]
-    assert set(parts) == {"reply", "frame", "decode", "wait_to_draw", "draw_calls", "gpu"}
+    assert set(parts) == {"frame", "decode", "wait_to_draw", "draw_calls", "gpu"}
+    assert parts["frame"] == latency["p50_frame_arrived"]
     assert all(isinstance(v, float) for v in parts.values())
     assert parts["decode"] >= 0 and parts["gpu"] >= 0
     assert 0 <= figures["gpu_share_of_p50"] <= 1
@@ -43,6 +44,13 @@ def test_moves_under_load_report_their_breakdown_and_the_pages_own_counts():
     assert "trace_per_move_ms" not in figures      # only with --trace
     assert figures["window"] == [1280, 900] and "diagnostic" not in figures["measured"]
     assert isinstance(figures["p95_within_target"], bool)
+    # beside it, the floor: the same moves with nothing drawn but a cleared viewport
+    floor = figures["baseline"]["floor"]
+    assert "the same 4 moves" in floor["measured"] and "(0 draw calls)" in floor["measured"]
+    assert 0 < floor["p50"] <= floor["p95"] <= floor["max"]
+    assert figures["ratio"]["p95_to_floor"] == pytest.approx(latency["p95"] / floor["p95"])
+    # and the server's own frame is an engine frame that changed, not the held one
+    assert figures["baseline"]["server_frame_ms"] > 0.1
 
 
 def test_trace_says_where_a_moves_time_went():
