@@ -84,7 +84,7 @@ class VideoWriter:
     def close(self) -> Path:
         """Finish the file and move it into place; returns its path."""
         if self.frame_count == 0:
-            self._discard()
+            self.discard()
             raise UserError(f"{self.path}: no frames to write")
         if self._kind == ".gif":
             first, *rest = self._gif_frames
@@ -99,7 +99,9 @@ class VideoWriter:
         os.replace(self._tmp, self.path)
         return self.path
 
-    def _discard(self) -> None:
+    def discard(self) -> None:
+        """Stop the encoder and drop the partial file: nothing is moved into place (as an
+        exception inside the `with` block does)."""
         if self._mp4 is not None:
             try:
                 self._mp4.close()
@@ -117,7 +119,7 @@ class VideoWriter:
         if exc_type is None:
             self.close()
         else:
-            self._discard()
+            self.discard()
 
 
 def write_video(path: str | os.PathLike, images: Iterable[np.ndarray], fps: float) -> Path:

@@ -167,12 +167,12 @@ class VideoOutput(ShowListener):
             self._thread.join()
             self._thread = None
         if self._failure is not None:
-            self.writer._discard()
+            self.writer.discard()
             raise self._failure
         if self.writer.frame_count:
             self.writer.close()
         else:
-            self.writer._discard()
+            self.writer.discard()
 
 
 class StatusLine(ShowListener):
