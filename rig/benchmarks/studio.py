@@ -34,6 +34,7 @@ figures are then not the benchmark's own (1280x900, the flags above), and say so
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import shutil
 import tempfile
@@ -212,13 +213,12 @@ def run(args: argparse.Namespace) -> dict:
         raise UserError(f"--moves must be >= 1, got {args.moves}")
     with tempfile.TemporaryDirectory(prefix="faces-studio-bench-") as folder:
         studio = Studio(Workspace(folder))
-        calls = [0]
+        calls = itertools.count(1)
 
         def server_frame() -> bytes:
             # a move's frame: AU12 another value each call, so the engine's held frame
             # (nothing changed) is never what is timed
-            calls[0] += 1
-            studio.expressions.editor.set("AU12", 0.3 + 0.01 * (calls[0] % 40))
+            studio.expressions.editor.set("AU12", 0.3 + 0.01 * (next(calls) % 40))
             frame, tint = studio.frame()
             return frame_message(frame.positions, frame.normals, 0, 0, tint)
 
