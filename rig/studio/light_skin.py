@@ -54,8 +54,12 @@ def _edges(facets: np.ndarray) -> np.ndarray:
 def _borders(head: Head, facets: np.ndarray) -> np.ndarray:
     """(N,) bool: the vertices on the open borders of `facets` (an edge of one facet only)
     and on the borders between the head's materials."""
-    kept = np.zeros(head.vertex_count, dtype=bool)
-    edges, counts = np.unique(_edges(facets), axis=0, return_counts=True)
+    n = head.vertex_count
+    kept = np.zeros(n, dtype=bool)
+    edges = _edges(facets)
+    # each edge once, by one number (np.unique's axis=0 sorts rows several times slower)
+    keys, counts = np.unique(edges[:, 0] * n + edges[:, 1], return_counts=True)
+    edges = np.stack([keys // n, keys % n], axis=1)
     kept[edges[counts == 1].ravel()] = True                                  # open borders
     if head.vertex_material is not None:
         material = np.asarray(head.vertex_material)
