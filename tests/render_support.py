@@ -1,7 +1,8 @@
 """A small synthetic head for rendering tests: a skin sphere with two eyeballs (sclera,
 iris, pupil), eyebrow strips and lips, with the landmarks the renderer looks for. It keeps
 the renderer's tests independent of the real head builder. The tests take it, a GL context
-and NodAnimation through the fixtures in conftest.py."""
+and NodAnimation through the fixtures in conftest.py; `read_mp4` decodes a written video
+back into its frames."""
 from __future__ import annotations
 
 import numpy as np
@@ -98,3 +99,12 @@ class NodAnimation:
         u = (t - self.first_frame) / max(1, self.last_frame - self.first_frame)
         positions = self.head.positions * (1.0 + 0.1 * u) + np.array([0.0, 0.05 * u, 0.0], dtype=np.float32)
         return positions.astype(np.float32), {"blush": u, "pallor": 0.0}
+
+
+def read_mp4(path) -> np.ndarray:
+    """(frames, h, w, 3) uint8: every frame of an mp4, decoded through imageio-ffmpeg."""
+    import imageio_ffmpeg
+
+    frames = imageio_ffmpeg.read_frames(str(path))
+    w, h = next(frames)["size"]
+    return np.stack([np.frombuffer(data, dtype=np.uint8).reshape(h, w, 3) for data in frames])

@@ -10,6 +10,7 @@ from faces_core.render.frames import render_frames
 from faces_core.render.images import write_png
 from faces_core.render.video import VideoWriter, write_video
 from faces_base.errors import UserError
+from render_support import read_mp4
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +23,7 @@ def frames(sphere_head, nod_animation, gl_context):
 def test_mp4_has_every_frame(tmp_path, frames):
     path = write_video(tmp_path / "take.mp4", frames, fps=25)
     assert path.is_file()
-    back = _read_ffmpeg(path)
+    back = read_mp4(path)
     assert back.shape == (5, 64, 64, 3)
     # lossy, but close to what was rendered
     assert np.abs(back.astype(int) - np.stack(frames).astype(int)).mean() < 12
@@ -39,7 +40,7 @@ def test_gif_has_every_frame_and_its_timing(tmp_path, frames):
 def test_odd_sizes_are_padded_for_mp4(tmp_path):
     images = [np.full((33, 31, 3), v, dtype=np.uint8) for v in (0, 120, 240)]
     path = write_video(tmp_path / "odd.mp4", images, fps=5)
-    assert _read_ffmpeg(path).shape[:3] == (3, 34, 32)
+    assert read_mp4(path).shape[:3] == (3, 34, 32)
 
 
 def test_failed_render_leaves_no_file(tmp_path, frames):
@@ -62,16 +63,6 @@ def test_png_written_atomically(tmp_path, frames):
     path = write_png(tmp_path / "deep" / "frame_0000.png", frames[0])
     assert np.array_equal(iio.imread(path), frames[0])
     assert [p.name for p in path.parent.iterdir()] == ["frame_0000.png"]
-
-
-def _read_ffmpeg(path):
-    """Decode every frame of an mp4 through imageio-ffmpeg."""
-    import imageio_ffmpeg
-
-    frames = imageio_ffmpeg.read_frames(str(path))
-    meta = next(frames)
-    w, h = meta["size"]
-    return np.stack([np.frombuffer(data, dtype=np.uint8).reshape(h, w, 3) for data in frames])
 
 
 def test_png_sequence_writer_writes_every_frame_in_order(tmp_path, frames):

@@ -12,15 +12,7 @@ from faces_base.errors import UserError
 from faces_core.render.video import VideoWriter
 from rig.show.loop import FrameReport
 from rig.show.output import LIVE_PRESET, VideoOutput
-
-
-def read_mp4(path):
-    """Every frame of an mp4, decoded through imageio-ffmpeg."""
-    import imageio_ffmpeg
-
-    frames = imageio_ffmpeg.read_frames(str(path))
-    w, h = next(frames)["size"]
-    return np.stack([np.frombuffer(data, dtype=np.uint8).reshape(h, w, 3) for data in frames])
+from render_support import read_mp4
 
 
 def report(frame: int) -> FrameReport:
