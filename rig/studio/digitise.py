@@ -24,8 +24,6 @@ rigged head (realistic by default) onto the merged points, as `faces head fit` d
 """
 from __future__ import annotations
 
-import threading
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import PurePosixPath
@@ -50,7 +48,6 @@ BAD_DISAGREEMENT = 0.05
 #: the disagreements marked on the photographs
 WORST_SHOWN = 3
 DEVICE = "page"
-MAX_PENDING = 10_000
 
 Point = tuple[float, float]
 
@@ -126,8 +123,6 @@ class Digitising:
         self.current = "front"
         self.tablet = None
         self.tablet_url: str | None = None
-        self._pending: deque[ControlEvent] = deque(maxlen=MAX_PENDING)
-        self._lock = threading.Lock()
         self._tablet_at: list[float | None] = [None, None]      # the puck's last place, tablet counts
         self.merged: dict[str, Any] | None = None
         self.fitted: str | None = None
@@ -304,11 +299,12 @@ class Digitising:
         url = self._checked_url(url)
         self.close_tablet()
         device = open_device(url)
-        device.add_listener(self._heard)
         self.tablet, self.tablet_url = device, url
         self._tablet_at = [None, None]
         for work in self.views.values():
             work.tablet = TabletMap()
+        device.add_listener(self._heard)
+        self.notify("digitise")        # what it sent before it was listened to waits in its queue
 
     def close_tablet(self) -> None:
         if self.tablet is not None:
@@ -324,16 +320,15 @@ class Digitising:
         return studio_device_url(self.workspace, url)
 
     def _heard(self, event: ControlEvent) -> None:
-        """From the tablet's thread: kept until the studio takes it (`take_tablet_events`)."""
-        with self._lock:
-            self._pending.append(event)
+        """From the tablet's thread: the studio is told there are events to take
+        (`take_tablet_events`)."""
         self.notify("digitise")
 
     def take_tablet_events(self) -> Changes:
-        """The tablet's events since the last call, as clicks on the current view."""
-        with self._lock:
-            events = list(self._pending)
-            self._pending.clear()
+        """The tablet's events since the last call, as clicks on the current view: from the
+        device's own queue, which holds them all since it opened (those it sent before
+        the listener was added too: the puck's first place, say, on a loaded machine)."""
+        events = self.tablet.poll() if self.tablet is not None else []
         work = self.views[self.current]
         for event in events:
             try:

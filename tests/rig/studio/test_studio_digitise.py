@@ -129,11 +129,24 @@ def test_merge_refusals_keep_every_point(studio, tmp_path, case, message):
     assert {v: (tmp_path / f"{v}.view").read_text() for v in before} == before
 
 
-def test_a_tablet_opened_from_the_tab_drives_the_same_cursor(studio, tmp_path):
+@pytest.mark.parametrize("listened_after_s", [0.0, 0.3])
+def test_a_tablet_opened_from_the_tab_drives_the_same_cursor(studio, tmp_path, monkeypatch, listened_after_s):
     """The shipped front scenario played through the simulated puck: once its first two
     presses are on the frame the page set, its points land where the CLI's capture puts them
-    on the face."""
+    on the face. Also when the studio begins listening only after the puck's first place
+    and press have come (a loaded machine: they wait in the device's queue)."""
+    import devices
+
     from rig.cli import main
+
+    opened = devices.open_device
+
+    def open_late(url, **options):
+        device = opened(url, **options)
+        time.sleep(listened_after_s)
+        return device
+
+    monkeypatch.setattr(devices, "open_device", open_late)
 
     scenario = "sim/scenarios/digitise_front.scn"
     assert main(["digitise", "capture", f"sim+summa://?scenario={ROOT / scenario}", "--view", "front",
