@@ -118,7 +118,9 @@ def test_the_studio_acts_or_refuses_in_one_line(fuzzed_studio):
     actions = tuple(a for a in MESSAGES if a not in THREADED)
     acted = [0]
 
-    @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    # enough examples that, whatever the seed, more than 15 reach the studio: at 150, 11 to
+    # 45 did over ten seeds, at 400, 61 to 84
+    @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
     @given(messages(actions))
     def act(msg):
         try:
