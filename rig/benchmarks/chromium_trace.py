@@ -109,9 +109,9 @@ def _self_times(spans: list[tuple]) -> tuple[collections.Counter, float]:
 def summary(events: list[dict], moves: int) -> dict:
     """Per move (ms): the page's main thread by step (the rest is script and the
     message handling), the page's compositor thread and raster workers, the GPU process's
-    main thread (WebGL commands, the window's composite and swap, raster) and its viz
-    compositor thread; how many frames the window composited per move, and what they drew
-    (`compositing`)."""
+    main thread (WebGL commands, the window's composite and swap under GPU compositing,
+    raster) and its viz compositor thread; how many frames the window composited per move
+    (viz's frames drawn, under either compositing), and what they drew (`compositing`)."""
     spans, names = _spans(events)
     per_move = 1.0 / (1000.0 * moves)
     out: dict = {"page_main": {}, "page_compositor": 0.0, "page_raster_workers": 0.0, "gpu_main": {},
@@ -141,11 +141,10 @@ def summary(events: list[dict], moves: int) -> dict:
             steps = {step: sum(total[e] for e in events_) * per_move for step, events_ in GPU_STEPS.items()}
             steps["busy"] = busy * per_move
             out["gpu_main"] = steps
-            out["composited_frames_per_move"] = sum(
-                1 for s in thread_spans if s[2] == "SkiaOutputSurfaceImplOnGpu::SwapBuffers") / moves
         elif name == "VizCompositorThread":
             out["viz_compositor"] += busy * per_move
     out["compositing"] = compositing(events, moves)
+    out["composited_frames_per_move"] = out["compositing"]["frames_per_move"]
     return out
 
 
@@ -158,23 +157,26 @@ def _area(rect: str) -> int:
 def compositing(events: list[dict], moves: int) -> dict:
     """What the window's compositor (viz) drew: frames per move, render passes and quads
     per frame (its `DirectRenderer` events), the p50 and largest damage (pixels changed)
-    of a frame, and the ms per move viz spent recording them (its thread) and the GPU
-    process's main thread spent drawing and swapping them (waiting for SwiftShader). A
-    frame is drawn whole whatever its damage where the window cannot swap part of itself
-    (headless SwiftShader reads the whole window back each frame)."""
+    of a frame, and the ms per move viz spent drawing them (its thread: recording them
+    under GPU compositing, drawing them under software compositing), the GPU process's
+    main thread spent drawing and swapping them under GPU compositing (waiting for
+    SwiftShader), and both (`window_ms`). Under GPU compositing in headless SwiftShader a
+    frame is drawn whole whatever its damage (the window is read back whole each frame);
+    the software compositor draws the damage alone."""
     frames = [e for e in events if e.get("name") == "DirectRenderer::DrawFrame" and e.get("ph") == "X"]
     passes = [e for e in events if e.get("name") == "DirectRenderer::DrawRenderPass" and e.get("ph") == "X"]
     damage = sorted(_area(e.get("args", {}).get("root_damage_rect", "")) for e in events
                     if e.get("name") == "DirectRenderer::DrawFrame ProcessForOverlays")
     swaps = [e for e in events if e.get("name") == "SkiaOutputSurfaceImplOnGpu::SwapBuffers" and e.get("ph") == "X"]
     count = len(frames)
+    viz_ms = sum(e["dur"] for e in frames) / 1000.0 / moves
+    gpu_ms = sum(e["dur"] for e in swaps) / 1000.0 / moves
     return {"frames_per_move": count / moves,
             "render_passes_per_frame": len(passes) / count if count else 0.0,
             "quads_per_frame": sum(e.get("args", {}).get("NumberOfQuads", 0) for e in passes) / count if count else 0.0,
             "damage_px_p50": damage[len(damage) // 2] if damage else 0,
             "damage_px_max": damage[-1] if damage else 0,
-            "viz_draw_ms": sum(e["dur"] for e in frames) / 1000.0 / moves,
-            "gpu_draw_and_swap_ms": sum(e["dur"] for e in swaps) / 1000.0 / moves}
+            "viz_draw_ms": viz_ms, "gpu_draw_and_swap_ms": gpu_ms, "window_ms": viz_ms + gpu_ms}
 
 
 def _node_name(cdp, backend_node_id: int | None) -> str:

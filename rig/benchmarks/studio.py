@@ -27,6 +27,17 @@ compositor drew per move (frames, render passes, quads, damage; the GPU process'
 drawing and swapping them) and the page's composited layers (each element that has one, its
 size, why, how often it was repainted per move, over 10 more moves).
 
+The browser runs as Chromium sets itself up on the machine (`--compositing auto`): with a
+GPU, WebGL and the window's compositing on it; without one, as here, WebGL in SwiftShader
+(`--enable-unsafe-swiftshader`, which Chromium needs for it since version 139) and the
+window composited in software, drawing only what changed. `--compositing swiftshader`
+forces the window's compositing into SwiftShader too (`--use-angle=swiftshader`, as the
+studio's browser tests run): headless, that draws the whole window and reads it back for
+every frame, a cost no user's browser has (the earlier figures in the benchmarks' docs were
+measured so).
+What the browser chose is printed (`browser`: chrome://gpu's compositing and WebGL lines,
+and the WebGL renderer).
+
 `--window WxH` and `--chromium-flag FLAG` change the browser's window and flags, to bound
 what the page's compositing costs (a smaller window, `--disable-gpu-compositing`): the
 figures are then not the benchmark's own (1280x900, the flags above), and say so.
@@ -43,9 +54,27 @@ from pathlib import Path
 
 from faces_base.errors import UserError
 
-CHROMIUM_ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                 "--no-first-run"]
+CHROMIUM_ARGS = ["--no-sandbox", "--enable-unsafe-swiftshader", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--no-first-run"]
+#: `--compositing`: the flags each adds (auto: Chromium's own choice for the machine)
+COMPOSITING = {"auto": [], "swiftshader": ["--use-angle=swiftshader"]}
+#: chrome://gpu's feature lines ({"Compositing": "Software only. ...", ...}), or null before they show
+GPU_FEATURES = """() => {
+  const view = document.querySelector("info-view");
+  if (!view || !view.shadowRoot) return null;
+  const out = {};
+  for (const item of view.shadowRoot.querySelectorAll("li")) {
+    const spans = item.querySelectorAll("span");
+    if (spans.length >= 2) out[spans[spans.length - 2].textContent.trim().replace(/:$/, "")] =
+      spans[spans.length - 1].textContent.trim();
+  }
+  return out.Compositing ? out : null;
+}"""
+#: the WebGL renderer behind the viewport (the unmasked one where the browser tells it)
+WEBGL_RENDERER = """() => {
+  const gl = studio.viewport.gl, info = gl.getExtension("WEBGL_debug_renderer_info");
+  return info ? gl.getParameter(info.UNMASKED_RENDERER_WEBGL) : gl.getParameter(gl.RENDERER);
+}"""
 TARGET_P95_MS = 50.0
 WINDOW = (1280, 900)
 
@@ -76,6 +105,7 @@ def chromium_and_playwright(needs: str) -> tuple[str, Callable]:
 def register(parser: argparse.ArgumentParser) -> None:
     parser.epilog = ('examples:\n  faces bench studio\n  faces bench studio --moves 50 --json\n'
                      '  faces bench studio --load 2 --trace --json\n'
+                     '  faces bench studio --load 1 --compositing swiftshader\n'
                      '  faces bench studio --window 640x560 --chromium-flag=--disable-gpu-compositing')
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.add_argument("--moves", type=int, default=200, help="slider moves timed (default 200)")
@@ -85,6 +115,10 @@ def register(parser: argparse.ArgumentParser) -> None:
                         help="keep N more cores busy (N processes spinning) while the moves are timed")
     parser.add_argument("--trace", action="store_true",
                         help="trace the timed moves (Chrome's DevTools trace) and say where each move's time went")
+    parser.add_argument("--compositing", choices=sorted(COMPOSITING), default="auto",
+                        help="auto (default): the browser set up as Chromium chooses for this machine (without a "
+                             "GPU: WebGL in SwiftShader, the window composited in software); swiftshader: the "
+                             "window composited in SwiftShader too (--use-angle=swiftshader)")
     parser.add_argument("--window", type=window_size, default=WINDOW, metavar="WxH",
                         help="the browser's window (default 1280x900; another size is a diagnostic, not the benchmark)")
     parser.add_argument("--chromium-flag", action="append", default=[], metavar="FLAG",
@@ -162,6 +196,21 @@ def floor_moves(page, moves: int) -> tuple[list[float], int]:
     return latencies, draw_calls
 
 
+def gpu_features(context, timeout_ms: float = 15_000) -> dict[str, str]:
+    """What the browser says it uses (chrome://gpu's feature lines, by name), read in a page
+    of its own; empty if the page does not show them in time."""
+    from playwright.sync_api import Error as PlaywrightError
+
+    page = context.new_page()
+    try:
+        page.goto("chrome://gpu")
+        return page.wait_for_function(GPU_FEATURES, timeout=timeout_ms).json_value()
+    except PlaywrightError:
+        return {}
+    finally:
+        page.close()
+
+
 def page_metrics(cdp) -> dict[str, float]:
     return {m["name"]: float(m["value"]) for m in cdp.send("Performance.getMetrics")["metrics"]
             if m["name"] in PAGE_METRICS}
@@ -229,7 +278,7 @@ def run(args: argparse.Namespace) -> dict:
             with sync_playwright() as playwright:
                 context = playwright.chromium.launch_persistent_context(
                     str(Path(folder) / "chromium"), executable_path=chromium, headless=True,
-                    args=CHROMIUM_ARGS + list(args.chromium_flag),
+                    args=CHROMIUM_ARGS + COMPOSITING[args.compositing] + list(args.chromium_flag),
                     viewport={"width": args.window[0], "height": args.window[1]})
                 try:
                     page = context.new_page()
@@ -256,7 +305,8 @@ def run(args: argparse.Namespace) -> dict:
                             layers = watch.stop(page, LAYER_MOVES)
                         floor, floor_draw_calls = floor_moves(page, args.moves)
                         fps = page.evaluate(f"studio.dragFps('AU12', {float(args.drag_seconds)})")
-                    renderer = page.evaluate("studio.viewport.gl.getParameter(studio.viewport.gl.RENDERER)")
+                    renderer = page.evaluate(WEBGL_RENDERER)
+                    features = gpu_features(context)
                 finally:
                     context.close()
         finally:
@@ -273,7 +323,8 @@ def run(args: argparse.Namespace) -> dict:
         "measured": (f"slider input -> the moved face drawn into the viewport's canvas "
                      f"({drawn['width']}x{drawn['height']} px, {drawn['draw_calls']} draw calls"
                      f"{', refined' if drawn['refined'] else ''}) and finished by the GPU (a pixel read back), "
-                     f"compositing onto the screen not included; {len(latencies)} moves with {args.load} "
+                     f"compositing onto the screen not included (chrome://gpu: compositing "
+                     f"\"{features.get('Compositing') or 'unknown'}\"); {len(latencies)} moves with {args.load} "
                      f"spinning processes, 1-minute load average {load_average:.1f}{diagnostic}"),
         "moves": len(latencies),
         "latency_ms": {"p50": p50, "p95": p95, "max": max(latencies),
@@ -304,6 +355,8 @@ def run(args: argparse.Namespace) -> dict:
         "vertices": studio.head.vertex_count,
         "load_average_1min": load_average,      # the machine's other work shows here
         "webgl_renderer": renderer,
+        "browser": {"compositing_flag": args.compositing, "compositing": features.get("Compositing"),
+                    "webgl": features.get("WebGL")},
     }
 
 

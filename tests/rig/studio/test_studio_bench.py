@@ -44,6 +44,13 @@ def test_moves_under_load_report_their_breakdown_and_the_pages_own_counts():
     assert "trace_per_move_ms" not in figures      # only with --trace
     assert figures["window"] == [1280, 900] and "diagnostic" not in figures["measured"]
     assert isinstance(figures["p95_within_target"], bool)
+    # the browser as Chromium sets itself up here: without a GPU, WebGL in SwiftShader and
+    # the window composited in software (not forced into SwiftShader), and it says so
+    browser = figures["browser"]
+    assert browser["compositing_flag"] == "auto" and browser["compositing"] and browser["webgl"]
+    if "SwiftShader" in figures["webgl_renderer"]:
+        assert browser["compositing"].startswith("Software only")
+        assert '(chrome://gpu: compositing "Software only' in figures["measured"]
     # beside it, the floor: the same moves with nothing drawn but a cleared viewport
     floor = figures["baseline"]["floor"]
     assert "the same 4 moves" in floor["measured"] and "(0 draw calls)" in floor["measured"]
@@ -56,9 +63,11 @@ def test_moves_under_load_report_their_breakdown_and_the_pages_own_counts():
 def test_trace_says_where_a_moves_time_went():
     parser = argparse.ArgumentParser()
     studio.register(parser)
-    args = parser.parse_args(["--moves", "3", "--drag-seconds", "0.2", "--trace"])
+    # with the window composited in SwiftShader, whose drawing and swap the GPU process does
+    args = parser.parse_args(["--moves", "3", "--drag-seconds", "0.2", "--trace", "--compositing", "swiftshader"])
     with concurrent.futures.ThreadPoolExecutor(1) as pool:
         figures = pool.submit(studio.run, args).result()
+    assert figures["browser"]["compositing"].startswith("Hardware accelerated")
     trace = figures["trace_per_move_ms"]
     main = trace["page_main"]
     assert {"gpu_wait", "style", "layout", "paint", "commit", "script_and_messages", "busy"} == set(main)
@@ -69,6 +78,7 @@ def test_trace_says_where_a_moves_time_went():
     assert drawn["frames_per_move"] >= 1 and drawn["quads_per_frame"] >= 3     # at least page, canvas, panels
     assert drawn["render_passes_per_frame"] == 1       # nothing on the page needs a pass of its own
     assert 0 < drawn["damage_px_p50"] <= drawn["damage_px_max"] <= 1280 * 900
+    assert 0 < drawn["gpu_draw_and_swap_ms"] <= drawn["window_ms"]
     layers = {layer["element"]: layer for layer in figures["composited_layers"]}
     assert "Canvas" in layers["canvas#viewport"]["reasons"]
     assert layers["section#panels"]["repaints_per_move"] > 0     # the slider's row, in the panel
@@ -113,7 +123,7 @@ def test_trace_summary_counts_each_steps_own_time_per_move():
               span(page, 11, "RunTask", 0, 3_000),
               span(gpu, 20, "RunTask", 0, 9_000), span(gpu, 20, "WebGL", 0, 4_000),
               span(gpu, 20, "SkiaOutputSurfaceImplOnGpu::SwapBuffers", 4_000, 5_000),
-              span(gpu, 21, "RunTask", 0, 1_000)]
+              span(gpu, 21, "RunTask", 0, 1_000), span(gpu, 21, "DirectRenderer::DrawFrame", 0, 500)]
     got = chromium_trace.summary(events, moves=2)
     main = got["page_main"]
     assert main["busy"] == 10.0                      # 20 ms over two moves
@@ -142,8 +152,12 @@ def test_compositing_counts_the_windows_frames_passes_quads_and_damage():
     assert got["frames_per_move"] == 1.0 and got["render_passes_per_frame"] == 1.5
     assert got["quads_per_frame"] == 8.0
     assert got["damage_px_max"] == 512 * 512 and got["damage_px_p50"] in (512 * 512, 382 * 18)
-    assert got["viz_draw_ms"] == 0.5 and got["gpu_draw_and_swap_ms"] == 10.0
+    assert got["viz_draw_ms"] == 0.5 and got["gpu_draw_and_swap_ms"] == 10.0 and got["window_ms"] == 10.5
     assert chromium_trace.compositing([], moves=1)["quads_per_frame"] == 0.0
+    # the software compositor: viz draws the frame itself, the GPU process swaps nothing
+    software = chromium_trace.compositing(events[:3], moves=1)
+    assert software["frames_per_move"] == 1.0 and software["gpu_draw_and_swap_ms"] == 0.0
+    assert software["window_ms"] == software["viz_draw_ms"] == 0.4
 
 
 def test_window_is_width_by_height_and_another_one_says_it_is_a_diagnostic():
@@ -152,6 +166,9 @@ def test_window_is_width_by_height_and_another_one_says_it_is_a_diagnostic():
     args = parser.parse_args(["--window", "640x560", "--chromium-flag=--disable-gpu-compositing"])
     assert args.window == (640, 560) and args.chromium_flag == ["--disable-gpu-compositing"]
     assert parser.parse_args([]).window == studio.WINDOW == (1280, 900)
+    assert parser.parse_args([]).compositing == "auto"
+    assert studio.COMPOSITING["swiftshader"] == ["--use-angle=swiftshader"]
+    assert not any(flag.startswith("--use-angle") for flag in studio.CHROMIUM_ARGS + studio.COMPOSITING["auto"])
     for bad in ("640", "64x56", "wide"):
         with pytest.raises(argparse.ArgumentTypeError, match="WIDTHxHEIGHT"):
             studio.window_size(bad)
