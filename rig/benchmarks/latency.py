@@ -93,6 +93,7 @@ def measure(kind: str, seconds: float, fps: float, size: tuple[int, int], workdi
             "waiting_start_p99_ms": result.summary["waiting_start"]["p99_ms"],
             "frames": result.stats.frames, "missed_frames": result.stats.missed_frames,
             "events": result.summary["events"].get(kind, 0),
+            "reports_per_second": result.summary["events"].get(kind, 0) / seconds,
             "render_p50_ms": result.summary["render"]["p50_ms"], "engine_p50_ms": result.summary["engine"]["p50_ms"]}
 
 
@@ -124,10 +125,13 @@ def run(args: argparse.Namespace) -> dict:
         work = [r["engine_render_p99_ms"] for r in runs if r["engine_render_p99_ms"] is not None]
         target = 1000.0 / args.fps if mode == "fixed" else (max(work) + LOW_MARGIN_MS if work else None)
         worst = max(beyond) if beyond else None
+        missed = sorted(kind for kind, d in devices.items() if d[mode]["p99_beyond_wire_ms"] is not None
+                        and target is not None and d[mode]["p99_beyond_wire_ms"] > target)
         summary[mode] = {"frames": sum(r["frames"] for r in runs),
                          "missed_frames": sum(r["missed_frames"] for r in runs),
                          "worst_p99_beyond_wire_ms": worst, "target_p99_beyond_wire_ms": target,
-                         "met": worst is not None and target is not None and worst <= target}
+                         "met": worst is not None and target is not None and worst <= target,
+                         "missed_by": missed}
     return {"devices": devices, "modes": summary, "fps": args.fps, "size": f"{size[0]}x{size[1]}",
             "frames": sum(s["frames"] for s in summary.values()),
             "missed_frames": sum(s["missed_frames"] for s in summary.values()),

@@ -36,6 +36,12 @@ def test_latency_figures_per_device_kind_and_frame_clock():
     for mode, summary in figures["modes"].items():
         assert summary["frames"] == sum(d[mode]["frames"] for d in figures["devices"].values()) > 0
         assert summary["target_p99_beyond_wire_ms"] > 0 and isinstance(summary["met"], bool)
+        # which devices missed the target
+        assert summary["met"] == (summary["missed_by"] == [])
+        assert summary["missed_by"] == sorted(k for k, d in figures["devices"].items()
+                                              if d[mode]["p99_beyond_wire_ms"] > summary["target_p99_beyond_wire_ms"])
+        for device in figures["devices"].values():
+            assert device[mode]["reports_per_second"] == pytest.approx(device[mode]["events"] / 0.6)
     assert figures["modes"]["fixed"]["target_p99_beyond_wire_ms"] == pytest.approx(1000.0 / 60.0)
     assert figures["missed_frames"] >= 0
 
