@@ -80,13 +80,16 @@ def studio_server(tmp_path_factory):
     server.close()
 
 
-CHROMIUM_ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+CHROMIUM_ARGS = ["--no-sandbox", "--enable-unsafe-swiftshader",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
                  "--no-first-run"]
 
 
 def launch_chromium(playwright, user_data: Path):
-    """Debian's chromium, headless, WebGL2 through SwiftShader, a fresh profile; never a download."""
+    """Debian's chromium, headless, a fresh profile; never a download. Set up as Chromium
+    chooses for the machine: without a GPU, WebGL2 in SwiftShader and the window composited
+    in software (forcing it into SwiftShader too, --use-angle=swiftshader, redraws and reads
+    back the whole window every frame: the browser tests took a quarter longer)."""
     import shutil
 
     return playwright.chromium.launch_persistent_context(

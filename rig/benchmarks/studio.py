@@ -30,13 +30,12 @@ size, why, how often it was repainted per move, over 10 more moves).
 The browser runs as Chromium sets itself up on the machine (`--compositing auto`): with a
 GPU, WebGL and the window's compositing on it; without one, as here, WebGL in SwiftShader
 (`--enable-unsafe-swiftshader`, which Chromium needs for it since version 139) and the
-window composited in software, drawing only what changed. `--compositing swiftshader`
-forces the window's compositing into SwiftShader too (`--use-angle=swiftshader`, as the
-studio's browser tests run): headless, that draws the whole window and reads it back for
+window composited in software, drawing only what changed (the studio's browser tests run
+the same). `--compositing swiftshader` forces the window's compositing into SwiftShader too
+(`--use-angle=swiftshader`): headless, that draws the whole window and reads it back for
 every frame, a cost no user's browser has (the earlier figures in the benchmarks' docs were
-measured so).
-What the browser chose is printed (`browser`: chrome://gpu's compositing and WebGL lines,
-and the WebGL renderer).
+measured so). What the browser chose is printed (`browser`: chrome://gpu's compositing and
+WebGL lines, and the WebGL renderer).
 
 `--window WxH` and `--chromium-flag FLAG` change the browser's window and flags, to bound
 what the page's compositing costs (a smaller window, `--disable-gpu-compositing`): the
