@@ -30,8 +30,12 @@ const digitise = studio.digitise = new Digitise(studio, $("#digitise"), $("#face
 // A change is drawn at once when nothing was drawn since the last animation frame began
 // (waiting for the next one would only add latency); more changes within that frame are
 // drawn together at the next, so the page never draws faster than the screen shows.
+// The face is moving while changes come within REFINE_AFTER_MS of each other, or of the
+// animation frame after a draw: a page held up by its draws (software GL, where showing a
+// frame waits for its draw) reads the changes that came meanwhile only then, and must not
+// take the wait for a pause (each would then be drawn refined, which holds it up longer).
 const REFINE_AFTER_MS = 120;
-let drawPending = false, drewThisFrame = false, refineTimer = null, lastChange = 0;
+let drawPending = false, drewThisFrame = false, refineTimer = null, lastChange = 0, freeAgain = 0;
 const backdrop = studio.backdrop = new Backdrop(studio, viewport, (msg) => send(msg), token);
 backdrop.onRedraw = () => requestDraw();
 function drawFace(refined) {
@@ -39,20 +43,23 @@ function drawFace(refined) {
   backdrop.follow();
   if (!drewThisFrame) {
     drewThisFrame = true;
-    requestAnimationFrame(() => { drewThisFrame = false; });
+    requestAnimationFrame(() => { drewThisFrame = false; freeAgain = performance.now(); });
   }
 }
-function scheduleRefine() {
+function scheduleRefine(delay = REFINE_AFTER_MS) {
   clearTimeout(refineTimer);
   refineTimer = setTimeout(() => requestAnimationFrame(() => {
-    if (studio.drags.size === 0 && !viewport.refined) drawFace(true);
-  }), REFINE_AFTER_MS);
+    if (studio.drags.size > 0 || viewport.refined) return;
+    const quiet = performance.now() - Math.max(lastChange, freeAgain);
+    if (quiet >= REFINE_AFTER_MS) drawFace(true);
+    else scheduleRefine(REFINE_AFTER_MS - quiet);    // held up by a draw: more changes may be on their way
+  }), delay);
 }
 studio.dragEnded = (id) => { studio.drags.delete(id); scheduleRefine(); };
 function requestDraw() {
   viewport.refined = false;    // what the canvas shows is out of date until the refined draw
   const now = performance.now();
-  const busy = now - lastChange < REFINE_AFTER_MS || studio.drags.size > 0;
+  const busy = now - Math.max(lastChange, freeAgain) < REFINE_AFTER_MS || studio.drags.size > 0;
   lastChange = now;
   scheduleRefine();
   if (drawPending) return;

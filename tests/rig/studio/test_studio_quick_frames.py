@@ -67,6 +67,37 @@ def test_a_held_slider_is_drawn_quickly_and_refined_on_release(studio_page):
     assert 0 < difference.mean() < 4.0
 
 
+def test_a_page_held_up_by_its_draws_keeps_a_moving_face_quick(studio_page):
+    """A face changing without a held slider (the rig's frames, another page's moves) on a
+    page whose every draw holds it up for longer than the refine delay, as software GL
+    does where showing a frame waits for its draw: the changes read after each wait are
+    still a moving face, drawn quickly, and the face is refined once they stop."""
+    page = studio_page
+    drawn = page.evaluate("""async () => {
+        const v = studio.viewport, draw = v.draw.bind(v), kinds = [];
+        v.draw = (refined) => {       // each draw holds the page up for 200 ms
+            draw(refined);
+            kinds.push(refined);
+            const t = performance.now();
+            while (performance.now() - t < 200) {}
+        };
+        for (let k = 0; k < 6; k++) {      // a change 30 ms after the last one was drawn
+            if (k) await new Promise((r) => setTimeout(r, 30));
+            const want = studio.send({action: "set", name: "AU12", side: "both", value: 0.3 + 0.08 * k});
+            while (v.lastSeq < want) await new Promise((r) => setTimeout(r, 5));
+        }
+        const moving = kinds.slice();
+        while (!v.refined) await new Promise((r) => setTimeout(r, 20));
+        v.draw = draw;
+        return {moving, after: kinds.slice(moving.length)};
+    }""")
+    moving = drawn["moving"]
+    assert len(moving) >= 6, moving           # (one frame a change at least)
+    # the first change after a still face may be drawn refined; those after it are not
+    assert not any(moving[1:]), moving
+    assert drawn["after"] == [True]          # refined once the changes stopped
+
+
 def test_only_a_quick_frame_culls_the_skins_back_faces(studio_page):
     page = studio_page
     hold(page, "AU12", 0.7)
