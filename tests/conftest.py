@@ -80,17 +80,15 @@ def studio_server(tmp_path_factory):
     server.close()
 
 
-CHROMIUM_ARGS = ["--no-sandbox", "--enable-unsafe-swiftshader",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                 "--no-first-run"]
-
-
 def launch_chromium(playwright, user_data: Path):
-    """Debian's chromium, headless, a fresh profile; never a download. Set up as Chromium
-    chooses for the machine: without a GPU, WebGL2 in SwiftShader and the window composited
-    in software (forcing it into SwiftShader too, --use-angle=swiftshader, redraws and reads
-    back the whole window every frame: the browser tests took a quarter longer)."""
+    """Debian's chromium, headless, a fresh profile; never a download. Set up as
+    `faces bench studio` runs it (its CHROMIUM_ARGS), as Chromium chooses for the machine:
+    without a GPU, WebGL2 in SwiftShader and the window composited in software (forcing it
+    into SwiftShader too, --use-angle=swiftshader, redraws and reads back the whole window
+    every frame: the browser tests took a quarter longer)."""
     import shutil
+
+    from rig.benchmarks.studio import CHROMIUM_ARGS
 
     return playwright.chromium.launch_persistent_context(
         str(user_data), executable_path=shutil.which("chromium"), headless=True, args=CHROMIUM_ARGS,
