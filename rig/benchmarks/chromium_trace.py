@@ -115,7 +115,7 @@ def summary(events: list[dict], moves: int) -> dict:
     spans, names = _spans(events)
     per_move = 1.0 / (1000.0 * moves)
     out: dict = {"page_main": {}, "page_compositor": 0.0, "page_raster_workers": 0.0, "gpu_main": {},
-                 "viz_compositor": 0.0, "composited_frames_per_move": 0.0}
+                 "viz_compositor": 0.0}
     pids = collections.defaultdict(set)          # which processes have which threads
     for (pid, _), name in names.items():
         pids[name].add(pid)

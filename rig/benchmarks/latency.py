@@ -125,12 +125,13 @@ def run(args: argparse.Namespace) -> dict:
         work = [r["engine_render_p99_ms"] for r in runs if r["engine_render_p99_ms"] is not None]
         target = 1000.0 / args.fps if mode == "fixed" else (max(work) + LOW_MARGIN_MS if work else None)
         worst = max(beyond) if beyond else None
-        missed = sorted(kind for kind, d in devices.items() if d[mode]["p99_beyond_wire_ms"] is not None
-                        and target is not None and d[mode]["p99_beyond_wire_ms"] > target)
+        missed = [] if target is None else sorted(
+            kind for kind, d in devices.items()
+            if d[mode]["p99_beyond_wire_ms"] is not None and d[mode]["p99_beyond_wire_ms"] > target)
         summary[mode] = {"frames": sum(r["frames"] for r in runs),
                          "missed_frames": sum(r["missed_frames"] for r in runs),
                          "worst_p99_beyond_wire_ms": worst, "target_p99_beyond_wire_ms": target,
-                         "met": worst is not None and target is not None and worst <= target,
+                         "met": worst is not None and target is not None and not missed,
                          "missed_by": missed}
     return {"devices": devices, "modes": summary, "fps": args.fps, "size": f"{size[0]}x{size[1]}",
             "frames": sum(s["frames"] for s in summary.values()),
