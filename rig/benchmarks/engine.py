@@ -35,6 +35,11 @@ bulges, jaw, eyes and their seam, pose, normals, and the frame's last step as it
 (store_and_normals: the positions posed as they are stored in float32, then their normals).
 compression_ms is the part of a frame that measures the skin's compression and pushes out
 its bulges (faces_core.engine.compression; the renderer's creases).
+With --gl, gl_floor (rig.benchmarks.gl_floor) times at each head an OpenGL pass over its
+vertices that only reads and writes their positions, with the upload and read-back, as a
+compute shader and as transform feedback; ratio_gl_floor_to_muscles is the cheaper of the
+two over parts.muscles_all_ms: at 1 or more a muscle stage on the GPU would cost more than
+the compiled one here before it did any pull.
 muscle_path says whether the muscles ran compiled (faces_core.engine.compiled) or, for
 which of them, on their numpy kernels: a broken compiled pull shows here, not only as a
 slower figure.
@@ -62,6 +67,9 @@ def register(parser: argparse.ArgumentParser) -> None:
                         help="seconds to spend timing each figure (default 0.5)")
     parser.add_argument("--no-reference", action="store_true",
                         help="skip the per-vertex reference frame (it takes seconds)")
+    parser.add_argument("--gl", action="store_true",
+                        help="also time the least a muscle stage on the GPU could cost here: an OpenGL pass "
+                             "over each head's vertices that does nothing else (gl_floor)")
 
 
 def every_action(engine) -> dict[str, float]:
@@ -145,8 +153,9 @@ def _compression_ms(engine, min_time: float) -> float:
     return 1e3 * time_per_call(creases, min_time=min_time)
 
 
-def _figures(head, min_time: float) -> tuple[dict, object]:
-    """Muscle engine and both blendshape baselines at one head, with their ratios."""
+def _figures(head, min_time: float, gl: bool = False) -> tuple[dict, object]:
+    """Muscle engine and both blendshape baselines at one head, with their ratios; with
+    `gl`, the GPU floor beside the muscle stage (gl_floor)."""
     ms, engine = _engine_ms(head, min_time)
     base, base_normals = _blendshape_ms(head, min_time)
     held = _held_ms(engine, min_time)
@@ -167,7 +176,18 @@ def _figures(head, min_time: float) -> tuple[dict, object]:
             "threads": threads, "alternated": _alternated(engine, head, min_time), "parts": parts,
             **({"ratio_threaded_to_blendshape_normals": threaded / base_normals,
                 "alternated_threaded": _alternated(threaded_engine, head, min_time),
-                "threaded_parts": frame_parts_ms(threaded_engine, min_time)} if threaded else {})}, engine
+                "threaded_parts": frame_parts_ms(threaded_engine, min_time)} if threaded else {}),
+            **(_gl_figures(head.vertex_count, parts["muscles_all_ms"], min_time) if gl else {})}, engine
+
+
+def _gl_figures(vertex_count: int, muscles_ms: float, min_time: float) -> dict:
+    """gl_floor and the smaller of its passes over the compiled muscle stage: 1 or more
+    means a GPU muscle stage would cost more than the CPU's here, before any pull."""
+    from rig.benchmarks.gl_floor import gl_floor
+
+    floor = gl_floor(vertex_count, min_time)
+    passes = [v for k, v in floor.items() if k.endswith("_ms") and isinstance(v, float)]
+    return {"gl_floor": floor, "ratio_gl_floor_to_muscles": min(passes) / muscles_ms}
 
 
 def _threads() -> int:
@@ -319,7 +339,7 @@ def run(args: argparse.Namespace) -> dict:
         raise UserError(f"--sizes {args.sizes!r}: vertex counts must be positive")
     head = load_head()
     figures: dict = {}
-    figures["default"], engine = _figures(head, args.min_time)
+    figures["default"], engine = _figures(head, args.min_time, args.gl)
     figures["default"]["inbetween_frame_ms"] = _inbetween_ms(head, args.min_time)
     if args.no_reference:
         figures["default"]["reference_ms"] = "skipped (--no-reference)"
@@ -331,6 +351,6 @@ def run(args: argparse.Namespace) -> dict:
     for size in sizes:
         # A budget below the default head's count times the default head itself.
         current = subdivide_to(head, size) if size > head.vertex_count else head
-        figures[f"about_{size}"], _ = _figures(current, args.min_time)
+        figures[f"about_{size}"], _ = _figures(current, args.min_time, args.gl)
         figures[f"about_{size}"]["reference_ms"] = "skipped (timed at the default head only)"
     return figures

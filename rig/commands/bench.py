@@ -10,7 +10,7 @@ from rig.benchmarks.report import print_report
 
 
 #: modules of rig.benchmarks that the benchmarks use, not benchmarks themselves
-SUPPORT_MODULES = ("report", "muscle_reference", "expression_classifier", "chromium_trace")
+SUPPORT_MODULES = ("report", "muscle_reference", "expression_classifier", "chromium_trace", "gl_floor")
 
 
 def _names() -> list[str]:

@@ -75,3 +75,41 @@ def test_a_dense_head_reports_its_frame_on_threads():
     assert figures["ratio_threaded_to_blendshape_normals"] == figures["threaded_ms"] / figures["blendshape_normals_ms"]
     assert figures["alternated_threaded"]["pairs"] >= 20 and figures["alternated_threaded"]["muscle_ms"] > 0
     assert figures["threaded_parts"]["store_and_normals_ms"] > 0 and figures["parts"]["store_and_normals_ms"] > 0
+
+
+def test_the_gpu_floor_is_timed_beside_the_muscle_stage():
+    """--gl: an OpenGL pass over the head's vertices that gives their positions back (the
+    pass checks it did), timed as a compute shader and as transform feedback, and the
+    cheaper one over the compiled muscle stage."""
+    parser = argparse.ArgumentParser()
+    bench.register(parser)
+    figures = bench.run(parser.parse_args(["--sizes", "", "--min-time", "0.01", "--no-reference", "--gl"]))
+    default = figures["default"]
+    floor = default["gl_floor"]
+    assert floor["renderer"]
+    passes = [floor["transform_feedback_ms"]]
+    if isinstance(floor["compute_ms"], str):
+        assert floor["compute_ms"].startswith("skipped (OpenGL")
+    else:
+        passes.append(floor["compute_ms"])
+    assert all(ms > 0 for ms in passes)
+    assert default["ratio_gl_floor_to_muscles"] == min(passes) / default["parts"]["muscles_all_ms"]
+
+
+def test_a_pass_that_gave_nothing_back_is_an_error_not_a_figure():
+    import numpy as np
+    import pytest
+    from faces_base.errors import UserError
+    from rig.benchmarks.gl_floor import _check
+
+    points = np.ones((5, 3), dtype=np.float32)
+    _check(points.copy(), points, "compute")
+    with pytest.raises(UserError, match=r"OpenGL \(compute\): the pass did not give the positions back"):
+        _check(np.zeros_like(points), points, "compute")
+
+
+def test_the_gpu_floor_is_timed_only_when_asked():
+    parser = argparse.ArgumentParser()
+    bench.register(parser)
+    figures = bench.run(parser.parse_args(["--sizes", "", "--min-time", "0.01", "--no-reference"]))
+    assert "gl_floor" not in figures["default"] and "ratio_gl_floor_to_muscles" not in figures["default"]
