@@ -79,13 +79,17 @@ WINDOW = (1280, 900)
 
 
 def window_size(text: str) -> tuple[int, int]:
-    """`--window WxH`: a window of at least 320x240."""
-    import re
+    """`--window WxH`: a size as every other command reads one (parse_size), of at least
+    320x240 (the page's panels and viewport do not fit a smaller window)."""
+    from faces_core.render.frames import parse_size
 
-    found = re.fullmatch(r"(\d+)x(\d+)", text.strip())
-    if not found or int(found.group(1)) < 320 or int(found.group(2)) < 240:
+    try:
+        width, height = parse_size(text)
+    except UserError:
+        width = height = 0
+    if width < 320 or height < 240:
         raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT of at least 320x240, like 1280x900, got {text!r}")
-    return int(found.group(1)), int(found.group(2))
+    return width, height
 
 
 def chromium_and_playwright(needs: str) -> tuple[str, Callable]:
