@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from importlib.resources import files
 
+import moderngl
 import numpy as np
 
 from faces_base.errors import UserError
@@ -29,8 +30,6 @@ def gl_floor(vertex_count: int, min_time: float) -> dict:
     """{renderer, compute_ms, transform_feedback_ms} for `vertex_count` float32 positions:
     the median ms of upload, pass and read-back; compute_ms says why where the context has
     no compute shaders."""
-    import moderngl
-
     from faces_core.render.renderer import create_context
 
     ctx = create_context()
@@ -39,13 +38,13 @@ def gl_floor(vertex_count: int, min_time: float) -> dict:
         points = rng.standard_normal((vertex_count, 3)).astype(np.float32)
         figures: dict = {"renderer": ctx.info["GL_RENDERER"]}
         figures["compute_ms"] = _compute_ms(ctx, points, min_time)
-        figures["transform_feedback_ms"] = _transform_feedback_ms(ctx, moderngl, points, min_time)
+        figures["transform_feedback_ms"] = _transform_feedback_ms(ctx, points, min_time)
         return figures
     finally:
         ctx.release()
 
 
-def _compute_ms(ctx, points: np.ndarray, min_time: float) -> float | str:
+def _compute_ms(ctx: moderngl.Context, points: np.ndarray, min_time: float) -> float | str:
     if ctx.version_code < COMPUTE_VERSION:
         return f"skipped (OpenGL {ctx.version_code // 100}.{ctx.version_code // 10 % 10} has no compute shaders)"
     padded = np.zeros((len(points), 4), dtype=np.float32)   # std430 lays a vec3 array out as vec4s
@@ -67,7 +66,7 @@ def _compute_ms(ctx, points: np.ndarray, min_time: float) -> float | str:
     return ms
 
 
-def _transform_feedback_ms(ctx, moderngl, points: np.ndarray, min_time: float) -> float:
+def _transform_feedback_ms(ctx: moderngl.Context, points: np.ndarray, min_time: float) -> float:
     program = ctx.program(vertex_shader=_shader("gl_floor.vert"), varyings=["moved"])
     program["scale"] = 1.0
     source = ctx.buffer(reserve=points.nbytes)
