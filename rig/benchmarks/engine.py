@@ -60,6 +60,9 @@ BLENDSHAPES = 52
 
 
 def register(parser: argparse.ArgumentParser) -> None:
+    parser.epilog = ('examples:\n  faces bench engine\n  faces bench engine --sizes 50000 --no-reference --json\n'
+                     '  faces bench engine --sizes 50000 --no-reference --gl')
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.add_argument("--sizes", default="10000,50000",
                         help="vertex counts to reach by refining the default head (subdivide_to), "
                              "comma separated (default 10000,50000)")
